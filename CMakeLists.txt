@@ -1,0 +1,56 @@
+cmake_minimum_required(VERSION 3.25)
+project(terraind VERSION 0.1.0 DESCRIPTION "Real-time MRF terrain classification daemon" LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(GNUInstallDirs)
+include(CTest)   # defines BUILD_TESTING (ON by default)
+include(cmake/Warnings.cmake)
+
+option(TERRAIND_BENCH "Build the terraind_bench Google Benchmark executable" ON)
+option(TERRAIND_FUZZ "Build libFuzzer targets (needs clang-14 and libclang-rt-14-dev)" OFF)
+option(TERRAIND_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+if(TERRAIND_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
+
+add_subdirectory(pipeline)
+add_subdirectory(hal)
+add_subdirectory(config)
+add_subdirectory(daemon)
+add_subdirectory(systemd)
+
+if(BUILD_TESTING OR TERRAIND_BENCH OR TERRAIND_FUZZ)
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY config/examples config/models config/labels
+        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/terraind)
+install(FILES docs/terraind.dbc DESTINATION ${CMAKE_INSTALL_DATADIR}/terraind OPTIONAL)

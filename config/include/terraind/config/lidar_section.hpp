@@ -1,0 +1,31 @@
+// lidar: section (owned by the ingestion area).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace terraind::config {
+
+/// Sensor mounting pose on the vehicle (vehicle frame, REP-103), metres and degrees.
+struct MountPose {
+  double x_m = 0.0, y_m = 0.0, z_m = 1.73;
+  double roll_deg = 0.0, pitch_deg = 0.0, yaw_deg = 0.0;
+};
+
+struct LidarConfig {
+  std::string sensor = "auto";            ///< hdl64e | hdl32e | vlp16 | auto
+  std::filesystem::path calibration;      ///< db.xml or ROS yaml; empty = sensor defaults
+  std::string address = "0.0.0.0";        ///< bind address for the data port
+  std::uint16_t port = 2368;              ///< data packets
+  std::uint16_t position_port = 8308;     ///< position packets (0 = off)
+  std::string source_address;             ///< accept datagrams only from here (empty = any)
+  int rcvbuf_bytes = 8 * 1024 * 1024;     ///< SO_RCVBUF request
+  double cut_angle_deg = 0.0;             ///< a revolution ends where azimuth wraps past this
+  double rpm = 600.0;                     ///< nominal rotation rate (scan period = 60/rpm s)
+  double min_range_m = 0.9;               ///< returns closer than this are dropped
+  double max_range_m = 120.0;
+  MountPose mount;
+};
+
+}  // namespace terraind::config

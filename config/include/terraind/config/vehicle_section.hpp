@@ -1,0 +1,44 @@
+// planner:, can:, gpio:, safety: sections (owned by the grid-to-wheels area).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace terraind::config {
+
+struct PlannerConfig {
+  double wheelbase_m = 2.7;
+  double width_m = 1.8;
+  double length_m = 4.5;
+  double max_steering_deg = 30.0;
+  double safety_distance_m = 0.5;     ///< corridor half-width margin d (thesis 4.7)
+  int templates_per_band = 31;
+  std::string goal = "heading:0";     ///< heading:DEG | point:X,Y (robot frame, m)
+};
+
+struct CanConfig {
+  std::string backend = "log";        ///< socketcan | log | socket
+  std::string interface = "can0";
+  std::filesystem::path log_path = "commands.log";
+  std::string socket_address = "127.0.0.1:29536";  ///< for backend: socket (UDP)
+  std::uint32_t drive_command_id = 0x100;
+  std::uint32_t status_id = 0x101;
+};
+
+struct GpioConfig {
+  std::string backend = "none";       ///< gpiod | file | none
+  std::string chip = "gpiochip0";
+  std::string estop_line;             ///< line name of the e-stop input (active = stop)
+  std::string system_ok_line;         ///< line name of the system-OK output
+  std::string speed_pulse_line;       ///< optional radar ground-speed pulse input
+  std::filesystem::path file_dir;     ///< for backend: file
+};
+
+struct SafetyConfig {
+  double lidar_timeout_s = 0.3;       ///< stop when the newest scan is older than this
+  int max_consecutive_misses = 3;     ///< stop after more deadline misses in a row
+  double resume_after_s = 1.0;        ///< fresh data needed this long before driving again
+};
+
+}  // namespace terraind::config

@@ -1,0 +1,67 @@
+// Internal: a validating reader over one YAML mapping. Every key read is remembered, so
+// finish() can report the keys nobody asked for as unknown. Messages name the file, the
+// line and the dotted key path.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <initializer_list>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+
+namespace terraind::config::detail {
+
+struct Context {
+  std::string origin;                ///< file name for messages
+  std::filesystem::path base_dir;    ///< relative paths resolve against this
+};
+
+class MapReader {
+ public:
+  MapReader(YAML::Node node, std::string prefix, const Context& ctx);
+
+  bool get(const std::string& key, bool& out);
+  bool get(const std::string& key, std::string& out);
+  bool get(const std::string& key, double& out, double lo, double hi);
+  bool get(const std::string& key, int& out, int lo, int hi);
+  bool get(const std::string& key, std::uint16_t& out);
+  bool get(const std::string& key, std::uint32_t& out, std::uint32_t lo, std::uint32_t hi);
+  bool get(const std::string& key, std::uint64_t& out);
+  bool get(const std::string& key, std::vector<int>& out, int lo, int hi);
+  bool get_enum(const std::string& key, std::string& out,
+                std::initializer_list<const char*> allowed);
+  /// A path; relative paths resolve against the configuration file's directory.
+  bool get_path(const std::string& key, std::filesystem::path& out);
+  /// host:port (port 0-65535). Empty string allowed when `allow_empty`.
+  bool get_endpoint(const std::string& key, std::string& out, bool allow_empty);
+
+  /// A nested mapping (an absent key gives an empty reader).
+  MapReader sub(const std::string& key);
+  /// Throws ConfigError for every key that was not read (the first one found).
+  void finish() const;
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const;
+  [[nodiscard]] std::string where(const std::string& key) const;
+
+ private:
+  YAML::Node find(const std::string& key);
+  std::string full(const std::string& key) const;
+  YAML::Node node_;
+  std::string prefix_;
+  const Context& ctx_;
+  std::set<std::string> read_;
+};
+
+// Section parsers, one per area (config/src/section_*.cpp).
+void parse_lidar(MapReader& root, Config& c);
+void parse_terrain(MapReader& root, Config& c);
+void parse_vehicle(MapReader& root, Config& c);
+void parse_daemon(MapReader& root, Config& c);
+/// Cross-section checks after everything is read (e.g. deadline vs. scan period).
+void validate(const Context& ctx, const Config& c);
+
+}  // namespace terraind::config::detail

@@ -1,0 +1,32 @@
+// lidar: section.
+#include "reader.hpp"
+
+namespace terraind::config::detail {
+
+void parse_lidar(MapReader& root, Config& c) {
+  MapReader r = root.sub("lidar");
+  auto& l = c.lidar;
+  r.get_enum("sensor", l.sensor, {"auto", "hdl64e", "hdl32e", "vlp16"});
+  r.get_path("calibration", l.calibration);
+  r.get("address", l.address);
+  r.get("port", l.port);
+  r.get("position_port", l.position_port);
+  r.get("source_address", l.source_address);
+  r.get("rcvbuf_bytes", l.rcvbuf_bytes, 65536, 1 << 30);
+  r.get("cut_angle_deg", l.cut_angle_deg, 0.0, 360.0);
+  r.get("rpm", l.rpm, 300.0, 1200.0);
+  r.get("min_range_m", l.min_range_m, 0.0, 10.0);
+  r.get("max_range_m", l.max_range_m, 1.0, 300.0);
+  MapReader m = r.sub("mount");
+  m.get("x_m", l.mount.x_m, -20.0, 20.0);
+  m.get("y_m", l.mount.y_m, -20.0, 20.0);
+  m.get("z_m", l.mount.z_m, -5.0, 10.0);
+  m.get("roll_deg", l.mount.roll_deg, -180.0, 180.0);
+  m.get("pitch_deg", l.mount.pitch_deg, -90.0, 90.0);
+  m.get("yaw_deg", l.mount.yaw_deg, -180.0, 180.0);
+  m.finish();
+  if (l.min_range_m >= l.max_range_m) r.fail("min_range_m", "must be below max_range_m");
+  r.finish();
+}
+
+}  // namespace terraind::config::detail

@@ -1,0 +1,43 @@
+// grid:, features:, mrf:, model: sections.
+#include "reader.hpp"
+
+namespace terraind::config::detail {
+
+void parse_terrain(MapReader& root, Config& c) {
+  {
+    MapReader r = root.sub("grid");
+    r.get("size_m", c.grid.size_m, 20.0, 100.0);
+    r.get("cell_m", c.grid.cell_m, 0.1, 2.0);
+    r.finish();
+  }
+  {
+    MapReader r = root.sub("features");
+    r.get("min_points", c.features.min_points, 1, 1000);
+    r.finish();
+  }
+  {
+    MapReader r = root.sub("mrf");
+    auto& m = c.mrf;
+    r.get("alpha", m.alpha, 0.0, 100.0);
+    r.get("beta", m.beta, 0.0, 100.0);
+    r.get_enum("sampler", m.sampler, {"basic", "feature", "multicore", "production"});
+    r.get("sweeps", m.sweeps, 1, 10000);
+    r.get("t_start", m.t_start, 1e-6, 1e6);
+    r.get("cooling", m.cooling, 1e-3, 1.0);
+    r.get("t_end", m.t_end, 1e-6, 1e6);
+    r.get("stop_change_fraction", m.stop_change_fraction, 0.0, 1.0);
+    r.get("fill_radius_m", m.fill_radius_m, 0.0, 50.0);
+    r.get("threads", m.threads, 1, 256);
+    r.get("seed", m.seed);
+    r.get("warm_start", m.warm_start);
+    if (m.t_end > m.t_start) r.fail("t_end", "must not exceed t_start");
+    r.finish();
+  }
+  {
+    MapReader r = root.sub("model");
+    r.get_path("path", c.model.path);
+    r.finish();
+  }
+}
+
+}  // namespace terraind::config::detail

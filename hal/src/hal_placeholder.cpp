@@ -1,0 +1,1 @@
+// Placeholder translation unit; area sources live beside it.

@@ -1,0 +1,57 @@
+// The contract between the terrain model (grid, features, trained Gaussians) and the
+// Gibbs samplers. Thesis 4.3.4, eq. 4.3-4.5.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "terraind/pipeline/terrain.hpp"
+
+namespace terraind::mrf {
+
+inline constexpr int kMaxFeatures = 8;
+/// Labels the sampler chooses between. Unknown is never sampled: it is the rejection label
+/// of cells fixed as "no data, too far from data" (see CellState::Fixed).
+inline constexpr std::array<Terrain, 3> kSampledLabels = {Terrain::Street, Terrain::Rough,
+                                                          Terrain::Obstacle};
+
+/// Per-label Gaussian per feature (eq. 4.4). Index [label][feature], label by Terrain code;
+/// row 0 (Unknown) is unused.
+struct FeatureModel {
+  int num_features = 2;
+  std::array<std::array<float, kMaxFeatures>, kNumTerrain> mean{};
+  std::array<std::array<float, kMaxFeatures>, kNumTerrain> stddev{};
+};
+
+enum class CellState : std::uint8_t {
+  Fixed = 0,     ///< stays Unknown, never sampled (no data within the fill radius)
+  NoData = 1,    ///< sampled from its neighbours only (feature energy 0)
+  Data = 2,      ///< has features: full energy of eq. 4.5
+};
+
+/// One MRF instance, built once per scan into preallocated storage.
+struct Problem {
+  int width = 0;   ///< cells along x
+  int height = 0;  ///< cells along y; cell (ix, iy) at iy * width + ix
+  FeatureModel model;
+  float alpha = 0.4F;      ///< eq. 4.5 weight of the feature energy
+  float beta = 0.8F;       ///< eq. 4.3 weight of a 4-neighbour
+  float beta_diag = 0.8F / 1.41421356F;  ///< weight of a diagonal neighbour (by distance)
+  std::vector<CellState> state;   ///< width * height
+  std::vector<float> features;    ///< (iy * width + ix) * model.num_features + k
+};
+
+/// Annealing schedule (thesis 2.9 / 4.4.1): T_s = max(t_end, t_start * cooling^s) for sweep s.
+struct Schedule {
+  int sweeps = 20;
+  float t_start = 1.0F;
+  float cooling = 0.85F;
+  float t_end = 0.05F;
+  /// Stop early once a sweep changes fewer than this fraction of the sampled cells
+  /// (0 disables the stopping rule).
+  float stop_change_fraction = 0.0F;
+};
+
+}  // namespace terraind::mrf

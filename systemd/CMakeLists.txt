@@ -1,0 +1,1 @@
+# systemd unit, sysusers and tmpfiles entries (generated with the install prefix).
