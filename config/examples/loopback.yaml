@@ -29,4 +29,4 @@ status:
 
 can:
   backend: log
-  log_path: /tmp/terraind-loopback-commands.log
+  log_path: loopback-commands.log   # tests override it with --set can.log_path=...
