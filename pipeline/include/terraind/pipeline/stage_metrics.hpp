@@ -1,0 +1,196 @@
+// Stage timing and pipeline counters (STYLE.md habit 8: an RAII scope timer into preallocated
+// histograms; deadline misses per stage and end to end).
+//
+// Threading: each histogram and counter has ONE writer (the perception thread, or the rx thread
+// for the rx counters) and any number of readers (the telemetry thread). Writers use relaxed
+// load + store on std::atomic (no read-modify-write, no lock); readers see a value that may lag
+// by a sample, which is all a metrics page needs.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <ctime>
+#include <string_view>
+
+namespace terraind {
+
+/// Monotonic wall clock (CLOCK_MONOTONIC), ns. The clock of packet arrival stamps and deadlines.
+[[nodiscard]] inline std::int64_t monotonic_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+/// CPU time consumed by the calling thread (CLOCK_THREAD_CPUTIME_ID), ns.
+[[nodiscard]] inline std::int64_t thread_cpu_ns() noexcept {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+/// Single-writer counter: relaxed load + store, readable from any thread.
+class Counter {
+ public:
+  void add(std::uint64_t n = 1) noexcept {
+    v_.store(v_.load(std::memory_order_relaxed) + n, std::memory_order_relaxed);
+  }
+  void set(std::uint64_t n) noexcept { v_.store(n, std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t get() const noexcept { return v_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<std::uint64_t> v_{0};
+};
+
+/// Log-bucketed histogram of durations, fixed storage (no allocation after construction).
+/// Bucket b covers (lo(b-1), lo(b)] with lo(b) = 1 us * 2^(b / 8): 8 buckets per octave, so a
+/// quantile is resolved to within 9 %; bucket 0 holds everything up to 1 us, the last one
+/// everything above 2^(191/8) us (about 15 s).
+class DurationHistogram {
+ public:
+  static constexpr int kBuckets = 192;
+  static constexpr int kPerOctave = 8;
+
+  void record(std::int64_t ns) noexcept;
+  [[nodiscard]] std::uint64_t count() const noexcept { return count_.get(); }
+  [[nodiscard]] std::uint64_t sum_ns() const noexcept { return sum_ns_.get(); }
+  [[nodiscard]] std::int64_t max_ns() const noexcept {
+    return static_cast<std::int64_t>(max_ns_.get());
+  }
+  /// The q-quantile (0..1) in ns: the upper edge of the bucket holding it, capped at the largest
+  /// sample seen. 0 when empty.
+  [[nodiscard]] std::int64_t quantile_ns(double q) const noexcept;
+  /// Upper edge of bucket b, ns.
+  [[nodiscard]] static std::int64_t bucket_upper_ns(int b) noexcept;
+  [[nodiscard]] static int bucket_of(std::int64_t ns) noexcept;
+
+ private:
+  std::array<Counter, kBuckets> buckets_{};
+  Counter count_;
+  Counter sum_ns_;
+  Counter max_ns_;
+};
+
+/// Stages of the per-scan pipeline, in order. `EndToEnd` is the scan's last packet arrival to
+/// the drive command leaving (DESIGN.md "What it does").
+enum class Stage : int { Decode = 0, Assemble, Classify, Plan, Command, EndToEnd };
+inline constexpr int kNumStages = 6;
+[[nodiscard]] std::string_view stage_name(Stage s) noexcept;
+
+/// Timing of one stage: wall and CPU histograms, its budget and how often it overran.
+struct StageStats {
+  DurationHistogram wall;
+  DurationHistogram cpu;
+  std::int64_t budget_ns = 0;   ///< a sample above this (wall) is a deadline miss; 0 = none
+  Counter misses;
+  /// Whether this stage exists in this build / configuration (absent stages are reported).
+  std::atomic<bool> present{false};
+
+  /// Records one sample; returns true when it missed the budget.
+  bool record(std::int64_t wall_ns, std::int64_t cpu_ns) noexcept {
+    wall.record(wall_ns);
+    cpu.record(cpu_ns);
+    if (budget_ns > 0 && wall_ns > budget_ns) {
+      misses.add();
+      return true;
+    }
+    return false;
+  }
+};
+
+/// Adds up wall and CPU time over several scopes (e.g. decoding every packet of a scan) and
+/// records the total as one sample.
+struct StageAccumulator {
+  std::int64_t wall_ns = 0;
+  std::int64_t cpu_ns = 0;
+  bool commit(StageStats& s) noexcept {
+    const bool miss = s.record(wall_ns, cpu_ns);
+    wall_ns = cpu_ns = 0;
+    return miss;
+  }
+};
+
+/// RAII scope timer: wall (CLOCK_MONOTONIC) and CPU (CLOCK_THREAD_CPUTIME_ID) time of a scope,
+/// added to an accumulator or recorded into a stage on destruction.
+class ScopeTimer {
+ public:
+  explicit ScopeTimer(StageStats& s) noexcept : stats_(&s) { start(); }
+  explicit ScopeTimer(StageAccumulator& a) noexcept : accum_(&a) { start(); }
+  ScopeTimer(const ScopeTimer&) = delete;
+  ScopeTimer& operator=(const ScopeTimer&) = delete;
+  ~ScopeTimer() {
+    const std::int64_t wall = monotonic_ns() - wall0_;
+    const std::int64_t cpu = thread_cpu_ns() - cpu0_;
+    if (accum_ != nullptr) {
+      accum_->wall_ns += wall;
+      accum_->cpu_ns += cpu;
+    } else {
+      (void)stats_->record(wall, cpu);
+    }
+  }
+
+ private:
+  void start() noexcept {
+    wall0_ = monotonic_ns();
+    cpu0_ = thread_cpu_ns();
+  }
+  StageStats* stats_ = nullptr;
+  StageAccumulator* accum_ = nullptr;
+  std::int64_t wall0_ = 0;
+  std::int64_t cpu0_ = 0;
+};
+
+/// Why a datagram did not become points. received = decoded + sum of dropped[reason].
+enum class DropReason : int {
+  RingFull = 0,   ///< the packet ring was full (rx side)
+  Oversized,      ///< longer than a packet slot (rx side)
+  NotLidar,       ///< not a data packet of the configured sensor (wrong size / port)
+  Malformed,      ///< the decoder rejected it
+  NoDecoder,      ///< no decoding stage in this build: counted, never turned into points
+};
+inline constexpr int kNumDropReasons = 5;
+[[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
+
+/// Everything the status endpoint, metrics.json and the watchdog read.
+struct PipelineMetrics {
+  // rx thread writes these two groups' RingFull / Oversized and `received`.
+  Counter packets_received;
+  std::array<Counter, kNumDropReasons> packets_dropped{};
+  // perception thread writes the rest.
+  Counter packets_decoded;
+  Counter scans_total;          ///< scans that completed the pipeline
+  Counter scans_dropped;        ///< whole scans skipped because work piled up
+  Counter commands_total;       ///< drive commands that left
+  Counter grids_published;      ///< grids handed to telemetry
+  Counter grids_dropped;        ///< grid ring full: not published
+  Counter miss_run_current;     ///< consecutive end-to-end misses, now
+  Counter miss_run_longest;     ///< longest run of consecutive end-to-end misses
+  std::atomic<std::int64_t> last_scan_done_ns{0};  ///< monotonic time the last scan finished
+  std::array<StageStats, kNumStages> stages{};
+
+  [[nodiscard]] StageStats& stage(Stage s) noexcept { return stages[static_cast<std::size_t>(s)]; }
+  [[nodiscard]] const StageStats& stage(Stage s) const noexcept {
+    return stages[static_cast<std::size_t>(s)];
+  }
+  [[nodiscard]] Counter& dropped(DropReason r) noexcept {
+    return packets_dropped[static_cast<std::size_t>(r)];
+  }
+  [[nodiscard]] std::uint64_t dropped_total() const noexcept {
+    std::uint64_t n = 0;
+    for (const auto& c : packets_dropped) n += c.get();
+    return n;
+  }
+  /// Records one end-to-end sample and keeps the consecutive-miss runs.
+  void record_end_to_end(std::int64_t wall_ns, std::int64_t cpu_ns) noexcept {
+    if (stage(Stage::EndToEnd).record(wall_ns, cpu_ns)) {
+      miss_run_current.add();
+      if (miss_run_current.get() > miss_run_longest.get()) {
+        miss_run_longest.set(miss_run_current.get());
+      }
+    } else {
+      miss_run_current.set(0);
+    }
+  }
+};
+
+}  // namespace terraind
