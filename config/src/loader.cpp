@@ -25,6 +25,30 @@ std::vector<std::string> split_dots(const std::string& s) {
   return parts;
 }
 
+// A copy of `n` without source marks, so that messages about an overridden key say "(--set)"
+// instead of pointing at line 1 of the file (the mark of the --set text itself).
+YAML::Node without_marks(const YAML::Node& n) {
+  switch (n.Type()) {
+    case YAML::NodeType::Scalar: {
+      YAML::Node s(n.Scalar());
+      s.SetTag(n.Tag());
+      return s;
+    }
+    case YAML::NodeType::Sequence: {
+      YAML::Node s(YAML::NodeType::Sequence);
+      for (const auto& e : n) s.push_back(without_marks(e));
+      return s;
+    }
+    case YAML::NodeType::Map: {
+      YAML::Node m(YAML::NodeType::Map);
+      for (const auto& kv : n) m[kv.first.Scalar()] = without_marks(kv.second);
+      return m;
+    }
+    default:
+      return YAML::Node(std::string());
+  }
+}
+
 // Applies one `key.path=value` override to the document. Overrides of keys that the schema
 // does not know are reported by the schema walk as unknown keys, like keys in the file.
 void apply_override(YAML::Node& root, const std::string& ov) {
@@ -44,8 +68,11 @@ void apply_override(YAML::Node& root, const std::string& ov) {
   } catch (const YAML::Exception& e) {
     throw ConfigError("--set '" + ov + "': value is not valid YAML: " + e.msg);
   }
-  if (!v || v.IsNull()) v = YAML::Node(std::string());
-  if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
+  if (!v || v.IsNull()) v.reset(YAML::Node(std::string()));
+  v.reset(without_marks(v));
+  if (!root || root.IsNull()) root.reset(YAML::Node(YAML::NodeType::Map));
+  // Walk with reset(), never `cur = next`: yaml-cpp's Node::operator= assigns the referenced
+  // node's content (it would overwrite the root with the section), it does not rebind.
   YAML::Node cur = root;
   std::string path;
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
@@ -57,7 +84,7 @@ void apply_override(YAML::Node& root, const std::string& ov) {
     } else if (!next.IsMap()) {
       throw ConfigError("--set '" + ov + "': key '" + path + "' is not a mapping");
     }
-    cur = next;
+    cur.reset(next);
   }
   cur[parts.back()] = v;
 }

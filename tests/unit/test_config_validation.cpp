@@ -1,0 +1,137 @@
+// Config validation: a table of bad files, each with the message it must produce (the key,
+// the file and the line), bad --set overrides, and the shipped examples loading cleanly.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+#include "test_data.hpp"
+
+using terraind::config::Config;
+using terraind::config::ConfigError;
+
+namespace {
+
+struct BadCase {
+  const char* name;
+  const char* yaml;
+  std::vector<std::string> overrides;
+  std::vector<std::string> expect;  ///< every one of these must appear in the message
+};
+
+std::string message_of(const std::string& yaml, const std::vector<std::string>& overrides) {
+  // Written to a real file so that load_file (what `terraind run` calls) is what is tested.
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("terraind-cfg-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto file = dir / "bad.yaml";
+  {
+    std::ofstream out(file, std::ios::binary | std::ios::trunc);
+    out << yaml;
+  }
+  try {
+    (void)terraind::config::load_file(file, overrides);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "<no error>";
+}
+
+const std::vector<BadCase>& bad_cases() {
+  static const std::vector<BadCase> cases = {
+      {"unknown_top_level_key", "lidar:\n  port: 2368\nbogus: 1\n", {},
+       {"bad.yaml:3", "unknown key 'bogus'"}},
+      {"unknown_nested_key", "lidar:\n  sensor: hdl32e\n  prot: 2368\n", {},
+       {"bad.yaml:3", "unknown key 'lidar.prot'"}},
+      {"unknown_key_deep", "pipeline:\n  stage_budget:\n    decod_ms: 5\n", {},
+       {"bad.yaml:3", "unknown key 'pipeline.stage_budget.decod_ms'"}},
+      {"wrong_type_integer", "lidar:\n  port: abc\n", {},
+       {"bad.yaml:2", "key 'lidar.port'", "expected an integer, got 'abc'"}},
+      {"wrong_type_number", "\ngrid:\n  size_m: [60]\n", {},
+       {"bad.yaml:3", "key 'grid.size_m'", "expected a number"}},
+      {"wrong_type_bool", "threads:\n  mlockall: maybe\n", {},
+       {"bad.yaml:2", "key 'threads.mlockall'", "expected true or false, got 'maybe'"}},
+      {"wrong_type_mapping", "status: 5\n", {}, {"bad.yaml:1", "key 'status'", "expected a mapping"}},
+      {"out_of_range", "grid:\n  size_m: 500\n", {},
+       {"bad.yaml:2", "key 'grid.size_m'", "out of range [20, 100]"}},
+      {"out_of_range_priority", "threads:\n  perception_priority: 120\n", {},
+       {"bad.yaml:2", "key 'threads.perception_priority'", "out of range [0, 99]"}},
+      {"bad_enum", "can:\n  backend: usb\n", {},
+       {"bad.yaml:2", "key 'can.backend'", "unknown value 'usb'", "socketcan, log, socket"}},
+      {"bad_endpoint", "status:\n  address: localhost\n", {},
+       {"bad.yaml:2", "key 'status.address'", "expected host:port"}},
+      {"syntax_error_with_line", "lidar:\n  port: 2368\n  sensor: [hdl32e\ngrid:\n  size_m: 60\n",
+       {}, {"bad.yaml:", "YAML syntax error"}},
+      {"syntax_error_tab_line", "lidar:\n  port: 2368\n\tsensor: hdl32e\n", {},
+       {"bad.yaml:3", "YAML syntax error"}},
+      {"deadline_above_scan_period", "lidar:\n  rpm: 1200\npipeline:\n  deadline_ms: 67\n", {},
+       {"bad.yaml:4", "key 'pipeline.deadline_ms'", "exceeds the scan period of 50 ms"}},
+      {"set_deadline_above_scan_period", "lidar:\n  rpm: 1200\n", {"pipeline.deadline_ms=60"},
+       {"(--set)", "key 'pipeline.deadline_ms'", "exceeds the scan period"}},
+      {"set_unknown_key", "lidar:\n  port: 2368\n", {"lidar.prot=1"},
+       {"(--set)", "unknown key 'lidar.prot'"}},
+      {"set_wrong_type", "lidar:\n  port: 2368\n", {"lidar.port=abc"},
+       {"(--set)", "key 'lidar.port'", "expected an integer, got 'abc'"}},
+      {"set_out_of_range", "", {"lidar.port=70000"},
+       {"(--set)", "key 'lidar.port'", "out of range [0, 65535]"}},
+      {"set_without_equals", "", {"lidar.port"}, {"--set 'lidar.port'", "expected key.path=value"}},
+      {"set_empty_component", "", {"lidar..port=1"}, {"empty component"}},
+      {"set_into_scalar", "lidar:\n  port: 2368\n", {"lidar.port.x=1"},
+       {"key 'lidar.port' is not a mapping"}},
+  };
+  return cases;
+}
+
+}  // namespace
+
+class ConfigBadFile : public ::testing::TestWithParam<BadCase> {};
+
+TEST_P(ConfigBadFile, FailsNamingKeyAndLine) {
+  const BadCase& c = GetParam();
+  const std::string msg = message_of(c.yaml, c.overrides);
+  for (const auto& want : c.expect) {
+    EXPECT_NE(msg.find(want), std::string::npos) << "message: " << msg << "\nwanted: " << want;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Table, ConfigBadFile, ::testing::ValuesIn(bad_cases()),
+                         [](const ::testing::TestParamInfo<BadCase>& p) { return std::string(p.param.name); });
+
+TEST(ConfigValidation, MissingFileIsNamed) {
+  try {
+    (void)terraind::config::load_file("does-not-exist.yaml");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("does-not-exist.yaml: cannot open"), std::string::npos);
+  }
+}
+
+TEST(ConfigValidation, ExamplesLoadAndSetOverrides) {
+  const auto dir = terraind::test::source_dir() / "config" / "examples";
+  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml"}) {
+    EXPECT_NO_THROW((void)terraind::config::load_file(dir / f)) << f;
+  }
+  const Config c = terraind::config::load_file(
+      dir / "loopback.yaml",
+      {"lidar.port=40001", "status.address=127.0.0.1:40002", "can.log_path=/tmp/x.log",
+       "pipeline.stage_budget.classify_ms=30", "threads.perception_cpus=[1]"});
+  EXPECT_EQ(c.lidar.port, 40001);
+  EXPECT_EQ(c.status.address, "127.0.0.1:40002");
+  EXPECT_EQ(c.can.log_path, std::filesystem::path("/tmp/x.log"));
+  EXPECT_DOUBLE_EQ(c.pipeline.stage_budget.classify_ms, 30.0);
+  EXPECT_EQ(c.threads.perception_cpus, std::vector<int>{1});
+  // Relative paths resolve against the file's directory, not the working directory.
+  EXPECT_TRUE(c.model.path.is_absolute());
+  EXPECT_EQ(c.model.path.filename(), "hdl64e-semantickitti.yaml");
+}
+
+TEST(ConfigValidation, DefaultsWhenSectionsAreAbsent) {
+  const Config c = terraind::config::load_string("", "empty", ".");
+  EXPECT_DOUBLE_EQ(c.pipeline.deadline_ms, 67.0);
+  EXPECT_EQ(c.pipeline.packet_ring_slots, 4096);
+  EXPECT_EQ(c.log.level, "info");
+  EXPECT_FALSE(c.threads.mlockall);
+}
