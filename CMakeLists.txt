@@ -51,6 +51,10 @@ if(BUILD_TESTING OR TERRAIND_BENCH OR TERRAIND_FUZZ)
   add_subdirectory(tests)
 endif()
 
-install(DIRECTORY config/examples config/models config/labels
-        DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/terraind)
+# Folders that exist in this tree (models/ and labels/ land with the terrain area).
+foreach(dir examples models labels)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/config/${dir})
+    install(DIRECTORY config/${dir} DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/terraind)
+  endif()
+endforeach()
 install(FILES docs/terraind.dbc DESTINATION ${CMAKE_INSTALL_DATADIR}/terraind OPTIONAL)
