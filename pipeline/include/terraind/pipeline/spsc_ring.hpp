@@ -10,10 +10,10 @@
 //     packet ring (rx -> perception):   full => the NEWEST datagram is dropped and counted
 //                                         (reason "ring_full"); rx never waits.
 //     log ring (any -> telemetry):        full => the NEWEST record is dropped and counted.
-//     grid ring (perception -> telemetry): full => the NEWEST grid is not published (counted);
-//                                         telemetry drains it every tick and keeps the latest.
-//   No edge overwrites the oldest element: with one producer and one consumer that would need
-//   the producer to move the consumer's index, which breaks the SPSC contract.
+//   The perception -> telemetry grid edge is not a ring but a TripleBuffer (triple_buffer.hpp):
+//   there the newest grid OVERWRITES the oldest unread one, because only the latest matters.
+//   A ring cannot overwrite its oldest element safely: with one producer and one consumer that
+//   would need the producer to move the consumer's index, which breaks the SPSC contract.
 // - Zero-copy use: the producer may fill a slot in place (try_claim ... publish) and the
 //   consumer may read it in place (front ... pop), so 1.6 kB packet slots are never copied.
 //

@@ -161,8 +161,10 @@ struct PipelineMetrics {
   Counter scans_total;          ///< scans that completed the pipeline
   Counter scans_dropped;        ///< whole scans skipped because work piled up
   Counter commands_total;       ///< drive commands that left
+  Counter commands_failed;      ///< drive commands the bus back-end refused
+  Counter points_truncated;     ///< points beyond the per-scan buffers (scan cut there)
   Counter grids_published;      ///< grids handed to telemetry
-  Counter grids_dropped;        ///< grid ring full: not published
+  Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now
   Counter miss_run_longest;     ///< longest run of consecutive end-to-end misses
   std::atomic<std::int64_t> last_scan_done_ns{0};  ///< monotonic time the last scan finished

@@ -1,0 +1,95 @@
+// The per-scan pipeline: decode -> scan assembly -> terrain classification -> planner ->
+// drive command, on storage allocated at construction. `terraind run` feeds it from the rx
+// thread's packet ring, `terraind replay` from a capture or a scan folder: the same object,
+// the same code (DESIGN.md "What it does").
+//
+// Threading: every call below comes from ONE thread (the perception thread in run, the replay
+// loop in replay). It never allocates, locks or logs synchronously after construction: log
+// lines go through `RtLog`, grids to telemetry through a TripleBuffer (latest wins).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+#include "terraind/daemon/stages.hpp"
+#include "terraind/hal/packet_source.hpp"
+#include "terraind/pipeline/rt_log.hpp"
+#include "terraind/pipeline/stage_metrics.hpp"
+#include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/triple_buffer.hpp"
+
+namespace terraind::daemon {
+
+/// The latest classified grid, as telemetry receives it (status page, grid publisher).
+struct GridSnapshot {
+  bool valid = false;
+  std::uint64_t scan_index = 0;
+  std::int64_t stamp_ns = 0;
+  GridGeometry geometry;
+  std::vector<std::uint8_t> cells;  ///< iy * cells + ix, codes of DESIGN.md; sized once
+  PlanResult command;
+};
+
+/// Everything one processed scan produced, handed to an observer (replay writes it to files).
+struct ScanResult {
+  const ScanView* scan = nullptr;
+  const LabelGrid* grid = nullptr;              ///< null without a terrain stage
+  const std::uint8_t* point_labels = nullptr;   ///< scan->count codes; null without terrain
+  const std::uint8_t* command_payload = nullptr;
+  int command_bytes = 0;                        ///< 0: no command stage; -1: send failed
+  std::int64_t command_stamp_ns = 0;
+};
+
+class ScanObserver {
+ public:
+  virtual ~ScanObserver() = default;
+  virtual void on_scan_done(const ScanResult& r) = 0;
+};
+
+class Perception {
+ public:
+  /// Largest scan the per-point buffers hold (an HDL-64E revolution at 5 Hz is about 266,000
+  /// returns in dual-return mode; larger scans are cut there and counted).
+  static constexpr std::size_t kMaxScanPoints = 1u << 19;
+
+  Perception(const config::Config& cfg, Stages stages, PipelineMetrics& metrics, RtLog& log,
+             TripleBuffer<GridSnapshot>* grids = nullptr, ScanObserver* observer = nullptr);
+
+  /// One datagram. `arrival_mono_ns`: CLOCK_MONOTONIC when it arrived (run) or was handed over
+  /// (replay); the end-to-end deadline runs from it. `backlog_packets`: datagrams still waiting
+  /// behind this one; a completed scan is dropped whole when they exceed the configured
+  /// backlog, so the pipeline catches up instead of falling further behind.
+  void on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns, std::size_t backlog_packets);
+  /// A whole scan given as points (replay of a scan folder): skips decoding and assembly.
+  void on_scan(const ScanView& scan, std::int64_t arrival_mono_ns);
+  /// End of input: processes the final partial revolution, if the front end holds one.
+  void finish(std::int64_t now_mono_ns);
+
+  [[nodiscard]] const Stages& stages() const { return stages_; }
+  /// A snapshot prototype sized for this pipeline's grid (for the TripleBuffer).
+  [[nodiscard]] static GridSnapshot snapshot_prototype(const config::Config& cfg,
+                                                       const Stages& stages);
+
+ private:
+  void scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog_packets);
+  void run_scan(const ScanView& scan, std::int64_t arrival_mono_ns, std::int64_t front_cpu_ns);
+
+  Stages stages_;
+  PipelineMetrics& m_;
+  RtLog& log_;
+  TripleBuffer<GridSnapshot>* grids_;
+  ScanObserver* observer_;
+  int max_backlog_scans_;
+  LabelGrid grid_;
+  std::vector<std::uint8_t> point_labels_;
+  std::uint8_t payload_[8] = {};
+  StageAccumulator decode_acc_;
+  StageAccumulator assemble_acc_;
+  std::uint64_t packets_in_scan_ = 0;
+  std::uint64_t last_scan_packets_ = 0;
+  std::uint64_t scan_drops_logged_ = 0;
+};
+
+}  // namespace terraind::daemon

@@ -1,0 +1,21 @@
+// Wires the capability areas' code into the pipeline's stages (stages.hpp).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+
+#include "terraind/config/config.hpp"
+#include "terraind/daemon/stages.hpp"
+
+namespace terraind::daemon {
+
+struct StageOptions {
+  std::uint64_t seed = 1;          ///< sampler seed (mrf.seed, or --seed in replay)
+  bool replay = false;             ///< command stage writes the capture's clock
+  std::filesystem::path command_log;  ///< replay: commands.log in --out (can-utils log)
+};
+
+/// Throws std::runtime_error (start-up tier) naming what could not be set up.
+Stages make_stages(const config::Config& cfg, const StageOptions& opt);
+
+}  // namespace terraind::daemon

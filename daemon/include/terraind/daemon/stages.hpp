@@ -1,0 +1,92 @@
+// The per-scan pipeline's stages as the perception thread sees them. Each capability area's
+// code (Velodyne decoder + scan assembler, terrain classifier, planner, vehicle bus) is wrapped
+// in one of these by daemon/src/stage_factory.cpp; a stage missing from this build stays null,
+// the pipeline runs the stages that exist and reports the others as absent (log line at
+// start-up, `stages` in metrics.json, terraind_stage_present in /metrics). No stage is faked.
+//
+// Contract for every stage: storage allocated in the constructor; the per-packet / per-scan
+// calls neither allocate, lock nor log; failures are status codes and counters.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "terraind/hal/packet_source.hpp"
+#include "terraind/pipeline/point.hpp"
+#include "terraind/pipeline/terrain.hpp"
+
+namespace terraind::daemon {
+
+/// A complete scan (one revolution) in storage the front end owns, valid until its next call.
+struct ScanView {
+  const Point* points = nullptr;
+  std::size_t count = 0;
+  std::uint64_t index = 0;       ///< scans numbered from 0 in arrival order
+  std::int64_t stamp_ns = 0;     ///< capture / sensor clock of the scan's last packet
+  bool partial = false;          ///< first or last revolution of a recording
+};
+
+/// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).
+class LidarFrontEnd {
+ public:
+  enum class PacketResult : std::uint8_t {
+    Decoded,    ///< points taken; call assemble()
+    NotLidar,   ///< not a data packet of the configured sensor (dropped, counted)
+    Malformed,  ///< the decoder rejected it (dropped, counted)
+  };
+  virtual ~LidarFrontEnd() = default;
+  /// Decode stage: one datagram into the front end's packet buffer.
+  [[nodiscard]] virtual PacketResult decode(const hal::Datagram& d) = 0;
+  /// Assemble stage: adds the packet decoded last; true when a revolution is complete.
+  [[nodiscard]] virtual bool assemble() = 0;
+  /// End of input: true when a final partial revolution is ready.
+  [[nodiscard]] virtual bool flush() = 0;
+  /// The revolution completed by the last assemble() / flush().
+  [[nodiscard]] virtual ScanView scan() const = 0;
+};
+
+/// Grid, features and MRF (terrain area): a scan into a classified grid and per-point codes.
+class TerrainStage {
+ public:
+  virtual ~TerrainStage() = default;
+  /// `point_labels` has room for scan.count codes (DESIGN.md "Per-point output").
+  virtual void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) = 0;
+  [[nodiscard]] virtual GridGeometry geometry() const = 0;
+};
+
+/// What the planner asks of the vehicle (before framing).
+struct PlanResult {
+  float speed_mps = 0.0F;
+  float steering_deg = 0.0F;
+  std::uint8_t mode = 0;   ///< 0 stop, as the vehicle area's DriveCommand defines it
+};
+
+/// Planner over the classified grid (vehicle area, thesis 4.7).
+class PlannerStage {
+ public:
+  virtual ~PlannerStage() = default;
+  virtual void plan(const LabelGrid& grid, const ScanView& scan, PlanResult& out) = 0;
+};
+
+/// Drive command onto the vehicle bus (vehicle area): frames and sends at once.
+class CommandStage {
+ public:
+  virtual ~CommandStage() = default;
+  /// Sends one DriveCommand stamped `stamp_ns` (the capture clock in replay). Writes the
+  /// frame's payload (up to 8 bytes) into `payload` and returns its length; -1 on a send error.
+  virtual int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) = 0;
+};
+
+struct Stages {
+  std::unique_ptr<LidarFrontEnd> front_end;
+  std::unique_ptr<TerrainStage> terrain;
+  std::unique_ptr<PlannerStage> planner;
+  std::unique_ptr<CommandStage> command;
+  std::vector<std::string> present;  ///< names of the stages in this build
+  std::vector<std::string> absent;   ///< names of the stages missing, with why
+};
+
+}  // namespace terraind::daemon

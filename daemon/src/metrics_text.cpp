@@ -1,0 +1,153 @@
+#include "terraind/daemon/metrics_text.hpp"
+
+#include <cstdio>
+#include <sstream>
+
+namespace terraind::daemon {
+
+namespace {
+
+constexpr double kQuantiles[] = {0.5, 0.9, 0.99, 1.0};
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+std::string sec(std::int64_t ns) { return num(static_cast<double>(ns) * 1e-9); }
+
+std::string json_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) continue;
+    o += c;
+  }
+  return o;
+}
+
+void summary(std::ostringstream& o, const char* name, const char* help, const PipelineMetrics& m,
+             bool cpu) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " summary\n";
+  for (int i = 0; i < kNumStages; ++i) {
+    const auto st = static_cast<Stage>(i);
+    const StageStats& s = m.stage(st);
+    if (!s.present) continue;
+    const DurationHistogram& h = cpu ? s.cpu : s.wall;
+    for (double q : kQuantiles) {
+      o << name << "{stage=\"" << stage_name(st) << "\",quantile=\"" << num(q) << "\"} "
+        << sec(h.quantile_ns(q)) << '\n';
+    }
+    o << name << "_sum{stage=\"" << stage_name(st) << "\"} "
+      << sec(static_cast<std::int64_t>(h.sum_ns())) << '\n';
+    o << name << "_count{stage=\"" << stage_name(st) << "\"} " << h.count() << '\n';
+  }
+}
+
+void counter(std::ostringstream& o, const char* name, const char* help, std::uint64_t v) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " counter\n"
+    << name << ' ' << v << '\n';
+}
+
+}  // namespace
+
+std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill>& rings) {
+  std::ostringstream o;
+  counter(o, "terraind_packets_received_total", "Lidar datagrams received.",
+          m.packets_received.get());
+  counter(o, "terraind_packets_decoded_total", "Lidar datagrams decoded into points.",
+          m.packets_decoded.get());
+  o << "# HELP terraind_packets_dropped_total Lidar datagrams dropped, by reason.\n"
+       "# TYPE terraind_packets_dropped_total counter\n";
+  for (int i = 0; i < kNumDropReasons; ++i) {
+    const auto r = static_cast<DropReason>(i);
+    o << "terraind_packets_dropped_total{reason=\"" << drop_reason_name(r) << "\"} "
+      << m.packets_dropped[static_cast<std::size_t>(i)].get() << '\n';
+  }
+  counter(o, "terraind_scans_total", "Scans that went through the whole pipeline.",
+          m.scans_total.get());
+  counter(o, "terraind_scans_dropped_total", "Whole scans skipped because work piled up.",
+          m.scans_dropped.get());
+  counter(o, "terraind_commands_total", "Drive commands sent.", m.commands_total.get());
+  o << "# HELP terraind_deadline_misses_total Samples over their budget, by stage "
+       "(end_to_end: last packet to command over the deadline).\n"
+       "# TYPE terraind_deadline_misses_total counter\n";
+  for (int i = 0; i < kNumStages; ++i) {
+    const auto st = static_cast<Stage>(i);
+    o << "terraind_deadline_misses_total{stage=\"" << stage_name(st) << "\"} "
+      << m.stage(st).misses.get() << '\n';
+  }
+  o << "# HELP terraind_deadline_miss_longest_run Longest run of consecutive end-to-end misses.\n"
+       "# TYPE terraind_deadline_miss_longest_run gauge\n"
+       "terraind_deadline_miss_longest_run " << m.miss_run_longest.get() << '\n';
+  summary(o, "terraind_stage_seconds", "Wall time per scan and stage.", m, false);
+  summary(o, "terraind_stage_cpu_seconds", "CPU time (thread) per scan and stage.", m, true);
+  o << "# HELP terraind_ring_fill_ratio Fill of each ring, 0..1.\n"
+       "# TYPE terraind_ring_fill_ratio gauge\n";
+  for (const auto& r : rings) {
+    o << "terraind_ring_fill_ratio{ring=\"" << r.name << "\"} " << num(r.ratio) << '\n';
+  }
+  o << "# HELP terraind_stage_present Whether the stage exists in this build (1) or not (0).\n"
+       "# TYPE terraind_stage_present gauge\n";
+  for (int i = 0; i < kNumStages; ++i) {
+    const auto st = static_cast<Stage>(i);
+    o << "terraind_stage_present{stage=\"" << stage_name(st) << "\"} "
+      << (m.stage(st).present ? 1 : 0) << '\n';
+  }
+  return o.str();
+}
+
+std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& rings,
+                         const Stages& stages) {
+  std::ostringstream o;
+  o << "{\n  \"packets_received\": " << m.packets_received.get()
+    << ",\n  \"packets_decoded\": " << m.packets_decoded.get() << ",\n  \"packets_dropped\": {";
+  for (int i = 0; i < kNumDropReasons; ++i) {
+    o << (i ? ", " : "") << '"' << drop_reason_name(static_cast<DropReason>(i))
+      << "\": " << m.packets_dropped[static_cast<std::size_t>(i)].get();
+  }
+  o << "},\n  \"scans_total\": " << m.scans_total.get()
+    << ",\n  \"scans_dropped\": " << m.scans_dropped.get()
+    << ",\n  \"commands_total\": " << m.commands_total.get()
+    << ",\n  \"commands_failed\": " << m.commands_failed.get()
+    << ",\n  \"points_truncated\": " << m.points_truncated.get()
+    << ",\n  \"grids_published\": " << m.grids_published.get()
+    << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
+    << ",\n  \"stages\": {\"present\": [";
+  for (std::size_t i = 0; i < stages.present.size(); ++i) {
+    o << (i ? ", " : "") << '"' << json_escape(stages.present[i]) << '"';
+  }
+  o << "], \"absent\": [";
+  for (std::size_t i = 0; i < stages.absent.size(); ++i) {
+    o << (i ? ", " : "") << '"' << json_escape(stages.absent[i]) << '"';
+  }
+  o << "]},\n  \"stage_seconds\": {";
+  bool first = true;
+  for (int i = 0; i < kNumStages; ++i) {
+    const auto st = static_cast<Stage>(i);
+    const StageStats& s = m.stage(st);
+    if (!s.present) continue;
+    o << (first ? "" : ",") << "\n    \"" << stage_name(st) << "\": {\"count\": " << s.wall.count()
+      << ", \"misses\": " << s.misses.get() << ", \"budget\": " << sec(s.budget_ns)
+      << ", \"wall\": {";
+    for (int k = 0; k < 4; ++k) {
+      o << (k ? ", " : "") << "\"p" << num(kQuantiles[k] * 100) << "\": "
+        << sec(s.wall.quantile_ns(kQuantiles[k]));
+    }
+    o << "}, \"cpu\": {";
+    for (int k = 0; k < 4; ++k) {
+      o << (k ? ", " : "") << "\"p" << num(kQuantiles[k] * 100) << "\": "
+        << sec(s.cpu.quantile_ns(kQuantiles[k]));
+    }
+    o << "}}";
+    first = false;
+  }
+  o << "\n  },\n  \"rings\": {";
+  for (std::size_t i = 0; i < rings.size(); ++i) {
+    o << (i ? ", " : "") << '"' << rings[i].name << "\": " << num(rings[i].ratio);
+  }
+  o << "}\n}\n";
+  return o.str();
+}
+
+}  // namespace terraind::daemon

@@ -1,0 +1,165 @@
+#include "terraind/daemon/perception.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace terraind::daemon {
+
+namespace {
+std::int64_t ms_to_ns(double ms) { return static_cast<std::int64_t>(std::llround(ms * 1e6)); }
+
+GridGeometry geometry_of(const config::Config& cfg, const Stages& stages) {
+  return stages.terrain ? stages.terrain->geometry()
+                        : GridGeometry::from_size(cfg.grid.size_m, cfg.grid.cell_m);
+}
+}  // namespace
+
+GridSnapshot Perception::snapshot_prototype(const config::Config& cfg, const Stages& stages) {
+  GridSnapshot s;
+  s.geometry = geometry_of(cfg, stages);
+  s.cells.assign(static_cast<std::size_t>(s.geometry.num_cells()), 0);
+  return s;
+}
+
+Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics& metrics,
+                       RtLog& log, TripleBuffer<GridSnapshot>* grids, ScanObserver* observer)
+    : stages_(std::move(stages)),
+      m_(metrics),
+      log_(log),
+      grids_(grids),
+      observer_(observer),
+      max_backlog_scans_(cfg.pipeline.max_backlog_scans),
+      grid_(geometry_of(cfg, stages_)),
+      point_labels_(kMaxScanPoints, 0) {
+  const auto& b = cfg.pipeline.stage_budget;
+  m_.stage(Stage::Decode).budget_ns = ms_to_ns(b.decode_ms);
+  m_.stage(Stage::Assemble).budget_ns = ms_to_ns(b.assemble_ms);
+  m_.stage(Stage::Classify).budget_ns = ms_to_ns(b.classify_ms);
+  m_.stage(Stage::Plan).budget_ns = ms_to_ns(b.plan_ms);
+  m_.stage(Stage::Command).budget_ns = ms_to_ns(b.command_ms);
+  m_.stage(Stage::EndToEnd).budget_ns = ms_to_ns(cfg.pipeline.deadline_ms);
+  m_.stage(Stage::Decode).present = stages_.front_end != nullptr;
+  m_.stage(Stage::Assemble).present = stages_.front_end != nullptr;
+  m_.stage(Stage::Classify).present = stages_.terrain != nullptr;
+  m_.stage(Stage::Plan).present = stages_.planner != nullptr;
+  m_.stage(Stage::Command).present = stages_.command != nullptr;
+  m_.stage(Stage::EndToEnd).present = true;
+}
+
+void Perception::on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns,
+                           std::size_t backlog_packets) {
+  LidarFrontEnd* fe = stages_.front_end.get();
+  if (fe == nullptr) {
+    // Without a decoder no datagram becomes points; each is counted, none is faked.
+    m_.dropped(DropReason::NoDecoder).add();
+    return;
+  }
+  LidarFrontEnd::PacketResult r;
+  {
+    ScopeTimer t(decode_acc_);
+    r = fe->decode(d);
+  }
+  if (r == LidarFrontEnd::PacketResult::NotLidar) {
+    m_.dropped(DropReason::NotLidar).add();
+    return;
+  }
+  if (r == LidarFrontEnd::PacketResult::Malformed) {
+    m_.dropped(DropReason::Malformed).add();
+    return;
+  }
+  m_.packets_decoded.add();
+  ++packets_in_scan_;
+  bool done = false;
+  {
+    ScopeTimer t(assemble_acc_);
+    done = fe->assemble();
+  }
+  // The packet that completes a revolution is the first one past the cut angle: its arrival is
+  // within one packet period (0.55 ms on an HDL-32E) of the revolution's last packet.
+  if (done) scan_complete(arrival_mono_ns, backlog_packets);
+}
+
+void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog_packets) {
+  const std::int64_t front_cpu = decode_acc_.cpu_ns + assemble_acc_.cpu_ns;
+  (void)decode_acc_.commit(m_.stage(Stage::Decode));
+  (void)assemble_acc_.commit(m_.stage(Stage::Assemble));
+  last_scan_packets_ = packets_in_scan_;
+  packets_in_scan_ = 0;
+  const std::uint64_t allowed =
+      static_cast<std::uint64_t>(max_backlog_scans_) * std::max<std::uint64_t>(last_scan_packets_, 1);
+  if (backlog_packets > allowed) {
+    // Work piled up: skip this revolution whole, catch up with the sensor.
+    m_.scans_dropped.add();
+    if (scan_drops_logged_++ % 100 == 0) {
+      log_.log(LogLevel::Warn, "scan %llu dropped: %zu packets waiting (more than %d scans)",
+               static_cast<unsigned long long>(stages_.front_end->scan().index), backlog_packets,
+               max_backlog_scans_);
+    }
+    return;
+  }
+  run_scan(stages_.front_end->scan(), arrival_mono_ns, front_cpu);
+}
+
+void Perception::on_scan(const ScanView& scan, std::int64_t arrival_mono_ns) {
+  run_scan(scan, arrival_mono_ns, 0);
+}
+
+void Perception::finish(std::int64_t now_mono_ns) {
+  if (stages_.front_end && stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
+}
+
+void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
+                          std::int64_t front_cpu_ns) {
+  const std::int64_t cpu0 = thread_cpu_ns();
+  ScanView scan = scan_in;
+  if (scan.count > kMaxScanPoints) {
+    m_.points_truncated.add(scan.count - kMaxScanPoints);
+    scan.count = kMaxScanPoints;
+  }
+  ScanResult res;
+  res.scan = &scan;
+  PlanResult cmd;  // default: stop (speed 0, mode 0)
+  if (stages_.terrain) {
+    {
+      ScopeTimer t(m_.stage(Stage::Classify));
+      stages_.terrain->classify(scan, grid_, point_labels_.data());
+    }
+    res.grid = &grid_;
+    res.point_labels = point_labels_.data();
+    if (stages_.planner) {
+      ScopeTimer t(m_.stage(Stage::Plan));
+      stages_.planner->plan(grid_, scan, cmd);
+    }
+  }
+  // Without a planner (or without a grid to plan on) the command is the stop command: the
+  // vehicle must stop when anything it depends on is missing (DESIGN.md step 7).
+  if (stages_.command) {
+    ScopeTimer t(m_.stage(Stage::Command));
+    res.command_bytes = stages_.command->send(cmd, scan.stamp_ns, payload_);
+    res.command_payload = payload_;
+    res.command_stamp_ns = scan.stamp_ns;
+    if (res.command_bytes >= 0) m_.commands_total.add();
+    else m_.commands_failed.add();
+  }
+  const std::int64_t done_ns = monotonic_ns();
+  m_.record_end_to_end(done_ns - arrival_mono_ns, thread_cpu_ns() - cpu0 + front_cpu_ns);
+  m_.scans_total.add();
+  m_.last_scan_done_ns.store(done_ns, std::memory_order_relaxed);
+
+  if (grids_ != nullptr && res.grid != nullptr) {
+    GridSnapshot& s = grids_->back();
+    s.valid = true;
+    s.scan_index = scan.index;
+    s.stamp_ns = scan.stamp_ns;
+    s.geometry = grid_.geometry;
+    // Same size as the prototype: copies, never reallocates.
+    std::transform(grid_.labels.begin(), grid_.labels.end(), s.cells.begin(),
+                   [](Terrain t) { return static_cast<std::uint8_t>(t); });
+    s.command = cmd;
+    if (grids_->publish()) m_.grids_overwritten.add();
+    m_.grids_published.add();
+  }
+  if (observer_ != nullptr) observer_->on_scan_done(res);
+}
+
+}  // namespace terraind::daemon
