@@ -38,6 +38,8 @@ struct SourceStats {
   std::uint64_t oversized = 0;         ///< longer than kMaxDatagramBytes
   std::uint64_t malformed = 0;         ///< bad link/IP/UDP headers
   std::uint64_t truncated_records = 0; ///< capture records cut short (replay)
+  std::uint64_t snapped_records = 0;   ///< records captured shorter than sent (snaplen, replay)
+  std::uint64_t ip_fragments = 0;      ///< IPv4 fragments (not reassembled; replay)
 };
 
 class PacketSource {
