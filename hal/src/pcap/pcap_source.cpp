@@ -68,8 +68,18 @@ FrameStatus parse_udp_frame(const std::uint8_t* frame, std::size_t size, LinkTyp
   const std::uint8_t* ip = frame + off;
   if ((ip[0] >> 4) != 4) return FrameStatus::Malformed;
   const std::size_t ihl = static_cast<std::size_t>(ip[0] & 0x0F) * 4;
-  const std::size_t total = be16(ip + 2);
-  if (ihl < 20 || total < ihl || off + total > size) return FrameStatus::Malformed;
+  std::size_t total = be16(ip + 2);
+  if (ihl < 20 || total < ihl || off + ihl > size) return FrameStatus::Malformed;
+  if (off + total > size) {
+    // Some VLP-16 firmware sends position packets whose IPv4 total length (1234) exceeds
+    // the datagram (554 bytes on the wire). Accept the frame when the UDP header's own
+    // length fits the bytes present, and flag it; otherwise it is cut short or corrupt.
+    if (off + ihl + 8 > size) return FrameStatus::Malformed;
+    const std::size_t udp_len = be16(ip + ihl + 4);
+    if (udp_len < 8 || off + ihl + udp_len > size) return FrameStatus::Malformed;
+    total = ihl + udp_len;
+    out.ip_length_mismatch = true;
+  }
   const std::uint16_t frag = be16(ip + 6);
   if ((frag & 0x2000) != 0 || (frag & 0x1FFF) != 0) return FrameStatus::Fragment;
   if (ip[9] != kIpProtoUdp) return FrameStatus::NotIpv4Udp;
@@ -176,6 +186,7 @@ ReadStatus PcapSource::next(Datagram& out, std::int64_t /*timeout_ns*/) {
       ++s.stats.filtered;
       continue;
     }
+    if (v.ip_length_mismatch) ++s.stats.ip_length_mismatch;
     if (v.payload_size > kMaxDatagramBytes) {
       ++s.stats.oversized;
       continue;

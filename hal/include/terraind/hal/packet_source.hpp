@@ -40,6 +40,7 @@ struct SourceStats {
   std::uint64_t truncated_records = 0; ///< capture records cut short (replay)
   std::uint64_t snapped_records = 0;   ///< records captured shorter than sent (snaplen, replay)
   std::uint64_t ip_fragments = 0;      ///< IPv4 fragments (not reassembled; replay)
+  std::uint64_t ip_length_mismatch = 0;  ///< kept: IPv4 length beyond frame, UDP length fits
 };
 
 class PacketSource {

@@ -53,6 +53,7 @@ struct UdpView {
   std::size_t payload_size = 0;
   std::uint32_t src_ip = 0, dst_ip = 0;  ///< host byte order
   std::uint16_t src_port = 0, dst_port = 0;
+  bool ip_length_mismatch = false;  ///< IPv4 total length beyond the frame; UDP length used
 };
 
 /// Parses link, IPv4 and UDP headers of `frame` (captured bytes).
