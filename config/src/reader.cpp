@@ -183,6 +183,41 @@ bool MapReader::get(const std::string& key, std::vector<int>& out, int lo, int h
   return true;
 }
 
+bool MapReader::get(const std::string& key, std::vector<double>& out, double lo, double hi) {
+  YAML::Node n = find(key);
+  if (!n.IsDefined()) return false;
+  if (!n.IsSequence()) fail(key, "expected a list of numbers");
+  std::vector<double> v;
+  for (const auto& e : n) {
+    double x = 0.0;
+    try {
+      if (!e.IsScalar()) throw std::invalid_argument("not scalar");
+      std::size_t used = 0;
+      x = std::stod(e.Scalar(), &used);
+      if (used != e.Scalar().size()) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      fail(key, "expected a list of numbers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "'");
+    }
+    if (!std::isfinite(x) || x < lo || x > hi) fail(key, "list value " + e.Scalar() + " out of range");
+    v.push_back(x);
+  }
+  out = std::move(v);
+  return true;
+}
+
+bool MapReader::get(const std::string& key, std::vector<std::string>& out) {
+  YAML::Node n = find(key);
+  if (!n.IsDefined()) return false;
+  if (!n.IsSequence()) fail(key, "expected a list of strings");
+  std::vector<std::string> v;
+  for (const auto& e : n) {
+    if (!e.IsScalar()) fail(key, "expected a list of strings");
+    v.push_back(e.Scalar());
+  }
+  out = std::move(v);
+  return true;
+}
+
 bool MapReader::get_enum(const std::string& key, std::string& out,
                          std::initializer_list<const char*> allowed) {
   std::string v;

@@ -32,6 +32,8 @@ class MapReader {
   bool get(const std::string& key, std::uint32_t& out, std::uint32_t lo, std::uint32_t hi);
   bool get(const std::string& key, std::uint64_t& out);
   bool get(const std::string& key, std::vector<int>& out, int lo, int hi);
+  bool get(const std::string& key, std::vector<double>& out, double lo, double hi);
+  bool get(const std::string& key, std::vector<std::string>& out);
   bool get_enum(const std::string& key, std::string& out,
                 std::initializer_list<const char*> allowed);
   /// A path; relative paths resolve against the configuration file's directory.

@@ -12,7 +12,26 @@ void parse_terrain(MapReader& root, Config& c) {
   }
   {
     MapReader r = root.sub("features");
-    r.get("min_points", c.features.min_points, 1, 1000);
+    auto& f = c.features;
+    r.get("min_points", f.min_points, 1, 1000);
+    r.get("ground_radius_m", f.ground_radius_m, 0.0, 20.0);
+    r.get("cell_ground_tolerance_m", f.cell_ground_tolerance_m, 0.0, 10.0);
+    r.get("point_ground_m", f.point_ground_m, 0.0, 10.0);
+    if (r.get("set", f.set)) {
+      if (f.set.empty() || f.set.size() > 8) r.fail("set", "expected 1 to 8 feature names");
+      for (const auto& name : f.set) {
+        if (name != "roughness" && name != "height_difference" && name != "ground_height" &&
+            name != "intensity" && name != "top_height") {
+          r.fail("set", "unknown feature '" + name +
+                            "' (expected roughness, height_difference, ground_height, intensity, "
+                            "top_height)");
+        }
+      }
+    }
+    r.get("train_min_purity", f.train_min_purity, 0.0, 1.0);
+    int max_points = static_cast<int>(f.max_points);
+    r.get("max_points", max_points, 1000, 10000000);
+    f.max_points = static_cast<std::size_t>(max_points);
     r.finish();
   }
   {

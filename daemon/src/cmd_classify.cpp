@@ -1,13 +1,38 @@
-// Placeholder until this subcommand lands; replaced by its implementation.
+// terraind classify --config FILE --model FILE --in SCAN.bin --points-out FILE.u8
+//                   --grid-out PREFIX
 #include <iostream>
 
+#include "terraind/config/config.hpp"
+#include "terraind/config/model_file.hpp"
+#include "terraind/daemon/args.hpp"
 #include "terraind/daemon/commands.hpp"
+#include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/terrain_setup.hpp"
 
 namespace terraind::cmd {
 
-int classify(int /*argc*/, char** /*argv*/) {
-  std::cerr << "terraind classify: not available in this build yet\n";
-  return 3;
+int classify(int argc, char** argv) {
+  cli::Args args("classify", "classify one KITTI-layout scan into per-point labels and a grid",
+                 {{"config", true, false, true, "FILE", "configuration (grid, features, mrf, mounting pose)"},
+                  {"model", true, false, true, "FILE", "trained feature model (config/models/*.yaml)"},
+                  {"in", true, false, true, "SCAN.bin", "scan: float32 x, y, z, intensity per point"},
+                  {"points-out", true, false, true, "FILE.u8", "per-point labels, one byte per point"},
+                  {"grid-out", true, false, true, "PREFIX", "writes PREFIX.pgm, PREFIX.yaml, PREFIX.png"},
+                  {"set", true, true, false, "KEY=VALUE", "override a configuration key"}});
+  if (!args.parse(argc, argv, 2)) return 0;
+  const config::Config cfg = config::load_file(args.get("config"), args.all("set"));
+  const terrain::Model model = config::load_model_file(args.get("model"));
+  const auto points = files::read_kitti_scan(args.get("in"));
+  terrain::TerrainClassifier classifier(setup::classifier_config(cfg), model);
+  std::vector<std::uint8_t> labels(points.size());
+  const auto& st = classifier.classify(points, labels);
+  files::write_point_labels(args.get("points-out"), labels);
+  files::write_grid_files(args.get("grid-out"), classifier.grid());
+  std::cout << "classified " << st.points << " points (" << st.in_grid << " in the grid, "
+            << st.no_return << " without return, " << st.dropped << " dropped), "
+            << st.data_cells << " cells with features, " << st.sweeps << " sweeps, "
+            << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
+  return 0;
 }
 
 }  // namespace terraind::cmd

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace terraind::config {
 
@@ -14,6 +15,19 @@ struct GridConfig {
 
 struct FeaturesConfig {
   int min_points = 3;       ///< a cell with fewer points has no features
+  /// Local ground of a cell: its lowest point within this radius (m).
+  double ground_radius_m = 3.0;
+  /// A cell's lowest point is its ground when within this of the local ground (m).
+  double cell_ground_tolerance_m = 0.3;
+  /// Per-point output: points of an Obstacle cell less than this above the cell's ground are
+  /// ground points (they take the ground label of the area).
+  double point_ground_m = 0.2;
+  /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
+  /// names its own features; classification uses the model's list.
+  std::vector<std::string> set = {"roughness", "height_difference"};
+  /// Training leaves out cells whose majority label holds less than this share of points.
+  double train_min_purity = 0.0;
+  std::size_t max_points = 300000;  ///< points per scan the classifier's buffers hold
 };
 
 struct MrfConfig {

@@ -1,0 +1,137 @@
+#include "terraind/config/model_file.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "reader.hpp"
+
+namespace terraind::config {
+
+namespace {
+
+constexpr const char* kLabelKeys[] = {"", "street", "rough", "obstacle"};
+
+YAML::Node parse_yaml(const std::string& yaml, const std::string& origin) {
+  try {
+    YAML::Node root = YAML::Load(yaml);
+    if (!root || !root.IsMap()) throw ConfigError(origin + ": a model file must be a YAML mapping");
+    return root;
+  } catch (const YAML::ParserException& e) {
+    std::ostringstream o;
+    o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
+    throw ConfigError(o.str());
+  }
+}
+
+std::string read_text(const std::filesystem::path& file, const char* what) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file.string() + ": cannot open " + what);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+terrain::Model load_model_string(const std::string& yaml, const std::string& origin, ModelInfo* info) {
+  const detail::Context ctx{origin, {}};
+  detail::MapReader r(parse_yaml(yaml, origin), "", ctx);
+  terrain::Model m;
+  std::vector<std::string> names;
+  if (!r.get("features", names)) r.fail("features", "missing (list of feature names)");
+  if (names.empty() || names.size() > static_cast<std::size_t>(mrf::kMaxFeatures)) {
+    r.fail("features", "expected 1 to " + std::to_string(mrf::kMaxFeatures) + " feature names");
+  }
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    const auto f = terrain::feature_from_name(names[k]);
+    if (!f) r.fail("features", "unknown feature '" + names[k] + "'");
+    for (std::size_t j = 0; j < k; ++j) {
+      if (m.features[j] == *f) r.fail("features", "feature '" + names[k] + "' listed twice");
+    }
+    m.features[k] = *f;
+  }
+  m.num_features = static_cast<int>(names.size());
+  m.gaussians.num_features = m.num_features;
+  ModelInfo local;
+  {
+    detail::MapReader labels = r.sub("labels");
+    for (int l = 1; l <= 3; ++l) {
+      const std::string key = kLabelKeys[l];
+      detail::MapReader lr = labels.sub(key);
+      std::vector<double> mean, sd;
+      if (!lr.get("mean", mean, -1e9, 1e9)) lr.fail("mean", "missing");
+      if (!lr.get("stddev", sd, 1e-9, 1e9)) lr.fail("stddev", "missing (positive numbers)");
+      if (mean.size() != names.size()) lr.fail("mean", "expected one value per feature (" + std::to_string(names.size()) + ")");
+      if (sd.size() != names.size()) lr.fail("stddev", "expected one value per feature (" + std::to_string(names.size()) + ")");
+      int cells = 0;
+      lr.get("cells", cells, 0, 2000000000);
+      local.cells[static_cast<std::size_t>(l)] = cells;
+      for (std::size_t k = 0; k < names.size(); ++k) {
+        m.gaussians.mean[static_cast<std::size_t>(l)][k] = static_cast<float>(mean[k]);
+        m.gaussians.stddev[static_cast<std::size_t>(l)][k] = static_cast<float>(sd[k]);
+      }
+      lr.finish();
+    }
+    labels.finish();
+  }
+  {
+    detail::MapReader t = r.sub("training");
+    int scans = 0;
+    t.get("scans", scans, 0, 100000000);
+    local.scans = scans;
+    t.get("label_map", local.label_map);
+    t.get("min_purity", local.min_purity, 0.0, 1.0);
+    t.finish();
+  }
+  r.finish();
+  if (info != nullptr) *info = local;
+  return m;
+}
+
+terrain::Model load_model_file(const std::filesystem::path& file, ModelInfo* info) {
+  return load_model_string(read_text(file, "model file"), file.string(), info);
+}
+
+std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
+  std::ostringstream o;
+  o << "# terraind feature model: per-label Gaussian (mean, standard deviation) per feature,\n"
+       "# thesis eq. 4.4. Features are defined in docs/terrain.md (logs of metres where noted).\n";
+  o << "features: [";
+  for (int k = 0; k < model.num_features; ++k) {
+    o << (k > 0 ? ", " : "") << terrain::feature_name(model.features[static_cast<std::size_t>(k)]);
+  }
+  o << "]\nlabels:\n";
+  char buf[64];
+  for (int l = 1; l <= 3; ++l) {
+    const auto lu = static_cast<std::size_t>(l);
+    o << "  " << kLabelKeys[l] << ":\n    mean: [";
+    for (int k = 0; k < model.num_features; ++k) {
+      std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(model.gaussians.mean[lu][static_cast<std::size_t>(k)]));
+      o << (k > 0 ? ", " : "") << buf;
+    }
+    o << "]\n    stddev: [";
+    for (int k = 0; k < model.num_features; ++k) {
+      std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(model.gaussians.stddev[lu][static_cast<std::size_t>(k)]));
+      o << (k > 0 ? ", " : "") << buf;
+    }
+    o << "]\n    cells: " << info.cells[lu] << "\n";
+  }
+  o << "training:\n  scans: " << info.scans << "\n";
+  if (!info.label_map.empty()) o << "  label_map: " << info.label_map << "\n";
+  o << "  min_purity: " << info.min_purity << "\n";
+  return o.str();
+}
+
+void save_model_file(const std::filesystem::path& file, const terrain::Model& model, const ModelInfo& info) {
+  if (file.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(file.parent_path(), ec);
+  }
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  if (!out) throw ConfigError(file.string() + ": cannot create model file");
+  out << model_to_yaml(model, info);
+  if (!out) throw ConfigError(file.string() + ": write failed");
+}
+
+}  // namespace terraind::config

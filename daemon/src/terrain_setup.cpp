@@ -1,0 +1,41 @@
+#include "terraind/daemon/terrain_setup.hpp"
+
+namespace terraind::setup {
+
+terrain::ClassifierConfig classifier_config(const config::Config& c) {
+  terrain::ClassifierConfig k;
+  k.geometry = GridGeometry::from_size(c.grid.size_m, c.grid.cell_m);
+  k.mount_roll_deg = c.lidar.mount.roll_deg;
+  k.mount_pitch_deg = c.lidar.mount.pitch_deg;
+  k.min_points = c.features.min_points;
+  k.ground_radius_m = c.features.ground_radius_m;
+  k.cell_ground_tolerance_m = c.features.cell_ground_tolerance_m;
+  k.point_ground_m = c.features.point_ground_m;
+  k.fill_radius_m = c.mrf.fill_radius_m;
+  k.alpha = static_cast<float>(c.mrf.alpha);
+  k.beta = static_cast<float>(c.mrf.beta);
+  k.schedule.sweeps = c.mrf.sweeps;
+  k.schedule.t_start = static_cast<float>(c.mrf.t_start);
+  k.schedule.cooling = static_cast<float>(c.mrf.cooling);
+  k.schedule.t_end = static_cast<float>(c.mrf.t_end);
+  k.schedule.stop_change_fraction = static_cast<float>(c.mrf.stop_change_fraction);
+  k.seed = c.mrf.seed;
+  k.max_points = c.features.max_points;
+  return k;
+}
+
+terrain::Model feature_set(const config::Config& c) {
+  terrain::Model m;
+  m.num_features = static_cast<int>(c.features.set.size());
+  for (std::size_t k = 0; k < c.features.set.size(); ++k) {
+    const auto f = terrain::feature_from_name(c.features.set[k]);
+    if (!f) throw config::ConfigError(c.file.string() + ": key 'features.set': unknown feature '" + c.features.set[k] + "'");
+    m.features[k] = *f;
+  }
+  m.gaussians.num_features = m.num_features;
+  // placeholder widths so a classifier can be built for feature extraction
+  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
+  return m;
+}
+
+}  // namespace terraind::setup

@@ -1,0 +1,128 @@
+// The terrain classifier (thesis 4.3-4.4): points -> levelled grid -> per-cell features ->
+// MRF (eq. 4.3-4.5) -> labelled grid and per-point labels. Everything is allocated at
+// construction; classify() allocates nothing.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/point.hpp"
+#include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/terrain/features.hpp"
+
+namespace terraind::terrain {
+
+struct ClassifierConfig {
+  GridGeometry geometry;            ///< grid.size_m / grid.cell_m
+  double mount_roll_deg = 0.0;      ///< the grid is levelled with the mounting roll and pitch
+  double mount_pitch_deg = 0.0;
+  int min_points = 3;               ///< a cell with fewer points has no features
+  double ground_radius_m = 3.0;     ///< local ground: lowest point within this radius
+  /// A cell's own lowest point is its ground if it lies within this of the local ground;
+  /// otherwise (no ground points in the cell) the local ground is used.
+  double cell_ground_tolerance_m = 0.3;
+  /// Per-point output: points of an Obstacle cell lower than this above the cell's ground are
+  /// ground points and take the ground label of the area.
+  double point_ground_m = 0.2;
+  double fill_radius_m = 2.0;       ///< no-data cells within this of data are sampled
+  float alpha = 0.4F;               ///< eq. 4.5
+  float beta = 0.8F;                ///< eq. 4.3, 4-neighbours; diagonals beta / sqrt(2)
+  mrf::Schedule schedule;
+  std::uint64_t seed = 1;
+  std::size_t max_points = 300000;  ///< points per scan the buffers hold (more are dropped)
+};
+
+/// Wall and CPU time per stage of one scan (milliseconds).
+struct StageTimes {
+  double bin_ms = 0.0;       ///< levelling and binning
+  double features_ms = 0.0;  ///< per-cell features, local ground
+  double problem_ms = 0.0;   ///< MRF problem (cell states, fill radius)
+  double mrf_ms = 0.0;       ///< Gibbs sampler
+  double points_ms = 0.0;    ///< per-point labels
+  double total_ms = 0.0;
+  double cpu_ms = 0.0;       ///< CPU time of the calling thread for the whole scan
+};
+
+struct ScanStats {
+  std::size_t points = 0;          ///< input points
+  std::size_t in_grid = 0;         ///< valid points inside the grid
+  std::size_t no_return = 0;       ///< (0, 0, 0) or non-finite points (no return)
+  std::size_t dropped = 0;         ///< beyond max_points (labelled Unknown)
+  int data_cells = 0;
+  int sweeps = 0;
+  StageTimes times;
+};
+
+class TerrainClassifier {
+ public:
+  /// Throws std::invalid_argument for an inconsistent configuration or model.
+  TerrainClassifier(const ClassifierConfig& config, const Model& model);
+
+  /// Bins and computes the per-cell features only (training uses this).
+  void compute_features(std::span<const Point> points);
+
+  /// Classifies one scan. `point_labels` receives one code per input point (its size must
+  /// be points.size(); points beyond max_points get Unknown).
+  const ScanStats& classify(std::span<const Point> points, std::span<std::uint8_t> point_labels);
+
+  [[nodiscard]] const LabelGrid& grid() const { return grid_; }
+  [[nodiscard]] const ScanStats& stats() const { return stats_; }
+  [[nodiscard]] const ClassifierConfig& config() const { return config_; }
+  [[nodiscard]] const Model& model() const { return model_; }
+  [[nodiscard]] const mrf::Problem& problem() const { return problem_; }
+
+  /// After compute_features/classify: the cell of each input point (-1: outside the grid, no
+  /// return or dropped).
+  [[nodiscard]] std::span<const std::int32_t> point_cells() const {
+    return {point_cell_.data(), last_points_};
+  }
+  /// Number of points in a cell, and whether it has features.
+  [[nodiscard]] int cell_count(int cell) const { return count_[static_cast<std::size_t>(cell)]; }
+  [[nodiscard]] bool has_features(int cell) const {
+    return count_[static_cast<std::size_t>(cell)] >= config_.min_points;
+  }
+  /// All feature kinds of a cell (index by Feature), valid where has_features().
+  [[nodiscard]] std::span<const float> all_features(int cell) const {
+    return {all_features_.data() + static_cast<std::size_t>(cell) * kNumFeatureKinds,
+            static_cast<std::size_t>(kNumFeatureKinds)};
+  }
+
+ private:
+  void bin(std::span<const Point> points);
+  void features();
+  void build_problem();
+  void label_points(std::span<const Point> points, std::span<std::uint8_t> out);
+
+  ClassifierConfig config_;
+  Model model_;
+  int n_ = 0;  // cells per side
+  // levelling rotation (rows of R = Ry(pitch) * Rx(roll))
+  std::array<float, 9> rot_{};
+
+  std::size_t last_points_ = 0;
+  std::vector<std::int32_t> point_cell_;
+  std::vector<float> point_z_;  // levelled z of each binned point
+
+  // per-cell accumulators (thesis 4.3.1: points binned once per scan)
+  std::vector<int> count_;
+  std::vector<float> zmin_, zmax_, isum_;
+  std::vector<std::array<float, 9>> moments_;  // sx sy sz sxx sxy syy sxz syz szz (cell-centred)
+  std::vector<std::array<float, 3>> plane_;    // a, b, c of z = a + b dx + c dy
+  std::vector<float> absdev_;
+  std::vector<float> ground_;      // local ground elevation (lowest point within the radius)
+  std::vector<float> cell_ground_; // the cell's ground elevation for the per-point rule
+  std::vector<float> scratch_;
+  std::vector<float> all_features_;
+  std::vector<float> dist2_;       // squared distance (cells^2) to the nearest cell with points
+
+  mrf::Problem problem_;
+  std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
+  LabelGrid grid_;
+  ScanStats stats_;
+};
+
+}  // namespace terraind::terrain

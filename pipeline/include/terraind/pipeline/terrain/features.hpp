@@ -1,0 +1,45 @@
+// Per-cell terrain features (thesis 4.3.2) and the trained feature model (4.3.3-4.3.4).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "terraind/pipeline/mrf/problem.hpp"
+
+namespace terraind::terrain {
+
+/// The laser-based features a cell can have. The model file names the ones it uses, in
+/// order; camera features (thesis 4.3.2 H, FH, C) would join this list.
+enum class Feature : std::uint8_t {
+  /// Local height disturbance [NDPP09]: the mean absolute deviation (m) of the cell's point
+  /// heights from the least-squares plane through them (slopes ridge-regularised, so a cell
+  /// crossed by a single scan ring still gets a plane). Used as log(0.005 m + value).
+  Roughness = 0,
+  /// Highest minus lowest point of the cell (m), thesis 4.3.2 after [HOJ06]. log(0.02 m + value).
+  HeightDifference = 1,
+  /// Height of the cell's lowest point above the local ground (m): the lowest point within
+  /// features.ground_radius_m. Large for cells seen only at tree-crown or wall height.
+  /// log(0.05 m + value).
+  GroundHeight = 2,
+  /// Mean lidar intensity of the cell's points, in the sensor's own units (asphalt and grass
+  /// reflect differently).
+  Intensity = 3,
+  /// Height of the cell's highest point above the local ground (m). log(0.05 m + value).
+  TopHeight = 4,
+};
+inline constexpr int kNumFeatureKinds = 5;
+
+std::string_view feature_name(Feature f);
+std::optional<Feature> feature_from_name(std::string_view name);
+
+/// A trained model: which features, in which order, and their per-label Gaussians
+/// (gaussians.mean/stddev[label][k] belongs to features[k]).
+struct Model {
+  int num_features = 2;
+  std::array<Feature, mrf::kMaxFeatures> features{Feature::Roughness, Feature::HeightDifference};
+  mrf::FeatureModel gaussians;
+};
+
+}  // namespace terraind::terrain

@@ -1,0 +1,392 @@
+#include "terraind/pipeline/terrain/classifier.hpp"
+
+#include <time.h>
+
+#include <numbers>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "reference_sampler.hpp"
+
+namespace terraind::terrain {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+double cpu_now_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Offsets of the log transforms (Feature docs): keep the logs finite on perfectly flat cells
+// and set the scale below which differences stop mattering (sensor noise ~1-2 cm).
+constexpr float kRoughEps = 0.005F;
+constexpr float kHeightEps = 0.02F;
+constexpr float kGroundEps = 0.05F;
+
+}  // namespace
+
+std::string_view feature_name(Feature f) {
+  switch (f) {
+    case Feature::Roughness: return "roughness";
+    case Feature::HeightDifference: return "height_difference";
+    case Feature::GroundHeight: return "ground_height";
+    case Feature::Intensity: return "intensity";
+    case Feature::TopHeight: return "top_height";
+  }
+  return "?";
+}
+
+std::optional<Feature> feature_from_name(std::string_view name) {
+  for (int i = 0; i < kNumFeatureKinds; ++i) {
+    const auto f = static_cast<Feature>(i);
+    if (feature_name(f) == name) return f;
+  }
+  return std::nullopt;
+}
+
+TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model& model)
+    : config_(config), model_(model), n_(config.geometry.cells) {
+  if (n_ < 3 || n_ > 2000) throw std::invalid_argument("grid must have 3..2000 cells per side");
+  if (model.num_features < 1 || model.num_features > mrf::kMaxFeatures) {
+    throw std::invalid_argument("model must use 1.." + std::to_string(mrf::kMaxFeatures) + " features");
+  }
+  for (int l = 1; l < kNumTerrain; ++l) {
+    for (int k = 0; k < model.num_features; ++k) {
+      const float sd = model.gaussians.stddev[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)];
+      if (!(sd > 0.0F) || !std::isfinite(sd)) {
+        throw std::invalid_argument("model standard deviations must be positive and finite");
+      }
+    }
+  }
+  if (config.min_points < 1) throw std::invalid_argument("min_points must be at least 1");
+  const double r = config.mount_roll_deg * std::numbers::pi / 180.0;
+  const double p = config.mount_pitch_deg * std::numbers::pi / 180.0;
+  // R = Ry(pitch) * Rx(roll): sensor axes to the levelled frame (yaw kept: the grid keeps the
+  // sensor's own x and y).
+  const double cr = std::cos(r), sr = std::sin(r), cp = std::cos(p), sp = std::sin(p);
+  const double m[9] = {cp, sp * sr, sp * cr, 0.0, cr, -sr, -sp, cp * sr, cp * cr};
+  for (int i = 0; i < 9; ++i) rot_[static_cast<std::size_t>(i)] = static_cast<float>(m[i]);
+
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  point_cell_.assign(config.max_points, -1);
+  point_z_.assign(config.max_points * 3, 0.0F);
+  count_.assign(cells, 0);
+  zmin_.assign(cells, kInf);
+  zmax_.assign(cells, -kInf);
+  isum_.assign(cells, 0.0F);
+  moments_.assign(cells, {});
+  plane_.assign(cells, {});
+  absdev_.assign(cells, 0.0F);
+  ground_.assign(cells, kInf);
+  cell_ground_.assign(cells, kInf);
+  scratch_.assign(cells, kInf);
+  all_features_.assign(cells * kNumFeatureKinds, 0.0F);
+  dist2_.assign(cells, kInf);
+  problem_.width = n_;
+  problem_.height = n_;
+  problem_.model = model.gaussians;
+  problem_.model.num_features = model.num_features;
+  problem_.alpha = config.alpha;
+  problem_.beta = config.beta;
+  problem_.beta_diag = config.beta / std::sqrt(2.0F);
+  problem_.state.assign(cells, mrf::CellState::Fixed);
+  problem_.features.assign(cells * static_cast<std::size_t>(model.num_features), 0.0F);
+  energy_.assign(cells * 3, 0.0F);
+  grid_ = LabelGrid(config.geometry);
+}
+
+void TerrainClassifier::bin(std::span<const Point> points) {
+  std::fill(count_.begin(), count_.end(), 0);
+  std::fill(zmin_.begin(), zmin_.end(), kInf);
+  std::fill(zmax_.begin(), zmax_.end(), -kInf);
+  std::fill(isum_.begin(), isum_.end(), 0.0F);
+  std::fill(moments_.begin(), moments_.end(), std::array<float, 9>{});
+  const std::size_t n = std::min(points.size(), config_.max_points);
+  last_points_ = n;
+  stats_.points = points.size();
+  stats_.dropped = points.size() - n;
+  stats_.no_return = 0;
+  stats_.in_grid = 0;
+  const auto& R = rot_;
+  const auto& g = config_.geometry;
+  const float origin = static_cast<float>(g.origin_m());
+  const float inv_cell = static_cast<float>(1.0 / g.cell_m);
+  const float cell = static_cast<float>(g.cell_m);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Point& p = points[i];
+    point_cell_[i] = -1;
+    if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.z_m) ||
+        (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F)) {
+      ++stats_.no_return;
+      continue;
+    }
+    const float x = R[0] * p.x_m + R[1] * p.y_m + R[2] * p.z_m;
+    const float y = R[3] * p.x_m + R[4] * p.y_m + R[5] * p.z_m;
+    const float z = R[6] * p.x_m + R[7] * p.y_m + R[8] * p.z_m;
+    const float fx = (x - origin) * inv_cell;
+    const float fy = (y - origin) * inv_cell;
+    if (!(fx >= 0.0F) || !(fy >= 0.0F)) continue;
+    const int ix = static_cast<int>(fx);
+    const int iy = static_cast<int>(fy);
+    if (ix >= n_ || iy >= n_) continue;
+    const int c = iy * n_ + ix;
+    const auto cu = static_cast<std::size_t>(c);
+    point_cell_[i] = c;
+    ++stats_.in_grid;
+    // cell-centred coordinates keep the plane-fit sums well conditioned in float
+    const float dx = x - (origin + (static_cast<float>(ix) + 0.5F) * cell);
+    const float dy = y - (origin + (static_cast<float>(iy) + 0.5F) * cell);
+    point_z_[3 * i] = dx;
+    point_z_[3 * i + 1] = dy;
+    point_z_[3 * i + 2] = z;
+    ++count_[cu];
+    zmin_[cu] = std::min(zmin_[cu], z);
+    zmax_[cu] = std::max(zmax_[cu], z);
+    isum_[cu] += p.intensity;
+    auto& m = moments_[cu];
+    m[0] += dx; m[1] += dy; m[2] += z;
+    m[3] += dx * dx; m[4] += dx * dy; m[5] += dy * dy;
+    m[6] += dx * z; m[7] += dy * z; m[8] += z * z;
+  }
+}
+
+void TerrainClassifier::features() {
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  const float cell = static_cast<float>(config_.geometry.cell_m);
+  // Ridge on the slopes (per point, in units of the cell's second moment): a cell crossed by
+  // one scan ring (points on a line) gets zero slope across the line instead of a singular fit.
+  const float ridge = 0.01F * cell * cell;
+  for (std::size_t c = 0; c < cells; ++c) {
+    const int cnt = count_[c];
+    absdev_[c] = 0.0F;
+    if (cnt == 0) continue;
+    const auto& m = moments_[c];
+    const float nf = static_cast<float>(cnt);
+    const float mx = m[0] / nf, my = m[1] / nf, mz = m[2] / nf;
+    if (cnt < 3) {
+      plane_[c] = {mz, 0.0F, 0.0F};
+      continue;
+    }
+    // Least squares z = a + b dx + c dy, centred: covariances of (dx, dy) and with z.
+    const float cxx = m[3] / nf - mx * mx + ridge;
+    const float cxy = m[4] / nf - mx * my;
+    const float cyy = m[5] / nf - my * my + ridge;
+    const float cxz = m[6] / nf - mx * mz;
+    const float cyz = m[7] / nf - my * mz;
+    const float det = cxx * cyy - cxy * cxy;
+    float b = 0.0F, cc = 0.0F;
+    if (det > 1e-12F) {
+      b = (cyy * cxz - cxy * cyz) / det;
+      cc = (cxx * cyz - cxy * cxz) / det;
+    }
+    plane_[c] = {mz - b * mx - cc * my, b, cc};
+  }
+  // Second pass: mean absolute deviation from the plane (the roughness of Feature docs).
+  for (std::size_t i = 0; i < last_points_; ++i) {
+    const int c = point_cell_[i];
+    if (c < 0) continue;
+    const auto& pl = plane_[static_cast<std::size_t>(c)];
+    const float r = point_z_[3 * i + 2] - (pl[0] + pl[1] * point_z_[3 * i] + pl[2] * point_z_[3 * i + 1]);
+    absdev_[static_cast<std::size_t>(c)] += std::abs(r);
+  }
+  // Local ground: lowest point within ground_radius_m (square window, separable min filter).
+  const int rg = std::max(0, static_cast<int>(std::lround(config_.ground_radius_m / config_.geometry.cell_m)));
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      float v = kInf;
+      const int a = std::max(0, ix - rg), b = std::min(n_ - 1, ix + rg);
+      for (int j = a; j <= b; ++j) v = std::min(v, zmin_[static_cast<std::size_t>(iy * n_ + j)]);
+      scratch_[static_cast<std::size_t>(iy * n_ + ix)] = v;
+    }
+  }
+  for (int iy = 0; iy < n_; ++iy) {
+    const int a = std::max(0, iy - rg), b = std::min(n_ - 1, iy + rg);
+    for (int ix = 0; ix < n_; ++ix) {
+      float v = kInf;
+      for (int j = a; j <= b; ++j) v = std::min(v, scratch_[static_cast<std::size_t>(j * n_ + ix)]);
+      ground_[static_cast<std::size_t>(iy * n_ + ix)] = v;
+    }
+  }
+  const float tol = static_cast<float>(config_.cell_ground_tolerance_m);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const int cnt = count_[c];
+    if (cnt == 0) {
+      cell_ground_[c] = ground_[c];
+      continue;
+    }
+    cell_ground_[c] = zmin_[c] - ground_[c] < tol ? zmin_[c] : ground_[c];
+    if (cnt < config_.min_points) continue;
+    float* f = all_features_.data() + c * kNumFeatureKinds;
+    const float nf = static_cast<float>(cnt);
+    f[static_cast<int>(Feature::Roughness)] = std::log(kRoughEps + absdev_[c] / nf);
+    f[static_cast<int>(Feature::HeightDifference)] = std::log(kHeightEps + zmax_[c] - zmin_[c]);
+    f[static_cast<int>(Feature::GroundHeight)] = std::log(kGroundEps + zmin_[c] - ground_[c]);
+    f[static_cast<int>(Feature::Intensity)] = isum_[c] / nf;
+    f[static_cast<int>(Feature::TopHeight)] = std::log(kGroundEps + zmax_[c] - ground_[c]);
+  }
+}
+
+void TerrainClassifier::compute_features(std::span<const Point> points) {
+  bin(points);
+  features();
+}
+
+void TerrainClassifier::build_problem() {
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  const int k = model_.num_features;
+  // Squared distance (in cells) to the nearest cell holding points, exact within the fill
+  // radius: a row pass then a column pass (separable Euclidean distance, capped).
+  const int r = static_cast<int>(std::floor(config_.fill_radius_m / config_.geometry.cell_m));
+  const float big = static_cast<float>((r + 1) * (r + 1)) + 1.0F;
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      float best = big;
+      const int a = std::max(0, ix - r), b = std::min(n_ - 1, ix + r);
+      for (int j = a; j <= b; ++j) {
+        if (count_[static_cast<std::size_t>(iy * n_ + j)] > 0) {
+          const auto d = static_cast<float>(j - ix);
+          best = std::min(best, d * d);
+        }
+      }
+      scratch_[static_cast<std::size_t>(iy * n_ + ix)] = best;
+    }
+  }
+  for (int iy = 0; iy < n_; ++iy) {
+    const int a = std::max(0, iy - r), b = std::min(n_ - 1, iy + r);
+    for (int ix = 0; ix < n_; ++ix) {
+      float best = big;
+      for (int j = a; j <= b; ++j) {
+        const auto d = static_cast<float>(j - iy);
+        best = std::min(best, scratch_[static_cast<std::size_t>(j * n_ + ix)] + d * d);
+      }
+      dist2_[static_cast<std::size_t>(iy * n_ + ix)] = best;
+    }
+  }
+  const float r2 = static_cast<float>(config_.fill_radius_m / config_.geometry.cell_m);
+  const float limit = r2 * r2;
+  int data = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (count_[c] >= config_.min_points) {
+      problem_.state[c] = mrf::CellState::Data;
+      ++data;
+      const float* f = all_features_.data() + c * kNumFeatureKinds;
+      for (int j = 0; j < k; ++j) {
+        problem_.features[c * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)] =
+            f[static_cast<int>(model_.features[static_cast<std::size_t>(j)])];
+      }
+    } else if (count_[c] > 0 || dist2_[c] <= limit) {
+      problem_.state[c] = mrf::CellState::NoData;
+    } else {
+      problem_.state[c] = mrf::CellState::Fixed;
+    }
+  }
+  stats_.data_cells = data;
+}
+
+void TerrainClassifier::label_points(std::span<const Point> points, std::span<std::uint8_t> out) {
+  (void)points;
+  std::fill(out.begin(), out.end(), static_cast<std::uint8_t>(Terrain::Unknown));
+  const float thr = static_cast<float>(config_.point_ground_m);
+  // The ground label of an Obstacle cell's area: the more frequent of Street / Rough among
+  // the cells within 2, then 5 cells; the cell's own cheaper ground label when none is near.
+  auto area_ground = [&](int c) {
+    const int cx = c % n_, cy = c / n_;
+    for (int rad : {2, 5}) {
+      int street = 0, rough = 0;
+      for (int y = std::max(0, cy - rad); y <= std::min(n_ - 1, cy + rad); ++y) {
+        for (int x = std::max(0, cx - rad); x <= std::min(n_ - 1, cx + rad); ++x) {
+          const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
+          street += t == Terrain::Street ? 1 : 0;
+          rough += t == Terrain::Rough ? 1 : 0;
+        }
+      }
+      if (street + rough > 0) return street >= rough ? Terrain::Street : Terrain::Rough;
+    }
+    const auto cu = static_cast<std::size_t>(c);
+    if (problem_.state[cu] == mrf::CellState::Data && energy_[cu * 3 + 1] < energy_[cu * 3]) {
+      return Terrain::Rough;
+    }
+    return Terrain::Street;
+  };
+  // scratch_ caches the area label of Obstacle cells (as float codes; -1 = not computed)
+  std::fill(scratch_.begin(), scratch_.end(), -1.0F);
+  for (std::size_t i = 0; i < last_points_; ++i) {
+    const int c = point_cell_[i];
+    if (c < 0) continue;
+    const auto cu = static_cast<std::size_t>(c);
+    Terrain t = grid_.labels[cu];
+    if (t == Terrain::Obstacle && point_z_[3 * i + 2] - cell_ground_[cu] < thr) {
+      if (scratch_[cu] < 0.0F) scratch_[cu] = static_cast<float>(area_ground(c));
+      t = static_cast<Terrain>(static_cast<int>(scratch_[cu]));
+    }
+    out[i] = static_cast<std::uint8_t>(t);
+  }
+}
+
+const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
+                                             std::span<std::uint8_t> point_labels) {
+  if (point_labels.size() != points.size()) {
+    throw std::invalid_argument("point_labels must hold one byte per input point");
+  }
+  const double cpu0 = cpu_now_ms();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto t = t0;
+  auto lap = [&t](double& into) {
+    const auto now = std::chrono::steady_clock::now();
+    into = std::chrono::duration<double, std::milli>(now - t).count();
+    t = now;
+  };
+  bin(points);
+  lap(stats_.times.bin_ms);
+  features();
+  lap(stats_.times.features_ms);
+  build_problem();
+  detail::feature_energies(problem_, energy_);
+  // Start: Data cells at their cheapest label, others at the most frequent label of their
+  // Data neighbours (Street when none).
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (problem_.state[c] == mrf::CellState::Data) {
+      const float* e = energy_.data() + c * 3;
+      const int best = e[0] <= e[1] ? (e[0] <= e[2] ? 0 : 2) : (e[1] <= e[2] ? 1 : 2);
+      grid_.labels[c] = mrf::kSampledLabels[static_cast<std::size_t>(best)];
+    }
+  }
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (problem_.state[c] != mrf::CellState::NoData) continue;
+    int votes[kNumTerrain] = {0, 0, 0, 0};
+    const int cx = static_cast<int>(c) % n_, cy = static_cast<int>(c) / n_;
+    for (int y = std::max(0, cy - 1); y <= std::min(n_ - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(n_ - 1, cx + 1); ++x) {
+        const auto cn = static_cast<std::size_t>(y * n_ + x);
+        if (problem_.state[cn] == mrf::CellState::Data) ++votes[static_cast<int>(grid_.labels[cn])];
+      }
+    }
+    Terrain best = Terrain::Street;
+    for (Terrain l : mrf::kSampledLabels) {
+      if (votes[static_cast<int>(l)] > votes[static_cast<int>(best)]) best = l;
+    }
+    grid_.labels[c] = best;
+  }
+  lap(stats_.times.problem_ms);
+  stats_.sweeps = detail::reference_gibbs(problem_, energy_, config_.schedule, config_.seed, grid_.labels);
+  lap(stats_.times.mrf_ms);
+  label_points(points, point_labels);
+  lap(stats_.times.points_ms);
+  stats_.times.total_ms = ms_since(t0);
+  stats_.times.cpu_ms = cpu_now_ms() - cpu0;
+  return stats_;
+}
+
+}  // namespace terraind::terrain
