@@ -1,13 +1,199 @@
-// Placeholder until this subcommand lands; replaced by its implementation.
+// terraind replay: the same Perception object as `terraind run`, fed from a pcap capture or a
+// folder of KITTI-layout scans instead of the rx thread. Writes into --out:
+//   grids/NNNNNN.{pgm,yaml,png}, points/NNNNNN.u8 (one per processed scan, NNNNNN = scan index),
+//   commands.log (can-utils log, stamped with the capture's clock), metrics.json.
+// As fast as possible by default; --realtime paces datagrams (or scans) at the capture's own
+// timing. Grids, per-point labels and command payloads depend only on the input, the seed and
+// the sampler's thread count (tests/unit/test_daemon_replay.cpp checks byte identity).
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <span>
+#include <thread>
 
+#include <spdlog/spdlog.h>
+
+#include "terraind/config/config.hpp"
+#include "terraind/daemon/args.hpp"
 #include "terraind/daemon/commands.hpp"
+#include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/metrics_text.hpp"
+#include "terraind/daemon/perception.hpp"
+#include "terraind/daemon/runtime.hpp"
+#include "terraind/daemon/stage_factory.hpp"
+#include "terraind/daemon/system.hpp"
+#include "terraind/hal/pcap_source.hpp"
+#include "terraind/hal/velodyne/sensor_detect.hpp"
 
 namespace terraind::cmd {
 
-int replay(int /*argc*/, char** /*argv*/) {
-  std::cerr << "terraind replay: not available in this build yet\n";
-  return 3;
+namespace {
+
+namespace fs = std::filesystem;
+namespace vd = hal::velodyne;
+
+std::string scan_name(std::uint64_t index) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%06llu", static_cast<unsigned long long>(index));
+  return b;
+}
+
+/// Writes each processed scan's outputs (replay only: allocation and file I/O are fine here).
+class FileWriter final : public daemon::ScanObserver {
+ public:
+  explicit FileWriter(fs::path out) : out_(std::move(out)) {}
+  void on_scan_done(const daemon::ScanResult& r) override {
+    ++scans_;
+    if (r.grid == nullptr) return;
+    const std::string n = scan_name(r.scan->index);
+    files::write_grid_files(out_ / "grids" / n, *r.grid);
+    files::write_point_labels(out_ / "points" / (n + ".u8"),
+                              std::span<const std::uint8_t>(r.point_labels, r.scan->count));
+    ++written_;
+  }
+  [[nodiscard]] std::uint64_t written() const { return written_; }
+
+ private:
+  fs::path out_;
+  std::uint64_t scans_ = 0;
+  std::uint64_t written_ = 0;
+};
+
+void drain(RtLog& log, spdlog::logger& logger) {
+  while (LogRecord* r = log.front()) {
+    r->text.back() = '\0';
+    logger.warn("{}", r->text.data());
+    log.pop();
+  }
+}
+
+vd::SensorModel detect_sensor(const fs::path& pcap, std::uint16_t port) {
+  hal::PcapSource src({.file = pcap, .dst_port = port});
+  vd::SensorDetector det;
+  hal::Datagram d;
+  for (int i = 0; i < 200 && src.next(d, 0) == hal::ReadStatus::Ok; ++i) {
+    det.add_packet(d.bytes.data(), d.size, d.arrival_ns);
+  }
+  return det.result().model;
+}
+
+std::vector<fs::path> scan_files(const fs::path& dir) {
+  if (!fs::is_directory(dir)) throw std::runtime_error("--scans " + dir.string() + ": not a folder");
+  std::vector<fs::path> v;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.is_regular_file() && e.path().extension() == ".bin") v.push_back(e.path());
+  }
+  std::sort(v.begin(), v.end());
+  if (v.empty()) throw std::runtime_error("--scans " + dir.string() + ": no .bin scans in it");
+  return v;
+}
+
+}  // namespace
+
+int replay(int argc, char** argv) {
+  cli::Args args(
+      "replay", "Run the daemon's pipeline on a pcap capture or a folder of KITTI-layout scans.",
+      {{.name = "config", .required = true, .value_name = "FILE", .help = "configuration file"},
+       {.name = "pcap", .value_name = "FILE", .help = "Velodyne capture (pcap / pcapng)"},
+       {.name = "scans", .value_name = "DIR", .help = "folder of NNNNNN.bin scans (KITTI layout)"},
+       {.name = "realtime", .takes_value = false, .help = "pace at the capture's own timing"},
+       {.name = "seed", .value_name = "N", .help = "sampler seed (default: mrf.seed)"},
+       {.name = "set", .repeatable = true, .value_name = "KEY=VALUE",
+        .help = "override a configuration key"},
+       {.name = "out", .required = true, .value_name = "DIR", .help = "output folder"}});
+  if (!args.parse(argc, argv, 2)) return 0;
+  if (args.has("pcap") == args.has("scans")) {
+    throw cli::UsageError("replay: give exactly one of --pcap FILE or --scans DIR");
+  }
+  const config::Config cfg = config::load_file(args.get("config"), args.all("set"));
+  const auto seed = static_cast<std::uint64_t>(
+      args.get_int("seed", static_cast<long long>(cfg.mrf.seed), 0, (1LL << 62)));
+  const bool realtime = args.has("realtime");
+  const fs::path out = args.get("out");
+  fs::create_directories(out / "grids");
+  fs::create_directories(out / "points");
+  auto logger = daemon::make_logger(cfg.log);
+  daemon::install_signal_handlers();
+
+  daemon::StageOptions so;
+  so.seed = seed;
+  so.replay = true;
+  so.command_log = out / "commands.log";
+  if (args.has("pcap") && cfg.lidar.sensor == "auto") {
+    so.detected_model = detect_sensor(args.get("pcap"), cfg.lidar.port);
+  }
+  daemon::Stages stages = daemon::make_stages(cfg, so);
+  daemon::log_stages(*logger, stages);
+
+  PipelineMetrics metrics;
+  RtLog log(static_cast<std::size_t>(cfg.log.ring_slots), daemon::rt_level(cfg.log.level));
+  FileWriter writer(out);
+  daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, &writer);
+
+  std::string source_note;
+  const auto t_start = std::chrono::steady_clock::now();
+  if (args.has("pcap")) {
+    hal::PcapSource src({.file = args.get("pcap"), .dst_port = cfg.lidar.port});
+    hal::Datagram d;
+    std::int64_t first_capture_ns = -1;
+    hal::ReadStatus st = hal::ReadStatus::Ok;
+    while (daemon::g_stop_signal.load() == 0 && (st = src.next(d, 0)) == hal::ReadStatus::Ok) {
+      if (realtime) {
+        if (first_capture_ns < 0) first_capture_ns = d.arrival_ns;
+        std::this_thread::sleep_until(t_start + std::chrono::nanoseconds(d.arrival_ns - first_capture_ns));
+      }
+      metrics.packets_received.add();
+      perception.on_packet(d, monotonic_ns(), 0);
+      drain(log, *logger);
+    }
+    if (st == hal::ReadStatus::Error) throw std::runtime_error(src.error());
+    if (!src.warning().empty()) {
+      logger->warn("{}", src.warning());
+      source_note = src.warning();
+    }
+    const auto& s = src.stats();
+    logger->info("capture: {} datagrams to port {}, {} filtered (other ports), {} not UDP, "
+                 "{} malformed, {} truncated records",
+                 s.datagrams, cfg.lidar.port, s.filtered, s.non_udp, s.malformed,
+                 s.truncated_records);
+  } else {
+    const auto files = scan_files(args.get("scans"));
+    const double period_s = 60.0 / cfg.lidar.rpm;
+    for (std::size_t i = 0; i < files.size() && daemon::g_stop_signal.load() == 0; ++i) {
+      const std::vector<Point> pts = files::read_kitti_scan(files[i]);
+      if (realtime) {
+        std::this_thread::sleep_until(
+            t_start + std::chrono::nanoseconds(static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9)));
+      }
+      // Scan-folder time: index times the nominal scan period (the folder holds no clock).
+      daemon::ScanView v{pts.data(), pts.size(), i,
+                         static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9), false};
+      perception.on_scan(v, monotonic_ns());
+      drain(log, *logger);
+    }
+  }
+  perception.finish(monotonic_ns());
+  drain(log, *logger);
+
+  {
+    std::ofstream mj(out / "metrics.json", std::ios::binary | std::ios::trunc);
+    mj << daemon::metrics_json(metrics, {}, perception.stages());
+    if (!mj) throw std::runtime_error((out / "metrics.json").string() + ": cannot write");
+  }
+  const StageStats& e2e = metrics.stage(Stage::EndToEnd);
+  std::cout << "replay: " << metrics.packets_received.get() << " packets, "
+            << metrics.packets_decoded.get() << " decoded, " << metrics.dropped_total()
+            << " dropped; " << metrics.scans_total.get() << " scans, " << writer.written()
+            << " grids written, " << metrics.commands_total.get() << " commands; CPU per scan p99 "
+            << static_cast<double>(e2e.cpu.quantile_ns(0.99)) * 1e-6 << " ms; outputs in "
+            << out.string() << "\n";
+  if (!source_note.empty()) std::cout << "replay: note: " << source_note << "\n";
+  logger->flush();
+  spdlog::shutdown();
+  return 0;
 }
 
 }  // namespace terraind::cmd

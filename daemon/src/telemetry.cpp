@@ -1,8 +1,11 @@
 #include "terraind/daemon/telemetry.hpp"
 
+#include "terraind/pipeline/terrain/grid_image.hpp"
+
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <utility>  // Boost 1.74 Asio uses std::exchange without including it
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -75,6 +78,19 @@ void encode_grid_header(const GridSnapshot& g, std::uint32_t chunk_offset,
   put_u32(out + 52, chunk_bytes);
   put_f32(out + 56, g.command.speed_mps);
   put_f32(out + 60, g.command.steering_deg);
+}
+
+std::function<std::string(const GridSnapshot&)> grid_png_renderer() {
+  return [](const GridSnapshot& g) {
+    LabelGrid grid(g.geometry);
+    for (std::size_t i = 0; i < g.cells.size() && i < grid.labels.size(); ++i) {
+      grid.labels[i] = static_cast<Terrain>(g.cells[i] & 0x3);
+    }
+    constexpr int kScale = 3;
+    const auto rgb = terrain::render_rgb(grid, kScale);
+    const auto png = terrain::encode_png_rgb(g.geometry.cells * kScale, g.geometry.cells * kScale, rgb);
+    return std::string(png.begin(), png.end());
+  };
 }
 
 struct Telemetry::Impl {

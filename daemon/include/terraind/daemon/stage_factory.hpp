@@ -6,6 +6,7 @@
 
 #include "terraind/config/config.hpp"
 #include "terraind/daemon/stages.hpp"
+#include "terraind/hal/velodyne/sensor.hpp"
 
 namespace terraind::daemon {
 
@@ -13,6 +14,8 @@ struct StageOptions {
   std::uint64_t seed = 1;          ///< sampler seed (mrf.seed, or --seed in replay)
   bool replay = false;             ///< command stage writes the capture's clock
   std::filesystem::path command_log;  ///< replay: commands.log in --out (can-utils log)
+  /// Sensor recognised from the capture (replay with lidar.sensor: auto); Unknown otherwise.
+  hal::velodyne::SensorModel detected_model = hal::velodyne::SensorModel::Unknown;
 };
 
 /// Throws std::runtime_error (start-up tier) naming what could not be set up.

@@ -17,6 +17,7 @@
 #include "terraind/hal/packet_source.hpp"
 #include "terraind/pipeline/point.hpp"
 #include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/vehicle/frames.hpp"
 
 namespace terraind::daemon {
 
@@ -61,7 +62,7 @@ class TerrainStage {
 struct PlanResult {
   float speed_mps = 0.0F;
   float steering_deg = 0.0F;
-  std::uint8_t mode = 0;   ///< 0 stop, as the vehicle area's DriveCommand defines it
+  vehicle::DriveMode mode = vehicle::DriveMode::Stop;  ///< default: stop the vehicle
 };
 
 /// Planner over the classified grid (vehicle area, thesis 4.7).

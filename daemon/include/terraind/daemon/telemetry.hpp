@@ -34,6 +34,9 @@ inline constexpr std::size_t kGridChunkBytes = 60000;    ///< cells per datagram
 void encode_grid_header(const GridSnapshot& g, std::uint32_t chunk_offset,
                         std::uint32_t chunk_bytes, std::uint8_t* out);
 
+/// PNG of a grid snapshot in the thesis' colours (pipeline/terrain/grid_image.hpp).
+std::function<std::string(const GridSnapshot&)> grid_png_renderer();
+
 struct TelemetryInputs {
   PipelineMetrics* metrics = nullptr;
   const Stages* stages = nullptr;
