@@ -1,0 +1,163 @@
+// End to end: `terraind run` on config/examples/loopback.yaml, a real HDL-32E capture sent to it
+// over UDP on 127.0.0.1, /metrics and the published grids read back, SIGTERM, clean exit.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "daemon_test_util.hpp"
+#include "terraind/daemon/telemetry.hpp"
+#include "terraind/hal/can_bus.hpp"
+#include "terraind/pipeline/vehicle/frames.hpp"
+
+using namespace std::chrono_literals;
+namespace t = terraind::test;
+
+namespace {
+
+std::uint32_t le32(const std::uint8_t* p) {
+  return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
+         static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
+}
+
+struct GridReceiver {
+  int fd = -1;
+  std::uint16_t port = 0;
+  GridReceiver() {
+    fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t len = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+    port = ntohs(a.sin_port);
+    int big = 8 << 20;
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);
+  }
+  ~GridReceiver() { ::close(fd); }
+  std::vector<std::vector<std::uint8_t>> drain() const {
+    std::vector<std::vector<std::uint8_t>> v;
+    std::vector<std::uint8_t> buf(70000);
+    for (;;) {
+      const ssize_t n = ::recv(fd, buf.data(), buf.size(), MSG_DONTWAIT);
+      if (n <= 0) break;
+      v.emplace_back(buf.begin(), buf.begin() + n);
+    }
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
+  const auto dir = t::temp_dir("e2e");
+  const auto model = t::model_file(dir);
+  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  GridReceiver grids;
+  t::NotifySocket notify(dir / "notify.sock");
+  const auto can_log = dir / "commands.log";
+  t::Child d({TERRAIND_BINARY, "run", "--config",
+              (t::source_dir() / "config/examples/loopback.yaml").string(), "--set",
+              "lidar.port=" + std::to_string(lidar_port), "--set",
+              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
+              "status.grid_publish_address=127.0.0.1:" + std::to_string(grids.port), "--set",
+              "can.log_path=" + can_log.string(), "--set", "model.path=" + model.string()},
+             {notify.env()}, dir / "terraind.log");
+  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+
+  // Twice the capture's speed: about 1.5 s for its 2702 data packets (17 full revolutions).
+  const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"),
+                                           lidar_port, 2.0);
+  ASSERT_EQ(sent, 2702U);
+
+  // Wait until every received datagram is accounted for (decoded or dropped) and the ring is
+  // empty: then the counters must add up exactly.
+  std::map<std::string, double> m;
+  const auto end = std::chrono::steady_clock::now() + 20s;
+  for (;;) {
+    m = t::parse_metrics(t::http_get(status_port, "/metrics"));
+    double dropped = 0;
+    for (const auto& [k, v] : m) {
+      if (k.rfind("terraind_packets_dropped_total{", 0) == 0) dropped += v;
+    }
+    const double rx = m["terraind_packets_received_total"];
+    if (rx > 0 && rx == m["terraind_packets_decoded_total"] + dropped &&
+        m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0 && rx >= 2000) {
+      break;
+    }
+    ASSERT_LT(std::chrono::steady_clock::now(), end) << "counters never settled";
+    std::this_thread::sleep_for(100ms);
+  }
+  const double rx = m["terraind_packets_received_total"];
+  double dropped = 0;
+  for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder"}) {
+    const std::string key = std::string("terraind_packets_dropped_total{reason=\"") + r + "\"}";
+    ASSERT_EQ(m.count(key), 1U) << key;
+    dropped += m[key];
+  }
+  EXPECT_EQ(rx, m["terraind_packets_decoded_total"] + dropped);
+  EXPECT_LE(rx, static_cast<double>(sent));  // loopback may drop in the kernel, never invent
+  EXPECT_GE(m["terraind_packets_decoded_total"], 2000.0);
+  EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"no_decoder\"}"], 0.0);
+  EXPECT_GE(m["terraind_scans_total"], 10.0);
+  EXPECT_EQ(m.count("terraind_scans_dropped_total"), 1U);
+  EXPECT_EQ(m["terraind_commands_total"], m["terraind_scans_total"]);
+  EXPECT_EQ(m.count("terraind_deadline_misses_total{stage=\"end_to_end\"}"), 1U);
+  EXPECT_EQ(m.count("terraind_stage_seconds{stage=\"classify\",quantile=\"0.99\"}"), 1U);
+  EXPECT_GT(m["terraind_stage_seconds{stage=\"classify\",quantile=\"0.5\"}"], 0.0);
+  EXPECT_GT(m["terraind_stage_seconds{stage=\"end_to_end\",quantile=\"0.99\"}"], 0.0);
+
+  // Status page and picture.
+  int code = 0;
+  const std::string page = t::http_get(status_port, "/", &code);
+  EXPECT_EQ(code, 200);
+  EXPECT_NE(page.find("grid.png"), std::string::npos);
+  const std::string png = t::http_get(status_port, "/grid.png", &code);
+  EXPECT_EQ(code, 200);
+  ASSERT_GT(png.size(), 8U);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+
+  // Published grids: header as docs/monitoring.md describes, chunks cover the grid.
+  const auto datagrams = grids.drain();
+  ASSERT_FALSE(datagrams.empty());
+  std::size_t complete = 0;
+  for (const auto& g : datagrams) {
+    ASSERT_GE(g.size(), terraind::daemon::kGridHeaderBytes);
+    EXPECT_EQ(le32(g.data()), terraind::daemon::kGridMagic);
+    EXPECT_EQ(g[4] | g[5] << 8, terraind::daemon::kGridVersion);
+    const std::uint32_t w = le32(g.data() + 24), h = le32(g.data() + 28);
+    EXPECT_EQ(w, 117U);  // 60 m / 0.51282 m
+    EXPECT_EQ(h, 117U);
+    EXPECT_EQ(le32(g.data() + 44), w * h);
+    const std::uint32_t off = le32(g.data() + 48), n = le32(g.data() + 52);
+    EXPECT_EQ(g.size(), terraind::daemon::kGridHeaderBytes + n);
+    for (std::size_t i = terraind::daemon::kGridHeaderBytes; i < g.size(); ++i) {
+      ASSERT_LE(g[i], 3) << "cell code out of range";
+    }
+    if (off == 0 && n == w * h) ++complete;
+  }
+  EXPECT_GT(complete, 0U);
+
+  d.terminate();
+  EXPECT_TRUE(notify.wait_for("STOPPING=1", 10s));
+  EXPECT_EQ(d.wait(15s), 0) << "see " << (dir / "terraind.log");
+
+  // Commands written: one DriveCommand per processed scan, each with a valid CRC.
+  std::ifstream in(can_log);
+  std::string line;
+  std::size_t lines = 0;
+  while (std::getline(in, line)) {
+    terraind::hal::CanFrame f;
+    ASSERT_EQ(terraind::hal::parse_can_log_line(line.data(), line.size(), f),
+              terraind::hal::CanLogParse::Ok) << line;
+    EXPECT_EQ(f.id, 0x100U);
+    terraind::vehicle::DriveCommand c;
+    EXPECT_EQ(terraind::vehicle::decode_drive_command(f.data.data(), f.dlc, 0x100, c),
+              terraind::vehicle::FrameStatus::Ok) << line;
+    EXPECT_EQ(c.alive_counter, lines % 16);
+    ++lines;
+  }
+  EXPECT_EQ(static_cast<double>(lines), m["terraind_commands_total"]);
+  std::filesystem::remove_all(dir);
+}
