@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <sstream>
 #include <stdexcept>
@@ -213,6 +214,14 @@ inline std::size_t send_capture(const std::filesystem::path& pcap, std::uint16_t
   }
   ::close(fd);
   return sent;
+}
+
+/// Whole file as text ("" when missing).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream o;
+  o << in.rdbuf();
+  return o.str();
 }
 
 /// A model file for the classifier: the shipped one if present, else one trained now with

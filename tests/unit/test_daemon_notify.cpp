@@ -1,0 +1,89 @@
+// systemd notification through a fake NOTIFY_SOCKET: READY=1 once running, WATCHDOG=1 while
+// scans keep completing and none once they stop, STOPPING=1 on SIGTERM, exit 0. Also: a bad
+// configuration fails before READY=1, naming the key.
+#include <gtest/gtest.h>
+
+#include "daemon_test_util.hpp"
+
+using namespace std::chrono_literals;
+namespace t = terraind::test;
+
+namespace {
+std::vector<std::string> run_args(std::uint16_t lidar_port, std::uint16_t status_port,
+                                  const std::filesystem::path& dir) {
+  return {TERRAIND_BINARY, "run", "--config",
+          (t::source_dir() / "config/examples/loopback.yaml").string(),
+          "--set", "lidar.port=" + std::to_string(lidar_port),
+          "--set", "status.address=127.0.0.1:" + std::to_string(status_port),
+          "--set", "status.grid_publish_address=",
+          "--set", "can.log_path=" + (dir / "commands.log").string(),
+          // Decode, assembly and commands only: keeps the test light; scans still complete.
+          "--set", "model.path="};
+}
+}  // namespace
+
+TEST(DaemonNotify, ReadyWatchdogWhileScansCompleteStoppingOnSigterm) {
+  const auto dir = t::temp_dir("notify");
+  t::NotifySocket notify(dir / "notify.sock");
+  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  // WATCHDOG_USEC = 400 ms: the daemon checks (and pings) every 200 ms.
+  t::Child d(run_args(lidar_port, t::free_port(SOCK_STREAM), dir),
+             {notify.env(), "WATCHDOG_USEC=400000"}, dir / "terraind.log");
+  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "see " << (dir / "terraind.log");
+
+  // No scans yet: no watchdog ping even though the watchdog is enabled.
+  EXPECT_FALSE(notify.wait_for("WATCHDOG=1", 700ms));
+
+  // Scans complete (the capture at its own speed, about 1.5 s): pings come.
+  std::thread sender([&] {
+    (void)t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), lidar_port, 1.0);
+  });
+  const bool pinged = notify.wait_for("WATCHDOG=1", 3s);
+  sender.join();
+  EXPECT_TRUE(pinged);
+  // Scans stopped: after at most one more ping for the last scans, the pings stop.
+  std::this_thread::sleep_for(500ms);
+  while (!notify.receive(0ms).empty()) {
+  }
+  EXPECT_FALSE(notify.wait_for("WATCHDOG=1", 1200ms));
+
+  d.terminate();
+  EXPECT_TRUE(notify.wait_for("STOPPING=1", 10s));
+  EXPECT_EQ(d.wait(15s), 0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DaemonNotify, BadConfigurationFailsBeforeReadyNamingTheKey) {
+  const auto dir = t::temp_dir("notify-bad");
+  t::NotifySocket notify(dir / "notify.sock");
+  auto args = run_args(t::free_port(SOCK_DGRAM), t::free_port(SOCK_STREAM), dir);
+  args.insert(args.end(), {"--set", "pipeline.deadline_ms=5000"});
+  t::Child d(args, {notify.env()}, dir / "terraind.log");
+  EXPECT_EQ(d.wait(20s), 1);
+  EXPECT_FALSE(notify.wait_for("READY=1", 100ms));
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("pipeline.deadline_ms"), std::string::npos) << log;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DaemonNotify, PortInUseFailsBeforeReady) {
+  const auto dir = t::temp_dir("notify-port");
+  t::NotifySocket notify(dir / "notify.sock");
+  // Hold the status port so the daemon cannot listen on it.
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(::listen(fd, 1), 0);
+  socklen_t len = sizeof a;
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  t::Child d(run_args(t::free_port(SOCK_DGRAM), ntohs(a.sin_port), dir), {notify.env()},
+             dir / "terraind.log");
+  EXPECT_EQ(d.wait(20s), 1);
+  ::close(fd);
+  EXPECT_FALSE(notify.wait_for("READY=1", 100ms));
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("status.address"), std::string::npos) << log;
+  std::filesystem::remove_all(dir);
+}

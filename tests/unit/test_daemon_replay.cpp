@@ -1,0 +1,111 @@
+// terraind replay: the outputs DESIGN.md lists, byte-identical across runs for the same input,
+// seed and thread count; a different seed changes the grids; counters add up.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "daemon_test_util.hpp"
+
+namespace t = terraind::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+using t::slurp;
+
+int replay(const fs::path& out, const fs::path& model, const std::string& seed,
+           const std::string& input_flag, const fs::path& input, const std::string& config) {
+  const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
+                          (t::source_dir() / "config/examples" / config).string() + " " +
+                          input_flag + " " + input.string() + " --seed " + seed +
+                          " --set model.path=" + model.string() + " --out " + out.string() +
+                          " > " + (out.string() + ".log") + " 2>&1";
+  return std::system(cmd.c_str());
+}
+
+/// Every file under `dir`, relative path -> bytes, except metrics.json (it holds timings).
+std::map<std::string, std::string> outputs(const fs::path& dir) {
+  std::map<std::string, std::string> m;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file() || e.path().filename() == "metrics.json") continue;
+    m[fs::relative(e.path(), dir).string()] = slurp(e.path());
+  }
+  return m;
+}
+
+}  // namespace
+
+TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
+  const auto dir = t::temp_dir("replay");
+  const auto model = t::model_file(dir);
+  const auto pcap = t::data("velodyne/pcap/hdl32e-monterey.pcap");
+  ASSERT_EQ(replay(dir / "a", model, "7", "--pcap", pcap, "hdl32e.yaml"), 0);
+  ASSERT_EQ(replay(dir / "b", model, "7", "--pcap", pcap, "hdl32e.yaml"), 0);
+  ASSERT_EQ(replay(dir / "c", model, "8", "--pcap", pcap, "hdl32e.yaml"), 0);
+
+  const auto a = outputs(dir / "a");
+  // 17 full + 2 partial revolutions (PROVENANCE.md): every one gives a grid and point labels.
+  for (int i = 0; i < 19; ++i) {
+    char n[8];
+    std::snprintf(n, sizeof n, "%06d", i);
+    for (const char* ext : {".pgm", ".yaml", ".png"}) {
+      EXPECT_EQ(a.count(std::string("grids/") + n + ext), 1U) << n << ext;
+    }
+    ASSERT_EQ(a.count(std::string("points/") + n + ".u8"), 1U) << n;
+    for (char c : a.at(std::string("points/") + n + ".u8")) {
+      ASSERT_LE(static_cast<unsigned char>(c), 3);
+    }
+  }
+  EXPECT_EQ(a.count("grids/000019.pgm"), 0U);
+  ASSERT_EQ(a.count("commands.log"), 1U);
+  const std::string& log = a.at("commands.log");
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 19);
+  // Stamped with the capture's clock (December 2012), not today's.
+  EXPECT_EQ(log.rfind("(13552", 0), 0U) << log.substr(0, 60);
+
+  EXPECT_EQ(a, outputs(dir / "b"));  // same input, seed, threads: byte-identical
+  const auto c = outputs(dir / "c");
+  EXPECT_EQ(a.at("commands.log"), c.at("commands.log"));
+  bool grids_differ = false;
+  for (const auto& [k, v] : a) {
+    if (k.rfind("grids/", 0) == 0 && c.at(k) != v) grids_differ = true;
+  }
+  EXPECT_TRUE(grids_differ) << "--seed has no effect on the sampler";
+
+  const std::string mj = slurp(dir / "a" / "metrics.json");
+  EXPECT_NE(mj.find("\"packets_received\": 2702"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"packets_decoded\": 2702"), std::string::npos);
+  EXPECT_NE(mj.find("\"scans_total\": 19"), std::string::npos);
+  EXPECT_NE(mj.find("\"absent\": [\"plan"), std::string::npos);  // says which stages are absent
+  fs::remove_all(dir);
+}
+
+TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
+  const auto dir = t::temp_dir("replay-scans");
+  const auto model = t::model_file(dir);
+  const auto scans = t::data("kitti-odometry-00/velodyne");
+  ASSERT_EQ(replay(dir / "a", model, "1", "--scans", scans, "hdl64e-kitti.yaml"), 0);
+  const auto a = outputs(dir / "a");
+  for (int i = 0; i < 6; ++i) {
+    char n[8];
+    std::snprintf(n, sizeof n, "%06d", i);
+    ASSERT_EQ(a.count(std::string("points/") + n + ".u8"), 1U) << n;
+    // One label per input point, same order (KITTI layout: 16 bytes per point).
+    EXPECT_EQ(a.at(std::string("points/") + n + ".u8").size() * 16,
+              fs::file_size(scans / (std::string(n) + ".bin")));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(DaemonReplay, BadArgumentsNameTheProblem) {
+  const auto dir = t::temp_dir("replay-bad");
+  const std::string base = std::string(TERRAIND_BINARY) + " replay --config " +
+                           (t::source_dir() / "config/examples/hdl32e.yaml").string();
+  const std::string log = (dir / "log").string();
+  EXPECT_NE(std::system((base + " --out " + dir.string() + " > " + log + " 2>&1").c_str()), 0);
+  EXPECT_NE(slurp(log).find("--pcap FILE or --scans DIR"), std::string::npos) << slurp(log);
+  EXPECT_NE(std::system((base + " --pcap missing.pcap --set model.path= --out " + dir.string() +
+                         " > " + log + " 2>&1").c_str()), 0);
+  EXPECT_NE(slurp(log).find("missing.pcap"), std::string::npos) << slurp(log);
+  fs::remove_all(dir);
+}
