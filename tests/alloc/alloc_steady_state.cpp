@@ -1,0 +1,139 @@
+// Zero heap allocations per scan in steady state (DESIGN.md "Budgets"): global operator new /
+// delete are replaced by counting versions; the real pipeline (Velodyne decoder, scan
+// assembler, terrain classifier, DriveCommand frames to the CAN log back-end, the grid hand-over
+// to telemetry, the real-time log ring) runs the real HDL-32E capture three times over; after a
+// warm-up of a few scans, not one allocation may happen on any thread.
+// Own executable (tests/cmake/daemon.cmake): the replaced operators must not disturb the other
+// tests. Usage: terraind_alloc_test MODEL_FILE OUT_DIR
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <new>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+#include "terraind/daemon/perception.hpp"
+#include "terraind/daemon/stage_factory.hpp"
+#include "terraind/hal/pcap_source.hpp"
+#include "test_data.hpp"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<std::uint64_t> g_allocations{0};
+std::atomic<std::uint64_t> g_bytes{0};
+
+void* counted(std::size_t n, std::size_t align) {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
+    g_bytes.fetch_add(n, std::memory_order_relaxed);
+  }
+  void* p = nullptr;
+  if (align <= alignof(std::max_align_t)) {
+    p = std::malloc(n == 0 ? 1 : n);
+  } else if (::posix_memalign(&p, align, n == 0 ? align : n) != 0) {
+    p = nullptr;
+  }
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+}  // namespace
+
+void* operator new(std::size_t n) { return counted(n, 0); }
+void* operator new[](std::size_t n) { return counted(n, 0); }
+void* operator new(std::size_t n, std::align_val_t a) { return counted(n, static_cast<std::size_t>(a)); }
+void* operator new[](std::size_t n, std::align_val_t a) { return counted(n, static_cast<std::size_t>(a)); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  try { return counted(n, 0); } catch (...) { return nullptr; }
+}
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
+  try { return counted(n, 0); } catch (...) { return nullptr; }
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+int main(int argc, char** argv) {
+  using namespace terraind;
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: %s MODEL_FILE OUT_DIR\n", argv[0]);
+    return 2;
+  }
+  const std::filesystem::path out = argv[2];
+  std::filesystem::create_directories(out);
+  const config::Config cfg = config::load_file(
+      test::source_dir() / "config/examples/hdl32e.yaml",
+      {std::string("model.path=") + argv[1]});
+  daemon::StageOptions so;
+  so.replay = true;
+  so.command_log = out / "commands.log";
+  daemon::Stages stages = daemon::make_stages(cfg, so);
+  if (!stages.front_end || !stages.terrain || !stages.command) {
+    std::fprintf(stderr, "FAIL: a stage this test needs is absent\n");
+    return 1;
+  }
+
+  // The capture, preloaded (reading the file is not the pipeline's work).
+  std::vector<hal::Datagram> packets;
+  {
+    hal::PcapSource src({.file = test::data("velodyne/pcap/hdl32e-monterey.pcap"), .dst_port = 2368});
+    hal::Datagram d;
+    while (src.next(d, 0) == hal::ReadStatus::Ok) packets.push_back(d);
+  }
+  PipelineMetrics metrics;
+  RtLog log(1024, LogLevel::Info);
+  TripleBuffer<daemon::GridSnapshot> grids(daemon::Perception::snapshot_prototype(cfg, stages));
+  daemon::Perception perception(cfg, std::move(stages), metrics, log, &grids);
+
+  // Self-check: the counting operator new is the one in use (else the test could not fail).
+  g_counting = true;
+  {
+    auto* probe = new std::vector<int>(16);
+    delete probe;
+  }
+  g_counting = false;
+  if (g_allocations.exchange(0) < 2) {
+    std::fprintf(stderr, "FAIL: allocation counting is not active\n");
+    return 1;
+  }
+  g_bytes = 0;
+
+  constexpr int kRounds = 3;
+  constexpr std::uint64_t kWarmupScans = 3;
+  std::uint64_t scans_counted_from = 0;
+  for (int round = 0; round < kRounds; ++round) {
+    for (const auto& d : packets) {
+      if (!g_counting && metrics.scans_total.get() >= kWarmupScans) {
+        scans_counted_from = metrics.scans_total.get();
+        g_counting = true;
+      }
+      perception.on_packet(d, monotonic_ns(), 0);
+      // The telemetry side of the grid hand-over, as in the daemon (no allocation either).
+      (void)grids.take();
+      while (log.front() != nullptr) log.pop();
+    }
+  }
+  g_counting = false;
+  const std::uint64_t scans = metrics.scans_total.get() - scans_counted_from;
+  std::printf("steady state: %llu scans, %llu packets, %llu allocations (%llu bytes)\n",
+              static_cast<unsigned long long>(scans),
+              static_cast<unsigned long long>(metrics.packets_decoded.get()),
+              static_cast<unsigned long long>(g_allocations.load()),
+              static_cast<unsigned long long>(g_bytes.load()));
+  if (scans < 40) {
+    std::fprintf(stderr, "FAIL: only %llu scans in steady state\n", static_cast<unsigned long long>(scans));
+    return 1;
+  }
+  if (g_allocations.load() != 0) {
+    std::fprintf(stderr, "FAIL: %llu heap allocations in steady state\n",
+                 static_cast<unsigned long long>(g_allocations.load()));
+    return 1;
+  }
+  std::printf("OK: zero heap allocations over %llu scans\n", static_cast<unsigned long long>(scans));
+  return 0;
+}
