@@ -1,0 +1,145 @@
+// BM_Pipeline_<Input>: the whole per-scan pipeline of the daemon (the Perception object that
+// `terraind run` and `terraind replay` use), decoded points to drive command.
+//   BM_Pipeline_KittiHdl64e       SemanticKITTI sequence 00 scans (HDL-64E, about 124,000 points),
+//                                 replayed as points: classify -> plan -> command.
+//   BM_Pipeline_Hdl32eRevolution  the real HDL-32E capture hdl32e-monterey.pcap, datagram by
+//                                 datagram: decode -> assemble -> classify -> plan -> command;
+//                                 one iteration is the whole capture (17 full revolutions).
+// Counters (from the pipeline's own per-scan histograms, thread CPU time): cpu_ms_p50/p99 per
+// scan and per stage, and budget_share_p99 = p99 CPU per scan / 67 ms deadline.
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+#include "terraind/daemon/commands.hpp"
+#include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/perception.hpp"
+#include "terraind/daemon/stage_factory.hpp"
+#include "terraind/hal/pcap_source.hpp"
+#include "test_data.hpp"
+
+namespace {
+
+using namespace terraind;
+namespace fs = std::filesystem;
+
+fs::path scratch() {
+  auto d = fs::temp_directory_path() / "terraind-bench-pipeline";
+  fs::create_directories(d);
+  return d;
+}
+
+/// The shipped model, or one trained now (in-process `terraind train`) while none is shipped.
+fs::path model_file() {
+  const auto shipped = test::source_dir() / "config/models/hdl64e-semantickitti.yaml";
+  if (fs::exists(shipped)) return shipped;
+  const auto out = scratch() / "model.yaml";
+  if (fs::exists(out)) return out;
+  std::vector<std::string> a = {
+      "terraind", "train", "--config",
+      (test::source_dir() / "config/examples/hdl64e-kitti.yaml").string(), "--set", "model.path=",
+      "--label-map", (test::source_dir() / "config/labels/semantickitti.yaml").string(), "--scan",
+      test::data("semantickitti/sequences/00/velodyne/000000.bin").string(), "--labels",
+      test::data("semantickitti/sequences/00/labels/000000.label").string(), "--out", out.string()};
+  std::vector<char*> argv;
+  for (auto& s : a) argv.push_back(s.data());
+  if (cmd::train(static_cast<int>(argv.size()), argv.data()) != 0) return {};
+  return out;
+}
+
+struct Rig {
+  config::Config cfg;
+  PipelineMetrics metrics;
+  RtLog log{1024, LogLevel::Warn};
+  std::unique_ptr<TripleBuffer<daemon::GridSnapshot>> grids;
+  std::unique_ptr<daemon::Perception> perception;
+
+  Rig(const char* example, const fs::path& model) {
+    cfg = config::load_file(test::source_dir() / "config/examples" / example,
+                            {"model.path=" + model.string()});
+    daemon::StageOptions so;
+    so.replay = true;  // command frames to a can-utils log file
+    so.command_log = scratch() / "commands.log";
+    daemon::Stages st = daemon::make_stages(cfg, so);
+    grids = std::make_unique<TripleBuffer<daemon::GridSnapshot>>(
+        daemon::Perception::snapshot_prototype(cfg, st));
+    perception = std::make_unique<daemon::Perception>(cfg, std::move(st), metrics, log, grids.get());
+  }
+
+  void report(benchmark::State& state) const {
+    const auto ms = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-6; };
+    const StageStats& e2e = metrics.stage(Stage::EndToEnd);
+    state.counters["scans"] = static_cast<double>(e2e.cpu.count());
+    state.counters["cpu_ms_p50"] = ms(e2e.cpu.quantile_ns(0.5));
+    state.counters["cpu_ms_p99"] = ms(e2e.cpu.quantile_ns(0.99));
+    state.counters["budget_share_p99"] = ms(e2e.cpu.quantile_ns(0.99)) / cfg.pipeline.deadline_ms;
+    for (Stage s : {Stage::Decode, Stage::Assemble, Stage::Classify, Stage::Plan, Stage::Command}) {
+      const StageStats& st = metrics.stage(s);
+      if (!st.present || st.cpu.count() == 0) continue;
+      state.counters[std::string(stage_name(s)) + "_cpu_ms_p99"] = ms(st.cpu.quantile_ns(0.99));
+    }
+  }
+};
+
+void BM_Pipeline_KittiHdl64e(benchmark::State& state) {
+  const fs::path model = model_file();
+  if (model.empty()) {
+    state.SkipWithError("no feature model (training failed)");
+    return;
+  }
+  Rig rig("hdl64e-kitti.yaml", model);
+  std::vector<std::vector<Point>> scans;
+  const fs::path dir = test::data("semantickitti/sequences/00/velodyne");
+  for (int i = 0; i < 10; ++i) {
+    char n[16];
+    std::snprintf(n, sizeof n, "%06d.bin", i);
+    if (fs::exists(dir / n)) scans.push_back(files::read_kitti_scan(dir / n));
+  }
+  if (scans.empty()) {
+    state.SkipWithError("no SemanticKITTI scans in ../shared/data");
+    return;
+  }
+  std::uint64_t i = 0;
+  for (auto _ : state) {
+    const auto& pts = scans[i % scans.size()];
+    daemon::ScanView v{pts.data(), pts.size(), i, static_cast<std::int64_t>(i) * 100'000'000, false};
+    rig.perception->on_scan(v, monotonic_ns());
+    (void)rig.grids->take();
+    ++i;
+  }
+  rig.report(state);
+  state.counters["points"] = static_cast<double>(scans[0].size());
+}
+BENCHMARK(BM_Pipeline_KittiHdl64e)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
+  const fs::path model = model_file();
+  if (model.empty()) {
+    state.SkipWithError("no feature model (training failed)");
+    return;
+  }
+  Rig rig("hdl32e.yaml", model);
+  std::vector<hal::Datagram> packets;
+  {
+    hal::PcapSource src({.file = test::data("velodyne/pcap/hdl32e-monterey.pcap"), .dst_port = 2368});
+    hal::Datagram d;
+    while (src.next(d, 0) == hal::ReadStatus::Ok) packets.push_back(d);
+  }
+  std::uint64_t scans_before = 0;
+  for (auto _ : state) {
+    for (const auto& d : packets) {
+      rig.perception->on_packet(d, monotonic_ns(), 0);
+      (void)rig.grids->take();
+    }
+  }
+  scans_before = rig.metrics.scans_total.get();
+  rig.report(state);
+  state.counters["revolutions_per_iteration"] =
+      static_cast<double>(scans_before) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_Pipeline_Hdl32eRevolution)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
