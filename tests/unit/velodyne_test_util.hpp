@@ -12,6 +12,12 @@
 
 #include "terraind/hal/pcap_source.hpp"
 
+// GCC 12 reports false -Wnull-dereference / -Warray-bounds on std::vector element writes
+// inlined from these byte builders; the sizes are set right above each write.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#pragma GCC diagnostic ignored "-Warray-bounds"
+
 namespace terraind::test {
 
 struct Payload {
@@ -98,7 +104,8 @@ struct PcapWriter {
 /// IPv4 + UDP headers (checksums zero) around `payload`.
 inline std::vector<std::uint8_t> ipv4_udp(const std::vector<std::uint8_t>& payload,
                                           std::uint16_t dst_port, std::uint16_t frag = 0) {
-  std::vector<std::uint8_t> v(28);
+  std::vector<std::uint8_t> v(28 + payload.size());
+  if (!payload.empty()) std::memcpy(v.data() + 28, payload.data(), payload.size());
   const auto total = static_cast<std::uint16_t>(28 + payload.size());
   v[0] = 0x45;
   v[2] = static_cast<std::uint8_t>(total >> 8);
@@ -115,19 +122,19 @@ inline std::vector<std::uint8_t> ipv4_udp(const std::vector<std::uint8_t>& paylo
   const auto ulen = static_cast<std::uint16_t>(8 + payload.size());
   v[24] = static_cast<std::uint8_t>(ulen >> 8);
   v[25] = static_cast<std::uint8_t>(ulen & 0xFF);
-  v.insert(v.end(), payload.begin(), payload.end());
   return v;
 }
 
 inline std::vector<std::uint8_t> ethernet(const std::vector<std::uint8_t>& ip,
                                           std::uint16_t ethertype = 0x0800, bool vlan = false) {
-  std::vector<std::uint8_t> f(12, 0xFF);
+  const std::size_t head = vlan ? 18 : 14;
+  std::vector<std::uint8_t> f(head + ip.size(), 0xFF);
   if (vlan) {
-    f.push_back(0x81); f.push_back(0x00); f.push_back(0x00); f.push_back(0x05);
+    f[12] = 0x81; f[13] = 0x00; f[14] = 0x00; f[15] = 0x05;
   }
-  f.push_back(static_cast<std::uint8_t>(ethertype >> 8));
-  f.push_back(static_cast<std::uint8_t>(ethertype & 0xFF));
-  f.insert(f.end(), ip.begin(), ip.end());
+  f[head - 2] = static_cast<std::uint8_t>(ethertype >> 8);
+  f[head - 1] = static_cast<std::uint8_t>(ethertype & 0xFF);
+  if (!ip.empty()) std::memcpy(f.data() + head, ip.data(), ip.size());
   return f;
 }
 
@@ -138,3 +145,5 @@ inline std::filesystem::path temp_file(const std::string& name) {
 }
 
 }  // namespace terraind::test
+
+#pragma GCC diagnostic pop
