@@ -332,9 +332,10 @@ DecodeStatus PacketDecoder::decode(const std::uint8_t* data, std::size_t size,
       ++stats_.bad_block_id;
       ok[b] = false;
     }
-    if (ok[b] && a > kAzimuthFullTurnCdeg) {
-      ++stats_.bad_azimuth;
+    if (a > kAzimuthFullTurnCdeg) {
+      if (ok[b]) ++stats_.bad_azimuth;
       ok[b] = false;
+      a = 0;  // never hand out an azimuth outside 0..35999, even on an invalid block
     }
     if (a == kAzimuthFullTurnCdeg) a = 0;  // DESIGN.md: 36000 is 0
     az[b] = a;

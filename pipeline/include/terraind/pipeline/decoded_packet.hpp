@@ -18,7 +18,8 @@ inline constexpr std::size_t kMaxPointsPerPacket = kMaxBlocksPerPacket * kMaxPoi
 /// One firing block as it came off the wire. Its points are
 /// `packet.points[first_point, first_point + point_count)`.
 struct DecodedBlock {
-  std::uint16_t azimuth_cdeg = 0;  ///< block azimuth on the wire, 0..35999 (36000 folded to 0)
+  std::uint16_t azimuth_cdeg = 0;  ///< block azimuth on the wire, 0..35999 (36000 folded to 0;
+                                   ///< 0 on a block rejected for its azimuth)
   std::uint16_t first_point = 0;
   std::uint16_t point_count = 0;   ///< returns kept (zero distances are not points)
   std::uint8_t return_index = 0;   ///< 1 for the second block of a dual-return pair

@@ -1,0 +1,39 @@
+# Fuzz targets (TERRAIND_FUZZ=ON): a clang-14 sub-build of tests/fuzz with libFuzzer,
+# AddressSanitizer and UBSan, and one bounded ctest run per target (label `fuzz`).
+# Longer runs by hand: build/fuzz/fuzz_velodyne_decoder -max_total_time=3600 CORPUS_DIR
+if(TERRAIND_FUZZ)
+  include(ExternalProject)
+  find_program(TERRAIND_CLANGXX NAMES clang++-14 clang++ REQUIRED)
+  set(TERRAIND_FUZZ_DIR ${CMAKE_BINARY_DIR}/fuzz)
+  set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml)
+  ExternalProject_Add(terraind_fuzz
+    SOURCE_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz
+    BINARY_DIR ${TERRAIND_FUZZ_DIR}
+    CMAKE_ARGS -DCMAKE_CXX_COMPILER=${TERRAIND_CLANGXX} -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    INSTALL_COMMAND ""
+    BUILD_ALWAYS ON)
+  if(BUILD_TESTING)
+    set(TERRAIND_FUZZ_SECONDS 20 CACHE STRING "seconds per fuzz target in the ctest run")
+    # Seeds: the real captures for the pcap reader (cut to 8 KiB by -max_len) and the real
+    # db.xml files (read only); new inputs go to a writable corpus folder in the build tree.
+    set(seed_fuzz_velodyne_decoder "")
+    set(seed_fuzz_pcap_source ${TERRAIND_DATA_DIR}/velodyne/pcap)
+    set(seed_fuzz_calibration_xml ${TERRAIND_DATA_DIR}/velodyne/calibration)
+    set(len_fuzz_velodyne_decoder 1400)
+    set(len_fuzz_pcap_source 8192)
+    set(len_fuzz_calibration_xml 65536)
+    add_test(NAME fuzz_corpus_dirs
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIND_FUZZ_DIR}/corpus_fuzz_velodyne_decoder
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_pcap_source ${TERRAIND_FUZZ_DIR}/corpus_fuzz_calibration_xml)
+    set_tests_properties(fuzz_corpus_dirs PROPERTIES LABELS fuzz FIXTURES_SETUP terraind_fuzz_corpus)
+    foreach(t ${TERRAIND_FUZZ_TARGETS})
+      add_test(NAME ${t}
+        COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+                ${TERRAIND_FUZZ_DIR}/${t} -max_total_time=${TERRAIND_FUZZ_SECONDS}
+                -max_len=${len_${t}} -rss_limit_mb=2048 -print_final_stats=1
+                ${TERRAIND_FUZZ_DIR}/corpus_${t} ${seed_${t}})
+      set_tests_properties(${t} PROPERTIES LABELS fuzz TIMEOUT 300
+                           FIXTURES_REQUIRED terraind_fuzz_corpus)
+    endforeach()
+  endif()
+endif()

@@ -1,0 +1,37 @@
+# libFuzzer targets for the pure parsers, built with clang-14 as a project of their own
+# (the main build uses g++). Configured by tests/cmake/fuzz.cmake under TERRAIND_FUZZ=ON;
+# by hand: cmake -S tests/fuzz -B build-fuzz -DCMAKE_CXX_COMPILER=clang++-14
+cmake_minimum_required(VERSION 3.25)
+project(terraind_fuzz LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+get_filename_component(TERRAIND_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
+find_package(yaml-cpp REQUIRED)
+
+set(SAN -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+
+# The parsers under test, instrumented for coverage but without libFuzzer's main.
+add_library(fuzz_parsers STATIC
+  ${TERRAIND_ROOT}/hal/src/velodyne/decoder.cpp
+  ${TERRAIND_ROOT}/hal/src/velodyne/sensor_detect.cpp
+  ${TERRAIND_ROOT}/hal/src/velodyne/calibration.cpp
+  ${TERRAIND_ROOT}/hal/src/velodyne/xml_reader.cpp
+  ${TERRAIND_ROOT}/hal/src/pcap/pcap_source.cpp)
+target_include_directories(fuzz_parsers PUBLIC
+  ${TERRAIND_ROOT}/hal/include ${TERRAIND_ROOT}/pipeline/include)
+target_compile_options(fuzz_parsers PRIVATE -fsanitize=fuzzer-no-link ${SAN})
+target_link_libraries(fuzz_parsers PUBLIC PkgConfig::PCAP yaml-cpp)
+
+foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml)
+  add_executable(${t} ${t}.cpp)
+  target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
+  target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
+  target_link_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
+  target_link_libraries(${t} PRIVATE fuzz_parsers)
+endforeach()

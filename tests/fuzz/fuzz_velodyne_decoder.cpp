@@ -1,0 +1,83 @@
+// libFuzzer target: Velodyne packet decoder and sensor recognition on arbitrary bytes.
+// Each input is decoded as it is (any length) and also laid over a well-formed packet, so
+// that mutations reach block, azimuth and trailer handling at once.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+
+#include "terraind/hal/velodyne/decoder.hpp"
+#include "terraind/hal/velodyne/sensor_detect.hpp"
+
+namespace vd = terraind::hal::velodyne;
+
+namespace {
+struct Decoders {
+  vd::Calibration cal64;
+  std::unique_ptr<vd::PacketDecoder> d64, d32, d16;
+  std::unique_ptr<terraind::DecodedPacket> out = std::make_unique<terraind::DecodedPacket>();
+  Decoders() {
+    cal64.lasers.resize(64);
+    for (std::size_t i = 0; i < 64; ++i) {
+      auto& l = cal64.lasers[i];
+      l.vert_correction_rad = -0.4 + 0.01 * static_cast<double>(i);
+      l.rot_correction_rad = (i % 2 ? 0.08 : -0.08);
+      l.dist_correction_m = 1.2;
+      l.two_pt_correction = i % 3 == 0;
+      l.dist_correction_x_m = 1.25;
+      l.dist_correction_y_m = 1.15;
+      l.vert_offset_m = 0.2;
+      l.horiz_offset_m = 0.026;
+      l.focal_distance_m = 10.0;
+      l.focal_slope = 1.2;
+      l.min_intensity = 5;
+      l.max_intensity = 250;
+    }
+    d64 = std::make_unique<vd::PacketDecoder>(vd::SensorModel::Hdl64e, cal64);
+    d32 = std::make_unique<vd::PacketDecoder>(vd::SensorModel::Hdl32e,
+                                              vd::default_calibration(vd::SensorModel::Hdl32e));
+    d16 = std::make_unique<vd::PacketDecoder>(vd::SensorModel::Vlp16,
+                                              vd::default_calibration(vd::SensorModel::Vlp16));
+  }
+  void all(const std::uint8_t* p, std::size_t n) {
+    for (auto* d : {d64.get(), d32.get(), d16.get()}) {
+      (void)d->decode(p, n, 1'000'000'000, *out);
+      // Invariants a consumer relies on.
+      if (out->point_count > terraind::kMaxPointsPerPacket) __builtin_trap();
+      for (std::size_t b = 0; b < out->block_count; ++b) {
+        const auto& blk = out->blocks[b];
+        if (blk.azimuth_cdeg >= 36000) __builtin_trap();
+        if (blk.first_point + blk.point_count > out->point_count) __builtin_trap();
+      }
+      for (std::size_t i = 0; i < out->point_count; ++i) {
+        const auto& pt = out->points[i];
+        if (pt.azimuth_cdeg >= 36000 || !(pt.intensity >= 0.0F && pt.intensity <= 255.0F)) {
+          __builtin_trap();
+        }
+      }
+    }
+  }
+};
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static Decoders d;
+  d.all(data, size);
+  std::array<std::uint8_t, vd::kDataPacketBytes> pkt{};
+  for (std::size_t b = 0; b < 12; ++b) {
+    pkt[b * 100] = 0xFF;
+    pkt[b * 100 + 1] = (b % 2 == 1 && size > 0 && (data[0] & 1)) ? 0xDD : 0xEE;
+    pkt[b * 100 + 2] = static_cast<std::uint8_t>(b * 20);
+  }
+  pkt[1204] = 0x37;
+  pkt[1205] = 0x21;
+  std::memcpy(pkt.data() + (size > 0 ? data[0] % 8 : 0), data,
+              std::min(size, pkt.size() - 8));
+  d.all(pkt.data(), pkt.size());
+  vd::SensorDetector det;
+  det.add_packet(pkt.data(), pkt.size(), 0);
+  det.add_packet(data, size, 552'000);
+  (void)det.result();
+  return 0;
+}
