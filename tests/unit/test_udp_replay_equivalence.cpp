@@ -1,0 +1,357 @@
+// A real capture sent over loopback to the live source gives the same scans as the pcap
+// source; `terraind record` of that stream replays to the same scans again (issue 2).
+//
+// hdl32e-monterey.pcap (2702 data + 299 position packets, 17 full + 2 partial revolutions)
+// is read with the project's pcap source and decoded into reference scans. The same
+// datagrams go to 127.0.0.1 on ephemeral ports, received by UdpSource in a second thread
+// and decoded the same way; then again to a `terraind record` process whose pcap is
+// decoded once more. The HDL-32E stamps its points from the GPS time in each packet, so
+// points (positions, intensities, stamps) must match exactly, whatever the arrival times.
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "capture_frames.hpp"
+#include "terraind/hal/pcap_source.hpp"
+#include "terraind/hal/udp_source.hpp"
+#include "terraind/hal/velodyne/calibration.hpp"
+#include "terraind/hal/velodyne/decoder.hpp"
+#include "terraind/hal/velodyne_position.hpp"
+#include "terraind/pipeline/scan_assembler.hpp"
+#include "test_data.hpp"
+#include "udp_test_sender.hpp"
+
+extern char** environ;
+
+namespace vd = terraind::hal::velodyne;
+using terraind::Point;
+using terraind::Scan;
+using terraind::hal::Datagram;
+using terraind::hal::ReadStatus;
+
+namespace {
+
+constexpr std::int64_t kMs = 1'000'000;
+const char* const kCapture = "velodyne/pcap/hdl32e-monterey.pcap";
+
+struct ScanCopy {
+  std::vector<Point> points;
+  bool partial = false;
+  std::uint32_t lost_packets = 0;
+  std::uint16_t first_azimuth_cdeg = 0, last_azimuth_cdeg = 0;
+};
+
+struct Decoded {
+  std::vector<ScanCopy> scans;
+  std::vector<std::uint32_t> position_us;  ///< GPS time of each position packet, in order
+  std::uint64_t data_packets = 0;
+};
+
+/// Decodes HDL-32E data packets into scans and position packets into their timestamps.
+class Assembly {
+ public:
+  Assembly()
+      : cal_(vd::load_calibration(terraind::test::data("velodyne/calibration/HDL-32.db.xml"),
+                                  vd::SensorModel::Hdl32e)),
+        decoder_(vd::SensorModel::Hdl32e, cal_),
+        scan_(assembler_.make_scan()),
+        packet_(std::make_unique<terraind::DecodedPacket>()) {}
+
+  void add(const Datagram& d, std::uint16_t data_port, std::uint16_t position_port) {
+    if (d.dst_port == position_port) {
+      terraind::hal::PositionPacket p;
+      if (terraind::hal::parse_position_packet(d.bytes.data(), d.size, p) ==
+          terraind::hal::PositionStatus::Ok) {
+        out.position_us.push_back(p.gps_timestamp_us);
+      }
+      return;
+    }
+    if (d.dst_port != data_port) return;
+    ++out.data_packets;
+    if (decoder_.decode(d.bytes.data(), d.size, d.arrival_ns, *packet_) != vd::DecodeStatus::Ok) return;
+    if (assembler_.add(*packet_, scan_)) keep();
+  }
+  Decoded finish() {
+    if (assembler_.flush(scan_)) keep();
+    return std::move(out);
+  }
+
+ private:
+  void keep() {
+    out.scans.push_back(ScanCopy{scan_.points, scan_.partial(), scan_.lost_packets,
+                                 scan_.first_azimuth_cdeg, scan_.last_azimuth_cdeg});
+  }
+  vd::Calibration cal_;
+  vd::PacketDecoder decoder_;
+  terraind::ScanAssembler assembler_;
+  Scan scan_;
+  std::unique_ptr<terraind::DecodedPacket> packet_;
+  Decoded out;
+};
+
+Decoded decode_pcap(const std::filesystem::path& file, std::uint16_t data_port,
+                    std::uint16_t position_port) {
+  terraind::hal::PcapSource src({.file = file, .dst_port = 0});
+  Assembly a;
+  auto d = std::make_unique<Datagram>();
+  while (src.next(*d, 0) == ReadStatus::Ok) a.add(*d, data_port, position_port);
+  return a.finish();
+}
+
+void expect_same_scans(const Decoded& ref, const Decoded& got, const std::string& what) {
+  EXPECT_EQ(got.data_packets, ref.data_packets) << what;
+  EXPECT_EQ(got.position_us, ref.position_us) << what;
+  ASSERT_EQ(got.scans.size(), ref.scans.size()) << what;
+  for (std::size_t s = 0; s < ref.scans.size(); ++s) {
+    const ScanCopy& a = ref.scans[s];
+    const ScanCopy& b = got.scans[s];
+    EXPECT_EQ(b.partial, a.partial) << what << " scan " << s;
+    EXPECT_EQ(b.lost_packets, a.lost_packets) << what << " scan " << s;
+    EXPECT_EQ(b.first_azimuth_cdeg, a.first_azimuth_cdeg) << what << " scan " << s;
+    EXPECT_EQ(b.last_azimuth_cdeg, a.last_azimuth_cdeg) << what << " scan " << s;
+    ASSERT_EQ(b.points.size(), a.points.size()) << what << " scan " << s;
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < a.points.size(); ++i) {
+      const Point& p = a.points[i];
+      const Point& q = b.points[i];
+      if (p.x_m != q.x_m || p.y_m != q.y_m || p.z_m != q.z_m || p.intensity != q.intensity ||
+          p.stamp_ns != q.stamp_ns || p.azimuth_cdeg != q.azimuth_cdeg || p.laser != q.laser ||
+          p.return_index != q.return_index) {
+        ++differ;
+      }
+    }
+    EXPECT_EQ(differ, 0U) << what << " scan " << s << ": points differ";
+  }
+}
+
+/// Sends the capture's datagrams to 127.0.0.1, data packets to `data_port`, position
+/// packets to `position_port`, in capture order, pausing 1 ms every 25 datagrams
+/// (about 3x the sensor's own rate) so that no socket buffer overflows.
+void send_capture(const std::vector<terraind::test::CapturedDatagram>& frames,
+                  std::uint16_t data_port, std::uint16_t position_port) {
+  terraind::test::LoopbackSender tx;
+  std::size_t n = 0;
+  for (const auto& f : frames) {
+    const std::uint16_t port = f.dst_port == terraind::hal::kPositionPort ? position_port : data_port;
+    tx.send(port, f.payload.data(), f.payload.size());
+    if (++n % 25 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+}
+
+/// An ephemeral UDP port on 127.0.0.1 that was free a moment ago.
+std::uint16_t free_udp_port() {
+  terraind::test::LoopbackSender probe;  // binds 127.0.0.1:0
+  return probe.port();
+}
+
+/// A child process with its stdout and stderr on a pipe.
+class Child {
+ public:
+  explicit Child(const std::vector<std::string>& argv) {
+    int fds[2];
+    if (pipe(fds) != 0) throw std::runtime_error("pipe");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fds[1], 1);
+    posix_spawn_file_actions_adddup2(&fa, fds[1], 2);
+    posix_spawn_file_actions_addclose(&fa, fds[0]);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, args[0], &fa, nullptr, args.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    ::close(fds[1]);
+    fd_ = fds[0];
+    if (rc != 0) throw std::runtime_error("posix_spawn " + argv[0]);
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    ::close(fd_);
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  /// Reads output until it contains `text` or `timeout` passes; true if found.
+  bool wait_for(const std::string& text, std::chrono::milliseconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (output.find(text) == std::string::npos) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          end - std::chrono::steady_clock::now());
+      if (left.count() <= 0) return false;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;
+      char buf[4096];
+      const ssize_t n = ::read(fd_, buf, sizeof buf);
+      if (n <= 0) return output.find(text) != std::string::npos;
+      output.append(buf, static_cast<std::size_t>(n));
+    }
+    return true;
+  }
+  /// Sends `sig`, reads the rest of the output and returns the exit status (-1 if killed).
+  int stop(int sig) {
+    ::kill(pid_, sig);
+    (void)wait_for("\x01never\x01", std::chrono::milliseconds(5000));  // until EOF
+    int status = 0;
+    if (::waitpid(pid_, &status, WNOHANG) == 0) {  // still running after 5 s: a hang
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, &status, 0);
+      pid_ = -1;
+      return -1;
+    }
+    pid_ = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  int wait_exit() { return stop(0); }
+
+  std::string output;
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+};
+
+}  // namespace
+
+TEST(UdpReplayEquivalence, LoopbackStreamAndItsRecordingGiveThePcapScans) {
+  const auto capture_file = terraind::test::data(kCapture);
+  const Decoded ref = decode_pcap(capture_file, 2368, 8308);
+  // 17 full revolutions and the two partial ends (PROVENANCE.md).
+  ASSERT_EQ(ref.scans.size(), 19U);
+  EXPECT_TRUE(ref.scans.front().partial);
+  EXPECT_TRUE(ref.scans.back().partial);
+  EXPECT_FALSE(ref.scans[1].partial);
+  ASSERT_EQ(ref.data_packets, 2702U);
+  ASSERT_EQ(ref.position_us.size(), 299U);
+  const auto frames = terraind::test::read_udp_datagrams(capture_file);
+
+  // 1. Live: the UdpSource on both ports, receiving while the capture is sent.
+  terraind::hal::UdpSourceConfig uc;
+  uc.bind_address = "127.0.0.1";
+  uc.data_port = 0;
+  uc.with_position = true;
+  uc.position_port = 0;
+  uc.source_address = "127.0.0.1";
+  terraind::hal::UdpSource live(uc);
+  std::atomic<bool> sent{false};
+  Decoded got;
+  std::thread rx([&] {
+    Assembly a;
+    auto d = std::make_unique<Datagram>();
+    for (;;) {
+      const ReadStatus st = live.next(*d, 300 * kMs);
+      if (st == ReadStatus::Ok) {
+        a.add(*d, live.data_port(), live.position_port());
+      } else if (st != ReadStatus::Timeout || sent.load()) {
+        break;  // idle after the last datagram was sent: the stream is over
+      }
+    }
+    got = a.finish();
+  });
+  send_capture(frames, live.data_port(), live.position_port());
+  sent.store(true);
+  rx.join();
+  EXPECT_EQ(live.udp_counters().kernel_drops, 0U);
+  EXPECT_EQ(live.stats().datagrams, 3001U);
+  expect_same_scans(ref, got, "live UDP");
+
+  // 2. `terraind record` of the same stream, replayed through the pcap source.
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("terraind-record-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto out = dir / "recorded.pcap";
+  const std::uint16_t data_port = free_udp_port();
+  std::uint16_t position_port = free_udp_port();
+  while (position_port == data_port) position_port = free_udp_port();
+  Child rec({TERRAIND_BINARY, "record", "--config",
+             (terraind::test::source_dir() / "config/examples/loopback.yaml").string(), "--out",
+             out.string(), "--set", "lidar.address=127.0.0.1", "--set",
+             "lidar.port=" + std::to_string(data_port), "--set",
+             "lidar.position_port=" + std::to_string(position_port), "--set",
+             "lidar.source_address=127.0.0.1"});
+  ASSERT_TRUE(rec.wait_for("recording", std::chrono::milliseconds(10000))) << rec.output;
+  const std::int64_t first_send_ns = terraind::test::realtime_ns();
+  send_capture(frames, data_port, position_port);
+  const std::int64_t last_send_ns = terraind::test::realtime_ns();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(rec.stop(SIGTERM), 0) << rec.output;
+  EXPECT_NE(rec.output.find("written 3001 datagrams (data 2702, position 299"), std::string::npos)
+      << rec.output;
+  EXPECT_NE(rec.output.find("kernel_buffer_full 0"), std::string::npos) << rec.output;
+
+  // The recording holds every datagram as sent, in order, stamped on arrival.
+  const auto recorded = terraind::test::read_udp_datagrams(out);
+  ASSERT_EQ(recorded.size(), frames.size());
+  std::int64_t last_ns = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(recorded[i].payload, frames[i].payload) << i;
+    EXPECT_EQ(recorded[i].dst_port, frames[i].dst_port == 8308 ? position_port : data_port) << i;
+    EXPECT_EQ(recorded[i].src_ip, terraind::test::kLoopback);
+    // Microsecond pcap: the stamp is the arrival time cut to whole microseconds.
+    EXPECT_GE(recorded[i].stamp_ns, first_send_ns - 1000) << i;
+    EXPECT_LE(recorded[i].stamp_ns, last_send_ns + 1000 * kMs) << i;
+    EXPECT_GE(recorded[i].stamp_ns, last_ns) << i;
+    last_ns = recorded[i].stamp_ns;
+  }
+  expect_same_scans(ref, decode_pcap(out, data_port, position_port), "recorded pcap");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Record, BadArgumentsAndConfigAreNamed) {
+  const std::string cfg = (terraind::test::source_dir() / "config/examples/loopback.yaml").string();
+  {
+    Child c({TERRAIND_BINARY, "record", "--config", cfg});
+    EXPECT_EQ(c.wait_exit(), 2);
+    EXPECT_NE(c.output.find("--out"), std::string::npos) << c.output;
+  }
+  {
+    Child c({TERRAIND_BINARY, "record", "--config", cfg, "--out", "x.pcap", "--set",
+             "lidar.no_such_key=1"});
+    EXPECT_NE(c.wait_exit(), 0);
+    EXPECT_NE(c.output.find("no_such_key"), std::string::npos) << c.output;
+  }
+  {
+    Child c({TERRAIND_BINARY, "record", "--config", cfg, "--out", "x.pcap", "--set",
+             "lidar.address=not-an-address", "--set", "lidar.port=0"});
+    EXPECT_NE(c.wait_exit(), 0);
+    EXPECT_NE(c.output.find("not-an-address"), std::string::npos) << c.output;
+  }
+  {
+    // An unwritable output is reported before anything is recorded.
+    Child c({TERRAIND_BINARY, "record", "--config", cfg, "--out", "no-such-dir-xyz/x.pcap",
+             "--set", "lidar.address=127.0.0.1", "--set", "lidar.port=0", "--set",
+             "lidar.position_port=0"});
+    EXPECT_NE(c.wait_exit(), 0);
+    EXPECT_NE(c.output.find("no-such-dir-xyz/x.pcap"), std::string::npos) << c.output;
+  }
+}
+
+TEST(Record, SigintAlsoEndsTheRecordingCleanly) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("terraind-record-int-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto out = dir / "empty.pcap";
+  Child rec({TERRAIND_BINARY, "record", "--config",
+             (terraind::test::source_dir() / "config/examples/loopback.yaml").string(), "--out",
+             out.string(), "--set", "lidar.address=127.0.0.1", "--set", "lidar.port=0", "--set",
+             "lidar.position_port=0"});
+  ASSERT_TRUE(rec.wait_for("recording", std::chrono::milliseconds(10000))) << rec.output;
+  EXPECT_EQ(rec.stop(SIGINT), 0) << rec.output;
+  EXPECT_NE(rec.output.find("written 0 datagrams"), std::string::npos) << rec.output;
+  // A valid capture with no records.
+  EXPECT_TRUE(terraind::test::read_udp_datagrams(out).empty());
+  std::filesystem::remove_all(dir);
+}
