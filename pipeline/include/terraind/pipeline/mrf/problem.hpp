@@ -2,7 +2,9 @@
 // Gibbs samplers. Thesis 4.3.4, eq. 4.3-4.5.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -52,6 +54,17 @@ struct Schedule {
   /// Stop early once a sweep changes fewer than this fraction of the sampled cells
   /// (0 disables the stopping rule).
   float stop_change_fraction = 0.0F;
+  /// Start from the labels passed in (the previous scan's, carried over with egomotion) where
+  /// they are valid sampled labels; otherwise every sampled cell is initialised afresh (see
+  /// docs/mrf.md "Initialisation").
+  bool warm_start = false;
 };
+
+/// Temperature of sweep s (0-based): T_s = max(t_end, t_start * cooling^s).
+inline double temperature(const Schedule& schedule, int sweep) {
+  const double t = static_cast<double>(schedule.t_start) *
+                   std::pow(static_cast<double>(schedule.cooling), sweep);
+  return std::max(static_cast<double>(schedule.t_end), t);
+}
 
 }  // namespace terraind::mrf

@@ -1,0 +1,166 @@
+// Energy of the terrain MRF, thesis 4.3.4 (eq. 4.3-4.5) with the Potts model of eq. 2.37.
+//
+// For a cell i with label l (one of kSampledLabels):
+//
+//   E_i(l) = sum_{j in N8(i)} w_ij * delta(l, l_j)  +  alpha * E_f,i(l)             (eq. 4.5)
+//
+//   delta(a, b) = -1 if a == b, +1 otherwise                                      (eq. 2.37)
+//   w_ij        = beta for the 4 axis neighbours, beta_diag for the 4 diagonal ones
+//                 (the neighbour's weight by its distance, eq. 4.3)
+//   E_f,i(l)    = sum_k (f_ik - mu_lk)^2 / (2 sigma_lk^2) + log(sqrt(2 pi) sigma_lk)  (eq. 4.4)
+//                 for a Data cell, 0 for a NoData cell.
+//
+// Neighbours outside the grid do not exist (no term). Fixed cells keep the label Unknown, are
+// never sampled, and as neighbours are "different" from every sampled label (+w_ij for all l),
+// so they add the same constant to every label's energy and change no conditional.
+//
+// The Gibbs sampler at temperature T draws l with p(l) proportional to exp(-E_i(l) / T): a site's
+// conditional uses each of its neighbours once. The energy of a whole labelling,
+//
+//   E(x) = sum_{unordered pairs {i,j}, both not Fixed} w_ij * delta(x_i, x_j)
+//          + sum_{Data cells i} alpha * E_f,i(x_i),
+//
+// counts each pair once. The conditional of exp(-E(x)/T) at site i contains each of i's pairs
+// once, so E(x_i = a) - E(x_i = b) = E_i(a) - E_i(b): sequential Gibbs with the site energy
+// samples exactly exp(-E(x)/T) / Z. Pairs with a Fixed cell are a constant and left out of E.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <numbers>
+#include <span>
+
+#include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/terrain.hpp"
+
+namespace terraind::mrf {
+
+inline constexpr int kNumSampled = static_cast<int>(kSampledLabels.size());
+
+/// Index of a label in kSampledLabels; -1 for Unknown or an invalid code.
+inline int sampled_index(Terrain t) {
+  switch (t) {
+    case Terrain::Street: return 0;
+    case Terrain::Rough: return 1;
+    case Terrain::Obstacle: return 2;
+    case Terrain::Unknown: break;
+  }
+  return -1;
+}
+
+struct Neighbour {
+  int dx;
+  int dy;
+  bool diagonal;
+};
+/// The 8-neighbourhood (second-order system of thesis Figure 2.1 (b)).
+inline constexpr std::array<Neighbour, 8> kNeighbours = {{{-1, -1, true},
+                                                          {0, -1, false},
+                                                          {1, -1, true},
+                                                          {-1, 0, false},
+                                                          {1, 0, false},
+                                                          {-1, 1, true},
+                                                          {0, 1, false},
+                                                          {1, 1, true}}};
+
+/// What is wrong with a problem, labels array, schedule or grid size (checked on every call:
+/// the samplers never trust their input).
+enum class ProblemStatus : std::uint8_t {
+  Ok = 0,
+  BadDimensions,     ///< width or height < 1
+  TooLarge,          ///< more cells per side than the sampler was built for
+  BadStateSize,      ///< state.size() != width * height
+  BadFeatureCount,   ///< model.num_features outside 1..kMaxFeatures
+  BadFeatureSize,    ///< features.size() != width * height * num_features
+  BadLabelsSize,     ///< labels.size() != width * height
+  BadModel,          ///< a sampled label's stddev not finite and > 0, or a mean not finite
+  BadFeatureValue,   ///< a Data cell's feature is NaN or infinite
+  BadCellState,      ///< a state byte that is not Fixed, NoData or Data
+  BadWeights,        ///< alpha, beta or beta_diag not finite
+  BadSchedule,       ///< sweeps < 0, temperatures not finite and > 0, cooling <= 0
+};
+const char* to_string(ProblemStatus status);
+
+ProblemStatus validate(const Problem& problem, std::size_t labels_size);
+ProblemStatus validate(const Schedule& schedule);
+
+/// E_f,i(l) of eq. 4.4 written plainly (no alpha); 0 for NoData and Fixed cells.
+inline double feature_energy(const Problem& problem, int cell, Terrain label) {
+  if (problem.state[static_cast<std::size_t>(cell)] != CellState::Data) return 0.0;
+  const auto l = static_cast<std::size_t>(label);
+  const int nf = problem.model.num_features;
+  double e = 0.0;
+  for (int k = 0; k < nf; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const double f = problem.features[static_cast<std::size_t>(cell * nf + k)];
+    const double mu = problem.model.mean[l][kk];
+    const double sigma = problem.model.stddev[l][kk];
+    const double d = f - mu;
+    e += d * d / (2.0 * sigma * sigma) + std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
+  }
+  return e;
+}
+
+/// The neighbourhood term of eq. 4.3 at (ix, iy) for label l, each neighbour once.
+inline double neighbour_energy(const Problem& problem, std::span<const Terrain> labels, int ix,
+                               int iy, Terrain label) {
+  double e = 0.0;
+  for (const Neighbour& n : kNeighbours) {
+    const int jx = ix + n.dx;
+    const int jy = iy + n.dy;
+    if (jx < 0 || jy < 0 || jx >= problem.width || jy >= problem.height) continue;
+    const double w = n.diagonal ? problem.beta_diag : problem.beta;
+    const Terrain lj = labels[static_cast<std::size_t>(jy * problem.width + jx)];
+    e += (lj == label) ? -w : w;  // delta of eq. 2.37; a Fixed neighbour is Unknown: +w
+  }
+  return e;
+}
+
+/// The site energy E_i(l) of eq. 4.5 written plainly (the feature term recomputed).
+inline double site_energy(const Problem& problem, std::span<const Terrain> labels, int ix, int iy,
+                          Terrain label) {
+  return neighbour_energy(problem, labels, ix, iy, label) +
+         problem.alpha * feature_energy(problem, iy * problem.width + ix, label);
+}
+
+/// Energy of a whole labelling, each neighbour pair counted once (see the top of this file).
+/// Labels of Fixed cells are ignored.
+double total_energy(const Problem& problem, std::span<const Terrain> labels);
+
+/// Per-label constants of eq. 4.4, so that the feature term needs no log or division in a
+/// sweep: alpha * E_f(l) = alpha * (sum_k (f_k - mean_lk)^2 * inv_two_var_lk + log_norm_l).
+struct UnaryCoefficients {
+  float alpha = 0.0F;
+  int num_features = 0;
+  std::array<std::array<float, kMaxFeatures>, kNumSampled> mean{};
+  std::array<std::array<float, kMaxFeatures>, kNumSampled> inv_two_var{};
+  std::array<float, kNumSampled> log_norm{};  ///< sum_k log(sqrt(2 pi) sigma_lk)
+};
+UnaryCoefficients unary_coefficients(const Problem& problem);
+
+/// alpha * E_f,i(l) of cell i for the sampled label index li, from the coefficients.
+inline float unary_energy(const UnaryCoefficients& c, const float* features, int li) {
+  const auto l = static_cast<std::size_t>(li);
+  float e = c.log_norm[l];
+  for (int k = 0; k < c.num_features; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const float d = features[k] - c.mean[l][kk];
+    e += d * d * c.inv_two_var[l][kk];
+  }
+  return c.alpha * e;
+}
+
+/// alpha * E_f for the kNumSampled labels of the cells of rows [row_begin, row_end), into
+/// out[cell * kNumSampled + li]; 0 for NoData and Fixed cells.
+void unary_table(const Problem& problem, const UnaryCoefficients& c, int row_begin, int row_end,
+                 std::span<float> out);
+
+/// Initial label of a sampled cell when there is no valid previous label: a Data cell takes
+/// the label of least feature energy (ties to the first of kSampledLabels); a NoData cell one
+/// drawn uniformly by a hash of (seed, cell), so that every sampler, thread count and start
+/// order gives the same initial labelling.
+Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell);
+
+}  // namespace terraind::mrf

@@ -1,0 +1,153 @@
+#include "terraind/pipeline/mrf/energy.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "terraind/pipeline/mrf/random.hpp"
+
+namespace terraind::mrf {
+
+const char* to_string(ProblemStatus status) {
+  switch (status) {
+    case ProblemStatus::Ok: return "ok";
+    case ProblemStatus::BadDimensions: return "width and height must be at least 1";
+    case ProblemStatus::TooLarge: return "grid larger than the sampler was built for";
+    case ProblemStatus::BadStateSize: return "state.size() is not width * height";
+    case ProblemStatus::BadFeatureCount: return "model.num_features outside 1..kMaxFeatures";
+    case ProblemStatus::BadFeatureSize:
+      return "features.size() is not width * height * model.num_features";
+    case ProblemStatus::BadLabelsSize: return "labels.size() is not width * height";
+    case ProblemStatus::BadModel:
+      return "model: a sampled label has a mean that is not finite or a stddev that is not > 0";
+    case ProblemStatus::BadFeatureValue: return "a Data cell has a NaN or infinite feature";
+    case ProblemStatus::BadCellState: return "a cell state is not Fixed, NoData or Data";
+    case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
+    case ProblemStatus::BadSchedule:
+      return "schedule: sweeps < 0, or t_start, t_end, cooling not finite and > 0";
+  }
+  return "unknown status";
+}
+
+ProblemStatus validate(const Problem& p, std::size_t labels_size) {
+  if (p.width < 1 || p.height < 1) return ProblemStatus::BadDimensions;
+  const auto cells = static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height);
+  if (p.state.size() != cells) return ProblemStatus::BadStateSize;
+  const int nf = p.model.num_features;
+  if (nf < 1 || nf > kMaxFeatures) return ProblemStatus::BadFeatureCount;
+  if (p.features.size() != cells * static_cast<std::size_t>(nf)) {
+    return ProblemStatus::BadFeatureSize;
+  }
+  if (labels_size != cells) return ProblemStatus::BadLabelsSize;
+  if (!std::isfinite(p.alpha) || !std::isfinite(p.beta) || !std::isfinite(p.beta_diag)) {
+    return ProblemStatus::BadWeights;
+  }
+  for (const Terrain l : kSampledLabels) {
+    const auto li = static_cast<std::size_t>(l);
+    for (int k = 0; k < nf; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const float s = p.model.stddev[li][kk];
+      if (!std::isfinite(p.model.mean[li][kk]) || !std::isfinite(s) || !(s > 0.0F)) {
+        return ProblemStatus::BadModel;
+      }
+    }
+  }
+  for (std::size_t i = 0; i < cells; ++i) {
+    const CellState s = p.state[i];
+    if (s == CellState::Data) {
+      for (int k = 0; k < nf; ++k) {
+        if (!std::isfinite(p.features[i * static_cast<std::size_t>(nf) +
+                                      static_cast<std::size_t>(k)])) {
+          return ProblemStatus::BadFeatureValue;
+        }
+      }
+    } else if (s != CellState::NoData && s != CellState::Fixed) {
+      return ProblemStatus::BadCellState;
+    }
+  }
+  return ProblemStatus::Ok;
+}
+
+ProblemStatus validate(const Schedule& s) {
+  const bool ok = s.sweeps >= 0 && std::isfinite(s.t_start) && s.t_start > 0.0F &&
+                  std::isfinite(s.t_end) && s.t_end > 0.0F && std::isfinite(s.cooling) &&
+                  s.cooling > 0.0F && std::isfinite(s.stop_change_fraction);
+  return ok ? ProblemStatus::Ok : ProblemStatus::BadSchedule;
+}
+
+double total_energy(const Problem& p, std::span<const Terrain> labels) {
+  // Each unordered pair once: from every cell, only the neighbours "after" it in raster order
+  // (east, and the three in the next row).
+  static constexpr std::array<Neighbour, 4> kForward = {
+      {{1, 0, false}, {-1, 1, true}, {0, 1, false}, {1, 1, true}}};
+  double e = 0.0;
+  for (int iy = 0; iy < p.height; ++iy) {
+    for (int ix = 0; ix < p.width; ++ix) {
+      const int i = iy * p.width + ix;
+      const CellState si = p.state[static_cast<std::size_t>(i)];
+      if (si == CellState::Fixed) continue;
+      const Terrain li = labels[static_cast<std::size_t>(i)];
+      for (const Neighbour& n : kForward) {
+        const int jx = ix + n.dx;
+        const int jy = iy + n.dy;
+        if (jx < 0 || jx >= p.width || jy >= p.height) continue;
+        const auto j = static_cast<std::size_t>(jy * p.width + jx);
+        if (p.state[j] == CellState::Fixed) continue;
+        const double w = n.diagonal ? p.beta_diag : p.beta;
+        e += (labels[j] == li) ? -w : w;
+      }
+      if (si == CellState::Data) e += p.alpha * feature_energy(p, i, li);
+    }
+  }
+  return e;
+}
+
+UnaryCoefficients unary_coefficients(const Problem& p) {
+  UnaryCoefficients c;
+  c.alpha = p.alpha;
+  c.num_features = p.model.num_features;
+  for (int li = 0; li < kNumSampled; ++li) {
+    const auto l = static_cast<std::size_t>(li);
+    const auto label = static_cast<std::size_t>(kSampledLabels[l]);
+    double log_norm = 0.0;
+    for (int k = 0; k < c.num_features; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const double sigma = p.model.stddev[label][kk];
+      c.mean[l][kk] = p.model.mean[label][kk];
+      c.inv_two_var[l][kk] = static_cast<float>(1.0 / (2.0 * sigma * sigma));
+      log_norm += std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
+    }
+    c.log_norm[l] = static_cast<float>(log_norm);
+  }
+  return c;
+}
+
+void unary_table(const Problem& p, const UnaryCoefficients& c, int row_begin, int row_end,
+                 std::span<float> out) {
+  const int nf = p.model.num_features;
+  for (int i = row_begin * p.width; i < row_end * p.width; ++i) {
+    float* u = out.data() + static_cast<std::ptrdiff_t>(i) * kNumSampled;
+    if (p.state[static_cast<std::size_t>(i)] != CellState::Data) {
+      for (int li = 0; li < kNumSampled; ++li) u[li] = 0.0F;
+      continue;
+    }
+    const float* f = p.features.data() + static_cast<std::ptrdiff_t>(i) * nf;
+    // A feature many sigmas off could overflow float to inf (and inf - inf is NaN in the
+    // samplers); 1e30 is already "impossible" at any temperature.
+    for (int li = 0; li < kNumSampled; ++li) u[li] = std::min(unary_energy(c, f, li), 1e30F);
+  }
+}
+
+Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell) {
+  if (state == CellState::Data) {
+    int best = 0;
+    for (int li = 1; li < kNumSampled; ++li) {
+      if (unary3[li] < unary3[best]) best = li;
+    }
+    return kSampledLabels[static_cast<std::size_t>(best)];
+  }
+  const std::uint64_t h = stream_seed(seed, 0x1417ULL, static_cast<std::uint64_t>(cell));
+  return kSampledLabels[static_cast<std::size_t>(h % kSampledLabels.size())];
+}
+
+}  // namespace terraind::mrf

@@ -1,0 +1,77 @@
+// The thesis' Feature algorithm (4.4.1): Basic with the feature energies of eq. 4.4 computed
+// once per problem (features do not change within one scan) into a buffer allocated at
+// construction; the sweep adds the neighbourhood term of eq. 4.3 to the table entry.
+#include "sampler_common.hpp"
+#include "terraind/pipeline/mrf/random.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
+
+namespace terraind::mrf {
+
+FeatureSampler::FeatureSampler(const SamplerConfig& config)
+    : config_(config),
+      unary_(static_cast<std::size_t>(config.max_width) *
+             static_cast<std::size_t>(config.max_height) * kNumSampled) {}
+
+SampleStats FeatureSampler::run(const Problem& problem, std::span<Terrain> labels,
+                                const Schedule& schedule, std::uint64_t seed) {
+  SampleStats stats;
+  stats.status = detail::check_run(problem, labels.size(), schedule, config_);
+  if (!stats.ok()) return stats;
+
+  const int width = problem.width;
+  const int height = problem.height;
+  unary_table(problem, unary_coefficients(problem), 0, height, unary_);
+  for (int i = 0; i < width * height; ++i) {
+    Terrain& l = labels[static_cast<std::size_t>(i)];
+    l = detail::start_label(problem.state[static_cast<std::size_t>(i)], l, schedule.warm_start,
+                            &unary_[static_cast<std::size_t>(i) * kNumSampled], seed, i);
+  }
+  stats.sampled_cells = detail::count_sampled(problem);
+
+  SplitMix64 rng(seed);
+  for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
+    const double t = temperature(schedule, sweep);
+    int changes = 0;
+    for (int iy = 0; iy < height; ++iy) {
+      for (int ix = 0; ix < width; ++ix) {
+        const auto i = static_cast<std::size_t>(iy * width + ix);
+        if (problem.state[i] == CellState::Fixed) continue;
+        double e[kNumSampled];
+        detail::feature_site_energies(problem, labels, &unary_[i * kNumSampled], ix, iy, e);
+        const Terrain drawn =
+            kSampledLabels[static_cast<std::size_t>(detail::heat_bath(e, t, rng.uniform()))];
+        changes += (drawn != labels[i]) ? 1 : 0;
+        labels[i] = drawn;
+      }
+    }
+    stats.sweeps = sweep + 1;
+    stats.changes_last_sweep = changes;
+    if (detail::should_stop(schedule, changes, stats.sampled_cells)) {
+      stats.stopped_early = sweep + 1 < schedule.sweeps;
+      break;
+    }
+  }
+  if (config_.compute_energy) stats.energy = total_energy(problem, labels);
+  return stats;
+}
+
+ProblemStatus FeatureSampler::conditional_energies(const Problem& problem,
+                                                   std::span<const Terrain> labels,
+                                                   std::span<double> out) {
+  if (const ProblemStatus s = validate(problem, labels.size()); s != ProblemStatus::Ok) return s;
+  if (problem.width > config_.max_width || problem.height > config_.max_height) {
+    return ProblemStatus::TooLarge;
+  }
+  if (out.size() < labels.size() * kNumSampled) return ProblemStatus::BadLabelsSize;
+  unary_table(problem, unary_coefficients(problem), 0, problem.height, unary_);
+  for (int iy = 0; iy < problem.height; ++iy) {
+    for (int ix = 0; ix < problem.width; ++ix) {
+      const auto i = static_cast<std::size_t>(iy * problem.width + ix);
+      detail::feature_site_energies(problem, labels, &unary_[i * kNumSampled], ix, iy,
+                                    &out[i * kNumSampled]);
+    }
+  }
+  return ProblemStatus::Ok;
+}
+
+}  // namespace terraind::mrf

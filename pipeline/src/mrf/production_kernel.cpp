@@ -1,0 +1,213 @@
+// Vector kernel of the production Gibbs sampler, compiled once per SIMD target by Google
+// Highway (foreach_target.h) and chosen at run time for the CPU it runs on (HWY_DYNAMIC_DISPATCH):
+// SSE4 / AVX2 / AVX-512 on x86, NEON / SVE on the robot's ARM computer, one source.
+//
+// One lane = one site of the plane being updated. Per lane, for the labels l = Street, Rough,
+// Obstacle (thesis eq. 4.3-4.5, Potts delta of eq. 2.37):
+//   S_l = beta * (axis neighbours with label l) + beta_diag * (diagonal neighbours with l)
+//   E_l = W - 2 S_l + U_l,  W = sum of all neighbour weights (same for every l, cancels)
+//   p_l = exp(-(E_l - E_min) / T) = exp(x_l - x_max),  x_l = (2 S_l - U_l) / T
+// and the new label is drawn by one uniform u: the first l with u * sum(p) < p_0 + .. + p_l,
+// the same rule as the scalar samplers. u comes from counter_uniform() of random.hpp, computed
+// lane by lane from the cell index, so the result depends on neither lane count nor thread.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "mrf/production_kernel.cpp"
+#include "hwy/foreach_target.h"  // IWYU pragma: keep
+
+#include "hwy/contrib/math/math-inl.h"
+#include "hwy/highway.h"
+#include "mrf/production_kernel.hpp"
+
+HWY_BEFORE_NAMESPACE();
+namespace terraind::mrf::detail {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// Rows of the 8 neighbours of the sites in padded row r of plane `plane`, with the column
+// offset of the neighbour relative to the site's own padded column.
+struct NeighbourRows {
+  const std::uint32_t* west;
+  const std::uint32_t* east;
+  const std::uint32_t* south;  // dy = -1
+  const std::uint32_t* north;  // dy = +1
+  const std::uint32_t* diag_south;
+  const std::uint32_t* diag_north;
+  std::ptrdiff_t off_west;
+  std::ptrdiff_t off_east;
+};
+
+HWY_INLINE NeighbourRows neighbour_rows(const PlaneSet& ps, int plane, int r) {
+  const int px = plane & 1;
+  const int py = plane >> 1;
+  const int horizontal = (1 - px) + 2 * py;
+  const int vertical = px + 2 * (1 - py);
+  const int diagonal = (1 - px) + 2 * (1 - py);
+  // Cell 2x + px + dx lies in plane column x + (px + dx - qx) / 2 with qx = (px + dx) mod 2.
+  const int off_south = py == 0 ? -1 : 0;
+  const int off_north = py == 0 ? 0 : 1;
+  NeighbourRows n{};
+  n.west = ps.codes_row(horizontal, r);
+  n.east = n.west;
+  n.south = ps.codes_row(vertical, r + off_south);
+  n.north = ps.codes_row(vertical, r + off_north);
+  n.diag_south = ps.codes_row(diagonal, r + off_south);
+  n.diag_north = ps.codes_row(diagonal, r + off_north);
+  n.off_west = px == 0 ? -1 : 0;
+  n.off_east = px == 0 ? 0 : 1;
+  return n;
+}
+
+// S_l of the header comment for the lanes starting at padded column xp.
+template <class DF>
+HWY_INLINE void neighbour_sums(DF df, const NeighbourRows& n, std::ptrdiff_t xp,
+                               hn::Vec<DF> beta, hn::Vec<DF> beta_diag, hn::Vec<DF>& s0,
+                               hn::Vec<DF>& s1, hn::Vec<DF>& s2) {
+  const hn::RebindToUnsigned<DF> du;
+  const hn::RebindToSigned<DF> di;
+  const std::ptrdiff_t w = xp + n.off_west;
+  const std::ptrdiff_t e = xp + n.off_east;
+  const auto axis = hn::Add(hn::Add(hn::LoadU(du, n.west + w), hn::LoadU(du, n.east + e)),
+                            hn::Add(hn::LoadU(du, n.south + xp), hn::LoadU(du, n.north + xp)));
+  const auto diag =
+      hn::Add(hn::Add(hn::LoadU(du, n.diag_south + w), hn::LoadU(du, n.diag_south + e)),
+              hn::Add(hn::LoadU(du, n.diag_north + w), hn::LoadU(du, n.diag_north + e)));
+  const auto byte = hn::Set(du, 0xFFU);
+  const auto count = [&](auto v) { return hn::ConvertTo(df, hn::BitCast(di, v)); };
+  const auto a0 = count(hn::And(axis, byte));
+  const auto a1 = count(hn::And(hn::ShiftRight<8>(axis), byte));
+  const auto a2 = count(hn::ShiftRight<16>(axis));  // byte 3 is always 0 (counts <= 4)
+  const auto d0 = count(hn::And(diag, byte));
+  const auto d1 = count(hn::And(hn::ShiftRight<8>(diag), byte));
+  const auto d2 = count(hn::ShiftRight<16>(diag));
+  s0 = hn::MulAdd(a0, beta, hn::Mul(d0, beta_diag));
+  s1 = hn::MulAdd(a1, beta, hn::Mul(d1, beta_diag));
+  s2 = hn::MulAdd(a2, beta, hn::Mul(d2, beta_diag));
+}
+
+template <class DU>
+HWY_INLINE hn::Vec<DU> hash32(DU du, hn::Vec<DU> x) {
+  x = hn::Xor(x, hn::ShiftRight<16>(x));
+  x = hn::Mul(x, hn::Set(du, 0x7FEB352DU));
+  x = hn::Xor(x, hn::ShiftRight<15>(x));
+  x = hn::Mul(x, hn::Set(du, 0x846CA68BU));
+  return hn::Xor(x, hn::ShiftRight<16>(x));
+}
+
+int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
+                   const SweepParams& params) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToUnsigned<decltype(df)> du;
+  const hn::RebindToSigned<decltype(df)> di;
+  const auto lanes = static_cast<std::ptrdiff_t>(hn::Lanes(df));
+  const int px = plane & 1;
+  const int py = plane >> 1;
+  const std::ptrdiff_t plane_width = ps.plane_width[px];
+
+  const auto beta = hn::Set(df, params.beta);
+  const auto beta_diag = hn::Set(df, params.beta_diag);
+  const auto inv_t = hn::Set(df, params.inv_temperature);
+  const auto two_inv_t = hn::Set(df, 2.0F * params.inv_temperature);
+  const auto key1 = hn::Set(du, params.key1);
+  const auto key2 = hn::Set(du, params.key2);
+  const auto lane_cells = hn::Mul(hn::Iota(du, 0), hn::Set(du, 2U));  // plane column step = 2 cells
+  const auto to_unit = hn::Set(df, 0x1.0p-24F);
+  const auto code0 = hn::Set(du, kCodeStreet);
+  const auto code1 = hn::Set(du, kCodeRough);
+  const auto code2 = hn::Set(du, kCodeObstacle);
+
+  std::size_t changes = 0;
+  for (int y = row_begin; y < row_end; ++y) {
+    const int r = y + 1;
+    const NeighbourRows n = neighbour_rows(ps, plane, r);
+    std::uint32_t* cur = ps.codes_row(plane, r);
+    const std::uint32_t* act = ps.active_row(plane, r);
+    const float* u0 = ps.unary_row(plane, 0, r);
+    const float* u1 = ps.unary_row(plane, 1, r);
+    const float* u2 = ps.unary_row(plane, 2, r);
+    // Cell index of plane column 0 of this row: the counter of the random numbers.
+    const auto row_cell = static_cast<std::uint32_t>((2 * y + py) * ps.width + px);
+    for (std::ptrdiff_t xp = 1; xp <= plane_width; xp += lanes) {
+      hn::Vec<decltype(df)> s0, s1, s2;
+      neighbour_sums(df, n, xp, beta, beta_diag, s0, s1, s2);
+      const auto x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
+      const auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
+      const auto x2 = hn::NegMulAdd(hn::LoadU(df, u2 + xp), inv_t, hn::Mul(s2, two_inv_t));
+      const auto xmax = hn::Max(hn::Max(x0, x1), x2);
+      const auto p0 = hn::Exp(df, hn::Sub(x0, xmax));
+      const auto p1 = hn::Exp(df, hn::Sub(x1, xmax));
+      const auto p2 = hn::Exp(df, hn::Sub(x2, xmax));
+      const auto p01 = hn::Add(p0, p1);
+
+      const auto cell = hn::Add(
+          hn::Set(du, row_cell + 2U * static_cast<std::uint32_t>(xp - 1)), lane_cells);
+      const auto bits = hash32(du, hn::Add(hash32(du, hn::Xor(cell, key1)), key2));
+      const auto u = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<8>(bits))),
+                             to_unit);
+      const auto t = hn::Mul(u, hn::Add(p01, p2));
+      const auto drawn =
+          hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p0)), code0,
+                         hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p01)), code1, code2));
+      const auto old = hn::LoadU(du, cur + xp);
+      const auto mask = hn::LoadU(du, act + xp);
+      const auto next = hn::Or(hn::And(mask, drawn), hn::AndNot(mask, old));
+      changes += hn::CountTrue(du, hn::Ne(next, old));
+      hn::StoreU(next, du, cur + xp);
+    }
+  }
+  return static_cast<int>(changes);
+}
+
+void PlaneEnergies(const PlaneSet& ps, int plane, int row_begin, int row_end, float beta_f,
+                   float beta_diag_f, float* out) {
+  const hn::ScalableTag<float> df;
+  const auto lanes = static_cast<std::ptrdiff_t>(hn::Lanes(df));
+  const int px = plane & 1;
+  const std::ptrdiff_t plane_width = ps.plane_width[px];
+  const auto beta = hn::Set(df, beta_f);
+  const auto beta_diag = hn::Set(df, beta_diag_f);
+  const auto minus_two = hn::Set(df, -2.0F);
+  for (int y = row_begin; y < row_end; ++y) {
+    const int r = y + 1;
+    const NeighbourRows n = neighbour_rows(ps, plane, r);
+    for (std::ptrdiff_t xp = 1; xp <= plane_width; xp += lanes) {
+      hn::Vec<decltype(df)> s[3];
+      neighbour_sums(df, n, xp, beta, beta_diag, s[0], s[1], s[2]);
+      for (int li = 0; li < 3; ++li) {
+        const std::ptrdiff_t at = (plane * 3 + li) * ps.plane_size + r * ps.stride + xp;
+        hn::StoreU(hn::MulAdd(s[li], minus_two, hn::LoadU(df, ps.unary_row(plane, li, r) + xp)),
+                   df, out + at);
+      }
+    }
+  }
+}
+
+const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
+int Lanes() { return static_cast<int>(hn::Lanes(hn::ScalableTag<float>())); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace terraind::mrf::detail
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace terraind::mrf::detail {
+
+HWY_EXPORT(SweepPlaneRows);
+HWY_EXPORT(PlaneEnergies);
+HWY_EXPORT(TargetName);
+HWY_EXPORT(Lanes);
+
+int sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
+                     const SweepParams& params) {
+  return HWY_DYNAMIC_DISPATCH(SweepPlaneRows)(planes, plane, row_begin, row_end, params);
+}
+
+void plane_energies(const PlaneSet& planes, int plane, int row_begin, int row_end, float beta,
+                    float beta_diag, float* out) {
+  HWY_DYNAMIC_DISPATCH(PlaneEnergies)(planes, plane, row_begin, row_end, beta, beta_diag, out);
+}
+
+const char* kernel_target_name() { return HWY_DYNAMIC_DISPATCH(TargetName)(); }
+int kernel_lanes() { return HWY_DYNAMIC_DISPATCH(Lanes)(); }
+
+}  // namespace terraind::mrf::detail
+#endif

@@ -1,0 +1,110 @@
+// MRF problems for the sampler tests and benchmarks: small hand-made ones and one built from a
+// real KITTI HDL-64E scan (binned here with simple features until the grid/feature stage is
+// used instead).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/terrain.hpp"
+
+namespace terraind::test {
+
+/// A plausible two-feature model (roughness m, height difference m) in the spirit of the
+/// thesis: streets flat and smooth, rough ground bumpier, obstacles tall.
+inline mrf::FeatureModel thesis_like_model() {
+  mrf::FeatureModel m;
+  m.num_features = 2;
+  const auto set = [&m](Terrain t, float r_mu, float r_sd, float h_mu, float h_sd) {
+    const auto l = static_cast<std::size_t>(t);
+    m.mean[l][0] = r_mu;
+    m.stddev[l][0] = r_sd;
+    m.mean[l][1] = h_mu;
+    m.stddev[l][1] = h_sd;
+  };
+  set(Terrain::Street, 0.015F, 0.015F, 0.06F, 0.05F);
+  set(Terrain::Rough, 0.05F, 0.04F, 0.20F, 0.15F);
+  set(Terrain::Obstacle, 0.25F, 0.25F, 1.50F, 1.20F);
+  return m;
+}
+
+struct ScanGridOptions {
+  double size_m = 100.0;
+  double cell_m = 0.51282;
+  int min_points = 3;
+  double fill_radius_m = 2.0;
+};
+
+/// Reads a KITTI .bin scan (float32 x, y, z, intensity) and builds an MRF problem on the
+/// sensor-centred grid: height difference (max - min z) and roughness (mean absolute deviation
+/// of z from the cell mean) per cell with at least min_points points (Data); cells without
+/// enough points within fill_radius_m of a Data cell are NoData, the rest Fixed.
+inline mrf::Problem scan_problem(const std::filesystem::path& bin, const ScanGridOptions& o = {}) {
+  std::ifstream in(bin, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open scan " + bin.string());
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() % 16 != 0) throw std::runtime_error("scan size not a multiple of 16: " + bin.string());
+  const std::size_t n = bytes.size() / 16;
+  const GridGeometry g = GridGeometry::from_size(o.size_m, o.cell_m);
+  const auto cells = static_cast<std::size_t>(g.num_cells());
+  std::vector<std::vector<float>> z(cells);
+  for (std::size_t i = 0; i < n; ++i) {
+    float p[4];
+    std::memcpy(p, bytes.data() + 16 * i, sizeof p);  // little-endian float32 on every target here
+    int ix = 0;
+    int iy = 0;
+    if (g.cell_of(p[0], p[1], ix, iy)) z[static_cast<std::size_t>(iy * g.cells + ix)].push_back(p[2]);
+  }
+  mrf::Problem pr;
+  pr.width = g.cells;
+  pr.height = g.cells;
+  pr.model = thesis_like_model();
+  pr.state.assign(cells, mrf::CellState::Fixed);
+  pr.features.assign(cells * 2, 0.0F);
+  std::vector<char> data(cells, 0);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const auto& v = z[c];
+    if (static_cast<int>(v.size()) < o.min_points) continue;
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    double mean = 0.0;
+    for (const float h : v) mean += h;
+    mean /= static_cast<double>(v.size());
+    double mad = 0.0;
+    for (const float h : v) mad += std::abs(h - mean);
+    mad /= static_cast<double>(v.size());
+    pr.features[2 * c] = static_cast<float>(mad);
+    pr.features[2 * c + 1] = *hi - *lo;
+    data[c] = 1;
+  }
+  const int r = static_cast<int>(o.fill_radius_m / o.cell_m);
+  for (int iy = 0; iy < g.cells; ++iy) {
+    for (int ix = 0; ix < g.cells; ++ix) {
+      const auto c = static_cast<std::size_t>(iy * g.cells + ix);
+      if (data[c] != 0) {
+        pr.state[c] = mrf::CellState::Data;
+        continue;
+      }
+      bool near = false;
+      for (int dy = -r; dy <= r && !near; ++dy) {
+        for (int dx = -r; dx <= r && !near; ++dx) {
+          const int jx = ix + dx;
+          const int jy = iy + dy;
+          if (dx * dx + dy * dy > r * r || jx < 0 || jy < 0 || jx >= g.cells || jy >= g.cells) continue;
+          near = data[static_cast<std::size_t>(jy * g.cells + jx)] != 0;
+        }
+      }
+      if (near) pr.state[c] = mrf::CellState::NoData;
+    }
+  }
+  return pr;
+}
+
+}  // namespace terraind::test
