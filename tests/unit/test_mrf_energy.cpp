@@ -1,0 +1,203 @@
+// The MRF energy (energy.hpp, thesis eq. 4.3-4.5): pairs counted once in the total, each
+// neighbour once in a site's conditional, and every sampler variant's conditional energies
+// equal to the plain ones on random problems.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <tuple>
+#include <utility>
+#include <vector>
+
+#include "terraind/pipeline/mrf/energy.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
+
+namespace terraind::mrf {
+namespace {
+
+Problem random_problem(std::mt19937& rng, int width, int height, int num_features) {
+  std::uniform_real_distribution<float> u01(0.0F, 1.0F);
+  Problem p;
+  p.width = width;
+  p.height = height;
+  p.alpha = 0.2F + u01(rng);
+  p.beta = 0.2F + u01(rng);
+  p.beta_diag = p.beta * (0.3F + 0.7F * u01(rng));
+  p.model.num_features = num_features;
+  for (const Terrain t : kSampledLabels) {
+    const auto l = static_cast<std::size_t>(t);
+    for (int k = 0; k < num_features; ++k) {
+      p.model.mean[l][static_cast<std::size_t>(k)] = u01(rng);
+      p.model.stddev[l][static_cast<std::size_t>(k)] = 0.05F + 0.5F * u01(rng);
+    }
+  }
+  const auto cells = static_cast<std::size_t>(width * height);
+  p.state.resize(cells);
+  p.features.resize(cells * static_cast<std::size_t>(num_features));
+  for (std::size_t i = 0; i < cells; ++i) {
+    const float r = u01(rng);
+    p.state[i] = r < 0.15F ? CellState::Fixed : (r < 0.4F ? CellState::NoData : CellState::Data);
+    for (int k = 0; k < num_features; ++k) {
+      p.features[i * static_cast<std::size_t>(num_features) + static_cast<std::size_t>(k)] =
+          1.2F * u01(rng) - 0.1F;
+    }
+  }
+  return p;
+}
+
+std::vector<Terrain> random_labels(std::mt19937& rng, const Problem& p) {
+  std::vector<Terrain> labels(p.state.size());
+  std::uniform_int_distribution<int> pick(0, 2);
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    labels[i] = p.state[i] == CellState::Fixed ? Terrain::Unknown
+                                               : kSampledLabels[static_cast<std::size_t>(pick(rng))];
+  }
+  return labels;
+}
+
+TEST(MrfEnergy, TotalEnergyByHand) {
+  // 3x1 grid: cells 0 and 1 Data, cell 2 NoData; labels Street, Street, Rough.
+  Problem p;
+  p.width = 3;
+  p.height = 1;
+  p.alpha = 0.5F;
+  p.beta = 0.8F;
+  p.beta_diag = 0.3F;
+  p.model.num_features = 1;
+  p.model.mean[1][0] = 0.0F;  // Street
+  p.model.stddev[1][0] = 1.0F;
+  p.model.mean[2][0] = 1.0F;  // Rough
+  p.model.stddev[2][0] = 2.0F;
+  p.model.mean[3][0] = 5.0F;  // Obstacle
+  p.model.stddev[3][0] = 1.0F;
+  p.state = {CellState::Data, CellState::Data, CellState::NoData};
+  p.features = {1.0F, 2.0F, 100.0F};
+  const std::vector<Terrain> l = {Terrain::Street, Terrain::Street, Terrain::Rough};
+  const double log_norm = std::log(std::sqrt(2.0 * 3.14159265358979323846));
+  // Pairs (0,1) equal: -0.8; (1,2) different: +0.8. Unary: 0.5 * ((1/2 + ln) + (4/2 + ln)).
+  const double expected = -0.8 + 0.8 + 0.5 * (0.5 + log_norm + 2.0 + log_norm);
+  constexpr double kTol = 1e-6;  // beta and alpha are floats
+  EXPECT_NEAR(total_energy(p, l), expected, kTol);
+  // Site energy of cell 1 as Street: two neighbours, one equal one different, + its unary.
+  EXPECT_NEAR(site_energy(p, l, 1, 0, Terrain::Street), -0.8 + 0.8 + 0.5 * (2.0 + log_norm), kTol);
+  // A Fixed cell contributes nothing to the total and +w to its neighbours' site energies.
+  p.state[2] = CellState::Fixed;
+  EXPECT_NEAR(total_energy(p, l), -0.8 + 0.5 * (0.5 + log_norm + 2.0 + log_norm), kTol);
+  std::vector<Terrain> lf = l;
+  lf[2] = Terrain::Unknown;
+  EXPECT_NEAR(neighbour_energy(p, lf, 1, 0, Terrain::Street), -0.8 + 0.8, kTol);
+  EXPECT_NEAR(neighbour_energy(p, lf, 1, 0, Terrain::Rough), 0.8 + 0.8, kTol);
+}
+
+// E(x with x_i = a) - E(x with x_i = b) = E_i(a) - E_i(b): the site energy counts each of its
+// pairs once, exactly as the total energy does.
+TEST(MrfEnergy, SiteEnergyIsConditionalOfTotalEnergy) {
+  std::mt19937 rng(7);
+  for (const auto& [w, h] : {std::pair{1, 1}, {1, 6}, {7, 1}, {5, 4}, {9, 8}}) {
+    const Problem p = random_problem(rng, w, h, 2);
+    std::vector<Terrain> labels = random_labels(rng, p);
+    for (int iy = 0; iy < h; ++iy) {
+      for (int ix = 0; ix < w; ++ix) {
+        const auto i = static_cast<std::size_t>(iy * w + ix);
+        if (p.state[i] == CellState::Fixed) continue;
+        const Terrain keep = labels[i];
+        double total[3];
+        double site[3];
+        for (int li = 0; li < 3; ++li) {
+          labels[i] = kSampledLabels[static_cast<std::size_t>(li)];
+          total[li] = total_energy(p, labels);
+          site[li] = site_energy(p, labels, ix, iy, labels[i]);
+        }
+        labels[i] = keep;
+        for (int li = 1; li < 3; ++li) {
+          EXPECT_NEAR(total[li] - total[0], site[li] - site[0], 1e-9) << w << "x" << h << " cell " << i;
+        }
+      }
+    }
+  }
+}
+
+TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
+  std::mt19937 rng(11);
+  SamplerConfig config;
+  config.max_width = 64;
+  config.max_height = 64;
+  config.threads = 2;
+  std::vector<std::unique_ptr<Sampler>> samplers;
+  for (const char* name : {"basic", "feature", "multicore", "production"}) {
+    samplers.push_back(make_sampler(name, config));
+    ASSERT_NE(samplers.back(), nullptr) << name;
+  }
+  for (const auto& [w, h, nf] : {std::tuple{1, 1, 1}, {2, 3, 2}, {3, 3, 2}, {17, 9, 3},
+                                 {40, 33, 2}, {64, 64, 4}, {1, 37, 1}, {37, 2, 8}}) {
+    const Problem p = random_problem(rng, w, h, nf);
+    const std::vector<Terrain> labels = random_labels(rng, p);
+    const std::size_t n = labels.size() * 3;
+    std::vector<double> reference(n);
+    ASSERT_EQ(samplers[0]->conditional_energies(p, labels, reference), ProblemStatus::Ok);
+    for (std::size_t s = 1; s < samplers.size(); ++s) {
+      std::vector<double> e(n);
+      ASSERT_EQ(samplers[s]->conditional_energies(p, labels, e), ProblemStatus::Ok);
+      for (std::size_t i = 0; i < labels.size(); ++i) {
+        if (p.state[i] == CellState::Fixed) continue;
+        for (int li = 1; li < 3; ++li) {
+          const double want = reference[3 * i + static_cast<std::size_t>(li)] - reference[3 * i];
+          const double got = e[3 * i + static_cast<std::size_t>(li)] - e[3 * i];
+          ASSERT_NEAR(got, want, 1e-4 * std::max(1.0, std::abs(want)))
+              << samplers[s]->name() << " " << w << "x" << h << " cell " << i << " label " << li;
+        }
+      }
+    }
+  }
+}
+
+TEST(MrfEnergy, BadInputIsReportedAndLabelsUntouched) {
+  std::mt19937 rng(3);
+  const Problem good = random_problem(rng, 6, 5, 2);
+  BasicSampler basic;
+  ProductionSampler production;
+  const auto expect_status = [&](const Problem& p, std::size_t labels_size, ProblemStatus want) {
+    for (Sampler* s : {static_cast<Sampler*>(&basic), static_cast<Sampler*>(&production)}) {
+      std::vector<Terrain> labels(labels_size, Terrain::Obstacle);
+      const SampleStats st = s->run(p, labels, Schedule{}, 1);
+      EXPECT_EQ(st.status, want) << s->name() << ": " << to_string(st.status);
+      if (want != ProblemStatus::Ok) {
+        EXPECT_EQ(labels, std::vector<Terrain>(labels_size, Terrain::Obstacle)) << s->name();
+      }
+    }
+  };
+  expect_status(good, 30, ProblemStatus::Ok);
+  expect_status(good, 29, ProblemStatus::BadLabelsSize);
+  Problem p = good;
+  p.features[3] = std::nanf("");
+  p.state[1] = CellState::Data;
+  expect_status(p, 30, ProblemStatus::BadFeatureValue);
+  p = good;
+  p.model.stddev[2][1] = 0.0F;
+  expect_status(p, 30, ProblemStatus::BadModel);
+  p = good;
+  p.features.pop_back();
+  expect_status(p, 30, ProblemStatus::BadFeatureSize);
+  p = good;
+  p.state[4] = static_cast<CellState>(7);
+  expect_status(p, 30, ProblemStatus::BadCellState);
+  p = good;
+  p.width = 0;
+  expect_status(p, 0, ProblemStatus::BadDimensions);
+  p = good;
+  p.beta = std::nanf("");
+  expect_status(p, 30, ProblemStatus::BadWeights);
+  SamplerConfig small;
+  small.max_width = 4;
+  small.max_height = 4;
+  ProductionSampler tiny(small);
+  std::vector<Terrain> labels(30, Terrain::Obstacle);
+  EXPECT_EQ(tiny.run(good, labels, Schedule{}, 1).status, ProblemStatus::TooLarge);
+  Schedule bad;
+  bad.t_end = 0.0F;
+  EXPECT_EQ(basic.run(good, labels, bad, 1).status, ProblemStatus::BadSchedule);
+}
+
+}  // namespace
+}  // namespace terraind::mrf

@@ -1,0 +1,298 @@
+// Behaviour of the four Gibbs sampler variants (sampler.hpp): the single-obstacle rule of
+// thesis 4.4.1, repeatability, warm start, stopping rule, and how the synchronous Multicore
+// update differs from the exact samplers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mrf_test_problems.hpp"
+#include "terraind/config/terrain_section.hpp"
+#include "terraind/pipeline/mrf/energy.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
+#include "test_data.hpp"
+
+namespace terraind::mrf {
+namespace {
+
+constexpr const char* kVariants[] = {"basic", "feature", "multicore", "production"};
+
+// The schedule of the shipped configurations: the defaults of the config's mrf section.
+Schedule shipped_schedule() {
+  const config::MrfConfig c;
+  Schedule s;
+  s.sweeps = c.sweeps;
+  s.t_start = static_cast<float>(c.t_start);
+  s.cooling = static_cast<float>(c.cooling);
+  s.t_end = static_cast<float>(c.t_end);
+  s.stop_change_fraction = static_cast<float>(c.stop_change_fraction);
+  return s;
+}
+
+SamplerConfig config_for(int threads, bool energy = false) {
+  SamplerConfig c;
+  c.threads = threads;
+  c.compute_energy = energy;
+  return c;
+}
+
+const Problem& real_problem() {
+  static const Problem p =
+      test::scan_problem(test::data("semantickitti/sequences/00/velodyne/000000.bin"));
+  return p;
+}
+
+// A 20 x 20 field of street cells (flat, smooth) with one cell 1.4 m high in the middle: a
+// pole or thin tree. The neighbourhood term pulls it towards Street by 2 * (4 beta +
+// 4 beta_diag) = 10.9 at most; its feature term is far larger, so it must stay an Obstacle.
+Problem single_obstacle_problem() {
+  Problem p;
+  p.width = 20;
+  p.height = 20;
+  p.model = test::thesis_like_model();
+  p.state.assign(400, CellState::Data);
+  p.features.resize(800);
+  for (int i = 0; i < 400; ++i) {
+    p.features[static_cast<std::size_t>(2 * i)] = 0.01F + 0.002F * static_cast<float>(i % 7);
+    p.features[static_cast<std::size_t>(2 * i + 1)] = 0.04F + 0.01F * static_cast<float>(i % 5);
+  }
+  p.features[2 * (10 * 20 + 9)] = 0.3F;
+  p.features[2 * (10 * 20 + 9) + 1] = 1.4F;
+  return p;
+}
+
+TEST(MrfSamplers, SingleObstacleAmongStreetSurvivesAnnealing) {
+  const Problem p = single_obstacle_problem();
+  for (const char* name : kVariants) {
+    const auto s = make_sampler(name, config_for(2));
+    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+      std::vector<Terrain> labels(400, Terrain::Unknown);
+      ASSERT_TRUE(s->run(p, labels, shipped_schedule(), seed).ok());
+      EXPECT_EQ(labels[10 * 20 + 9], Terrain::Obstacle) << name << " seed " << seed;
+      int street = 0;
+      for (const Terrain t : labels) street += t == Terrain::Street ? 1 : 0;
+      EXPECT_EQ(street, 399) << name << " seed " << seed;
+    }
+  }
+}
+
+TEST(MrfSamplers, FixedCellsStayUnknownAndOthersGetSampledLabels) {
+  const Problem& p = real_problem();
+  for (const char* name : kVariants) {
+    const auto s = make_sampler(name, config_for(2));
+    std::vector<Terrain> labels(p.state.size(), Terrain::Obstacle);
+    const SampleStats st = s->run(p, labels, shipped_schedule(), 3);
+    ASSERT_TRUE(st.ok()) << name;
+    int sampled = 0;
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      if (p.state[i] == CellState::Fixed) {
+        ASSERT_EQ(labels[i], Terrain::Unknown) << name << " cell " << i;
+      } else {
+        ASSERT_GE(sampled_index(labels[i]), 0) << name << " cell " << i;
+        ++sampled;
+      }
+    }
+    EXPECT_EQ(st.sampled_cells, sampled) << name;
+    EXPECT_EQ(st.sweeps, shipped_schedule().sweeps) << name;
+  }
+}
+
+TEST(MrfSamplers, FixedSeedRepeatsAndOtherSeedDiffers) {
+  const Problem& p = real_problem();
+  for (const char* name : kVariants) {
+    for (const int threads : {1, 2}) {
+      const auto s = make_sampler(name, config_for(threads));
+      std::vector<Terrain> a(p.state.size(), Terrain::Unknown);
+      std::vector<Terrain> b(p.state.size(), Terrain::Unknown);
+      std::vector<Terrain> c(p.state.size(), Terrain::Unknown);
+      ASSERT_TRUE(s->run(p, a, shipped_schedule(), 42).ok());
+      ASSERT_TRUE(s->run(p, b, shipped_schedule(), 42).ok());
+      ASSERT_TRUE(s->run(p, c, shipped_schedule(), 43).ok());
+      EXPECT_EQ(a, b) << name << " threads " << threads;
+      EXPECT_NE(a, c) << name << " threads " << threads;
+    }
+  }
+}
+
+// Multicore and Production draw their random numbers by (seed, sweep, row or cell), so even
+// the thread count does not change their labels.
+TEST(MrfSamplers, ParallelVariantsIndependentOfThreadCount) {
+  const Problem& p = real_problem();
+  for (const char* name : {"multicore", "production"}) {
+    std::vector<Terrain> reference;
+    for (const int threads : {1, 2, 3, 5}) {
+      const auto s = make_sampler(name, config_for(threads));
+      std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
+      ASSERT_TRUE(s->run(p, labels, shipped_schedule(), 9).ok());
+      if (reference.empty()) {
+        reference = labels;
+      } else {
+        EXPECT_EQ(labels, reference) << name << " threads " << threads;
+      }
+    }
+  }
+}
+
+TEST(MrfSamplers, WarmStartKeepsValidLabelsAndReplacesOthers) {
+  const Problem p = single_obstacle_problem();
+  Schedule s = shipped_schedule();
+  s.sweeps = 0;
+  for (const char* name : kVariants) {
+    const auto sampler = make_sampler(name, config_for(2));
+    std::vector<Terrain> labels(400, Terrain::Rough);
+    labels[5] = Terrain::Unknown;
+    s.warm_start = true;
+    ASSERT_TRUE(sampler->run(p, labels, s, 1).ok());
+    EXPECT_EQ(labels[4], Terrain::Rough) << name;
+    EXPECT_EQ(labels[5], Terrain::Street) << name;  // least feature energy
+    s.warm_start = false;
+    ASSERT_TRUE(sampler->run(p, labels, s, 1).ok());
+    EXPECT_EQ(labels[4], Terrain::Street) << name;
+    EXPECT_EQ(labels[10 * 20 + 9], Terrain::Obstacle) << name;
+  }
+}
+
+TEST(MrfSamplers, StoppingRuleEndsRunOnFewChanges) {
+  const Problem& p = real_problem();
+  Schedule s = shipped_schedule();
+  s.sweeps = 50;
+  s.stop_change_fraction = 0.05F;
+  for (const char* name : kVariants) {
+    const auto sampler = make_sampler(name, config_for(2));
+    std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
+    const SampleStats st = sampler->run(p, labels, s, 5);
+    ASSERT_TRUE(st.ok()) << name;
+    EXPECT_TRUE(st.stopped_early) << name;
+    EXPECT_LT(st.sweeps, 50) << name;
+    EXPECT_LT(st.changes_last_sweep, 0.05 * st.sampled_cells) << name;
+  }
+}
+
+// The synchronous update is not a Gibbs sampler: on a chequerboard of two labels without data,
+// every site sees its 4 axis neighbours (weight beta each) of the other label and its 4
+// diagonal ones (beta_diag) of its own, so at low temperature all sites flip together and the
+// chequerboard comes back every second sweep; sequential and colour-ordered Gibbs dissolve it.
+TEST(MrfSamplers, MulticoreIsSynchronousNotGibbs) {
+  Problem p;
+  p.width = 16;
+  p.height = 16;
+  p.model = test::thesis_like_model();
+  p.state.assign(256, CellState::NoData);
+  p.features.assign(512, 0.0F);
+  std::vector<Terrain> start(256);
+  for (int i = 0; i < 256; ++i) {
+    start[static_cast<std::size_t>(i)] = ((i % 16 + i / 16) % 2 == 0) ? Terrain::Street : Terrain::Rough;
+  }
+  Schedule s;
+  s.sweeps = 20;
+  s.t_start = 0.05F;
+  s.t_end = 0.05F;
+  s.warm_start = true;
+  const double board = total_energy(p, start);
+  for (const char* name : kVariants) {
+    const auto sampler = make_sampler(name, config_for(2, true));
+    std::vector<Terrain> labels = start;
+    const SampleStats st = sampler->run(p, labels, s, 1);
+    ASSERT_TRUE(st.ok());
+    if (std::string(name) == "multicore") {
+      EXPECT_EQ(labels, start) << "an even number of synchronous sweeps restores the board";
+      EXPECT_EQ(st.changes_last_sweep, 256);
+      EXPECT_DOUBLE_EQ(st.energy, board);
+    } else {
+      EXPECT_LT(st.energy, board - 100.0) << name;
+    }
+  }
+}
+
+struct RunFigures {
+  double energy_mean = 0.0;
+  double energy_sd = 0.0;
+  std::vector<std::vector<Terrain>> labels;
+};
+
+RunFigures run_seeds(const char* name, const Problem& p, int seeds) {
+  const auto s = make_sampler(name, config_for(2, true));
+  RunFigures f;
+  double sum = 0.0;
+  double sum2 = 0.0;
+  for (int k = 1; k <= seeds; ++k) {
+    std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
+    const SampleStats st = s->run(p, labels, shipped_schedule(), static_cast<std::uint64_t>(k) * 1000);
+    EXPECT_TRUE(st.ok());
+    sum += st.energy;
+    sum2 += st.energy * st.energy;
+    f.labels.push_back(std::move(labels));
+  }
+  f.energy_mean = sum / seeds;
+  f.energy_sd = std::sqrt(std::max(0.0, sum2 / seeds - f.energy_mean * f.energy_mean));
+  return f;
+}
+
+// Mean fraction of the cells in state `which` whose labels differ, over all pairs of runs
+// (a, b) (distinct seeds when a and b are the same variant).
+double disagreement(const Problem& p, const RunFigures& a, const RunFigures& b, bool same,
+                    CellState which = CellState::Data) {
+  double total = 0.0;
+  int pairs = 0;
+  int cells = 0;
+  for (const CellState s : p.state) cells += s == which ? 1 : 0;
+  for (std::size_t i = 0; i < a.labels.size(); ++i) {
+    for (std::size_t j = same ? i + 1 : 0; j < b.labels.size(); ++j) {
+      int diff = 0;
+      for (std::size_t c = 0; c < p.state.size(); ++c) {
+        diff += (p.state[c] == which && a.labels[i][c] != b.labels[j][c]) ? 1 : 0;
+      }
+      total += static_cast<double>(diff) / cells;
+      ++pairs;
+    }
+  }
+  return total / pairs;
+}
+
+// How far the synchronous Multicore update lands from the exact samplers on a real scan
+// (KITTI 00 scan 0, 100 m grid, shipped schedule), figures quoted in docs/mrf.md.
+TEST(MrfSamplers, MulticoreLandsCloseToExactSamplersOnRealScan) {
+  const Problem& p = real_problem();
+  constexpr int kSeeds = 6;
+  const RunFigures feature = run_seeds("feature", p, kSeeds);
+  const RunFigures production = run_seeds("production", p, kSeeds);
+  const RunFigures multicore = run_seeds("multicore", p, kSeeds);
+  const double ff = disagreement(p, feature, feature, true);
+  const double fp = disagreement(p, feature, production, false);
+  const double fm = disagreement(p, feature, multicore, false);
+  const double mm = disagreement(p, multicore, multicore, true);
+  const double ff_n = disagreement(p, feature, feature, true, CellState::NoData);
+  const double fp_n = disagreement(p, feature, production, false, CellState::NoData);
+  const double fm_n = disagreement(p, feature, multicore, false, CellState::NoData);
+  int data = 0;
+  int nodata = 0;
+  for (const CellState c : p.state) {
+    data += c == CellState::Data ? 1 : 0;
+    nodata += c == CellState::NoData ? 1 : 0;
+  }
+  std::printf("%d Data and %d NoData cells, %d seeds per variant\n", data, nodata, kSeeds);
+  std::printf("energy: feature %.1f +- %.1f, production %.1f +- %.1f, multicore %.1f +- %.1f\n",
+              feature.energy_mean, feature.energy_sd, production.energy_mean, production.energy_sd,
+              multicore.energy_mean, multicore.energy_sd);
+  std::printf("Data cells differing: feature-feature %.4f, feature-production %.4f, "
+              "feature-multicore %.4f, multicore-multicore %.4f\n", ff, fp, fm, mm);
+  std::printf("NoData cells differing: feature-feature %.4f, feature-production %.4f, "
+              "feature-multicore %.4f\n", ff_n, fp_n, fm_n);
+  // The exact samplers agree with each other as well as with themselves (same distribution).
+  EXPECT_LT(std::abs(feature.energy_mean - production.energy_mean),
+            3.0 * (feature.energy_sd + production.energy_sd));
+  EXPECT_LT(fp, 1.2 * ff + 0.002);
+  EXPECT_LT(fp_n, 1.2 * ff_n + 0.002);
+  // Multicore lands close but measurably off: its final energy is higher than the exact
+  // samplers' by more than their seed-to-seed spread, yet within 5 %, and its labels differ
+  // from theirs hardly more than theirs differ among seeds.
+  EXPECT_GT(multicore.energy_mean, feature.energy_mean + 2.0 * feature.energy_sd);
+  EXPECT_LT(multicore.energy_mean - feature.energy_mean, 0.05 * std::abs(feature.energy_mean));
+  EXPECT_LT(fm, 1.5 * ff + 0.01);
+}
+
+}  // namespace
+}  // namespace terraind::mrf
