@@ -1,39 +1,6 @@
 #include "terraind/pipeline/worker_pool.hpp"
 
-#if defined(__x86_64__) || defined(__i386__)
-#include <immintrin.h>
-#endif
-
 namespace terraind {
-namespace {
-
-inline void cpu_relax() noexcept {
-#if defined(__x86_64__) || defined(__i386__)
-  _mm_pause();
-#elif defined(__aarch64__)
-  asm volatile("yield" ::: "memory");
-#endif
-}
-
-// A barrier phase of the sampler lasts tens of microseconds, so a short spin saves the futex
-// round trip; past the spin the thread sleeps in the kernel, so that a descheduled partner on
-// a loaded 2-core machine does not cost a whole time slice of spinning.
-constexpr int kSpinIterations = 4000;
-
-template <class T, class Pred>
-void spin_then_wait(const std::atomic<T>& a, Pred done) noexcept {
-  for (int i = 0; i < kSpinIterations; ++i) {
-    if (done(a.load(std::memory_order_acquire))) return;
-    cpu_relax();
-  }
-  for (;;) {
-    const T v = a.load(std::memory_order_acquire);
-    if (done(v)) return;
-    a.wait(v, std::memory_order_acquire);
-  }
-}
-
-}  // namespace
 
 WorkerPool::WorkerPool(int threads) : size_(threads < 1 ? 1 : threads) {
   threads_.reserve(static_cast<std::size_t>(size_ - 1));
@@ -47,18 +14,28 @@ WorkerPool::~WorkerPool() {
   for (std::thread& t : threads_) t.join();
 }
 
-void WorkerPool::run_raw(Fn fn, void* ctx) {
+void WorkerPool::run_raw(Fn fn, void* ctx, bool shared) {
   if (size_ == 1) {
     fn(ctx, 0);
     return;
   }
+  // No worker is inside (the previous run waited for that), so fn_ and ctx_ are free.
   fn_ = fn;
   ctx_ = ctx;
-  pending_.store(size_ - 1, std::memory_order_relaxed);
-  epoch_.fetch_add(1, std::memory_order_release);  // publishes fn_, ctx_ and pending_
+  shared_run_ = shared;
+  joined_.store(0, std::memory_order_relaxed);
+  const std::uint32_t seq = ++sequence_;
+  gate_.store((static_cast<std::uint64_t>(seq) << 32U) | kOpen, std::memory_order_release);
+  epoch_.store(seq, std::memory_order_release);
   epoch_.notify_all();
   fn(ctx, 0);
-  spin_then_wait(pending_, [](int p) { return p == 0; });
+  if (!shared) {
+    // Every worker must take part (barrier() counts on all of them).
+    const int workers = size_ - 1;
+    spin_then_wait(joined_, [workers](int j) { return j == workers; });
+  }
+  gate_.fetch_and(~kOpen, std::memory_order_acq_rel);
+  spin_then_wait(gate_, [](std::uint64_t g) { return (g & kInsideMask) == 0; });
 }
 
 void WorkerPool::worker_main(int index) {
@@ -67,8 +44,23 @@ void WorkerPool::worker_main(int index) {
     spin_then_wait(epoch_, [seen](std::uint32_t e) { return e != seen; });
     seen = epoch_.load(std::memory_order_acquire);
     if (stop_.load(std::memory_order_relaxed)) return;
+    std::uint64_t g = gate_.load(std::memory_order_acquire);
+    bool entered = false;
+    while ((g >> 32U) == seen && (g & kOpen) != 0) {
+      if (gate_.compare_exchange_weak(g, g + 1, std::memory_order_acq_rel)) {
+        entered = true;
+        break;
+      }
+    }
+    if (!entered) continue;  // woken too late: that run is over
+    if (!shared_run_) {
+      joined_.fetch_add(1, std::memory_order_acq_rel);
+      joined_.notify_all();
+    }
     fn_(ctx_, index);
-    if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) pending_.notify_all();
+    if (((gate_.fetch_sub(1, std::memory_order_acq_rel) - 1) & kInsideMask) == 0) {
+      gate_.notify_all();
+    }
   }
 }
 

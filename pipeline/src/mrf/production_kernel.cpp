@@ -101,7 +101,6 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
   const auto lanes = static_cast<std::ptrdiff_t>(hn::Lanes(df));
   const int px = plane & 1;
   const int py = plane >> 1;
-  const std::ptrdiff_t plane_width = ps.plane_width[px];
 
   const auto beta = hn::Set(df, params.beta);
   const auto beta_diag = hn::Set(df, params.beta_diag);
@@ -114,6 +113,7 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
   const auto code0 = hn::Set(du, kCodeStreet);
   const auto code1 = hn::Set(du, kCodeRough);
   const auto code2 = hn::Set(du, kCodeObstacle);
+  const auto zero = hn::Zero(du);
 
   std::size_t changes = 0;
   for (int y = row_begin; y < row_end; ++y) {
@@ -126,7 +126,11 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
     const float* u2 = ps.unary_row(plane, 2, r);
     // Cell index of plane column 0 of this row: the counter of the random numbers.
     const auto row_cell = static_cast<std::uint32_t>((2 * y + py) * ps.width + px);
-    for (std::ptrdiff_t xp = 1; xp <= plane_width; xp += lanes) {
+    const std::ptrdiff_t span_begin = ps.span_begin[plane * ps.span_stride + r];
+    const std::ptrdiff_t span_end = ps.span_end[plane * ps.span_stride + r];
+    for (std::ptrdiff_t xp = span_begin; xp < span_end; xp += lanes) {
+      const auto mask = hn::LoadU(du, act + xp);
+      if (hn::AllFalse(du, hn::Ne(mask, zero))) continue;  // only Fixed cells here
       hn::Vec<decltype(df)> s0, s1, s2;
       neighbour_sums(df, n, xp, beta, beta_diag, s0, s1, s2);
       const auto x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
@@ -148,7 +152,6 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
           hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p0)), code0,
                          hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p01)), code1, code2));
       const auto old = hn::LoadU(du, cur + xp);
-      const auto mask = hn::LoadU(du, act + xp);
       const auto next = hn::Or(hn::And(mask, drawn), hn::AndNot(mask, old));
       changes += hn::CountTrue(du, hn::Ne(next, old));
       hn::StoreU(next, du, cur + xp);

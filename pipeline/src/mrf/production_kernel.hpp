@@ -32,6 +32,12 @@ struct PlaneSet {
   std::uint32_t* codes = nullptr;   ///< [4][plane_size]
   std::uint32_t* active = nullptr;  ///< [4][plane_size]: ~0 for a sampled cell, 0 otherwise
   float* unary = nullptr;           ///< [4 * 3][plane_size]: alpha * E_f per label
+  /// Per plane and padded row: padded columns [span_begin, span_end) hold every sampled cell
+  /// of the row (empty when begin >= end); the kernel skips the rest (Fixed cells far from
+  /// data fill a large part of the bigger grids). [4][span_stride].
+  int* span_begin = nullptr;
+  int* span_end = nullptr;
+  std::ptrdiff_t span_stride = 0;
 
   [[nodiscard]] std::uint32_t* codes_row(int plane, int padded_row) const {
     return codes + plane * plane_size + padded_row * stride;

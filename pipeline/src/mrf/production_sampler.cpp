@@ -2,12 +2,22 @@
 // (thesis 4.4.1). The king's graph of the 8-neighbourhood needs 4 colours (a 2-colouring would
 // put diagonal neighbours in one colour): cell (ix, iy) has colour (ix mod 2) + 2 (iy mod 2).
 // A sweep updates the 4 colours in turn; the sites of one colour are conditionally independent
-// given the others, so updating them all at once (split into row ranges over the threads of
-// the pool, a barrier after each colour) draws from exactly the same conditionals as a
-// sequential scan in colour order. Layout and vector kernel: production_kernel.hpp/.cpp.
+// given the others, so updating them all at once draws from exactly the same conditionals as
+// a sequential scan in colour order. Layout and vector kernel: production_kernel.hpp/.cpp.
+//
+// Parallel schedule: a run is a sequence of phases (fill the planes, 4 colours per sweep,
+// write the labels back), each cut into a fixed number of chunks of plane rows. Threads take
+// tickets from one counter (ticket = phase * chunks + chunk) and start a ticket's chunk once
+// the previous phase is complete; whoever completes a phase's last chunk opens the next one
+// (and, after the last colour of a sweep, applies the stopping rule). The pool runs the job
+// with run_shared(): a worker the scheduler does not get to in time simply takes no tickets,
+// and the caller does the rest, where a barrier per colour would wait for it. The random
+// numbers depend only on (seed, sweep, cell), so the labels are the same whichever thread
+// does which chunk, for any number of threads.
 //
 // All storage is allocated at construction for the largest grid; a run allocates nothing.
 #include <algorithm>
+#include <atomic>
 #include <new>
 
 #include "mrf/production_kernel.hpp"
@@ -67,10 +77,23 @@ struct ProductionSampler::Impl {
   AlignedArray<std::uint32_t> codes;
   AlignedArray<std::uint32_t> active;
   AlignedArray<float> unary;
+  std::vector<int> span_begin;  ///< [4][max plane rows + 2]
+  std::vector<int> span_end;
+  std::ptrdiff_t span_stride = 0;
   AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
-  std::vector<int> changes;      ///< [2][threads], by sweep parity
+  int chunks = 1;                ///< chunks per phase
 
-  [[nodiscard]] detail::PlaneSet planes_for(const Problem& p) const {
+  // State of the run in progress, shared by its threads (reset by the caller of each run).
+  alignas(64) std::atomic<std::uint32_t> next_ticket{0};
+  alignas(64) std::atomic<std::uint32_t> phases_done{0};
+  alignas(64) std::atomic<std::uint32_t> chunks_done{0};
+  alignas(64) std::atomic<int> sweep_changes{0};
+  alignas(64) std::atomic<int> sweeps_to_run{0};
+  // Written by the thread completing a sweep, read by the caller after the run.
+  int sweeps_run = 0;
+  int last_changes = 0;
+
+  [[nodiscard]] detail::PlaneSet planes_for(const Problem& p) {
     detail::PlaneSet ps;
     ps.width = p.width;
     ps.height = p.height;
@@ -83,6 +106,9 @@ struct ProductionSampler::Impl {
     ps.codes = codes.get();
     ps.active = active.get();
     ps.unary = unary.get();
+    ps.span_begin = span_begin.data();
+    ps.span_end = span_end.data();
+    ps.span_stride = span_stride;
     return ps;
   }
 
@@ -107,6 +133,10 @@ struct ProductionSampler::Impl {
       std::fill_n(code, columns, 0U);
       std::fill_n(act, columns, 0U);
       for (float* ul : u) std::fill_n(ul, columns, 0.0F);
+      int& first = ps.span_begin[plane * ps.span_stride + r];
+      int& past = ps.span_end[plane * ps.span_stride + r];
+      first = 0;
+      past = 0;
       if (r < 1 || r > ph) continue;
       const int iy = 2 * (r - 1) + py;
       for (int xp = 1; xp <= pw; ++xp) {
@@ -123,6 +153,8 @@ struct ProductionSampler::Impl {
         }
         for (int li = 0; li < kNumSampled; ++li) u[li][xp] = u3[li];
         act[xp] = ~0U;
+        if (past == 0) first = xp;
+        past = xp + 1;
         code[xp] = encode(detail::start_label(state, labels[static_cast<std::size_t>(cell)],
                                               warm, u3, seed, cell));
       }
@@ -162,7 +194,11 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.codes = make_aligned<std::uint32_t>(n);
   m.active = make_aligned<std::uint32_t>(n);
   m.unary = make_aligned<float>(3 * n);
-  m.changes.assign(2 * static_cast<std::size_t>(pool->size()), 0);
+  m.span_stride = max_ph + 2;
+  m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  // A few chunks per thread balance the load; at least one per thread (see run()).
+  m.chunks = std::max(pool->size(), std::min(4 * pool->size(), max_ph));
 }
 
 ProductionSampler::~ProductionSampler() = default;
@@ -179,55 +215,81 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
 
   const detail::PlaneSet ps = m.planes_for(problem);
   const UnaryCoefficients coefficients = unary_coefficients(problem);
-  const int threads = m.pool->size();
-  WorkerPool& pool = *m.pool;
+  const auto chunks = static_cast<std::uint32_t>(m.chunks);
+  m.next_ticket.store(0, std::memory_order_relaxed);
+  m.phases_done.store(0, std::memory_order_relaxed);
+  m.chunks_done.store(0, std::memory_order_relaxed);
+  m.sweep_changes.store(0, std::memory_order_relaxed);
+  m.sweeps_to_run.store(schedule.sweeps, std::memory_order_relaxed);
+  m.sweeps_run = 0;
+  m.last_changes = 0;
+  const auto last_phase = [&m] {
+    return 4U * static_cast<std::uint32_t>(m.sweeps_to_run.load(std::memory_order_relaxed)) + 1U;
+  };
+  // Rows [begin, end) of chunk c when `rows` rows are cut into `chunks` chunks.
+  const auto chunk_rows = [chunks](int rows, std::uint32_t c, int& begin, int& end) {
+    begin = static_cast<int>(c * static_cast<std::uint32_t>(rows) / chunks);
+    end = static_cast<int>((c + 1) * static_cast<std::uint32_t>(rows) / chunks);
+  };
 
-  auto job = [&](int thread) {
-    const auto slice = [thread, threads](int rows, int& begin, int& end) {
-      begin = thread * rows / threads;
-      end = (thread + 1) * rows / threads;
-    };
-    int begin = 0;
-    int end = 0;
-    for (int plane = 0; plane < 4; ++plane) {
-      slice(ps.plane_height[plane >> 1] + 2, begin, end);
-      m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
-                  end);
-    }
-    pool.barrier();
-    for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
-      const SweepKeys keys = sweep_keys(seed, sweep);
-      detail::SweepParams params;
-      params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
-      params.beta = problem.beta;
-      params.beta_diag = problem.beta_diag;
-      params.key1 = keys.k1;
-      params.key2 = keys.k2;
-      int changes = 0;
-      int* slot = &m.changes[static_cast<std::size_t>((sweep & 1) * threads)];
-      for (const int plane : kColourOrder) {
-        slice(ps.plane_height[plane >> 1], begin, end);
-        changes += detail::sweep_plane_rows(ps, plane, begin, end, params);
-        if (plane == kColourOrder[3]) slot[thread] = changes;
-        pool.barrier();
+  auto job = [&](int /*thread*/) {
+    for (;;) {
+      const std::uint32_t ticket = m.next_ticket.fetch_add(1, std::memory_order_relaxed);
+      const std::uint32_t phase = ticket / chunks;
+      const std::uint32_t chunk = ticket % chunks;
+      // Start once the previous phase is complete, or leave once the run is over.
+      spin_then_wait(m.phases_done,
+                     [&](std::uint32_t done) { return done >= phase || done > last_phase(); });
+      const std::uint32_t last = last_phase();
+      if (phase > last) return;
+      int begin = 0;
+      int end = 0;
+      if (phase == 0) {
+        for (int plane = 0; plane < 4; ++plane) {
+          chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
+          m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
+                      end);
+        }
+      } else if (phase == last) {
+        for (int plane = 0; plane < 4; ++plane) {
+          chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+          Impl::scatter_rows(ps, plane, begin, end, labels);
+        }
+      } else {
+        const int sweep = static_cast<int>((phase - 1) / 4);
+        const int plane = kColourOrder[(phase - 1) % 4];
+        const SweepKeys keys = sweep_keys(seed, sweep);
+        detail::SweepParams params;
+        params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
+        params.beta = problem.beta;
+        params.beta_diag = problem.beta_diag;
+        params.key1 = keys.k1;
+        params.key2 = keys.k2;
+        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+        const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
+        if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
       }
-      int total = 0;
-      for (int k = 0; k < threads; ++k) total += slot[k];
-      if (thread == 0) {
-        stats.sweeps = sweep + 1;
-        stats.changes_last_sweep = total;
+      if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
+        // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
+        m.chunks_done.store(0, std::memory_order_relaxed);
+        if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
+          const int sweep = static_cast<int>((phase - 1) / 4);
+          const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
+          m.sweeps_run = sweep + 1;
+          m.last_changes = total;
+          if (detail::should_stop(schedule, total, stats.sampled_cells)) {
+            m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
+          }
+        }
+        m.phases_done.store(phase + 1, std::memory_order_release);
+        m.phases_done.notify_all();
       }
-      if (detail::should_stop(schedule, total, stats.sampled_cells)) {
-        if (thread == 0) stats.stopped_early = sweep + 1 < schedule.sweeps;
-        break;
-      }
-    }
-    for (int plane = 0; plane < 4; ++plane) {
-      slice(ps.plane_height[plane >> 1], begin, end);
-      Impl::scatter_rows(ps, plane, begin, end, labels);
     }
   };
-  pool.run(job);
+  m.pool->run_shared(job);
+  stats.sweeps = m.sweeps_run;
+  stats.changes_last_sweep = m.last_changes;
+  stats.stopped_early = m.sweeps_run < schedule.sweeps;
   if (m.config.compute_energy) stats.energy = total_energy(problem, labels);
   return stats;
 }

@@ -1,7 +1,13 @@
 // A fixed pool of worker threads for the perception path (DESIGN.md "Threads and buffers"):
-// threads are started once at construction, a job runs on every thread of the pool (the caller
-// is thread 0), and the job may split its work into phases with barrier(). No allocation, no
-// lock and no std::function per run; there is no global pool: the owner passes it where needed.
+// threads are started once at construction; no allocation, no lock and no std::function per
+// run; there is no global pool: the owner passes it where needed. Two ways to run a job:
+//  - run(): the job runs on every thread of the pool (the caller is thread 0) and may split
+//    its work into phases with barrier(). Simple, but every phase waits for the slowest
+//    thread, and on a loaded machine for a thread the kernel has not scheduled.
+//  - run_shared(): the job runs on the caller and on those workers that are free to join
+//    while the caller is still inside it. The job claims its pieces of work from counters of
+//    its own, so that the caller alone finishes it if no worker comes; a worker that wakes too
+//    late finds the job closed and goes back to sleep, so it delays nothing.
 #pragma once
 
 #include <atomic>
@@ -9,7 +15,37 @@
 #include <thread>
 #include <vector>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
 namespace terraind {
+
+inline void cpu_relax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield" ::: "memory");
+#endif
+}
+
+/// Waits until done(a) holds: spins a little (a phase of the sampler lasts microseconds, so a
+/// short spin saves the futex round trip), then sleeps in the kernel, so that a partner the
+/// scheduler has taken off a loaded machine does not cost a whole time slice of spinning.
+/// `a` must change (and be notified) whenever done's answer may change.
+template <class T, class Pred>
+void spin_then_wait(const std::atomic<T>& a, Pred done) noexcept {
+  constexpr int kSpinIterations = 4000;
+  for (int i = 0; i < kSpinIterations; ++i) {
+    if (done(a.load(std::memory_order_acquire))) return;
+    cpu_relax();
+  }
+  for (;;) {
+    const T v = a.load(std::memory_order_acquire);
+    if (done(v)) return;
+    a.wait(v, std::memory_order_acquire);
+  }
+}
 
 class WorkerPool {
  public:
@@ -28,7 +64,16 @@ class WorkerPool {
   /// returns when all have finished. The job must not throw. Only one run at a time.
   template <class Job>
   void run(Job& job) {
-    run_raw(&invoke<Job>, &job);
+    run_raw(&invoke<Job>, &job, false);
+  }
+
+  /// Runs job(thread_index) on the caller (index 0) and on every worker that joins before the
+  /// caller's own call returns (indices 1..size()-1, each at most once); returns when every
+  /// thread that joined has left. The job must get all of its work done whichever threads
+  /// run it, must not call barrier() and must not throw.
+  template <class Job>
+  void run_shared(Job& job) {
+    run_raw(&invoke<Job>, &job, true);
   }
 
   /// Waits until every thread of the pool has reached this barrier. Only inside a job, and
@@ -41,15 +86,24 @@ class WorkerPool {
   static void invoke(void* ctx, int thread) {
     (*static_cast<Job*>(ctx))(thread);
   }
-  void run_raw(Fn fn, void* ctx);
+  void run_raw(Fn fn, void* ctx, bool shared);
   void worker_main(int index);
+
+  // gate_: run sequence number (high 32 bits), kOpen, and the number of workers inside the
+  // job (low bits). A worker enters only by a compare-exchange on the gate of the very run it
+  // was woken for, so a late worker can never read fn_/ctx_ of another run.
+  static constexpr std::uint64_t kOpen = 1ULL << 31U;
+  static constexpr std::uint64_t kInsideMask = kOpen - 1;
 
   int size_ = 1;
   std::vector<std::thread> threads_;
   Fn fn_ = nullptr;
   void* ctx_ = nullptr;
+  std::uint32_t sequence_ = 0;
+  bool shared_run_ = false;
   alignas(64) std::atomic<std::uint32_t> epoch_{0};
-  alignas(64) std::atomic<int> pending_{0};
+  alignas(64) std::atomic<std::uint64_t> gate_{0};
+  alignas(64) std::atomic<int> joined_{0};
   alignas(64) std::atomic<int> barrier_count_{0};
   alignas(64) std::atomic<std::uint32_t> barrier_generation_{0};
   alignas(64) std::atomic<bool> stop_{false};

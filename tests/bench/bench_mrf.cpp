@@ -1,0 +1,115 @@
+// BM_Mrf_<Variant>/<grid size in m>: the thesis' Table 4.4 (4.4.1.1) on this machine. Every
+// variant runs the same schedule (the defaults of the config's mrf section, which the shipped
+// configurations use) on the same problem, built from a real KITTI HDL-64E scan
+// (SemanticKITTI sequence 00, scan 0), cold-started every iteration like a first scan.
+//
+// Counter ns_per_site_update: CPU time of the whole process (all threads, spinning included)
+// per site update (sampled cells x sweeps run). Basic and Feature run on one thread and are
+// timed by CPU time; Multicore and Production are timed by wall time (the latency a scan sees)
+// with process CPU time beside it. Run with --benchmark_repetitions=N for mean, stddev, min
+// and max (the min and max statistics are registered here).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <ctime>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "mrf_test_problems.hpp"
+#include "terraind/config/terrain_section.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
+#include "test_data.hpp"
+
+namespace {
+
+using terraind::Terrain;
+namespace mrf = terraind::mrf;
+
+double process_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e9 + static_cast<double>(ts.tv_nsec);
+}
+
+const mrf::Problem& problem_for(int size_m) {
+  static std::map<int, mrf::Problem> cache;
+  auto it = cache.find(size_m);
+  if (it == cache.end()) {
+    terraind::test::ScanGridOptions o;
+    o.size_m = size_m;
+    o.cell_m = terraind::config::GridConfig{}.cell_m;
+    o.min_points = terraind::config::FeaturesConfig{}.min_points;
+    o.fill_radius_m = terraind::config::MrfConfig{}.fill_radius_m;
+    it = cache
+             .emplace(size_m, terraind::test::scan_problem(
+                                  terraind::test::data("semantickitti/sequences/00/velodyne/000000.bin"), o))
+             .first;
+  }
+  return it->second;
+}
+
+mrf::Schedule shipped_schedule() {
+  const terraind::config::MrfConfig c;
+  mrf::Schedule s;
+  s.sweeps = c.sweeps;
+  s.t_start = static_cast<float>(c.t_start);
+  s.cooling = static_cast<float>(c.cooling);
+  s.t_end = static_cast<float>(c.t_end);
+  s.stop_change_fraction = static_cast<float>(c.stop_change_fraction);
+  s.warm_start = false;
+  return s;
+}
+
+void bench_variant(benchmark::State& state, const char* variant) {
+  const mrf::Problem& p = problem_for(static_cast<int>(state.range(0)));
+  mrf::SamplerConfig config;
+  config.max_width = p.width;
+  config.max_height = p.height;
+  config.threads = terraind::config::MrfConfig{}.threads;
+  const std::unique_ptr<mrf::Sampler> sampler = mrf::make_sampler(variant, config);
+  const mrf::Schedule schedule = shipped_schedule();
+  std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
+  double updates = 0.0;
+  const double cpu_begin = process_cpu_ns();
+  for (auto _ : state) {
+    const mrf::SampleStats st = sampler->run(p, labels, schedule, 1);
+    if (!st.ok()) {
+      state.SkipWithError(mrf::to_string(st.status));
+      break;
+    }
+    benchmark::DoNotOptimize(labels.data());
+    benchmark::ClobberMemory();
+    updates += static_cast<double>(st.sweeps) * st.sampled_cells;
+  }
+  const double cpu_ns = process_cpu_ns() - cpu_begin;
+  state.counters["ns_per_site_update"] = updates > 0.0 ? cpu_ns / updates : 0.0;
+  state.counters["cells"] = static_cast<double>(p.width * p.height);
+  std::string label = "sweeps=" + std::to_string(schedule.sweeps);
+  if (std::string(variant) == "production") label += " simd=" + std::string(mrf::ProductionSampler::simd_target());
+  if (std::string(variant) == "multicore" || std::string(variant) == "production") {
+    label += " threads=" + std::to_string(config.threads);
+  }
+  state.SetLabel(label);
+}
+
+void BM_Mrf_Basic(benchmark::State& state) { bench_variant(state, "basic"); }
+void BM_Mrf_Feature(benchmark::State& state) { bench_variant(state, "feature"); }
+void BM_Mrf_Multicore(benchmark::State& state) { bench_variant(state, "multicore"); }
+void BM_Mrf_Production(benchmark::State& state) { bench_variant(state, "production"); }
+
+double stat_min(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+double stat_max(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
+
+void sizes(benchmark::internal::Benchmark* b) {
+  b->Arg(20)->Arg(40)->Arg(60)->Arg(80)->Arg(100)->Unit(benchmark::kMillisecond);
+  b->ComputeStatistics("min", stat_min)->ComputeStatistics("max", stat_max);
+}
+
+BENCHMARK(BM_Mrf_Basic)->Apply(sizes);
+BENCHMARK(BM_Mrf_Feature)->Apply(sizes);
+BENCHMARK(BM_Mrf_Multicore)->Apply(sizes)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_Mrf_Production)->Apply(sizes)->UseRealTime()->MeasureProcessCPUTime();
+
+}  // namespace
