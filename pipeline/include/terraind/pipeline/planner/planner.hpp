@@ -1,0 +1,112 @@
+// Spline-template planner over the classified grid (thesis 4.7).
+//
+// Per plan:
+//  1. cost-to-go: Dijkstra over the grid from the goal (a cell, or for a heading or a point
+//     outside the grid the border cells, seeded with the straight-line cost beyond the border);
+//     Street, Rough and Unknown cells cost cost_street < cost_rough < cost_unknown per metre,
+//     Obstacle cells grown by half the robot width are impassable;
+//  2. first-level templates from the sensor: admissible when no corridor cell is Obstacle
+//     (cells outside the grid count as Unknown); cost = terrain along the corridor + cost-to-go
+//     from the end pose + smoothness w.r.t. the last steering command + a penalty per speed
+//     band below the fastest;
+//  3. the best `chain_candidates` are chained with a second template of their band from their
+//     end pose (the thesis' "each spline template can be connected to another"); their cost
+//     becomes the best chain's;
+//  4. the cheapest wins: speed of its band, its steering angle, mode drive. None admissible:
+//     mode stop.
+// Everything is preallocated in the constructor; plan() does not allocate.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "terraind/pipeline/planner/goal.hpp"
+#include "terraind/pipeline/planner/templates.hpp"
+#include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/vehicle/frames.hpp"
+
+namespace terraind::planner {
+
+struct PlannerParams {
+  TemplateParams templates;
+  double cost_street = 1.0;    ///< per metre driven on Street
+  double cost_rough = 3.0;     ///< per metre on Rough
+  double cost_unknown = 6.0;   ///< per metre on Unknown (and beyond the grid)
+  double smoothness_per_deg = 0.1;    ///< cost per degree of change from the last steering
+  double band_penalty = 2.0;          ///< cost per speed band below the fastest
+  /// A band is allowed only when the corridor's mean cell cost stays at or below this
+  /// (index = band; fast bands need mostly Street).
+  std::array<double, kNumBands> band_max_mean_cost{{1e9, 2.5, 1.5}};
+  int chain_candidates = 8;
+  double dead_end_penalty = 200.0;    ///< a first template without admissible continuation
+  double unreachable_cost = 1000.0;   ///< cost-to-go of a cell the goal search never reached
+};
+
+struct PlanRequest {
+  Goal goal;
+  double last_steering_deg = 0.0;  ///< the steering commanded last (smoothness)
+  int current_band = 0;            ///< band of the current speed; +-1 band per plan
+};
+
+inline constexpr int kMaxPathCells = 1024;
+
+struct PlanResult {
+  bool ok = false;                  ///< an admissible template was found
+  vehicle::DriveMode mode = vehicle::DriveMode::Stop;
+  double speed_mps = 0.0;
+  double steering_deg = 0.0;
+  double curvature_1pm = 0.0;
+  int template_index = -1;          ///< first-level template (global index)
+  int chained_index = -1;           ///< second template of the chain, -1 none
+  int band = -1;
+  double cost = 0.0;
+  int admissible = 0;               ///< first-level templates that were admissible
+  int path_len = 0;                 ///< path_cells used: centre-line cells of the chain
+  std::array<std::int32_t, kMaxPathCells> path_cells{};  ///< iy * cells + ix
+};
+
+class Planner {
+ public:
+  Planner(const PlannerParams& params, const GridGeometry& grid);
+
+  /// Plans on `grid` (must have the geometry given at construction). No allocation.
+  void plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& out);
+
+  /// Whether first-level template `t` is admissible on `grid` (no Obstacle in its corridor).
+  [[nodiscard]] bool admissible(const LabelGrid& grid, int t) const;
+
+  [[nodiscard]] const TemplateSet& templates() const { return templates_; }
+  [[nodiscard]] const PlannerParams& params() const { return params_; }
+  /// Cost-to-go of the last plan (tests, drawing).
+  [[nodiscard]] double cost_to_go(int ix, int iy) const {
+    return ctg_[static_cast<std::size_t>(iy * grid_.cells + ix)];
+  }
+  /// Band whose speed is nearest `speed_mps` (for PlanRequest::current_band).
+  [[nodiscard]] int band_of_speed(double speed_mps) const;
+
+ private:
+  struct Candidate {
+    int t = -1;
+    double score = 0.0;       ///< ranking cost before chaining
+    double terrain = 0.0;
+    double extra = 0.0;       ///< smoothness + band terms
+    int chained = -1;
+    double total = 0.0;
+  };
+  void compute_cost_to_go(const LabelGrid& grid, const Goal& goal);
+  double ctg_at(double x_m, double y_m, const Goal& goal) const;
+  double outside_cost(double x_m, double y_m, const Goal& goal) const;
+
+  PlannerParams params_;
+  GridGeometry grid_;
+  TemplateSet templates_;
+  std::array<double, kNumTerrain> cell_cost_{};
+  std::vector<double> ctg_;
+  std::vector<std::uint8_t> blocked_;       ///< grown obstacles for the goal search
+  std::vector<std::uint16_t> row_count_;    ///< scratch for the separable growing
+  std::vector<std::pair<double, std::int32_t>> heap_;
+  std::vector<Candidate> candidates_;
+};
+
+}  // namespace terraind::planner

@@ -1,0 +1,294 @@
+// Spline-template planner (thesis 4.7); the steps are listed in planner.hpp.
+#include "terraind/pipeline/planner/planner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+
+namespace terraind::planner {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}
+
+Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
+    : params_(params), grid_(grid), templates_(params.templates, grid) {
+  if (!(params.cost_street > 0.0) || !(params.cost_rough > 0.0) || !(params.cost_unknown > 0.0)) {
+    throw std::invalid_argument("planner: terrain costs must be positive");
+  }
+  cell_cost_[static_cast<std::size_t>(Terrain::Unknown)] = params.cost_unknown;
+  cell_cost_[static_cast<std::size_t>(Terrain::Street)] = params.cost_street;
+  cell_cost_[static_cast<std::size_t>(Terrain::Rough)] = params.cost_rough;
+  cell_cost_[static_cast<std::size_t>(Terrain::Obstacle)] = kInf;
+  const auto n = static_cast<std::size_t>(grid.num_cells());
+  ctg_.assign(n, kInf);
+  blocked_.assign(n, 0);
+  row_count_.assign(n, 0);
+  // Lazy-deletion Dijkstra pushes at most once per improvement: 8 neighbours per cell bound it.
+  heap_.reserve(9 * n + 4 * static_cast<std::size_t>(grid.cells));
+  candidates_.reserve(static_cast<std::size_t>(templates_.size()));
+}
+
+int Planner::band_of_speed(double speed_mps) const {
+  int best = 0;
+  double best_d = kInf;
+  for (int b = 0; b < kNumBands; ++b) {
+    const double d = std::abs(params_.templates.bands[static_cast<std::size_t>(b)].speed_mps - speed_mps);
+    if (d < best_d) {
+      best_d = d;
+      best = b;
+    }
+  }
+  return best;
+}
+
+double Planner::outside_cost(double x_m, double y_m, const Goal& goal) const {
+  // Beyond the grid nothing is known: cost_unknown per metre of straight line to the goal.
+  if (goal.kind == Goal::Kind::Point) {
+    return params_.cost_unknown * std::hypot(goal.x_m - x_m, goal.y_m - y_m);
+  }
+  const double h = goal.heading_deg * std::numbers::pi / 180.0;
+  // progress along the heading; the constant keeps the value positive inside the grid
+  return params_.cost_unknown * (2.0 * grid_.size_m() - (x_m * std::cos(h) + y_m * std::sin(h)));
+}
+
+double Planner::ctg_at(double x_m, double y_m, const Goal& goal) const {
+  int ix = 0;
+  int iy = 0;
+  if (!grid_.cell_of(x_m, y_m, ix, iy)) return outside_cost(x_m, y_m, goal);
+  const double v = ctg_[static_cast<std::size_t>(iy * grid_.cells + ix)];
+  return std::isfinite(v) ? v : params_.unreachable_cost + outside_cost(x_m, y_m, goal);
+}
+
+void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
+  const int n = grid_.cells;
+  const auto N = static_cast<std::size_t>(grid_.num_cells());
+  // Grow obstacles by half the robot width (square structuring element, separable running
+  // window), so the goal search does not thread the robot through gaps it cannot pass.
+  const int k = static_cast<int>(std::floor(0.5 * params_.templates.robot.width_m / grid_.cell_m + 0.5));
+  for (int iy = 0; iy < n; ++iy) {
+    const Terrain* row = grid.labels.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(n);
+    std::uint16_t* out = row_count_.data() + static_cast<std::size_t>(iy) * static_cast<std::size_t>(n);
+    int count = 0;
+    for (int ix = -k; ix < n + k; ++ix) {
+      const int add = ix + k;
+      const int rem = ix - k - 1;
+      if (add < n && row[add] == Terrain::Obstacle) ++count;
+      if (rem >= 0 && rem < n && row[rem] == Terrain::Obstacle) --count;
+      if (ix >= 0 && ix < n) out[ix] = static_cast<std::uint16_t>(count);
+    }
+  }
+  for (int ix = 0; ix < n; ++ix) {
+    int count = 0;
+    for (int iy = -k; iy < n + k; ++iy) {
+      const int add = iy + k;
+      const int rem = iy - k - 1;
+      if (add < n && row_count_[static_cast<std::size_t>(add * n + ix)] > 0) ++count;
+      if (rem >= 0 && rem < n && row_count_[static_cast<std::size_t>(rem * n + ix)] > 0) --count;
+      if (iy >= 0 && iy < n) blocked_[static_cast<std::size_t>(iy * n + ix)] = count > 0 ? 1 : 0;
+    }
+  }
+
+  std::fill(ctg_.begin(), ctg_.end(), kInf);
+  heap_.clear();
+  const auto cmp = std::greater<std::pair<double, std::int32_t>>();
+  auto push = [&](double c, std::int32_t i) {
+    if (heap_.size() == heap_.capacity()) return;  // cannot happen (bound above); never grow
+    heap_.emplace_back(c, i);
+    std::push_heap(heap_.begin(), heap_.end(), cmp);
+  };
+  int gx = 0;
+  int gy = 0;
+  if (goal.kind == Goal::Kind::Point && grid_.cell_of(goal.x_m, goal.y_m, gx, gy)) {
+    const std::int32_t i = gy * n + gx;
+    ctg_[static_cast<std::size_t>(i)] = 0.0;
+    push(0.0, i);
+  } else {
+    for (int i = 0; i < n; ++i) {
+      const int border[4][2] = {{i, 0}, {i, n - 1}, {0, i}, {n - 1, i}};
+      for (const auto& b : border) {
+        const std::int32_t idx = b[1] * n + b[0];
+        if (blocked_[static_cast<std::size_t>(idx)] != 0) continue;
+        const double c = outside_cost(grid_.center_m(b[0]), grid_.center_m(b[1]), goal);
+        if (c < ctg_[static_cast<std::size_t>(idx)]) {
+          ctg_[static_cast<std::size_t>(idx)] = c;
+          push(c, idx);
+        }
+      }
+    }
+  }
+  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  const double diag = std::sqrt(2.0);
+  while (!heap_.empty()) {
+    std::pop_heap(heap_.begin(), heap_.end(), cmp);
+    const auto [c, i] = heap_.back();
+    heap_.pop_back();
+    if (c > ctg_[static_cast<std::size_t>(i)]) continue;  // stale entry
+    const int ix = i % n;
+    const int iy = i / n;
+    const double ci = cell_cost_[static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(i)])];
+    for (int d = 0; d < 8; ++d) {
+      const int jx = ix + kDx[d];
+      const int jy = iy + kDy[d];
+      if (jx < 0 || jy < 0 || jx >= n || jy >= n) continue;
+      const std::int32_t j = jy * n + jx;
+      if (blocked_[static_cast<std::size_t>(j)] != 0) continue;
+      const double cj = cell_cost_[static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(j)])];
+      // edge cost: metres stepped times the mean cost of the two cells (finite: j not blocked;
+      // a blocked seed cell i only ever happens for a point goal inside an obstacle)
+      const double w = (d < 4 ? 1.0 : diag) * grid_.cell_m * 0.5 * (std::isfinite(ci) ? ci + cj : 2.0 * cj);
+      const double nc = c + w;
+      if (nc < ctg_[static_cast<std::size_t>(j)]) {
+        ctg_[static_cast<std::size_t>(j)] = nc;
+        push(nc, j);
+      }
+    }
+  }
+  (void)N;
+}
+
+bool Planner::admissible(const LabelGrid& grid, int t) const {
+  for (const std::int32_t idx : templates_.first_corridor(t)) {
+    if (idx >= 0 && grid.labels[static_cast<std::size_t>(idx)] == Terrain::Obstacle) return false;
+  }
+  return true;
+}
+
+void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& out) {
+  out.ok = false;
+  out.mode = vehicle::DriveMode::Stop;
+  out.speed_mps = 0.0;
+  out.steering_deg = req.last_steering_deg;
+  out.curvature_1pm = 0.0;
+  out.template_index = -1;
+  out.chained_index = -1;
+  out.band = -1;
+  out.cost = 0.0;
+  out.admissible = 0;
+  out.path_len = 0;
+  if (grid.geometry.cells != grid_.cells || grid.labels.size() != ctg_.size()) return;
+
+  compute_cost_to_go(grid, req.goal);
+
+  const auto& lab = grid.labels;
+  candidates_.clear();
+  for (int t = 0; t < templates_.size(); ++t) {
+    const SplineTemplate& tp = templates_.at(t);
+    if (std::abs(tp.band - req.current_band) > 1) continue;  // one band change per plan
+    double sum = 0.0;
+    bool blocked = false;
+    const auto cells = templates_.first_corridor(t);
+    for (const std::int32_t idx : cells) {
+      const Terrain l = idx < 0 ? Terrain::Unknown : lab[static_cast<std::size_t>(idx)];
+      if (l == Terrain::Obstacle) {
+        blocked = true;
+        break;
+      }
+      sum += cell_cost_[static_cast<std::size_t>(l)];
+    }
+    if (blocked) continue;
+    ++out.admissible;
+    const double mean = cells.empty() ? 0.0 : sum / static_cast<double>(cells.size());
+    if (mean > params_.band_max_mean_cost[static_cast<std::size_t>(tp.band)]) continue;
+    Candidate c;
+    c.t = t;
+    // mean cell cost times the length: a cost per metre of path that does not depend on how
+    // many cells the raster happened to give this template
+    c.terrain = mean * tp.length_m;
+    c.extra = params_.smoothness_per_deg * std::abs(tp.steering_deg - req.last_steering_deg) +
+              params_.band_penalty * (kNumBands - 1 - tp.band);
+    c.score = c.terrain + c.extra + ctg_at(tp.end.x_m, tp.end.y_m, req.goal);
+    candidates_.push_back(c);
+  }
+  if (candidates_.empty()) return;  // no admissible template: stop
+
+  const auto k = std::min<std::size_t>(candidates_.size(),
+                                       static_cast<std::size_t>(std::max(1, params_.chain_candidates)));
+  std::partial_sort(candidates_.begin(), candidates_.begin() + static_cast<std::ptrdiff_t>(k),
+                    candidates_.end(),
+                    [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+  const int n = grid_.cells;
+  const int per_band = templates_.per_band();
+  std::size_t best_i = 0;
+  for (std::size_t ci = 0; ci < k; ++ci) {
+    Candidate& c = candidates_[ci];
+    const SplineTemplate& tp = templates_.at(c.t);
+    int sx = 0;
+    int sy = 0;
+    if (!grid_.cell_of(tp.end.x_m, tp.end.y_m, sx, sy)) {
+      c.total = c.score;  // ends beyond the grid: nothing to chain on
+    } else {
+      const int bin = templates_.heading_bin(tp.end.heading_rad);
+      double best2 = kInf;
+      int best2_t = -1;
+      for (int j = tp.band * per_band; j < (tp.band + 1) * per_band; ++j) {
+        double sum = 0.0;
+        bool blocked = false;
+        for (const CellOffset o : templates_.chained_corridor(j, bin)) {
+          const int ix = sx + o.dx;
+          const int iy = sy + o.dy;
+          Terrain l = Terrain::Unknown;
+          if (ix >= 0 && iy >= 0 && ix < n && iy < n) l = lab[static_cast<std::size_t>(iy * n + ix)];
+          if (l == Terrain::Obstacle) {
+            blocked = true;
+            break;
+          }
+          sum += cell_cost_[static_cast<std::size_t>(l)];
+        }
+        if (blocked) continue;
+        // the end point from the exact first end pose (the corridor used the binned one)
+        const Pose2 e = templates_.end_pose(j, tp.end.heading_rad);
+        const auto nc = templates_.chained_corridor(j, bin).size();
+        const double mean2 = nc == 0 ? 0.0 : sum / static_cast<double>(nc);
+        const double cost = mean2 * templates_.at(j).length_m + ctg_at(tp.end.x_m + e.x_m, tp.end.y_m + e.y_m, req.goal) +
+                            0.5 * params_.smoothness_per_deg *
+                                std::abs(templates_.at(j).steering_deg - tp.steering_deg);
+        if (cost < best2) {
+          best2 = cost;
+          best2_t = j;
+        }
+      }
+      if (best2_t >= 0) {
+        c.total = c.terrain + c.extra + best2;
+        c.chained = best2_t;
+      } else {
+        c.total = c.score + params_.dead_end_penalty;
+      }
+    }
+    if (ci == 0 || c.total < candidates_[best_i].total) best_i = ci;
+  }
+
+  const Candidate& best = candidates_[best_i];
+  const SplineTemplate& tp = templates_.at(best.t);
+  out.ok = true;
+  out.mode = vehicle::DriveMode::Drive;
+  out.speed_mps = params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps;
+  out.steering_deg = tp.steering_deg;
+  out.curvature_1pm = tp.curvature_1pm;
+  out.template_index = best.t;
+  out.chained_index = best.chained;
+  out.band = tp.band;
+  out.cost = best.total;
+  // Path cells for drawing: the first template's centre line, then the chained one's.
+  for (const std::int32_t idx : templates_.first_centerline(best.t)) {
+    if (idx >= 0 && out.path_len < kMaxPathCells) out.path_cells[static_cast<std::size_t>(out.path_len++)] = idx;
+  }
+  if (best.chained >= 0) {
+    int sx = 0;
+    int sy = 0;
+    (void)grid_.cell_of(tp.end.x_m, tp.end.y_m, sx, sy);
+    const int bin = templates_.heading_bin(tp.end.heading_rad);
+    for (const CellOffset o : templates_.chained_centerline(best.chained, bin)) {
+      const int ix = sx + o.dx;
+      const int iy = sy + o.dy;
+      if (ix < 0 || iy < 0 || ix >= n || iy >= n || out.path_len >= kMaxPathCells) continue;
+      out.path_cells[static_cast<std::size_t>(out.path_len++)] = iy * n + ix;
+    }
+  }
+}
+
+}  // namespace terraind::planner
