@@ -32,9 +32,10 @@ std::string MapReader::full(const std::string& key) const {
 std::string MapReader::where(const std::string& key) const {
   std::ostringstream o;
   o << ctx_.origin;
-  YAML::Node n;
   const YAML::Node& cn = node_;
-  if (cn && cn.IsMap()) n = cn[key];
+  // Constructed, not assigned: assigning the invalid node yaml-cpp returns for an absent key
+  // throws InvalidNode, and fail() is also called for keys that are absent.
+  const YAML::Node n = (cn && cn.IsMap()) ? cn[key] : YAML::Node();
   std::string l = n ? line_of(n) : line_of(node_);
   if (n && l.empty()) {
     o << " (--set)";

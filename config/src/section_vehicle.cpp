@@ -1,5 +1,6 @@
 // planner:, can:, gpio:, safety: sections.
 #include "reader.hpp"
+#include "terraind/pipeline/planner/goal.hpp"
 
 namespace terraind::config::detail {
 
@@ -13,7 +14,29 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("max_steering_deg", p.max_steering_deg, 1.0, 60.0);
     r.get("safety_distance_m", p.safety_distance_m, 0.0, 5.0);
     r.get("templates_per_band", p.templates_per_band, 3, 101);
-    r.get("goal", p.goal);
+    if (r.get("goal", p.goal)) {
+      planner::Goal g;
+      std::string err;
+      if (!planner::parse_goal(p.goal, g, err)) r.fail("goal", err);
+    }
+    r.get("slow_speed_mps", p.slow_speed_mps, 0.1, 50.0);
+    r.get("medium_speed_mps", p.medium_speed_mps, 0.1, 50.0);
+    r.get("fast_speed_mps", p.fast_speed_mps, 0.1, 50.0);
+    r.get("slow_length_m", p.slow_length_m, 1.0, 50.0);
+    r.get("medium_length_m", p.medium_length_m, 1.0, 50.0);
+    r.get("fast_length_m", p.fast_length_m, 1.0, 50.0);
+    r.get("max_lateral_accel_mps2", p.max_lateral_accel_mps2, 0.1, 20.0);
+    r.get("heading_bins", p.heading_bins, 8, 360);
+    r.get("chain_candidates", p.chain_candidates, 1, 1000);
+    r.get("cost_street", p.cost_street, 0.01, 1000.0);
+    r.get("cost_rough", p.cost_rough, 0.01, 1000.0);
+    r.get("cost_unknown", p.cost_unknown, 0.01, 1000.0);
+    r.get("smoothness_per_deg", p.smoothness_per_deg, 0.0, 100.0);
+    r.get("band_penalty", p.band_penalty, 0.0, 1000.0);
+    if (!(p.slow_speed_mps < p.medium_speed_mps)) r.fail("medium_speed_mps", "must exceed slow_speed_mps");
+    if (!(p.medium_speed_mps < p.fast_speed_mps)) r.fail("fast_speed_mps", "must exceed medium_speed_mps");
+    if (!(p.cost_street <= p.cost_rough)) r.fail("cost_rough", "must not be below cost_street");
+    if (!(p.cost_rough <= p.cost_unknown)) r.fail("cost_unknown", "must not be below cost_rough");
     r.finish();
   }
   {
@@ -25,7 +48,18 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get_endpoint("socket_address", k.socket_address, false);
     r.get("drive_command_id", k.drive_command_id, 0, 0x7FF);
     r.get("status_id", k.status_id, 0, 0x7FF);
+    r.get("drive_command_data_id", k.drive_command_data_id, -1, 0xFFFF);
+    r.get("status_data_id", k.status_data_id, -1, 0xFFFF);
+    r.get("period_ms", k.period_ms, 5.0, 1000.0);
     if (k.drive_command_id == k.status_id) r.fail("status_id", "must differ from drive_command_id");
+    if (k.interface.empty()) r.fail("interface", "must not be empty");
+    if (k.backend == "socket") {
+      const auto colon = k.socket_address.rfind(':');
+      const std::string host = k.socket_address.substr(0, colon);
+      if (host != "127.0.0.1" && host != "localhost") {
+        r.fail("socket_address", "must be on 127.0.0.1 (the socket back-end is for local test ECUs)");
+      }
+    }
     r.finish();
   }
   {
@@ -37,13 +71,17 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("system_ok_line", g.system_ok_line);
     r.get("speed_pulse_line", g.speed_pulse_line);
     r.get_path("file_dir", g.file_dir);
+    r.get("estop_active_low", g.estop_active_low);
+    r.get("system_ok_active_low", g.system_ok_active_low);
     if (g.backend == "file" && g.file_dir.empty()) r.fail("file_dir", "required with backend: file");
+    if (g.backend == "gpiod" && g.chip.empty()) r.fail("chip", "required with backend: gpiod");
     r.finish();
   }
   {
     MapReader r = root.sub("safety");
     auto& s = c.safety;
     r.get("lidar_timeout_s", s.lidar_timeout_s, 0.01, 60.0);
+    r.get("plan_timeout_s", s.plan_timeout_s, 0.01, 60.0);
     r.get("max_consecutive_misses", s.max_consecutive_misses, 1, 1000);
     r.get("resume_after_s", s.resume_after_s, 0.0, 600.0);
     r.finish();

@@ -1,0 +1,53 @@
+// One command period on the vehicle side: read the e-stop, let the controller decide, send
+// DriveCommand and Status, set system-OK. The daemon calls tick() after every plan and from a
+// timer at the same period while no scans arrive, so stop frames keep flowing with fresh
+// counters (never silence).
+#pragma once
+
+#include <cstdint>
+
+#include "terraind/hal/can_bus.hpp"
+#include "terraind/hal/gpio.hpp"
+#include "terraind/pipeline/vehicle/safety.hpp"
+
+namespace terraind::hal {
+
+struct VehicleLinkStats {
+  std::uint64_t ticks = 0;
+  std::uint64_t drive_frames = 0;       ///< DriveCommand frames the bus accepted
+  std::uint64_t stop_frames = 0;        ///< of those, mode stop or emergency stop
+  std::uint64_t send_failures = 0;      ///< frames the bus refused (error or no space)
+  std::uint64_t estop_read_errors = 0;  ///< taken as e-stop active
+};
+
+class VehicleLink {
+ public:
+  /// `gpio` may be null (no lines).
+  VehicleLink(CanBus& bus, VehicleGpio* gpio, vehicle::VehicleController& controller,
+              std::uint32_t drive_command_id = vehicle::kDefaultDriveCommandId,
+              std::uint32_t status_id = vehicle::kDefaultStatusId);
+  /// Drops system-OK.
+  ~VehicleLink();
+  VehicleLink(const VehicleLink&) = delete;
+  VehicleLink& operator=(const VehicleLink&) = delete;
+
+  /// `now_ns`: the safety clock (CLOCK_MONOTONIC or simulated); `stamp_ns`: the frame time
+  /// stamp (CLOCK_REALTIME live, the scan's capture time in replay; 0 = the bus's own clock).
+  const vehicle::ControllerOutput& tick(std::int64_t now_ns, std::int64_t stamp_ns = 0);
+  /// Last words on shutdown: one stop frame with a fresh counter, system-OK low.
+  void shutdown(std::int64_t now_ns, std::int64_t stamp_ns = 0);
+
+  [[nodiscard]] const VehicleLinkStats& stats() const { return stats_; }
+
+ private:
+  void send(const vehicle::ControllerOutput& out, std::int64_t stamp_ns);
+  CanBus& bus_;
+  VehicleGpio* gpio_;
+  vehicle::VehicleController& controller_;
+  std::uint32_t drive_id_;
+  std::uint32_t status_id_;
+  VehicleLinkStats stats_;
+  bool shut_down_ = false;
+};
+
+}  // namespace terraind::hal

@@ -1,0 +1,60 @@
+#include "terraind/hal/vehicle_link.hpp"
+
+namespace terraind::hal {
+
+VehicleLink::VehicleLink(CanBus& bus, VehicleGpio* gpio, vehicle::VehicleController& controller,
+                         std::uint32_t drive_command_id, std::uint32_t status_id)
+    : bus_(bus), gpio_(gpio), controller_(controller), drive_id_(drive_command_id), status_id_(status_id) {
+  if (gpio_ != nullptr) gpio_->set_system_ok(false);
+}
+
+VehicleLink::~VehicleLink() {
+  if (gpio_ != nullptr) gpio_->set_system_ok(false);
+}
+
+void VehicleLink::send(const vehicle::ControllerOutput& out, std::int64_t stamp_ns) {
+  CanFrame f;
+  f.id = drive_id_;
+  f.dlc = static_cast<std::uint8_t>(vehicle::kFrameBytes);
+  f.stamp_ns = stamp_ns;
+  f.data = out.drive_bytes;
+  bool failed = false;
+  if (bus_.send(f) == 1) {
+    ++stats_.drive_frames;
+    if (out.command.mode != vehicle::DriveMode::Drive) ++stats_.stop_frames;
+  } else {
+    failed = true;
+  }
+  f.id = status_id_;
+  f.data = out.status_bytes;
+  if (bus_.send(f) != 1) failed = true;
+  if (failed) {
+    ++stats_.send_failures;
+    controller_.report_bus_error();
+  }
+}
+
+const vehicle::ControllerOutput& VehicleLink::tick(std::int64_t now_ns, std::int64_t stamp_ns) {
+  ++stats_.ticks;
+  if (gpio_ != nullptr) {
+    const int e = gpio_->read_estop();
+    if (e < 0) ++stats_.estop_read_errors;
+    controller_.set_estop(e != 0);  // unreadable = active (fail-safe)
+  }
+  const vehicle::ControllerOutput& out = controller_.step(now_ns);
+  send(out, stamp_ns);
+  if (gpio_ != nullptr) gpio_->set_system_ok(out.system_ok && !shut_down_);
+  return out;
+}
+
+void VehicleLink::shutdown(std::int64_t now_ns, std::int64_t stamp_ns) {
+  shut_down_ = true;
+  if (gpio_ != nullptr) gpio_->set_system_ok(false);
+  // A stop with a fresh counter: a plan without an admissible template makes the controller
+  // send stop (or emergency stop while the input is active) whatever it decided before.
+  vehicle::PlanCommand none;
+  controller_.on_plan(now_ns, none, false);
+  send(controller_.step(now_ns), stamp_ns);
+}
+
+}  // namespace terraind::hal
