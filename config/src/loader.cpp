@@ -46,18 +46,19 @@ void apply_override(YAML::Node& root, const std::string& ov) {
   }
   if (!v || v.IsNull()) v = YAML::Node(std::string());
   if (!root || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
-  YAML::Node cur = root;
+  YAML::Node cur;
+  cur.reset(root);
   std::string path;
   for (std::size_t i = 0; i + 1 < parts.size(); ++i) {
     path += (path.empty() ? "" : ".") + parts[i];
     YAML::Node next = cur[parts[i]];
     if (!next || next.IsNull()) {
       cur[parts[i]] = YAML::Node(YAML::NodeType::Map);
-      next = cur[parts[i]];
+      next.reset(cur[parts[i]]);
     } else if (!next.IsMap()) {
       throw ConfigError("--set '" + ov + "': key '" + path + "' is not a mapping");
     }
-    cur = next;
+    cur.reset(next);  // rebind (operator= would overwrite the mapping it refers to)
   }
   cur[parts.back()] = v;
 }

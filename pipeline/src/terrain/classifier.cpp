@@ -30,7 +30,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 // Offsets of the log transforms (Feature docs): keep the logs finite on perfectly flat cells
 // and set the scale below which differences stop mattering (sensor noise ~1-2 cm).
-constexpr float kRoughEps = 0.005F;
+constexpr float kRoughEps = 0.001F;
 constexpr float kHeightEps = 0.02F;
 constexpr float kGroundEps = 0.05F;
 

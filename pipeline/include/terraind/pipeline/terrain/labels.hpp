@@ -42,7 +42,7 @@ class Trainer {
   /// Mean and standard deviation per label and feature (population stddev, floored at
   /// `min_stddev` so a label seen on very uniform cells does not get a zero width).
   /// Throws std::runtime_error when a label has fewer than 2 training cells.
-  [[nodiscard]] Model finish(float min_stddev = 1e-3F) const;
+  [[nodiscard]] Model finish(float min_stddev = 1e-6F) const;
   [[nodiscard]] long cells(Terrain t) const { return n_[static_cast<std::size_t>(t)]; }
 
  private:

@@ -1,0 +1,74 @@
+#!/usr/bin/python3
+"""Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
+
+Usage: tools/loso.py [--set key=value ...] [--kitti-only|--rellis-only]
+Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
+for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
+evaluates on the other (both ways). Run from the repository root after building.
+"""
+import json, subprocess, sys, tempfile, os
+
+BIN = "build/daemon/terraind"
+D = "../shared/data/semantickitti/sequences"
+SEQS = ["00", "01", "03", "04", "10"]
+R = "../shared/data/rellis3d-00000"
+
+def run(cmd):
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(" ".join(cmd) + "\n" + r.stdout + r.stderr)
+    return r.stdout
+
+def summ(results, title):
+    tot = {"pw": [0, 0, 0]}
+    cw = {l: [0, 0, 0, 0] for l in ("Street", "Rough", "Obstacle")}
+    for j in results:
+        c = j["pw_counts"]; tot["pw"] = [tot["pw"][0] + c["tp"], tot["pw"][1] + c["fp"], tot["pw"][2] + c["fn"]]
+        for l in cw:
+            x = j["cellwise"][l]; cw[l] = [cw[l][0] + x["tp"], cw[l][1] + x["fp"], cw[l][2] + x["fn"], cw[l][3] + x["tn"]]
+    tp, fp, fn = tot["pw"]
+    P = tp / max(tp + fp, 1); Rr = tp / max(tp + fn, 1); F = 2 * P * Rr / max(P + Rr, 1e-9)
+    line = f"{title}: pw P {P:.4f} R {Rr:.4f} F1 {F:.4f} |"
+    for l, (t, f_, n, tn) in cw.items():
+        line += f" {l} P {t / max(t + f_, 1):.3f} R {t / max(t + n, 1):.3f} |"
+    print(line, flush=True)
+    return F
+
+def main():
+    sets = []
+    args = sys.argv[1:]
+    mode = "both"
+    i = 0
+    while i < len(args):
+        if args[i] == "--set": sets += ["--set", args[i + 1]]; i += 2
+        elif args[i] == "--kitti-only": mode = "kitti"; i += 1
+        elif args[i] == "--rellis-only": mode = "rellis"; i += 1
+        else: sys.exit("unknown argument " + args[i])
+    tmp = tempfile.mkdtemp()
+    if mode in ("both", "kitti"):
+        cfg = "config/examples/hdl64e-kitti.yaml"
+        res = []
+        for s in SEQS:
+            m = os.path.join(tmp, f"k{s}.yaml"); js = os.path.join(tmp, f"k{s}.json")
+            tr = []
+            for t in SEQS:
+                if t != s: tr += ["--sequence", f"{D}/{t}"]
+            run([BIN, "train", "--config", cfg, "--label-map", "config/labels/semantickitti.yaml", "--out", m] + tr + sets)
+            run([BIN, "eval", "--config", cfg, "--model", m, "--label-map", "config/labels/semantickitti.yaml",
+                 "--sequence", f"{D}/{s}", "--json", js] + sets)
+            j = json.load(open(js)); res.append(j)
+            if "-v" in os.environ.get("LOSO", ""): summ([j], f"  seq {s}")
+        summ(res, "KITTI LOSO")
+    if mode in ("both", "rellis"):
+        cfg = "config/examples/rellis-os1.yaml"
+        res = []
+        for tr_half, ev_half in (("y+", "y-"), ("y-", "y+")):
+            m = os.path.join(tmp, f"r{tr_half}.yaml"); js = os.path.join(tmp, f"r{tr_half}.json")
+            run([BIN, "train", "--config", cfg, "--label-map", "config/labels/rellis3d.yaml", "--out", m,
+                 "--scan", f"{R}/000104.bin", "--labels", f"{R}/000104.label", "--half", tr_half] + sets)
+            run([BIN, "eval", "--config", cfg, "--model", m, "--label-map", "config/labels/rellis3d.yaml",
+                 "--scan", f"{R}/000104.bin", "--labels", f"{R}/000104.label", "--half", ev_half, "--json", js] + sets)
+            j = json.load(open(js)); res.append(j)
+            summ([j], f"RELLIS train {tr_half} eval {ev_half}")
+
+main()
