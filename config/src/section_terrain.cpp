@@ -14,17 +14,20 @@ void parse_terrain(MapReader& root, Config& c) {
     MapReader r = root.sub("features");
     auto& f = c.features;
     r.get("min_points", f.min_points, 1, 1000);
+    r.get("shape_min_points", f.shape_min_points, 1, 1000);
     r.get("ground_radius_m", f.ground_radius_m, 0.0, 20.0);
-    r.get("cell_ground_tolerance_m", f.cell_ground_tolerance_m, 0.0, 10.0);
+    r.get("ground_seed_m", f.ground_seed_m, 0.0, 10.0);
+    r.get("ground_step_m", f.ground_step_m, 0.0, 10.0);
     r.get("point_ground_m", f.point_ground_m, 0.0, 10.0);
     if (r.get("set", f.set)) {
       if (f.set.empty() || f.set.size() > 8) r.fail("set", "expected 1 to 8 feature names");
       for (const auto& name : f.set) {
         if (name != "roughness" && name != "height_difference" && name != "ground_height" &&
-            name != "intensity" && name != "top_height") {
+            name != "intensity" && name != "top_height" && name != "local_relief" &&
+            name != "area_intensity" && name != "area_relief") {
           r.fail("set", "unknown feature '" + name +
                             "' (expected roughness, height_difference, ground_height, intensity, "
-                            "top_height)");
+                            "top_height, local_relief, area_intensity, area_relief)");
         }
       }
     }

@@ -8,8 +8,10 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.mount_roll_deg = c.lidar.mount.roll_deg;
   k.mount_pitch_deg = c.lidar.mount.pitch_deg;
   k.min_points = c.features.min_points;
+  k.shape_min_points = c.features.shape_min_points;
   k.ground_radius_m = c.features.ground_radius_m;
-  k.cell_ground_tolerance_m = c.features.cell_ground_tolerance_m;
+  k.ground_seed_m = c.features.ground_seed_m;
+  k.ground_step_m = c.features.ground_step_m;
   k.point_ground_m = c.features.point_ground_m;
   k.fill_radius_m = c.mrf.fill_radius_m;
   k.alpha = static_cast<float>(c.mrf.alpha);

@@ -43,6 +43,9 @@ std::string_view feature_name(Feature f) {
     case Feature::GroundHeight: return "ground_height";
     case Feature::Intensity: return "intensity";
     case Feature::TopHeight: return "top_height";
+    case Feature::LocalRelief: return "local_relief";
+    case Feature::AreaIntensity: return "area_intensity";
+    case Feature::AreaRelief: return "area_relief";
   }
   return "?";
 }
@@ -70,6 +73,34 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
     }
   }
   if (config.min_points < 1) throw std::invalid_argument("min_points must be at least 1");
+  // Least informative value per feature: grid search over the span of the three Gaussians.
+  for (int k = 0; k < model.num_features; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    float lo = kInf, hi = -kInf;
+    for (Terrain l : mrf::kSampledLabels) {
+      const auto lu = static_cast<std::size_t>(l);
+      lo = std::min(lo, model.gaussians.mean[lu][ku] - 4.0F * model.gaussians.stddev[lu][ku]);
+      hi = std::max(hi, model.gaussians.mean[lu][ku] + 4.0F * model.gaussians.stddev[lu][ku]);
+    }
+    float best = lo, best_spread = kInf;
+    for (int i = 0; i <= 4000; ++i) {
+      const float f = lo + (hi - lo) * static_cast<float>(i) / 4000.0F;
+      float emin = kInf, emax = -kInf;
+      for (Terrain l : mrf::kSampledLabels) {
+        const auto lu = static_cast<std::size_t>(l);
+        const float sd = model.gaussians.stddev[lu][ku];
+        const float d = f - model.gaussians.mean[lu][ku];
+        const float e = d * d / (2.0F * sd * sd) + std::log(sd);
+        emin = std::min(emin, e);
+        emax = std::max(emax, e);
+      }
+      if (emax - emin < best_spread) {
+        best_spread = emax - emin;
+        best = f;
+      }
+    }
+    neutral_[ku] = best;
+  }
   const double r = config.mount_roll_deg * std::numbers::pi / 180.0;
   const double p = config.mount_pitch_deg * std::numbers::pi / 180.0;
   // R = Ry(pitch) * Rx(roll): sensor axes to the levelled frame (yaw kept: the grid keeps the
@@ -90,6 +121,10 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   absdev_.assign(cells, 0.0F);
   ground_.assign(cells, kInf);
   cell_ground_.assign(cells, kInf);
+  reached_.assign(cells, 0);
+  area_.assign(cells, {});
+  area_row_.assign(cells, {});
+  queue_.assign(cells, 0);
   scratch_.assign(cells, kInf);
   all_features_.assign(cells * kNumFeatureKinds, 0.0F);
   dist2_.assign(cells, kInf);
@@ -218,22 +253,128 @@ void TerrainClassifier::features() {
       ground_[static_cast<std::size_t>(iy * n_ + ix)] = v;
     }
   }
-  const float tol = static_cast<float>(config_.cell_ground_tolerance_m);
+  ground_surface();
+  area_sums();
   for (std::size_t c = 0; c < cells; ++c) {
     const int cnt = count_[c];
-    if (cnt == 0) {
-      cell_ground_[c] = ground_[c];
-      continue;
-    }
-    cell_ground_[c] = zmin_[c] - ground_[c] < tol ? zmin_[c] : ground_[c];
-    if (cnt < config_.min_points) continue;
+    if (cnt < config_.min_points || cnt == 0) continue;
     float* f = all_features_.data() + c * kNumFeatureKinds;
     const float nf = static_cast<float>(cnt);
+    const float gz = cell_ground_[c];
     f[static_cast<int>(Feature::Roughness)] = std::log(kRoughEps + absdev_[c] / nf);
     f[static_cast<int>(Feature::HeightDifference)] = std::log(kHeightEps + zmax_[c] - zmin_[c]);
-    f[static_cast<int>(Feature::GroundHeight)] = std::log(kGroundEps + zmin_[c] - ground_[c]);
+    f[static_cast<int>(Feature::GroundHeight)] = std::log(kGroundEps + std::max(0.0F, zmin_[c] - gz));
     f[static_cast<int>(Feature::Intensity)] = isum_[c] / nf;
-    f[static_cast<int>(Feature::TopHeight)] = std::log(kGroundEps + zmax_[c] - ground_[c]);
+    f[static_cast<int>(Feature::TopHeight)] = std::log(kGroundEps + std::max(0.0F, zmax_[c] - gz));
+    f[static_cast<int>(Feature::LocalRelief)] = std::log(kGroundEps + zmin_[c] - ground_[c]);
+    const auto& a = area_[c];  // sum intensity, points, sum zmin, sum zmin^2, cells
+    f[static_cast<int>(Feature::AreaIntensity)] = a[0] / a[1];
+    const float mz = a[2] / a[4];
+    f[static_cast<int>(Feature::AreaRelief)] = std::log(0.01F + std::sqrt(std::max(0.0F, a[3] / a[4] - mz * mz)));
+  }
+}
+
+// Box sums over the 5x5 cells around each cell (separable: rows, then columns) for the area
+// features. zmin is taken relative to the cell's own lowest point so the float sums of squares
+// stay exact enough.
+void TerrainClassifier::area_sums() {
+  constexpr int kR = 2;
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      std::array<float, 5> acc{};
+      for (int j = std::max(0, ix - kR); j <= std::min(n_ - 1, ix + kR); ++j) {
+        const auto cj = static_cast<std::size_t>(iy * n_ + j);
+        if (count_[cj] == 0) continue;
+        acc[0] += isum_[cj];
+        acc[1] += static_cast<float>(count_[cj]);
+        acc[2] += zmin_[cj];
+        acc[3] += zmin_[cj] * zmin_[cj];
+        acc[4] += 1.0F;
+      }
+      area_row_[static_cast<std::size_t>(iy * n_ + ix)] = acc;
+    }
+  }
+  for (std::size_t c = 0; c < cells; ++c) area_[c] = {};
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      auto& out = area_[static_cast<std::size_t>(iy * n_ + ix)];
+      for (int j = std::max(0, iy - kR); j <= std::min(n_ - 1, iy + kR); ++j) {
+        const auto& r = area_row_[static_cast<std::size_t>(j * n_ + ix)];
+        for (std::size_t k = 0; k < 5; ++k) out[k] += r[k];
+      }
+    }
+  }
+}
+
+// Ground elevation of every cell, from its lowest points and its neighbours' (issue 4's
+// per-point rule, also the reference of the height features):
+// 1. seeds: cells whose lowest point lies within ground_seed_m of the lowest point within
+//    ground_radius_m (ground_);
+// 2. the ground grows from the seeds to neighbouring cells whose lowest point differs from
+//    the ground reached so far by at most ground_step_m per cell (diagonals sqrt 2 times
+//    that): slopes and kerbs are followed, car bodies, walls and tree crowns are not;
+// 3. a cell the ground did not reach takes the mean ground of the reached cells within 3
+//    cells, else the local minimum ground_.
+void TerrainClassifier::ground_surface() {
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  const float seed = static_cast<float>(config_.ground_seed_m);
+  const float step = static_cast<float>(config_.ground_step_m);
+  std::size_t head = 0, tail = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    reached_[c] = 0;
+    cell_ground_[c] = kInf;
+    if (count_[c] > 0 && zmin_[c] - ground_[c] <= seed) {
+      reached_[c] = 1;
+      cell_ground_[c] = zmin_[c];
+      queue_[tail++] = static_cast<std::int32_t>(c);
+    }
+  }
+  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  while (head < tail) {
+    const int c = queue_[head++];
+    const int cx = c % n_, cy = c / n_;
+    const float gz = cell_ground_[static_cast<std::size_t>(c)];
+    for (int j = 0; j < 8; ++j) {
+      const int nx = cx + kDx[j], ny = cy + kDy[j];
+      if (nx < 0 || ny < 0 || nx >= n_ || ny >= n_) continue;
+      const auto nc = static_cast<std::size_t>(ny * n_ + nx);
+      if (reached_[nc] != 0 || count_[nc] == 0) continue;
+      const float lim = j < 4 ? step : step * 1.41421356F;
+      if (std::abs(zmin_[nc] - gz) > lim) continue;
+      reached_[nc] = 1;
+      cell_ground_[nc] = zmin_[nc];
+      queue_[tail++] = static_cast<std::int32_t>(nc);
+    }
+  }
+  // mean of the reached ground within 3 cells: separable box sums of value and count
+  constexpr int kR = 3;
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      float sum = 0.0F, cnt = 0.0F;
+      for (int j = std::max(0, ix - kR); j <= std::min(n_ - 1, ix + kR); ++j) {
+        const auto cj = static_cast<std::size_t>(iy * n_ + j);
+        if (reached_[cj] != 0) {
+          sum += cell_ground_[cj];
+          cnt += 1.0F;
+        }
+      }
+      scratch_[static_cast<std::size_t>(iy * n_ + ix)] = sum;
+      dist2_[static_cast<std::size_t>(iy * n_ + ix)] = cnt;
+    }
+  }
+  for (int iy = 0; iy < n_; ++iy) {
+    for (int ix = 0; ix < n_; ++ix) {
+      const auto c = static_cast<std::size_t>(iy * n_ + ix);
+      if (reached_[c] != 0) continue;
+      float sum = 0.0F, cnt = 0.0F;
+      for (int j = std::max(0, iy - kR); j <= std::min(n_ - 1, iy + kR); ++j) {
+        sum += scratch_[static_cast<std::size_t>(j * n_ + ix)];
+        cnt += dist2_[static_cast<std::size_t>(j * n_ + ix)];
+      }
+      cell_ground_[c] = cnt > 0.0F ? sum / cnt : ground_[c];
+    }
   }
 }
 
@@ -281,9 +422,11 @@ void TerrainClassifier::build_problem() {
       problem_.state[c] = mrf::CellState::Data;
       ++data;
       const float* f = all_features_.data() + c * kNumFeatureKinds;
+      const bool shape = count_[c] >= config_.shape_min_points;
       for (int j = 0; j < k; ++j) {
+        const Feature kind = model_.features[static_cast<std::size_t>(j)];
         problem_.features[c * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)] =
-            f[static_cast<int>(model_.features[static_cast<std::size_t>(j)])];
+            shape || !is_shape_feature(kind) ? f[static_cast<int>(kind)] : neutral_[static_cast<std::size_t>(j)];
       }
     } else if (count_[c] > 0 || dist2_[c] <= limit) {
       problem_.state[c] = mrf::CellState::NoData;

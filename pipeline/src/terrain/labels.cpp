@@ -32,9 +32,11 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
     if (static_cast<double>(v[static_cast<std::size_t>(best)]) < min_purity_ * total) continue;
     const auto b = static_cast<std::size_t>(best);
     const auto f = classifier.all_features(static_cast<int>(c));
-    ++n_[b];
+    ++cells_[b];
     for (int k = 0; k < model_.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
+      if (!classifier.feature_measured(static_cast<int>(c), model_.features[ku])) continue;
+      ++n_[b][ku];
       const double x = f[static_cast<std::size_t>(model_.features[ku])];
       sum_[b][ku] += x;
       sum2_[b][ku] += x * x;
@@ -47,13 +49,14 @@ Model Trainer::finish(float min_stddev) const {
   m.gaussians.num_features = m.num_features;
   for (int l = 1; l < kNumTerrain; ++l) {
     const auto lu = static_cast<std::size_t>(l);
-    if (n_[lu] < 2) {
-      throw std::runtime_error("label " + std::to_string(l) + " has " + std::to_string(n_[lu]) +
-                               " training cells; need at least 2");
-    }
     for (int k = 0; k < m.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
-      const double nn = static_cast<double>(n_[lu]);
+      if (n_[lu][ku] < 2) {
+        throw std::runtime_error("label " + std::to_string(l) + " has " + std::to_string(n_[lu][ku]) +
+                                 " training cells for feature " + std::string(feature_name(m.features[ku])) +
+                                 "; need at least 2");
+      }
+      const double nn = static_cast<double>(n_[lu][ku]);
       const double mean = sum_[lu][ku] / nn;
       const double var = std::max(0.0, sum2_[lu][ku] / nn - mean * mean);
       m.gaussians.mean[lu][ku] = static_cast<float>(mean);

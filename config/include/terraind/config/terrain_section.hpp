@@ -14,11 +14,16 @@ struct GridConfig {
 };
 
 struct FeaturesConfig {
-  int min_points = 3;       ///< a cell with fewer points has no features
+  int min_points = 1;       ///< a cell with fewer points has no features
+  /// Cells with fewer points get the model's least informative roughness and height
+  /// difference (docs/terrain.md).
+  int shape_min_points = 3;
   /// Local ground of a cell: its lowest point within this radius (m).
   double ground_radius_m = 3.0;
-  /// A cell's lowest point is its ground when within this of the local ground (m).
-  double cell_ground_tolerance_m = 0.3;
+  /// Ground seeds: cells whose lowest point is within this of the local ground (m).
+  double ground_seed_m = 0.1;
+  /// The ground grows to neighbouring cells whose lowest point differs by at most this (m).
+  double ground_step_m = 0.2;
   /// Per-point output: points of an Obstacle cell less than this above the cell's ground are
   /// ground points (they take the ground label of the area).
   double point_ground_m = 0.2;

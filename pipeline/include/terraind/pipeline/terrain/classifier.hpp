@@ -20,11 +20,17 @@ struct ClassifierConfig {
   GridGeometry geometry;            ///< grid.size_m / grid.cell_m
   double mount_roll_deg = 0.0;      ///< the grid is levelled with the mounting roll and pitch
   double mount_pitch_deg = 0.0;
-  int min_points = 3;               ///< a cell with fewer points has no features
+  int min_points = 1;               ///< a cell with fewer points has no features
+  /// Cells with fewer points than this have no reliable shape (roughness, height difference):
+  /// those two features take the model's least informative value (neutral_value) and are not
+  /// trained on; the height and intensity features are used as measured.
+  int shape_min_points = 3;
   double ground_radius_m = 3.0;     ///< local ground: lowest point within this radius
-  /// A cell's own lowest point is its ground if it lies within this of the local ground;
-  /// otherwise (no ground points in the cell) the local ground is used.
-  double cell_ground_tolerance_m = 0.3;
+  /// Ground seeds: cells whose lowest point lies within this of the local ground.
+  double ground_seed_m = 0.1;
+  /// The ground grows from the seeds to neighbouring cells whose lowest point differs by at
+  /// most this much per cell (diagonals sqrt(2) times).
+  double ground_step_m = 0.2;
   /// Per-point output: points of an Obstacle cell lower than this above the cell's ground are
   /// ground points and take the ground label of the area.
   double point_ground_m = 0.2;
@@ -85,6 +91,16 @@ class TerrainClassifier {
   [[nodiscard]] bool has_features(int cell) const {
     return count_[static_cast<std::size_t>(cell)] >= config_.min_points;
   }
+  /// Whether feature kind `f` of a cell with features was measured (not imputed).
+  [[nodiscard]] bool feature_measured(int cell, Feature f) const {
+    return !is_shape_feature(f) || count_[static_cast<std::size_t>(cell)] >= config_.shape_min_points;
+  }
+  static bool is_shape_feature(Feature f) {
+    return f == Feature::Roughness || f == Feature::HeightDifference;
+  }
+  /// The value of model feature k that tells the labels apart least: the f minimising
+  /// max_l E_l(f) - min_l E_l(f) of eq. 4.4 (used for unmeasured features).
+  [[nodiscard]] float neutral_value(int k) const { return neutral_[static_cast<std::size_t>(k)]; }
   /// All feature kinds of a cell (index by Feature), valid where has_features().
   [[nodiscard]] std::span<const float> all_features(int cell) const {
     return {all_features_.data() + static_cast<std::size_t>(cell) * kNumFeatureKinds,
@@ -94,6 +110,8 @@ class TerrainClassifier {
  private:
   void bin(std::span<const Point> points);
   void features();
+  void ground_surface();
+  void area_sums();
   void build_problem();
   void label_points(std::span<const Point> points, std::span<std::uint8_t> out);
 
@@ -115,10 +133,14 @@ class TerrainClassifier {
   std::vector<float> absdev_;
   std::vector<float> ground_;      // local ground elevation (lowest point within the radius)
   std::vector<float> cell_ground_; // the cell's ground elevation for the per-point rule
+  std::vector<std::uint8_t> reached_;
+  std::vector<std::array<float, 5>> area_, area_row_;
+  std::vector<std::int32_t> queue_;
   std::vector<float> scratch_;
   std::vector<float> all_features_;
   std::vector<float> dist2_;       // squared distance (cells^2) to the nearest cell with points
 
+  std::array<float, mrf::kMaxFeatures> neutral_{};
   mrf::Problem problem_;
   std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
   LabelGrid grid_;

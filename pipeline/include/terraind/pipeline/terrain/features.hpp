@@ -19,17 +19,27 @@ enum class Feature : std::uint8_t {
   Roughness = 0,
   /// Highest minus lowest point of the cell (m), thesis 4.3.2 after [HOJ06]. log(0.02 m + value).
   HeightDifference = 1,
-  /// Height of the cell's lowest point above the local ground (m): the lowest point within
-  /// features.ground_radius_m. Large for cells seen only at tree-crown or wall height.
-  /// log(0.05 m + value).
+  /// Height of the cell's lowest point above the cell's ground elevation (m; the ground
+  /// surface grown from the lowest points, TerrainClassifier docs). Large for cells seen only
+  /// at tree-crown or wall height. log(0.05 m + value).
   GroundHeight = 2,
   /// Mean lidar intensity of the cell's points, in the sensor's own units (asphalt and grass
   /// reflect differently).
   Intensity = 3,
   /// Height of the cell's highest point above the local ground (m). log(0.05 m + value).
   TopHeight = 4,
+  /// Height of the cell's lowest point above the lowest point within ground_radius_m (m):
+  /// the local relief (verges and fields lie above the road, ditches below).
+  /// log(0.05 m + value).
+  LocalRelief = 5,
+  /// Mean intensity of all points of the 5x5 cells around the cell (2.5 m): the surface
+  /// material of the area, steadier than one cell's few returns.
+  AreaIntensity = 6,
+  /// Standard deviation of the lowest points of the 5x5 cells around the cell (m): how
+  /// uneven the area's surface is (fields undulate, roads do not). log(0.01 m + value).
+  AreaRelief = 7,
 };
-inline constexpr int kNumFeatureKinds = 5;
+inline constexpr int kNumFeatureKinds = 8;
 
 std::string_view feature_name(Feature f);
 std::optional<Feature> feature_from_name(std::string_view name);

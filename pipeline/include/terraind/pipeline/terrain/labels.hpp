@@ -41,14 +41,15 @@ class Trainer {
                 const LabelMap& map);
   /// Mean and standard deviation per label and feature (population stddev, floored at
   /// `min_stddev` so a label seen on very uniform cells does not get a zero width).
-  /// Throws std::runtime_error when a label has fewer than 2 training cells.
+  /// Throws std::runtime_error when a label has fewer than 2 training cells for a feature.
   [[nodiscard]] Model finish(float min_stddev = 1e-6F) const;
-  [[nodiscard]] long cells(Terrain t) const { return n_[static_cast<std::size_t>(t)]; }
+  [[nodiscard]] long cells(Terrain t) const { return cells_[static_cast<std::size_t>(t)]; }
 
  private:
   Model model_;
   double min_purity_;
-  std::array<long, kNumTerrain> n_{};
+  std::array<long, kNumTerrain> cells_{};
+  std::array<std::array<long, mrf::kMaxFeatures>, kNumTerrain> n_{};
   std::array<std::array<double, mrf::kMaxFeatures>, kNumTerrain> sum_{}, sum2_{};
   std::vector<std::array<int, kNumTerrain>> votes_;
 };
