@@ -131,7 +131,8 @@ int replay(int argc, char** argv) {
   PipelineMetrics metrics;
   RtLog log(static_cast<std::size_t>(cfg.log.ring_slots), daemon::rt_level(cfg.log.level));
   FileWriter writer(out);
-  daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, &writer);
+  daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, &writer,
+                                /*capture_clock=*/true);
 
   std::string source_note;
   const auto t_start = std::chrono::steady_clock::now();
@@ -176,6 +177,7 @@ int replay(int argc, char** argv) {
     }
   }
   perception.finish(monotonic_ns());
+  perception.shutdown(monotonic_ns());
   drain(log, *logger);
 
   {

@@ -8,7 +8,10 @@
 // SIGTERM/SIGINT, then rx stops, perception drains the ring, exit 0.
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <linux/futex.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <utility>  // Boost 1.74 Asio uses std::exchange without including it
@@ -40,11 +43,42 @@ namespace asio = boost::asio;
 using daemon::Perception;
 using PacketRing = SpscRing<hal::Datagram>;
 
+/// The perception thread sleeps on a futex when the ring is empty; rx wakes it only when it
+/// sleeps (the `sleeping` flag), so a busy pipeline costs rx no system call per datagram.
+/// std::atomic::wait has no timeout, and the perception thread must wake every command period
+/// to keep stop frames flowing when scans stop.
+struct Wakeup {
+  std::atomic<std::uint32_t> seq{0};
+  std::atomic<bool> sleeping{false};
+  static_assert(sizeof(std::atomic<std::uint32_t>) == sizeof(std::uint32_t));
+
+  void notify() {
+    seq.fetch_add(1, std::memory_order_seq_cst);
+    if (sleeping.load(std::memory_order_seq_cst)) wake();
+  }
+  void wake() {
+    ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&seq), FUTEX_WAKE_PRIVATE, 1, nullptr,
+              nullptr, 0);
+  }
+  /// Sleeps while seq == seen, at most until `deadline_mono_ns`.
+  void wait(std::uint32_t seen, std::int64_t deadline_mono_ns) {
+    sleeping.store(true, std::memory_order_seq_cst);
+    if (seq.load(std::memory_order_seq_cst) == seen) {
+      std::int64_t left = deadline_mono_ns - monotonic_ns();
+      if (left < 0) left = 0;
+      timespec ts{static_cast<time_t>(left / 1'000'000'000), static_cast<long>(left % 1'000'000'000)};
+      ::syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&seq), FUTEX_WAIT_PRIVATE, seen, &ts,
+                nullptr, 0);
+    }
+    sleeping.store(false, std::memory_order_relaxed);
+  }
+};
+
 /// Receives lidar datagrams into the packet ring.
 class RxThread {
  public:
   RxThread(const config::Config& cfg, PacketRing& ring, PipelineMetrics& m, RtLog& log,
-           std::atomic<std::uint32_t>& wake)
+           Wakeup& wake)
       : ring_(ring), m_(m), log_(log), wake_(wake), sock_(io_) {
     const auto& l = cfg.lidar;
     asio::ip::udp::endpoint ep;
@@ -136,15 +170,14 @@ class RxThread {
       d.src_port = ntohs(src.sin_port);
       d.dst_port = port_;
       ring_.publish();
-      wake_.fetch_add(1, std::memory_order_release);
-      wake_.notify_one();
+      wake_.notify();
     }
   }
 
   PacketRing& ring_;
   PipelineMetrics& m_;
   RtLog& log_;
-  std::atomic<std::uint32_t>& wake_;
+  Wakeup& wake_;
   asio::io_context io_{1};
   asio::ip::udp::socket sock_;
   hal::Datagram scratch_;
@@ -190,7 +223,7 @@ int run(int argc, char** argv) {
   PacketRing ring(static_cast<std::size_t>(cfg.pipeline.packet_ring_slots));
   TripleBuffer<daemon::GridSnapshot> grids(Perception::snapshot_prototype(cfg, stages));
   Perception perception(cfg, std::move(stages), metrics, perception_log, &grids);
-  std::atomic<std::uint32_t> wake{0};
+  Wakeup wake;
   std::atomic<bool> perception_stop{false};
   RxThread rx(cfg, ring, metrics, rx_log, wake);
   if (rx.rcvbuf_bytes() < cfg.lidar.rcvbuf_bytes) {
@@ -227,14 +260,17 @@ int run(int argc, char** argv) {
                                                   cfg.threads.perception_cpus).message;
     running.count_down();
     for (;;) {
-      const std::uint32_t seen = wake.load(std::memory_order_acquire);
+      const std::uint32_t seen = wake.seq.load(std::memory_order_acquire);
       while (hal::Datagram* d = ring.front()) {
         perception.on_packet(*d, d->arrival_ns, ring.size() - 1);
         ring.pop();
       }
       if (perception_stop.load(std::memory_order_acquire)) break;
-      wake.wait(seen, std::memory_order_acquire);
+      // Between scans: stop / hold frames every command period (never silence on the bus).
+      const std::int64_t next = perception.idle(monotonic_ns());
+      wake.wait(seen, next);
     }
+    perception.shutdown(monotonic_ns());
   });
   running.wait();
   if (!rx_rt.empty()) logger->warn("rx thread: {}", rx_rt);
@@ -251,8 +287,8 @@ int run(int argc, char** argv) {
   });
   rx_thread.join();
   perception_stop.store(true, std::memory_order_release);
-  wake.fetch_add(1, std::memory_order_release);
-  wake.notify_one();
+  wake.seq.fetch_add(1, std::memory_order_seq_cst);
+  wake.wake();
   perception_thread.join();
   telemetry.drain_logs();
   logger->info("stopped: {} packets received, {} decoded, {} dropped; {} scans, {} dropped; "

@@ -22,13 +22,16 @@ GridSnapshot Perception::snapshot_prototype(const config::Config& cfg, const Sta
 }
 
 Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics& metrics,
-                       RtLog& log, TripleBuffer<GridSnapshot>* grids, ScanObserver* observer)
+                       RtLog& log, TripleBuffer<GridSnapshot>* grids, ScanObserver* observer,
+                       bool capture_clock)
     : stages_(std::move(stages)),
       m_(metrics),
       log_(log),
       grids_(grids),
       observer_(observer),
       max_backlog_scans_(cfg.pipeline.max_backlog_scans),
+      capture_clock_(capture_clock),
+      deadline_ns_(ms_to_ns(cfg.pipeline.deadline_ms)),
       grid_(geometry_of(cfg, stages_)),
       point_labels_(kMaxScanPoints, 0) {
   const auto& b = cfg.pipeline.stage_budget;
@@ -108,6 +111,26 @@ void Perception::finish(std::int64_t now_mono_ns) {
   if (stages_.front_end && stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
 }
 
+std::int64_t Perception::idle(std::int64_t now_mono_ns) {
+  if (!stages_.command) return now_mono_ns + 1'000'000'000;
+  const std::int64_t period = stages_.command->period_ns();
+  if (now_mono_ns - last_command_mono_ns_ >= period) {
+    // Not timed into the per-scan stage histograms: no scan goes with it.
+    if (stages_.command->idle(now_mono_ns, 0) >= 0) m_.commands_total.add();
+    else m_.commands_failed.add();
+    last_command_mono_ns_ = now_mono_ns;
+  }
+  return last_command_mono_ns_ + period;
+}
+
+void Perception::shutdown(std::int64_t now_mono_ns) {
+  if (!stages_.command) return;
+  const int r = capture_clock_ ? stages_.command->shutdown(last_stamp_ns_, last_stamp_ns_)
+                              : stages_.command->shutdown(now_mono_ns, 0);
+  if (r >= 0) m_.commands_total.add();
+  else m_.commands_failed.add();
+}
+
 void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                           std::int64_t front_cpu_ns) {
   const std::int64_t cpu0 = thread_cpu_ns();
@@ -131,15 +154,24 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       stages_.planner->plan(grid_, scan, cmd);
     }
   }
-  // Without a planner (or without a grid to plan on) the command is the stop command: the
-  // vehicle must stop when anything it depends on is missing (DESIGN.md step 7).
+  // Without a planner (or without a grid to plan on) the plan is "no path": the safety
+  // monitor stops the vehicle (DESIGN.md step 7: stop when anything it depends on is missing).
   if (stages_.command) {
     ScopeTimer t(m_.stage(Stage::Command));
-    res.command_bytes = stages_.command->send(cmd, scan.stamp_ns, payload_);
+    CommandInput in;
+    in.plan = &cmd;
+    const std::int64_t now = monotonic_ns();
+    in.now_ns = capture_clock_ ? scan.stamp_ns : now;
+    in.stamp_ns = capture_clock_ ? scan.stamp_ns : 0;
+    in.deadline_missed = !capture_clock_ && now - arrival_mono_ns > deadline_ns_;
+    in.plan_time_ms = static_cast<double>(now - arrival_mono_ns) * 1e-6;
+    res.command_bytes = stages_.command->send(in, payload_);
     res.command_payload = payload_;
     res.command_stamp_ns = scan.stamp_ns;
     if (res.command_bytes >= 0) m_.commands_total.add();
     else m_.commands_failed.add();
+    last_command_mono_ns_ = now;
+    last_stamp_ns_ = scan.stamp_ns;
   }
   const std::int64_t done_ns = monotonic_ns();
   m_.record_end_to_end(done_ns - arrival_mono_ns, thread_cpu_ns() - cpu0 + front_cpu_ns);

@@ -12,9 +12,14 @@
 #include "terraind/config/model_file.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
 #include "terraind/hal/can_bus.hpp"
+#include "terraind/hal/gpio.hpp"
+#include "terraind/hal/vehicle_link.hpp"
 #include "terraind/hal/velodyne/calibration.hpp"
 #include "terraind/hal/velodyne/decoder.hpp"
+#include "terraind/pipeline/planner/goal.hpp"
+#include "terraind/pipeline/planner/planner.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
+#include "terraind/pipeline/vehicle/safety.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 
 namespace terraind::daemon {
@@ -91,36 +96,109 @@ class TerrainAdapter final : public TerrainStage {
   terrain::TerrainClassifier c_;
 };
 
-/// DriveCommand frames (pipeline/vehicle) onto a CAN back-end (hal/can).
-class CanCommand final : public CommandStage {
+/// Spline-template planner (pipeline/planner, thesis 4.7).
+class PlannerAdapter final : public PlannerStage {
  public:
-  CanCommand(std::unique_ptr<hal::CanBus> bus, std::uint32_t id, bool capture_clock)
-      : bus_(std::move(bus)), id_(id), capture_clock_(capture_clock) {}
-  int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) override {
-    vehicle::DriveCommand dc;
-    dc.speed_mps = cmd.speed_mps;
-    dc.steering_deg = cmd.steering_deg;
-    dc.mode = cmd.mode;
-    dc.alive_counter = alive_;
-    hal::CanFrame f;
-    f.id = id_;
-    f.dlc = static_cast<std::uint8_t>(vehicle::kFrameBytes);
-    // Data id of the E2E CRC: the frame's CAN id (DESIGN.md "CAN").
-    (void)vehicle::encode_drive_command(dc, static_cast<std::uint16_t>(id_), f.data.data());
-    // Replay stamps frames with the capture's clock; live frames take the bus's wall clock.
-    f.stamp_ns = capture_clock_ ? stamp_ns : 0;
-    std::copy(f.data.begin(), f.data.end(), payload);
-    if (bus_->send(f) != 1) return -1;
-    alive_ = static_cast<std::uint8_t>((alive_ + 1) & 0x0F);
-    return static_cast<int>(vehicle::kFrameBytes);
+  PlannerAdapter(const planner::PlannerParams& p, const GridGeometry& g, const planner::Goal& goal)
+      : planner_(p, g), goal_(goal), result_(std::make_unique<planner::PlanResult>()) {}
+  void plan(const LabelGrid& grid, const ScanView& /*scan*/, PlanResult& out) override {
+    planner::PlanRequest req;
+    req.goal = goal_;
+    req.last_steering_deg = last_steering_deg_;
+    req.current_band = band_;
+    planner_.plan(grid, req, *result_);
+    const planner::PlanResult& r = *result_;
+    out.ok = r.ok;
+    out.mode = r.mode;
+    out.speed_mps = static_cast<float>(r.speed_mps);
+    out.steering_deg = static_cast<float>(r.steering_deg);
+    out.template_index = r.template_index;
+    if (r.ok) {
+      last_steering_deg_ = r.steering_deg;
+      band_ = r.band;
+    } else {
+      band_ = 0;  // from a stop, start again in the slowest band
+    }
   }
 
  private:
-  std::unique_ptr<hal::CanBus> bus_;
-  std::uint32_t id_;
-  bool capture_clock_;
-  std::uint8_t alive_ = 0;
+  planner::Planner planner_;
+  planner::Goal goal_;
+  std::unique_ptr<planner::PlanResult> result_;  // holds a 4 kB path: on the heap, once
+  double last_steering_deg_ = 0.0;
+  int band_ = 0;
 };
+
+/// Safety monitor + frame shaping (pipeline/vehicle) onto the bus and GPIO (hal): the vehicle
+/// area's VehicleLink does one command period per call.
+class VehicleCommand final : public CommandStage {
+ public:
+  VehicleCommand(std::unique_ptr<hal::CanBus> bus, std::unique_ptr<hal::VehicleGpio> gpio,
+                 const vehicle::ControllerParams& cp, const config::CanConfig& can)
+      : bus_(std::move(bus)),
+        gpio_(std::move(gpio)),
+        controller_(cp),
+        link_(*bus_, gpio_.get(), controller_, can.drive_command_id, can.status_id),
+        period_ns_(static_cast<std::int64_t>(can.period_ms * 1e6)) {}
+
+  int send(const CommandInput& in, std::uint8_t* payload) override {
+    const PlanResult& p = *in.plan;
+    controller_.on_scan(in.now_ns);
+    vehicle::PlanCommand pc;
+    pc.ok = p.ok && p.mode == vehicle::DriveMode::Drive;
+    pc.speed_mps = p.speed_mps;
+    pc.steering_deg = p.steering_deg;
+    pc.template_index = p.template_index;
+    pc.plan_time_ms = in.plan_time_ms;
+    controller_.on_plan(in.now_ns, pc, in.deadline_missed);
+    return tick(in.now_ns, in.stamp_ns, payload);
+  }
+  int idle(std::int64_t now_ns, std::int64_t stamp_ns) override {
+    std::uint8_t scratch[vehicle::kFrameBytes];
+    return tick(now_ns, stamp_ns, scratch);
+  }
+  int shutdown(std::int64_t now_ns, std::int64_t stamp_ns) override {
+    const std::uint64_t before = link_.stats().drive_frames;
+    link_.shutdown(now_ns, stamp_ns);
+    return link_.stats().drive_frames > before ? static_cast<int>(vehicle::kFrameBytes) : -1;
+  }
+  [[nodiscard]] std::int64_t period_ns() const override { return period_ns_; }
+
+ private:
+  int tick(std::int64_t now_ns, std::int64_t stamp_ns, std::uint8_t* payload) {
+    const std::uint64_t before = link_.stats().drive_frames;
+    const vehicle::ControllerOutput& out = link_.tick(now_ns, stamp_ns);
+    std::copy(out.drive_bytes.begin(), out.drive_bytes.end(), payload);
+    return link_.stats().drive_frames > before ? static_cast<int>(vehicle::kFrameBytes) : -1;
+  }
+  std::unique_ptr<hal::CanBus> bus_;
+  std::unique_ptr<hal::VehicleGpio> gpio_;
+  vehicle::VehicleController controller_;
+  hal::VehicleLink link_;
+  std::int64_t period_ns_;
+};
+
+planner::PlannerParams planner_params(const config::PlannerConfig& p) {
+  planner::PlannerParams k;
+  k.templates.robot.wheelbase_m = p.wheelbase_m;
+  k.templates.robot.width_m = p.width_m;
+  k.templates.robot.length_m = p.length_m;
+  k.templates.robot.max_steering_deg = p.max_steering_deg;
+  k.templates.robot.safety_distance_m = p.safety_distance_m;
+  k.templates.bands = {{{p.slow_speed_mps, p.slow_length_m},
+                        {p.medium_speed_mps, p.medium_length_m},
+                        {p.fast_speed_mps, p.fast_length_m}}};
+  k.templates.templates_per_band = p.templates_per_band;
+  k.templates.max_lateral_accel_mps2 = p.max_lateral_accel_mps2;
+  k.templates.heading_bins = p.heading_bins;
+  k.cost_street = p.cost_street;
+  k.cost_rough = p.cost_rough;
+  k.cost_unknown = p.cost_unknown;
+  k.smoothness_per_deg = p.smoothness_per_deg;
+  k.band_penalty = p.band_penalty;
+  k.chain_candidates = p.chain_candidates;
+  return k;
+}
 
 vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
                            std::size_t calibration_lasers) {
@@ -171,8 +249,19 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     s.terrain = std::make_unique<TerrainAdapter>(k, m);
     s.present.push_back("classify (model " + c.model.path.filename().string() + ")");
   }
-  s.absent.emplace_back("plan (spline-template planner not in this build: every command is Stop)");
-  // command
+  // plan (needs a grid to plan on)
+  if (s.terrain) {
+    planner::Goal goal;
+    std::string err;
+    if (!planner::parse_goal(c.planner.goal, goal, err)) {
+      throw std::runtime_error("planner.goal: " + err);
+    }
+    s.planner = std::make_unique<PlannerAdapter>(planner_params(c.planner), s.terrain->geometry(), goal);
+    s.present.push_back("plan (spline templates, goal " + c.planner.goal + ")");
+  } else {
+    s.absent.emplace_back("plan (no classified grid to plan on: every command is Stop)");
+  }
+  // command: safety monitor + DriveCommand / Status frames on the bus, GPIO lines
   {
     hal::CanBusOptions o;
     o.backend = opt.replay ? "log" : c.can.backend;
@@ -181,12 +270,38 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     o.socket_address = c.can.socket_address;
     auto bus = hal::open_can_bus(o);
     const std::string name = bus->name();
-    s.command = std::make_unique<CanCommand>(std::move(bus), c.can.drive_command_id, opt.replay);
-    s.present.push_back("command (DriveCommand 0x" + [&] {
-      char b[16];
-      std::snprintf(b, sizeof b, "%X", c.can.drive_command_id);
-      return std::string(b);
-    }() + " on " + name + ")");
+    std::unique_ptr<hal::VehicleGpio> gpio;
+    if (!opt.replay && c.gpio.backend != "none") {
+      hal::GpioOptions g;
+      g.backend = c.gpio.backend;
+      g.chip = c.gpio.chip;
+      g.estop_line = c.gpio.estop_line;
+      g.system_ok_line = c.gpio.system_ok_line;
+      g.speed_pulse_line = c.gpio.speed_pulse_line;
+      g.file_dir = c.gpio.file_dir;
+      g.estop_active_low = c.gpio.estop_active_low;
+      g.system_ok_active_low = c.gpio.system_ok_active_low;
+      gpio = hal::open_gpio(g);
+    }
+    vehicle::ControllerParams cp;
+    cp.safety.lidar_timeout_s = c.safety.lidar_timeout_s;
+    cp.safety.plan_timeout_s = c.safety.plan_timeout_s;
+    cp.safety.max_consecutive_misses = c.safety.max_consecutive_misses;
+    cp.safety.resume_after_s = c.safety.resume_after_s;
+    // E2E data ids: the frame's CAN id unless configured (DESIGN.md "CAN").
+    cp.drive_data_id = static_cast<std::uint16_t>(
+        c.can.drive_command_data_id >= 0 ? static_cast<std::uint32_t>(c.can.drive_command_data_id)
+                                         : c.can.drive_command_id);
+    cp.status_data_id = static_cast<std::uint16_t>(
+        c.can.status_data_id >= 0 ? static_cast<std::uint32_t>(c.can.status_data_id)
+                                  : c.can.status_id);
+    char ids[64];
+    std::snprintf(ids, sizeof ids, "DriveCommand 0x%X + Status 0x%X", c.can.drive_command_id,
+                  c.can.status_id);
+    s.command = std::make_unique<VehicleCommand>(std::move(bus), std::move(gpio), cp, c.can);
+    s.present.push_back(std::string("command (safety monitor, ") + ids + " on " + name +
+                        (c.gpio.backend != "none" && !opt.replay ? ", GPIO " + c.gpio.backend : "") +
+                        ")");
   }
   return s;
 }

@@ -102,7 +102,7 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"no_decoder\"}"], 0.0);
   EXPECT_GE(m["terraind_scans_total"], 10.0);
   EXPECT_EQ(m.count("terraind_scans_dropped_total"), 1U);
-  EXPECT_EQ(m["terraind_commands_total"], m["terraind_scans_total"]);
+  EXPECT_GE(m["terraind_commands_total"], m["terraind_scans_total"]);
   EXPECT_EQ(m.count("terraind_deadline_misses_total{stage=\"end_to_end\"}"), 1U);
   EXPECT_EQ(m.count("terraind_stage_seconds{stage=\"classify\",quantile=\"0.99\"}"), 1U);
   EXPECT_GT(m["terraind_stage_seconds{stage=\"classify\",quantile=\"0.5\"}"], 0.0);
@@ -143,21 +143,37 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 10s));
   EXPECT_EQ(d.wait(15s), 0) << "see " << (dir / "terraind.log");
 
-  // Commands written: one DriveCommand per processed scan, each with a valid CRC.
+  // Commands written: a DriveCommand (and a Status) per processed scan and per idle command
+  // period, each with a valid CRC and consecutive alive counters; the final one a stop frame.
   std::ifstream in(can_log);
   std::string line;
-  std::size_t lines = 0;
+  std::size_t drive = 0, status = 0;
+  terraind::vehicle::DriveCommand last;
   while (std::getline(in, line)) {
     terraind::hal::CanFrame f;
     ASSERT_EQ(terraind::hal::parse_can_log_line(line.data(), line.size(), f),
               terraind::hal::CanLogParse::Ok) << line;
-    EXPECT_EQ(f.id, 0x100U);
-    terraind::vehicle::DriveCommand c;
-    EXPECT_EQ(terraind::vehicle::decode_drive_command(f.data.data(), f.dlc, 0x100, c),
-              terraind::vehicle::FrameStatus::Ok) << line;
-    EXPECT_EQ(c.alive_counter, lines % 16);
-    ++lines;
+    if (f.id == 0x100) {
+      terraind::vehicle::DriveCommand c;
+      ASSERT_EQ(terraind::vehicle::decode_drive_command(f.data.data(), f.dlc, 0x100, c),
+                terraind::vehicle::FrameStatus::Ok) << line;
+      EXPECT_EQ(c.alive_counter, drive % 16);
+      last = c;
+      ++drive;
+    } else {
+      ASSERT_EQ(f.id, 0x101U) << line;
+      terraind::vehicle::StatusReport s;
+      EXPECT_EQ(terraind::vehicle::decode_status(f.data.data(), f.dlc, 0x101, s),
+                terraind::vehicle::FrameStatus::Ok) << line;
+      ++status;
+    }
   }
-  EXPECT_EQ(static_cast<double>(lines), m["terraind_commands_total"]);
+  EXPECT_GE(static_cast<double>(drive), m["terraind_commands_total"]);
+  EXPECT_GE(static_cast<double>(drive), m["terraind_scans_total"]);
+  EXPECT_EQ(status, drive);
+  EXPECT_NE(last.mode, terraind::vehicle::DriveMode::Drive);
+  // The daemon's last log line gives the final count: every command it sent is in the log.
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find(std::to_string(drive) + " commands"), std::string::npos) << log;
   std::filesystem::remove_all(dir);
 }

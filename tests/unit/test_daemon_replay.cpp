@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <sstream>
 
 #include "daemon_test_util.hpp"
 
@@ -23,12 +24,26 @@ int replay(const fs::path& out, const fs::path& model, const std::string& seed,
   return std::system(cmd.c_str());
 }
 
-/// Every file under `dir`, relative path -> bytes, except metrics.json (it holds timings).
+/// The DriveCommand lines (id 100) of a can-utils log. The Status frames (id 101) beside them
+/// carry measured times (plan_time_ms), so they are not part of the byte-identity promise.
+std::string drive_lines(const std::string& log) {
+  std::istringstream in(log);
+  std::string line, out;
+  while (std::getline(in, line)) {
+    if (line.find(" 100#") != std::string::npos) out += line + "\n";
+  }
+  return out;
+}
+
+/// Every output file under `dir`, relative path -> bytes; metrics.json (timings) left out and
+/// commands.log reduced to its DriveCommand lines.
 std::map<std::string, std::string> outputs(const fs::path& dir) {
   std::map<std::string, std::string> m;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file() || e.path().filename() == "metrics.json") continue;
-    m[fs::relative(e.path(), dir).string()] = slurp(e.path());
+    std::string bytes = slurp(e.path());
+    if (e.path().filename() == "commands.log") bytes = drive_lines(bytes);
+    m[fs::relative(e.path(), dir).string()] = bytes;
   }
   return m;
 }
@@ -59,13 +74,13 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_EQ(a.count("grids/000019.pgm"), 0U);
   ASSERT_EQ(a.count("commands.log"), 1U);
   const std::string& log = a.at("commands.log");
-  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 19);
+  // One DriveCommand per scan, plus the stop frame on shutdown.
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 20);
   // Stamped with the capture's clock (December 2012), not today's.
   EXPECT_EQ(log.rfind("(13552", 0), 0U) << log.substr(0, 60);
 
   EXPECT_EQ(a, outputs(dir / "b"));  // same input, seed, threads: byte-identical
   const auto c = outputs(dir / "c");
-  EXPECT_EQ(a.at("commands.log"), c.at("commands.log"));
   bool grids_differ = false;
   for (const auto& [k, v] : a) {
     if (k.rfind("grids/", 0) == 0 && c.at(k) != v) grids_differ = true;
@@ -76,7 +91,7 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_NE(mj.find("\"packets_received\": 2702"), std::string::npos) << mj;
   EXPECT_NE(mj.find("\"packets_decoded\": 2702"), std::string::npos);
   EXPECT_NE(mj.find("\"scans_total\": 19"), std::string::npos);
-  EXPECT_NE(mj.find("\"absent\": [\"plan"), std::string::npos);  // says which stages are absent
+  EXPECT_NE(mj.find("\"stages\": {\"present\": [\"decode"), std::string::npos);  // names the stages
   fs::remove_all(dir);
 }
 

@@ -54,8 +54,13 @@ class Perception {
   /// returns in dual-return mode; larger scans are cut there and counted).
   static constexpr std::size_t kMaxScanPoints = 1u << 19;
 
+  /// `capture_clock` (replay): the safety monitor and the command frames run on the capture's
+  /// clock (the scan stamps), and deadline misses, though measured and counted, are not fed to
+  /// the safety monitor, so that the outputs depend on the input alone. Live (false): the
+  /// safety clock is CLOCK_MONOTONIC and frames carry the bus's wall clock.
   Perception(const config::Config& cfg, Stages stages, PipelineMetrics& metrics, RtLog& log,
-             TripleBuffer<GridSnapshot>* grids = nullptr, ScanObserver* observer = nullptr);
+             TripleBuffer<GridSnapshot>* grids = nullptr, ScanObserver* observer = nullptr,
+             bool capture_clock = false);
 
   /// One datagram. `arrival_mono_ns`: CLOCK_MONOTONIC when it arrived (run) or was handed over
   /// (replay); the end-to-end deadline runs from it. `backlog_packets`: datagrams still waiting
@@ -66,6 +71,12 @@ class Perception {
   void on_scan(const ScanView& scan, std::int64_t arrival_mono_ns);
   /// End of input: processes the final partial revolution, if the front end holds one.
   void finish(std::int64_t now_mono_ns);
+  /// Live only: call when no datagram came for a while; sends a command period's stop /
+  /// hold frames when the last command is older than the command period. Returns the time
+  /// (CLOCK_MONOTONIC) by which it wants to be called again.
+  std::int64_t idle(std::int64_t now_mono_ns);
+  /// Last words on the bus (a stop frame), system-OK low. Call once, from the same thread.
+  void shutdown(std::int64_t now_mono_ns);
 
   [[nodiscard]] const Stages& stages() const { return stages_; }
   /// A snapshot prototype sized for this pipeline's grid (for the TripleBuffer).
@@ -82,6 +93,10 @@ class Perception {
   TripleBuffer<GridSnapshot>* grids_;
   ScanObserver* observer_;
   int max_backlog_scans_;
+  bool capture_clock_;
+  std::int64_t deadline_ns_;
+  std::int64_t last_command_mono_ns_ = 0;
+  std::int64_t last_stamp_ns_ = 0;
   LabelGrid grid_;
   std::vector<std::uint8_t> point_labels_;
   std::uint8_t payload_[8] = {};

@@ -58,11 +58,13 @@ class TerrainStage {
   [[nodiscard]] virtual GridGeometry geometry() const = 0;
 };
 
-/// What the planner asks of the vehicle (before framing).
+/// What the planner asks of the vehicle (before the safety monitor and framing).
 struct PlanResult {
+  bool ok = false;          ///< an admissible path was found; false: stop
   float speed_mps = 0.0F;
   float steering_deg = 0.0F;
   vehicle::DriveMode mode = vehicle::DriveMode::Stop;  ///< default: stop the vehicle
+  int template_index = -1;
 };
 
 /// Planner over the classified grid (vehicle area, thesis 4.7).
@@ -72,13 +74,30 @@ class PlannerStage {
   virtual void plan(const LabelGrid& grid, const ScanView& scan, PlanResult& out) = 0;
 };
 
-/// Drive command onto the vehicle bus (vehicle area): frames and sends at once.
+/// Inputs of one command period.
+struct CommandInput {
+  const PlanResult* plan = nullptr;  ///< the newest scan's plan (ok = false without a planner)
+  std::int64_t now_ns = 0;      ///< safety clock: CLOCK_MONOTONIC live, the capture's in replay
+  std::int64_t stamp_ns = 0;    ///< frame stamp: 0 = the bus's wall clock; replay: capture time
+  bool deadline_missed = false; ///< the scan's end-to-end deadline was already exceeded
+  double plan_time_ms = 0.0;
+};
+
+/// Safety monitor + DriveCommand / Status frames onto the vehicle bus (vehicle area). The
+/// command goes out at once; between scans the perception thread calls idle() every command
+/// period so that stop frames with fresh counters keep flowing (the vehicle never sees silence).
 class CommandStage {
  public:
   virtual ~CommandStage() = default;
-  /// Sends one DriveCommand stamped `stamp_ns` (the capture clock in replay). Writes the
-  /// frame's payload (up to 8 bytes) into `payload` and returns its length; -1 on a send error.
-  virtual int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) = 0;
+  /// After a scan's plan. Writes the DriveCommand payload (8 bytes) into `payload`; returns 8
+  /// when the bus took it, -1 when it refused it.
+  virtual int send(const CommandInput& in, std::uint8_t* payload) = 0;
+  /// A command period without a new scan. Same return as send().
+  virtual int idle(std::int64_t now_ns, std::int64_t stamp_ns) = 0;
+  /// Last words: one stop frame, system-OK low. Same return as send().
+  virtual int shutdown(std::int64_t now_ns, std::int64_t stamp_ns) = 0;
+  /// Command period (can.period_ms), ns.
+  [[nodiscard]] virtual std::int64_t period_ns() const = 0;
 };
 
 struct Stages {
