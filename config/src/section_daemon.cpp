@@ -33,7 +33,6 @@ void parse_daemon(MapReader& root, Config& c) {
     }
     r.get("packet_ring_slots", p.packet_ring_slots, 16, 1 << 20);
     r.get("max_backlog_scans", p.max_backlog_scans, 1, 64);
-    r.get("grid_ring_slots", p.grid_ring_slots, 1, 64);
     MapReader b = r.sub("stage_budget");
     b.get("decode_ms", p.stage_budget.decode_ms, 0.0, 1000.0);
     b.get("assemble_ms", p.stage_budget.assemble_ms, 0.0, 1000.0);

@@ -26,6 +26,7 @@
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/daemon/system.hpp"
 #include "terraind/hal/pcap_source.hpp"
+#include "terraind/hal/scan_folder_source.hpp"
 #include "terraind/hal/velodyne/sensor_detect.hpp"
 
 namespace terraind::cmd {
@@ -78,17 +79,6 @@ vd::SensorModel detect_sensor(const fs::path& pcap, std::uint16_t port) {
     det.add_packet(d.bytes.data(), d.size, d.arrival_ns);
   }
   return det.result().model;
-}
-
-std::vector<fs::path> scan_files(const fs::path& dir) {
-  if (!fs::is_directory(dir)) throw std::runtime_error("--scans " + dir.string() + ": not a folder");
-  std::vector<fs::path> v;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_regular_file() && e.path().extension() == ".bin") v.push_back(e.path());
-  }
-  std::sort(v.begin(), v.end());
-  if (v.empty()) throw std::runtime_error("--scans " + dir.string() + ": no .bin scans in it");
-  return v;
 }
 
 }  // namespace
@@ -161,20 +151,23 @@ int replay(int argc, char** argv) {
                  s.datagrams, cfg.lidar.port, s.filtered, s.non_udp, s.malformed,
                  s.truncated_records);
   } else {
-    const auto files = scan_files(args.get("scans"));
+    hal::ScanFolderSource src({.path = args.get("scans")});
     const double period_s = 60.0 / cfg.lidar.rpm;
-    for (std::size_t i = 0; i < files.size() && daemon::g_stop_signal.load() == 0; ++i) {
-      const std::vector<Point> pts = files::read_kitti_scan(files[i]);
-      if (realtime) {
-        std::this_thread::sleep_until(
-            t_start + std::chrono::nanoseconds(static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9)));
-      }
-      // Scan-folder time: index times the nominal scan period (the folder holds no clock).
-      daemon::ScanView v{pts.data(), pts.size(), i,
-                         static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9), false};
+    std::vector<Point> pts;
+    pts.reserve(src.max_points());
+    for (std::size_t i = 0; i < src.size() && daemon::g_stop_signal.load() == 0; ++i) {
+      if (src.read(i, pts) != hal::ScanReadStatus::Ok) throw std::runtime_error(src.error());
+      // The folder's clock: times.txt when it has one, else the index times the scan period.
+      const std::int64_t stamp_ns =
+          src.info(i).has_stamp ? src.info(i).stamp_ns
+                                : static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9);
+      if (realtime) std::this_thread::sleep_until(t_start + std::chrono::nanoseconds(stamp_ns));
+      daemon::ScanView v{pts.data(), pts.size(), i, stamp_ns, false};
       perception.on_scan(v, monotonic_ns());
       drain(log, *logger);
     }
+    logger->info("scan folder {}: {} scans, {} points{}", src.scan_dir().string(), src.stats().scans,
+                 src.stats().points, src.has_times() ? ", times.txt" : "");
   }
   perception.finish(monotonic_ns());
   perception.shutdown(monotonic_ns());

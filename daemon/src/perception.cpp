@@ -125,7 +125,8 @@ std::int64_t Perception::idle(std::int64_t now_mono_ns) {
 
 void Perception::shutdown(std::int64_t now_mono_ns) {
   if (!stages_.command) return;
-  const int r = capture_clock_ ? stages_.command->shutdown(last_stamp_ns_, last_stamp_ns_)
+  const int r = capture_clock_ ? stages_.command->shutdown(last_stamp_ns_,
+                                                          std::max<std::int64_t>(last_stamp_ns_, 1))
                               : stages_.command->shutdown(now_mono_ns, 0);
   if (r >= 0) m_.commands_total.add();
   else m_.commands_failed.add();
@@ -162,7 +163,9 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     in.plan = &cmd;
     const std::int64_t now = monotonic_ns();
     in.now_ns = capture_clock_ ? scan.stamp_ns : now;
-    in.stamp_ns = capture_clock_ ? scan.stamp_ns : 0;
+    // A capture time of exactly 0 (a scan folder's first scan) goes out as 1 ns: the bus
+    // back-ends read a 0 stamp as "stamp it with the wall clock now".
+    in.stamp_ns = capture_clock_ ? std::max<std::int64_t>(scan.stamp_ns, 1) : 0;
     in.deadline_missed = !capture_clock_ && now - arrival_mono_ns > deadline_ns_;
     in.plan_time_ms = static_cast<double>(now - arrival_mono_ns) * 1e-6;
     res.command_bytes = stages_.command->send(in, payload_);

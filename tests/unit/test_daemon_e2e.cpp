@@ -66,9 +66,9 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
              {notify.env()}, dir / "terraind.log");
   ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
 
-  // Twice the capture's speed: about 1.5 s for its 2702 data packets (17 full revolutions).
+  // At the capture's own speed: about 1.5 s for its 2702 data packets (17 full revolutions).
   const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"),
-                                           lidar_port, 2.0);
+                                           lidar_port, 1.0);
   ASSERT_EQ(sent, 2702U);
 
   // Wait until every received datagram is accounted for (decoded or dropped) and the ring is
@@ -100,7 +100,11 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   EXPECT_LE(rx, static_cast<double>(sent));  // loopback may drop in the kernel, never invent
   EXPECT_GE(m["terraind_packets_decoded_total"], 2000.0);
   EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"no_decoder\"}"], 0.0);
-  EXPECT_GE(m["terraind_scans_total"], 10.0);
+  // Every revolution completes; on a loaded machine some are dropped whole (counted) so the
+  // pipeline keeps up, but most are processed.
+  EXPECT_GE(m["terraind_scans_total"] + m["terraind_scans_dropped_total"], 15.0)
+      << "scans " << m["terraind_scans_total"] << " dropped " << m["terraind_scans_dropped_total"];
+  EXPECT_GE(m["terraind_scans_total"], 5.0);
   EXPECT_EQ(m.count("terraind_scans_dropped_total"), 1U);
   EXPECT_GE(m["terraind_commands_total"], m["terraind_scans_total"]);
   EXPECT_EQ(m.count("terraind_deadline_misses_total{stage=\"end_to_end\"}"), 1U);

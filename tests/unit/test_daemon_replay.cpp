@@ -109,6 +109,9 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
     EXPECT_EQ(a.at(std::string("points/") + n + ".u8").size() * 16,
               fs::file_size(scans / (std::string(n) + ".bin")));
   }
+  // Stamped with the folder's clock (times.txt of KITTI odometry starts at 0 s).
+  EXPECT_EQ(a.at("commands.log").rfind("(0000000000.000000) can0 100#", 0), 0U)
+      << a.at("commands.log").substr(0, 80);
   fs::remove_all(dir);
 }
 

@@ -32,7 +32,6 @@ struct PipelineConfig {
   /// When a scan completes while more than this many scans' worth of packets wait in the packet
   /// ring, the scan is dropped whole (counted) so the pipeline catches up with the sensor.
   int max_backlog_scans = 1;
-  int grid_ring_slots = 4;        ///< perception -> telemetry grids; full => newest not published
   StageBudgetsConfig stage_budget;
 };
 
