@@ -16,6 +16,5 @@ install(TARGETS terraind RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # GCC 12's -Wnull-dereference fires inside inlined Boost.Asio 1.74 internals (scheduler.ipp);
 # not our code, so it is switched off for the translation units that run an io_context.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/cmd_run.cpp
-                            ${CMAKE_CURRENT_SOURCE_DIR}/src/telemetry.cpp
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/telemetry.cpp
                             PROPERTIES COMPILE_OPTIONS "-Wno-null-dereference")

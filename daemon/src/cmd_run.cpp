@@ -1,21 +1,17 @@
 // terraind run: the daemon. Threads (DESIGN.md "Threads and buffers"):
-//   rx          Boost.Asio io_context on the lidar UDP socket; stamps every datagram on arrival
-//               (CLOCK_MONOTONIC) straight into a slot of the packet ring; full ring: the
-//               newest datagram is dropped and counted; never waits on anything else.
+//   rx          the lidar UdpSource (Boost.Asio sockets, recvmsg, kernel arrival stamps) read
+//               straight into a slot of the packet ring, stamps moved onto CLOCK_MONOTONIC;
+//               full ring: the newest datagram is dropped and counted; never waits on anything
+//               but the socket.
 //   perception  pops packets, runs the Perception pipeline; sleeps on a futex when idle.
 //   main        after start-up becomes the telemetry / supervisor thread (telemetry.hpp).
 // READY=1 goes out once every buffer is allocated and all three threads run; STOPPING=1 on
 // SIGTERM/SIGINT, then rx stops, perception drains the ring, exit 0.
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <linux/futex.h>
-#include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
-#include <utility>  // Boost 1.74 Asio uses std::exchange without including it
-#include <boost/asio.hpp>
 #include <cerrno>
 #include <cstring>
 #include <iostream>
@@ -31,6 +27,7 @@
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/daemon/system.hpp"
 #include "terraind/daemon/telemetry.hpp"
+#include "terraind/hal/udp_source.hpp"
 #include "terraind/pipeline/spsc_ring.hpp"
 
 #include <spdlog/spdlog.h>
@@ -39,7 +36,6 @@ namespace terraind::cmd {
 
 namespace {
 
-namespace asio = boost::asio;
 using daemon::Perception;
 using PacketRing = SpscRing<hal::Datagram>;
 
@@ -74,116 +70,95 @@ struct Wakeup {
   }
 };
 
-/// Receives lidar datagrams into the packet ring.
+/// Receives lidar datagrams into the packet ring through the UdpSource (hal/udp_source.hpp:
+/// kernel arrival stamps, source filter, truncation and kernel-drop counting), straight into a
+/// claimed ring slot: no copy. The source's stamp (CLOCK_REALTIME, from the kernel) is moved
+/// onto CLOCK_MONOTONIC, the clock of the deadlines, keeping the time the datagram waited in the
+/// socket buffer.
 class RxThread {
  public:
   RxThread(const config::Config& cfg, PacketRing& ring, PipelineMetrics& m, RtLog& log,
            Wakeup& wake)
-      : ring_(ring), m_(m), log_(log), wake_(wake), sock_(io_) {
-    const auto& l = cfg.lidar;
-    asio::ip::udp::endpoint ep;
-    try {
-      ep = asio::ip::udp::endpoint(asio::ip::make_address(l.address), l.port);
-      sock_.open(ep.protocol());
-      sock_.set_option(asio::socket_base::reuse_address(true));
-      sock_.set_option(asio::socket_base::receive_buffer_size(l.rcvbuf_bytes));
-      sock_.bind(ep);
-      sock_.non_blocking(true);
-    } catch (const std::exception& e) {
-      throw std::runtime_error("lidar.address/lidar.port " + l.address + ":" +
-                               std::to_string(l.port) + ": cannot bind: " + e.what());
-    }
-    asio::socket_base::receive_buffer_size got;
-    sock_.get_option(got);
-    rcvbuf_bytes_ = got.value();
-    if (!l.source_address.empty()) {
-      in_addr a{};
-      if (inet_pton(AF_INET, l.source_address.c_str(), &a) != 1) {
-        throw std::runtime_error("lidar.source_address '" + l.source_address +
-                                 "' is not an IPv4 address");
-      }
-      source_filter_ = ntohl(a.s_addr);
-    }
-    port_ = sock_.local_endpoint().port();
-  }
+      : ring_(ring), m_(m), log_(log), wake_(wake), udp_(udp_config(cfg)) {}
 
-  [[nodiscard]] int rcvbuf_bytes() const { return rcvbuf_bytes_; }
-  [[nodiscard]] std::uint16_t port() const { return port_; }
+  [[nodiscard]] int rcvbuf_bytes() const { return udp_.granted_rcvbuf_bytes(); }
+  [[nodiscard]] std::uint16_t port() const { return udp_.data_port(); }
+  [[nodiscard]] bool kernel_stamps() const {
+    return udp_.arrival_clock() == hal::ArrivalClock::KernelRealtime;
+  }
 
   void run() {
-    wait();
-    io_.run();
-  }
-  void stop() { io_.stop(); }  // thread-safe
-
- private:
-  void wait() {
-    sock_.async_wait(asio::socket_base::wait_read, [this](const boost::system::error_code& ec) {
-      if (ec) return;
-      drain();
-      wait();
-    });
-  }
-
-  // Reads every datagram the socket holds, each straight into a ring slot.
-  void drain() {
-    for (;;) {
+    // Wakes at least every 50 ms to see stop(); otherwise sleeps in the source's ppoll.
+    constexpr std::int64_t kPollNs = 50'000'000;
+    while (!stop_.load(std::memory_order_relaxed)) {
       hal::Datagram* slot = ring_.try_claim();
       hal::Datagram& d = slot != nullptr ? *slot : scratch_;
-      sockaddr_in src{};
-      iovec iov{d.bytes.data(), d.bytes.size()};
-      msghdr msg{};
-      msg.msg_name = &src;
-      msg.msg_namelen = sizeof src;
-      msg.msg_iov = &iov;
-      msg.msg_iovlen = 1;
-      // MSG_TRUNC: the return value is the datagram's real length, so oversize shows.
-      const ssize_t n = ::recvmsg(sock_.native_handle(), &msg, MSG_DONTWAIT | MSG_TRUNC);
-      if (n < 0) {
+      const hal::ReadStatus st = udp_.next(d, kPollNs);
+      account_source_drops();
+      if (st != hal::ReadStatus::Ok) {
         if (slot != nullptr) ring_.unclaim();
-        if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-          log_.log(LogLevel::Error, "lidar socket: %s", std::strerror(errno));
+        if (st == hal::ReadStatus::Error) {
+          log_.log(LogLevel::Error, "lidar socket: %s", udp_.error().c_str());
         }
-        return;
+        continue;
       }
-      const std::int64_t now = monotonic_ns();
+      const std::int64_t mono = monotonic_ns();
+      const std::int64_t waited = realtime_ns() - d.arrival_ns;  // time in the socket buffer
       m_.packets_received.add();
-      const auto len = static_cast<std::size_t>(n);
-      if (len > d.bytes.size()) {
-        if (slot != nullptr) ring_.unclaim();
-        m_.dropped(DropReason::Oversized).add();
-        continue;
-      }
-      if (source_filter_ != 0 && ntohl(src.sin_addr.s_addr) != source_filter_) {
-        if (slot != nullptr) ring_.unclaim();
-        m_.dropped(DropReason::NotLidar).add();
-        continue;
-      }
       if (slot == nullptr) {
         // Ring full: the newest datagram is dropped (perception is behind).
         m_.dropped(DropReason::RingFull).add();
         continue;
       }
-      d.size = len;
-      d.arrival_ns = now;
-      d.src_ip = ntohl(src.sin_addr.s_addr);
-      d.src_port = ntohs(src.sin_port);
-      d.dst_port = port_;
+      d.arrival_ns = mono - (waited > 0 && waited < 1'000'000'000 ? waited : 0);
       ring_.publish();
       wake_.notify();
     }
+  }
+  void stop() { stop_.store(true, std::memory_order_relaxed); }  // any thread
+
+ private:
+  static hal::UdpSourceConfig udp_config(const config::Config& cfg) {
+    hal::UdpSourceConfig u;
+    u.bind_address = cfg.lidar.address;
+    u.data_port = cfg.lidar.port;
+    u.with_position = false;
+    u.source_address = cfg.lidar.source_address;
+    u.rcvbuf_bytes = cfg.lidar.rcvbuf_bytes;
+    u.kernel_timestamps = true;
+    return u;
+  }
+  static std::int64_t realtime_ns() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_REALTIME, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  }
+  // Datagrams the source received but did not hand out (other sender, too long) are received
+  // and dropped here too, so that received = decoded + dropped by reason holds.
+  void account_source_drops() {
+    const hal::SourceStats& s = udp_.stats();
+    if (s.filtered != filtered_) {
+      m_.packets_received.add(s.filtered - filtered_);
+      m_.dropped(DropReason::NotLidar).add(s.filtered - filtered_);
+      filtered_ = s.filtered;
+    }
+    if (s.oversized != oversized_) {
+      m_.packets_received.add(s.oversized - oversized_);
+      m_.dropped(DropReason::Oversized).add(s.oversized - oversized_);
+      oversized_ = s.oversized;
+    }
+    m_.kernel_drops.set(udp_.udp_counters().kernel_drops);
   }
 
   PacketRing& ring_;
   PipelineMetrics& m_;
   RtLog& log_;
   Wakeup& wake_;
-  asio::io_context io_{1};
-  asio::ip::udp::socket sock_;
+  hal::UdpSource udp_;
   hal::Datagram scratch_;
-  std::uint32_t source_filter_ = 0;
-  std::uint16_t port_ = 0;
-  int rcvbuf_bytes_ = 0;
+  std::atomic<bool> stop_{false};
+  std::uint64_t filtered_ = 0;
+  std::uint64_t oversized_ = 0;
 };
 
 }  // namespace
@@ -275,6 +250,7 @@ int run(int argc, char** argv) {
   running.wait();
   if (!rx_rt.empty()) logger->warn("rx thread: {}", rx_rt);
   if (!perception_rt.empty()) logger->warn("perception thread: {}", perception_rt);
+  if (!rx.kernel_stamps()) logger->warn("no kernel arrival stamps (SO_TIMESTAMPNS): stamped after recvmsg");
   logger->info("ready: lidar on {}:{}, status on {}, grids to {}, deadline {} ms", cfg.lidar.address,
                rx.port(), cfg.status.address.empty() ? "(off)" : cfg.status.address,
                cfg.status.grid_publish_address.empty() ? "(off)" : cfg.status.grid_publish_address,

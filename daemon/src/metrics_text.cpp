@@ -64,6 +64,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
     o << "terraind_packets_dropped_total{reason=\"" << drop_reason_name(r) << "\"} "
       << m.packets_dropped[static_cast<std::size_t>(i)].get() << '\n';
   }
+  counter(o, "terraind_socket_kernel_drops_total",
+          "Lidar datagrams the kernel dropped (socket buffer full) before the daemon saw them.",
+          m.kernel_drops.get());
   counter(o, "terraind_scans_total", "Scans that went through the whole pipeline.",
           m.scans_total.get());
   counter(o, "terraind_scans_dropped_total", "Whole scans skipped because work piled up.",

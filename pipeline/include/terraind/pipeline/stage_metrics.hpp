@@ -156,6 +156,8 @@ struct PipelineMetrics {
   // rx thread writes these two groups' RingFull / Oversized and `received`.
   Counter packets_received;
   std::array<Counter, kNumDropReasons> packets_dropped{};
+  Counter kernel_drops;         ///< datagrams the kernel dropped before the socket (SO_RXQ_OVFL):
+                                ///< never received, so outside received = decoded + dropped
   // perception thread writes the rest.
   Counter packets_decoded;
   Counter scans_total;          ///< scans that completed the pipeline
