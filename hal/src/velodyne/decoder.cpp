@@ -149,8 +149,7 @@ PacketDecoder::PacketDecoder(SensorModel model, const Calibration& cal, const De
   }
   for (std::size_t a = 0; a < kAzimuthFullTurnCdeg; ++a) {
     const double rad = static_cast<double>(a) * std::numbers::pi / 18000.0;
-    cos_az_[a] = static_cast<float>(std::cos(rad));
-    sin_az_[a] = static_cast<float>(std::sin(rad));
+    trig_az_[a] = {static_cast<float>(std::cos(rad)), static_cast<float>(std::sin(rad))};
   }
   for (std::size_t i = 0; i < kReturnsPerBlock; ++i) {
     const auto k = static_cast<std::int64_t>(i);
@@ -169,13 +168,18 @@ void PacketDecoder::decode_block(const std::uint8_t* block, std::size_t laser_ba
                                  std::uint32_t azimuth2_cdeg, std::int64_t stamp_ns,
                                  std::uint8_t return_index, DecodedPacket& out,
                                  DecodedBlock& b) {
-  b.first_point = static_cast<std::uint16_t>(out.point_count);
+  // Counters live in locals: the byte-sized stores into Point may alias any memory, which
+  // would otherwise force the compiler to reload members on every return.
+  std::size_t n = out.point_count;
+  std::uint64_t zeros = 0, out_of_range = 0;
+  Point* const dst = out.points.data();
+  b.first_point = static_cast<std::uint16_t>(n);
   const std::uint8_t* rec = block + 4;
   const bool vlp = model_ == SensorModel::Vlp16;
   for (std::size_t i = 0; i < kReturnsPerBlock; ++i, rec += 3) {
     const std::uint16_t raw = le16(rec);
     if (raw == 0) {
-      ++stats_.zero_distance;
+      ++zeros;
       continue;
     }
     const std::size_t li = laser_base + (vlp ? (i & 15U) : i);
@@ -183,14 +187,14 @@ void PacketDecoder::decode_block(const std::uint8_t* block, std::size_t laser_ba
     const Laser& l = lasers_[li];
     const float distance = static_cast<float>(raw) * distance_lsb_m_ + l.dist_corr_m;
     if (!(distance >= min_range_m_) || distance > max_range_m_) {
-      ++stats_.out_of_range;
+      ++out_of_range;
       continue;
     }
     // DESIGN.md "Decoded frames": the VLP-16's second firing sequence takes the block
     // azimuth plus half the step to the next block.
     const std::uint32_t az = (vlp && i >= 16) ? azimuth2_cdeg : azimuth_cdeg;
-    const float ca = cos_az_[az];
-    const float sa = sin_az_[az];
+    const float ca = trig_az_[az][0];
+    const float sa = trig_az_[az][1];
     // cos/sin(azimuth - rot_correction) by the angle-difference identities.
     const float cos_a = ca * l.cos_rot + sa * l.sin_rot;
     const float sin_a = sa * l.cos_rot - ca * l.sin_rot;
@@ -227,19 +231,23 @@ void PacketDecoder::decode_block(const std::uint8_t* block, std::size_t laser_ba
     }
     intensity = std::clamp(intensity, l.min_intensity, l.max_intensity);
 
-    Point& p = out.points[out.point_count++];
+    std::int32_t paz = static_cast<std::int32_t>(az) - l.rot_cdeg;
+    paz += (paz < 0) ? 36000 : 0;
+    paz -= (paz >= 36000) ? 36000 : 0;
+    Point p;
     p.x_m = vy;   // REP-103 x forward
     p.y_m = -vx;  // REP-103 y left
     p.z_m = z;
     p.intensity = intensity;
     p.stamp_ns = stamp_ns + laser_offset_ns_[i];
-    std::int32_t paz = static_cast<std::int32_t>(az) - l.rot_cdeg;
-    paz += (paz < 0) ? 36000 : 0;
-    paz -= (paz >= 36000) ? 36000 : 0;
     p.azimuth_cdeg = static_cast<std::uint16_t>(paz);
     p.laser = static_cast<std::uint8_t>(li);
     p.return_index = return_index;
+    dst[n++] = p;
   }
+  out.point_count = n;
+  stats_.zero_distance += zeros;
+  stats_.out_of_range += out_of_range;
   b.point_count = static_cast<std::uint16_t>(out.point_count - b.first_point);
 }
 

@@ -135,8 +135,8 @@ class PacketDecoder {
   float distance_lsb_m_ = 0.002F;
   float min_range_m_ = 0.0F, max_range_m_ = 0.0F;
   std::array<Laser, 64> lasers_{};
-  std::array<float, kAzimuthFullTurnCdeg> cos_az_{};
-  std::array<float, kAzimuthFullTurnCdeg> sin_az_{};
+  /// cos, sin of every block azimuth (one load for both).
+  std::array<std::array<float, 2>, kAzimuthFullTurnCdeg> trig_az_{};
   std::array<std::int64_t, kReturnsPerBlock> laser_offset_ns_{};  ///< firing order in block
   std::int64_t block_period_ns_ = 0;
   HourClock clock_;
