@@ -206,7 +206,14 @@ class Child {
     ::kill(pid_, sig);
     (void)wait_for("\x01never\x01", std::chrono::milliseconds(5000));  // until EOF
     int status = 0;
-    if (::waitpid(pid_, &status, WNOHANG) == 0) {  // still running after 5 s: a hang
+    // EOF on the pipe can come a moment before the exited child is reapable: poll for it.
+    const auto reap_end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    pid_t r = 0;
+    while ((r = ::waitpid(pid_, &status, WNOHANG)) == 0 &&
+           std::chrono::steady_clock::now() < reap_end) {
+      ::usleep(10'000);
+    }
+    if (r == 0) {  // still running after 5 s: a hang
       ::kill(pid_, SIGKILL);
       ::waitpid(pid_, &status, 0);
       pid_ = -1;
