@@ -206,11 +206,16 @@ class Child {
     ::kill(pid_, sig);
     (void)wait_for("\x01never\x01", std::chrono::milliseconds(5000));  // until EOF
     int status = 0;
-    if (::waitpid(pid_, &status, WNOHANG) == 0) {  // still running after 5 s: a hang
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, &status, 0);
-      pid_ = -1;
-      return -1;
+    // The pipe's end comes with the exit; the process may take a moment more to be reaped.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (::waitpid(pid_, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > end) {  // still running: a hang
+        ::kill(pid_, SIGKILL);
+        ::waitpid(pid_, &status, 0);
+        pid_ = -1;
+        return -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     pid_ = -1;
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
