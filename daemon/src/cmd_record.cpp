@@ -73,9 +73,10 @@ int record(int argc, char** argv) {
 
   std::printf("recording %s data port %u", l.address.c_str(), static_cast<unsigned>(src.data_port()));
   if (uc.with_position) std::printf(", position port %u", static_cast<unsigned>(src.position_port()));
-  std::printf(" from %s to %s; receive buffer %d bytes; arrival stamps %s\n",
+  std::printf(" from %s to %s; receive buffer %d bytes as the kernel reports it (asked %d); "
+              "arrival stamps %s\n",
               l.source_address.empty() ? "any sender" : l.source_address.c_str(), out_path.c_str(),
-              src.granted_rcvbuf_bytes(),
+              src.granted_rcvbuf_bytes(), uc.rcvbuf_bytes,
               src.arrival_clock() == hal::ArrivalClock::KernelRealtime
                   ? "kernel (SO_TIMESTAMPNS, CLOCK_REALTIME)"
                   : "user space (CLOCK_REALTIME after recvmsg)");
