@@ -78,6 +78,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(p.gps_timestamp_us < terraind::hal::kMicrosecondsPerHour);
     check(p.nmea_size <= nmea::kMaxSentenceBytes && p.nmea_text[p.nmea_size] == '\0');
     if (p.has_nmea) check_sentence(p.nmea_status, p.nmea);
+    (void)terraind::hal::position_utc_ns(p);
   }
   return 0;
 }

@@ -145,6 +145,45 @@ TEST(VelodynePosition, FirstPacketOfHdl32eShortByHand) {
   FAIL() << "no position packet";
 }
 
+TEST(VelodynePosition, UtcFromTheSentenceHourAndThePacketCounter) {
+  EXPECT_EQ(terraind::hal::days_from_civil(1970, 1, 1), 0);
+  EXPECT_EQ(terraind::hal::days_from_civil(2000, 3, 1), 11017);
+  EXPECT_EQ(terraind::hal::days_from_civil(2012, 12, 11), 15685);
+  EXPECT_EQ(terraind::hal::days_from_civil(1969, 12, 31), -1);
+  // The capturing host's clock agreed with GPS time to about a second: each HDL-32E
+  // position packet's UTC lies within 2 s of its pcap capture stamp.
+  for (const char* name : {"hdl32e-short.pcap", "hdl32e-monterey.pcap", "hdl32e-example.pcap"}) {
+    const auto frames = terraind::test::read_udp_datagrams(
+        terraind::test::data(std::string("velodyne/pcap/") + name));
+    int n = 0;
+    for (const auto& f : frames) {
+      if (f.dst_port != 8308) continue;
+      PositionPacket p;
+      ASSERT_EQ(parse_position_packet(f.payload.data(), f.payload.size(), p), PositionStatus::Ok);
+      const auto utc = terraind::hal::position_utc_ns(p);
+      ASSERT_TRUE(utc.has_value()) << name;
+      EXPECT_LT(std::abs(*utc - f.stamp_ns), 2'000'000'000LL) << name << " " << p.nmea_text.data();
+      ++n;
+    }
+    EXPECT_GT(n, 0) << name;
+  }
+  // Across the top of the hour: sentence 21:59:59, counter already 0.4 s into 22:00.
+  nmea::Sentence s;
+  const std::string rmc = "$GPRMC,215959,A,3708.3443,N,12139.4299,W,009.7,040.6,111212,013.8,E,D*0B";
+  PositionPacket p;
+  p.has_nmea = true;
+  p.nmea_status = nmea::parse_sentence(reinterpret_cast<const std::uint8_t*>(rmc.data()), rmc.size(), p.nmea);
+  ASSERT_EQ(p.nmea_status, nmea::Status::Ok) << p.nmea.error;
+  p.gps_timestamp_us = 400'000;
+  const std::int64_t day_s = 15685LL * 86400;
+  EXPECT_EQ(terraind::hal::position_utc_ns(p), (day_s + 22 * 3600) * 1'000'000'000LL + 400'000'000LL);
+  p.gps_timestamp_us = 3'599'900'000U;  // the counter still in 21:59
+  EXPECT_EQ(terraind::hal::position_utc_ns(p), (day_s + 21 * 3600) * 1'000'000'000LL + 3'599'900'000'000LL);
+  // VLP-16 packets have no sentence: no UTC.
+  PositionPacket none;
+  EXPECT_FALSE(terraind::hal::position_utc_ns(none).has_value());
+}
+
 TEST(VelodynePosition, Vlp16CapturesCarryOnlyATimestamp) {
   auto s = check_capture("vlp16-short.pcap", false, 0, 0, 0);
   EXPECT_EQ(s.position_packets, 16);

@@ -65,4 +65,31 @@ double seconds_past_hour(const nmea::UtcTime& t) {
          static_cast<double>(t.nanosecond) * 1e-9;
 }
 
+std::int64_t days_from_civil(int year, unsigned month, unsigned day) {
+  // Eras of 400 years (146097 days) starting on 1 March, so that the leap day ends a year.
+  const int y = year - (month <= 2 ? 1 : 0);
+  const int era = (y >= 0 ? y : y - 399) / 400;
+  const auto yoe = static_cast<unsigned>(y - era * 400);                      // [0, 399]
+  const unsigned mp = month > 2 ? month - 3 : month + 9;                       // March = 0
+  const unsigned doy = (153 * mp + 2) / 5 + day - 1;                           // [0, 365]
+  const unsigned doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;                  // [0, 146096]
+  return static_cast<std::int64_t>(era) * 146097 + static_cast<std::int64_t>(doe) - 719468;
+}
+
+std::optional<std::int64_t> position_utc_ns(const PositionPacket& p) {
+  if (!p.has_nmea || p.nmea_status != nmea::Status::Ok || p.nmea.kind != nmea::Formatter::Rmc) {
+    return std::nullopt;
+  }
+  const nmea::Rmc& r = p.nmea.rmc;
+  if (!r.valid || !r.has_date || !r.time.present) return std::nullopt;
+  std::int64_t hour_start_s = days_from_civil(r.year, r.month, r.day) * 86400 +
+                              static_cast<std::int64_t>(r.time.hour) * 3600;
+  const double sentence_s = seconds_past_hour(r.time);
+  const double counter_s = static_cast<double>(p.gps_timestamp_us) * 1e-6;
+  // The two disagree by about a second at most; half an hour apart means a wrap.
+  if (counter_s < sentence_s - 1800.0) hour_start_s += 3600;
+  if (counter_s > sentence_s + 1800.0) hour_start_s -= 3600;
+  return hour_start_s * 1'000'000'000LL + static_cast<std::int64_t>(p.gps_timestamp_us) * 1000;
+}
+
 }  // namespace terraind::hal

@@ -15,6 +15,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 
 #include "terraind/hal/nmea.hpp"
 
@@ -64,5 +65,15 @@ struct PositionCounters {
 /// Seconds past the hour of an RMC time (minute * 60 + second + fraction), for comparing
 /// the sentence with the packet's own timestamp.
 [[nodiscard]] double seconds_past_hour(const nmea::UtcTime& t);
+
+/// Days from 1970-01-01 to a proleptic Gregorian date (negative before 1970).
+[[nodiscard]] std::int64_t days_from_civil(int year, unsigned month, unsigned day);
+
+/// The packet's timestamp as UTC, ns since the Unix epoch: the hour comes from the embedded
+/// RMC's date and time, the position within it from the packet's own µs-past-hour counter
+/// (which the sensor locks to the receiver's PPS). A counter that has wrapped into the next
+/// hour while the sentence still names the previous one (or the reverse) is put in the right
+/// hour. Empty when the packet has no valid, dated RMC sentence (a VLP-16 without GPS).
+[[nodiscard]] std::optional<std::int64_t> position_utc_ns(const PositionPacket& p);
 
 }  // namespace terraind::hal
