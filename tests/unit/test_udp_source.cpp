@@ -179,22 +179,26 @@ TEST(UdpSource, LargeReceiveBufferHoldsABurst) {
   // at net.core.rmem_max.
   const long expect = 2 * std::min<long>(c.rcvbuf_bytes, rmem_max());
   EXPECT_GE(src.granted_rcvbuf_bytes(), expect);
-  // 2000 sensor packets (2.4 MB, more than a second of HDL-32E data) sent before any
-  // read: all of them are held and delivered.
+  // A burst of sensor packets sent before any read is held whole. The kernel charges each
+  // datagram its buffer's true size (about 2.3 KiB for 1206 bytes on loopback; 4.5 KiB is
+  // assumed), so the burst is sized to the buffer granted: 1820 packets, about one second
+  // of HDL-32E data, where net.core.rmem_max is 4 MiB.
+  const auto burst = static_cast<int>(std::min<long>(2000, src.granted_rcvbuf_bytes() / 4608));
   const auto capture = short_capture();
   std::vector<const std::vector<std::uint8_t>*> data;
   for (const auto& f : capture) {
     if (f.dst_port == 2368) data.push_back(&f.payload);
   }
   LoopbackSender tx;
-  for (int i = 0; i < 2000; ++i) {
+  for (int i = 0; i < burst; ++i) {
     const auto& p = *data[static_cast<std::size_t>(i) % data.size()];
     tx.send(src.data_port(), p.data(), p.size());
   }
   Datagram d;
   int got = 0;
   while (src.next(d, 200 * kMs) == ReadStatus::Ok) ++got;
-  EXPECT_EQ(got, 2000);
+  EXPECT_GT(burst, 80);
+  EXPECT_EQ(got, burst);
   EXPECT_EQ(src.udp_counters().kernel_drops, 0U);
 }
 
