@@ -1,6 +1,6 @@
 // libFuzzer target for the NMEA 0183 parser, its line splitter and the Velodyne position
-// packet parser (hal/src/position). Build with -DTERRAIND_FUZZ=ON and clang-14; see
-// tests/cmake/fuzz_position.cmake. Any input is (a) one sentence, (b) a serial byte stream
+// packet parser (hal/src/position). Built by tests/fuzz/CMakeLists.txt under
+// -DTERRAIND_FUZZ=ON (clang-14 sub-build, see tests/cmake/fuzz.cmake). Any input is (a) one sentence, (b) a serial byte stream
 // split into lines, (c) a position packet of its own length and (d) the same bytes padded or
 // cut to a 512-byte packet, so the sentence area is reached. Besides ASan/UBSan findings,
 // a decoded value outside its documented range stops the run.
