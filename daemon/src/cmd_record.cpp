@@ -3,7 +3,6 @@
 // lidar.position_port is 0, position port) to a classic pcap file with their arrival
 // stamps, until SIGINT or SIGTERM; then prints the counts and exits 0 (DESIGN.md
 // "Command line"). The recording replays through `terraind decode` / `replay --pcap`.
-#include <csignal>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -12,25 +11,13 @@
 #include "terraind/config/config.hpp"
 #include "terraind/daemon/args.hpp"
 #include "terraind/daemon/commands.hpp"
+#include "terraind/daemon/system.hpp"
 #include "terraind/hal/pcap_writer.hpp"
 #include "terraind/hal/udp_source.hpp"
 
 namespace terraind::cmd {
 
 namespace {
-
-// Signal handlers only set this flag (STYLE.md, systemd notify example).
-volatile std::sig_atomic_t g_stop = 0;
-extern "C" void on_stop_signal(int /*sig*/) { g_stop = 1; }
-
-void install_stop_handlers() {
-  struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = 0;  // no SA_RESTART: a signal ends the current wait at once
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-}
 
 constexpr std::int64_t kWaitNs = 200'000'000;         // wake at least 5 times a second
 constexpr std::int64_t kFlushEveryNs = 1'000'000'000;  // a crash loses at most ~1 s
@@ -65,7 +52,9 @@ int record(int argc, char** argv) {
   uc.source_address = l.source_address;
   uc.rcvbuf_bytes = l.rcvbuf_bytes;
 
-  install_stop_handlers();
+  // SIGINT / SIGTERM only set daemon::g_stop_signal (installed without SA_RESTART, so a
+  // signal also ends the source's current wait at once).
+  daemon::install_signal_handlers();
   hal::UdpSource src(uc);
   const std::string out_path = args.get("out");
   hal::PcapWriter writer(out_path);
@@ -88,7 +77,7 @@ int record(int argc, char** argv) {
   std::uint32_t first_src = 0;
   std::int64_t last_flush_ns = 0;
   int status = 0;
-  while (g_stop == 0) {
+  while (daemon::g_stop_signal.load(std::memory_order_relaxed) == 0) {
     const hal::ReadStatus st = src.next(*d, kWaitNs);
     if (st == hal::ReadStatus::Error) {
       std::cerr << "terraind record: " << src.error() << "\n";
