@@ -94,6 +94,29 @@ TEST(UdpSource, DeliversRealDatagramsWithStampsAndAddresses) {
   EXPECT_EQ(src.stats().filtered + src.stats().oversized, 0U);
 }
 
+TEST(UdpSource, MonotonicStampsWhenAskedFor) {
+  auto c = loopback_config(false);
+  c.monotonic_stamps = true;
+  UdpSource src(c);
+  LoopbackSender tx;
+  const std::uint8_t b[8] = {};
+  const auto mono = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
+  };
+  const std::int64_t before = mono();
+  tx.send(src.data_port(), b, sizeof b);
+  Datagram d;
+  ASSERT_EQ(src.next(d, 1000 * kMs), ReadStatus::Ok);
+  const std::int64_t after = mono();
+  // On the monotonic clock: between the send and the return (1 ms slack for the offset
+  // between the clocks being read a few hundred ns apart).
+  EXPECT_GE(d.arrival_ns, before - kMs);
+  EXPECT_LE(d.arrival_ns, after + kMs);
+  EXPECT_EQ(src.udp_counters().kernel_stamped, 1U);
+}
+
 TEST(UdpSource, AcceptsOnlyTheConfiguredSensorAddress) {
   const auto capture = short_capture();
   const auto& pkt = capture.front().payload;

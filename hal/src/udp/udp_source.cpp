@@ -87,6 +87,7 @@ struct UdpSource::Impl {
   std::array<std::unique_ptr<Port>, 2> ports;
   std::size_t nports = 0;
   bool filter_source = false;
+  bool monotonic = false;
   std::uint32_t source_ip = 0;  // host order
   int rcvbuf = 0;
   SourceStats stats;
@@ -159,6 +160,7 @@ struct UdpSource::Impl {
       }
       // Right after the receive, for datagrams without a kernel stamp.
       const std::int64_t user_ns = clock_ns(CLOCK_REALTIME);
+      const std::int64_t mono_ns = monotonic ? clock_ns(CLOCK_MONOTONIC) : 0;
       std::int64_t kernel_ns = -1;
       std::uint32_t dst_ip = 0;
       ControlReader cr{control.data(), static_cast<std::size_t>(msg.msg_controllen)};
@@ -200,6 +202,8 @@ struct UdpSource::Impl {
         d.arrival_ns = user_ns;
         ++udp.user_stamped;
       }
+      // Realtime -> monotonic by the offset between the two clocks read just now.
+      if (monotonic) d.arrival_ns -= user_ns - mono_ns;
       d.src_ip = src_ip;
       d.src_port = ntohs(from.sin_port);
       d.dst_ip = dst_ip;
@@ -226,6 +230,7 @@ UdpSource::UdpSource(const UdpSourceConfig& config) : impl_(std::make_unique<Imp
     impl_->filter_source = true;
     impl_->source_ip = src.to_uint();
   }
+  impl_->monotonic = config.monotonic_stamps;
   if (config.rcvbuf_bytes <= 0) {
     throw std::runtime_error("udp source: rcvbuf_bytes must be positive, got " +
                              std::to_string(config.rcvbuf_bytes));

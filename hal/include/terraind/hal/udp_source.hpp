@@ -24,13 +24,18 @@ struct UdpSourceConfig {
   std::string source_address;            ///< accept only datagrams from this IPv4; empty = any
   int rcvbuf_bytes = 8 * 1024 * 1024;    ///< SO_RCVBUF request (a sensor burst is ~1.4 MB/s)
   bool kernel_timestamps = true;         ///< ask for SO_TIMESTAMPNS
+  /// Stamps on CLOCK_MONOTONIC instead of CLOCK_REALTIME, for deadlines measured against the
+  /// monotonic clock. A kernel (realtime) stamp is moved by the realtime-monotonic offset read
+  /// right after the receive, so it keeps the kernel's precision.
+  bool monotonic_stamps = false;
   bool reuse_address = false;            ///< SO_REUSEADDR, to share a broadcast port
 };
 
 /// Which clock stamped a datagram. Both are CLOCK_REALTIME (ns since the Unix epoch), so
-/// stamps compare with capture files and with the sensor's GPS time; the kernel stamp is
-/// taken when the datagram reaches the socket, the user-space one right after recvmsg
-/// returns (later by the time the datagram waited in the socket buffer).
+/// stamps compare with capture files and with the sensor's GPS time (unless
+/// monotonic_stamps moves them to CLOCK_MONOTONIC); the kernel stamp is taken when the
+/// datagram reaches the socket, the user-space one right after recvmsg returns (later by
+/// the time the datagram waited in the socket buffer).
 enum class ArrivalClock : std::uint8_t { KernelRealtime, UserRealtime };
 
 /// Counters beyond SourceStats that only a live socket has.
