@@ -169,6 +169,10 @@ TEST(ScanFolder, StartUpErrorsNameWhatIsWrong) {
   }
   ScanFolderSource ok({.path = seq, .intensity_scale = 255.0F});
   EXPECT_EQ(ok.info(1).stamp_ns, 250'000'000);
+  // The velodyne/ folder itself, written with a trailing separator, finds times.txt too.
+  ScanFolderSource inner({.path = (seq / "velodyne").string() + "/"});
+  EXPECT_TRUE(inner.has_times());
+  EXPECT_EQ(inner.info(1).stamp_ns, 250'000'000);
   fs::remove_all(empty.parent_path());
 }
 

@@ -89,7 +89,9 @@ std::size_t read_full(int fd, std::uint8_t* buf, std::size_t n) {
 }  // namespace
 
 ScanFolderSource::ScanFolderSource(const ScanFolderConfig& config) : cfg_(config) {
-  const fs::path& p = cfg_.path;
+  // "seq/velodyne/" names the folder "seq/velodyne": without the trailing separator.
+  fs::path p = cfg_.path.lexically_normal();
+  if (p.filename().empty() && p.has_parent_path()) p = p.parent_path();
   std::error_code ec;
   if (!fs::is_directory(p, ec)) {
     throw std::runtime_error("scan folder: " + p.string() + " is not a folder");

@@ -133,9 +133,12 @@ struct UdpSource::Impl {
   enum class Rx { Got, Empty, Fatal };
 
   /// Receives datagrams from one socket until one is accepted into its slot or the socket
-  /// is empty. Filtered and oversized ones are counted and skipped.
+  /// is empty. Filtered and oversized ones are counted and skipped; after kMaxSkipped of
+  /// them in a row it returns so that a flood from another sender cannot hold the caller
+  /// past its timeout.
   Rx fill(Port& p) {
-    for (;;) {
+    constexpr int kMaxSkipped = 256;
+    for (int skipped = 0; skipped < kMaxSkipped; ++skipped) {
       sockaddr_in from{};
       iovec iov{p.slot.bytes.data(), p.slot.bytes.size()};
       alignas(cmsghdr) std::array<std::uint8_t, kControlBytes> control{};
@@ -211,6 +214,7 @@ struct UdpSource::Impl {
       p.pending = true;
       return Rx::Got;
     }
+    return Rx::Empty;
   }
 };
 
