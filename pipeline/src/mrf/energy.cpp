@@ -138,16 +138,4 @@ void unary_table(const Problem& p, const UnaryCoefficients& c, int row_begin, in
   }
 }
 
-Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell) {
-  if (state == CellState::Data) {
-    int best = 0;
-    for (int li = 1; li < kNumSampled; ++li) {
-      if (unary3[li] < unary3[best]) best = li;
-    }
-    return kSampledLabels[static_cast<std::size_t>(best)];
-  }
-  const std::uint64_t h = stream_seed(seed, 0x1417ULL, static_cast<std::uint64_t>(cell));
-  return kSampledLabels[static_cast<std::size_t>(h % kSampledLabels.size())];
-}
-
 }  // namespace terraind::mrf

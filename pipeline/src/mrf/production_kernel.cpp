@@ -6,7 +6,7 @@
 // Obstacle (thesis eq. 4.3-4.5, Potts delta of eq. 2.37):
 //   S_l = beta * (axis neighbours with label l) + beta_diag * (diagonal neighbours with l)
 //   E_l = W - 2 S_l + U_l,  W = sum of all neighbour weights (same for every l, cancels)
-//   p_l = exp(-(E_l - E_min) / T) = exp(x_l - x_max),  x_l = (2 S_l - U_l) / T
+//   p_l = exp(-(E_l - E_min) / T) = 2^(y_l - y_max),  y_l = (2 S_l - U_l) log2(e) / T
 // and the new label is drawn by one uniform u: the first l with u * sum(p) < p_0 + .. + p_l,
 // the same rule as the scalar samplers. u comes from counter_uniform() of random.hpp, computed
 // lane by lane from the cell index, so the result depends on neither lane count nor thread.
@@ -14,7 +14,6 @@
 #define HWY_TARGET_INCLUDE "mrf/production_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
 
-#include "hwy/contrib/math/math-inl.h"
 #include "hwy/highway.h"
 #include "mrf/production_kernel.hpp"
 
@@ -84,6 +83,27 @@ HWY_INLINE void neighbour_sums(DF df, const NeighbourRows& n, std::ptrdiff_t xp,
   s2 = hn::MulAdd(a2, beta, hn::Mul(d2, beta_diag));
 }
 
+// 2^y for y <= 0, relative error below 2e-7 (the polynomial of Cephes' exp2f on [-1/2, 1/2]
+// after y = n + f with n integer). Below 2^-126 the result is 2^-126 instead of smaller: the
+// largest of the three weights is 1, so that changes no probability measurably.
+template <class DF>
+HWY_INLINE hn::Vec<DF> exp2_nonpositive(DF df, hn::Vec<DF> y) {
+  const hn::RebindToSigned<DF> di;
+  y = hn::Max(y, hn::Set(df, -126.0F));
+  const auto n = hn::Round(y);
+  const auto f = hn::Sub(y, n);
+  auto p = hn::Set(df, 1.535336188319500e-4F);
+  p = hn::MulAdd(p, f, hn::Set(df, 1.339887440266574e-3F));
+  p = hn::MulAdd(p, f, hn::Set(df, 9.618437357674640e-3F));
+  p = hn::MulAdd(p, f, hn::Set(df, 5.550332471162809e-2F));
+  p = hn::MulAdd(p, f, hn::Set(df, 2.402264791363012e-1F));
+  p = hn::MulAdd(p, f, hn::Set(df, 6.931472028550421e-1F));
+  p = hn::MulAdd(p, f, hn::Set(df, 1.0F));
+  const auto scale =
+      hn::BitCast(df, hn::ShiftLeft<23>(hn::Add(hn::ConvertTo(di, n), hn::Set(di, 127))));
+  return hn::Mul(p, scale);
+}
+
 template <class DU>
 HWY_INLINE hn::Vec<DU> hash32(DU du, hn::Vec<DU> x) {
   x = hn::Xor(x, hn::ShiftRight<16>(x));
@@ -104,8 +124,9 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
 
   const auto beta = hn::Set(df, params.beta);
   const auto beta_diag = hn::Set(df, params.beta_diag);
-  const auto inv_t = hn::Set(df, params.inv_temperature);
-  const auto two_inv_t = hn::Set(df, 2.0F * params.inv_temperature);
+  constexpr float kLog2e = 1.44269504088896341F;
+  const auto inv_t = hn::Set(df, kLog2e * params.inv_temperature);
+  const auto two_inv_t = hn::Set(df, 2.0F * kLog2e * params.inv_temperature);
   const auto key1 = hn::Set(du, params.key1);
   const auto key2 = hn::Set(du, params.key2);
   const auto lane_cells = hn::Mul(hn::Iota(du, 0), hn::Set(du, 2U));  // plane column step = 2 cells
@@ -137,9 +158,9 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
       const auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
       const auto x2 = hn::NegMulAdd(hn::LoadU(df, u2 + xp), inv_t, hn::Mul(s2, two_inv_t));
       const auto xmax = hn::Max(hn::Max(x0, x1), x2);
-      const auto p0 = hn::Exp(df, hn::Sub(x0, xmax));
-      const auto p1 = hn::Exp(df, hn::Sub(x1, xmax));
-      const auto p2 = hn::Exp(df, hn::Sub(x2, xmax));
+      const auto p0 = exp2_nonpositive(df, hn::Sub(x0, xmax));
+      const auto p1 = exp2_nonpositive(df, hn::Sub(x1, xmax));
+      const auto p2 = exp2_nonpositive(df, hn::Sub(x2, xmax));
       const auto p01 = hn::Add(p0, p1);
 
       const auto cell = hn::Add(

@@ -18,6 +18,7 @@
 // All storage is allocated at construction for the largest grid; a run allocates nothing.
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <new>
 
 #include "mrf/production_kernel.hpp"
@@ -52,14 +53,12 @@ std::uint32_t encode(Terrain t) {
   return 0U;
 }
 
+// One-hot code (production_kernel.hpp) to label, without branches: Street 1 << 0, Rough 1 << 8,
+// Obstacle 1 << 16 -> 1, 2, 3; 0 -> Unknown.
 Terrain decode(std::uint32_t code) {
-  switch (code) {
-    case detail::kCodeStreet: return Terrain::Street;
-    case detail::kCodeRough: return Terrain::Rough;
-    case detail::kCodeObstacle: return Terrain::Obstacle;
-    default: break;
-  }
-  return Terrain::Unknown;
+  const auto zeros = static_cast<unsigned>(std::countr_zero(code | (1U << 24U)));
+  const auto index = static_cast<std::uint8_t>((zeros >> 3U) + 1U);
+  return static_cast<Terrain>(index & 3U);  // 0 -> 4 & 3 = 0
 }
 
 // Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
@@ -112,9 +111,11 @@ struct ProductionSampler::Impl {
     return ps;
   }
 
-  // Fills padded rows [r_begin, r_end) of one plane: codes (start labels), active mask and the
-  // unary energies alpha * E_f; the border and the columns past the plane get zeros. Columns
-  // up to the widest plane + one vector + border are written: all that the kernel reads.
+  // Fills padded rows [r_begin, r_end) of one plane: codes (start labels; 0 for the border,
+  // Fixed cells and the columns past the plane), active mask (likewise) and the unary energies
+  // alpha * E_f of the sampled cells. Columns up to the widest plane + one vector + border are
+  // written: all that the kernel reads. Unary entries of cells that are not sampled keep
+  // whatever finite value they had (the kernel masks those lanes), which saves clearing them.
   void fill_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
                  std::span<const Terrain> labels, bool warm, std::uint64_t seed, int plane,
                  int r_begin, int r_end) const {
@@ -132,7 +133,6 @@ struct ProductionSampler::Impl {
                      ps.unary_row(plane, 2, r)};
       std::fill_n(code, columns, 0U);
       std::fill_n(act, columns, 0U);
-      for (float* ul : u) std::fill_n(ul, columns, 0.0F);
       int& first = ps.span_begin[plane * ps.span_stride + r];
       int& past = ps.span_end[plane * ps.span_stride + r];
       first = 0;

@@ -33,6 +33,7 @@
 #include <span>
 
 #include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/mrf/random.hpp"
 #include "terraind/pipeline/terrain.hpp"
 
 namespace terraind::mrf {
@@ -161,6 +162,17 @@ void unary_table(const Problem& problem, const UnaryCoefficients& c, int row_beg
 /// the label of least feature energy (ties to the first of kSampledLabels); a NoData cell one
 /// drawn uniformly by a hash of (seed, cell), so that every sampler, thread count and start
 /// order gives the same initial labelling.
-Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell);
+inline Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell) {
+  if (state == CellState::Data) {
+    int best = 0;
+    for (int li = 1; li < kNumSampled; ++li) {
+      if (unary3[li] < unary3[best]) best = li;
+    }
+    return kSampledLabels[static_cast<std::size_t>(best)];
+  }
+  // mix64(seed) is loop-invariant where this is inlined into a loop over the cells.
+  const std::uint64_t h = mix64(mix64(seed ^ 0x1417ULL) + static_cast<std::uint64_t>(cell));
+  return kSampledLabels[static_cast<std::size_t>(h % kSampledLabels.size())];
+}
 
 }  // namespace terraind::mrf
