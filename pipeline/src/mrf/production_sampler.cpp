@@ -6,14 +6,16 @@
 // a sequential scan in colour order. Layout and vector kernel: production_kernel.hpp/.cpp.
 //
 // Parallel schedule: a run is a sequence of phases (fill the planes, 4 colours per sweep,
-// write the labels back), each cut into a fixed number of chunks of plane rows. Threads take
-// tickets from one counter (ticket = phase * chunks + chunk) and start a ticket's chunk once
-// the previous phase is complete; whoever completes a phase's last chunk opens the next one
-// (and, after the last colour of a sweep, applies the stopping rule). The pool runs the job
-// with run_shared(): a worker the scheduler does not get to in time simply takes no tickets,
-// and the caller does the rest, where a barrier per colour would wait for it. The random
-// numbers depend only on (seed, sweep, cell), so the labels are the same whichever thread
-// does which chunk, for any number of threads.
+// write the labels back), each cut into a fixed number of chunks of plane rows. Each thread
+// owns a contiguous range of chunks (the same rows every phase, so its rows stay in its own
+// cache) and claims a chunk of the current phase by a compare-exchange on the chunk's phase
+// stamp; when its own are done it takes the others' unclaimed chunks from their far end. A
+// chunk starts once the previous phase is complete; whoever completes a phase's last chunk
+// opens the next one (and, after the last colour of a sweep, applies the stopping rule). The
+// pool runs the job with run_shared(): a worker the scheduler does not get to in time claims
+// nothing, and the caller does its chunks, where a barrier per colour would wait for it. The
+// random numbers depend only on (seed, sweep, cell), so the labels are the same whichever
+// thread does which chunk, for any number of threads.
 //
 // All storage is allocated at construction for the largest grid; a run allocates nothing.
 #include <algorithm>
@@ -82,8 +84,10 @@ struct ProductionSampler::Impl {
   AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
   int chunks = 1;                ///< chunks per phase
 
+  std::vector<int> chunk_order;  ///< [threads][chunks]: the order in which a thread claims
+  std::unique_ptr<std::atomic<std::uint32_t>[]> claims;  ///< per chunk: phase it is free in
+
   // State of the run in progress, shared by its threads (reset by the caller of each run).
-  alignas(64) std::atomic<std::uint32_t> next_ticket{0};
   alignas(64) std::atomic<std::uint32_t> phases_done{0};
   alignas(64) std::atomic<std::uint32_t> chunks_done{0};
   alignas(64) std::atomic<int> sweep_changes{0};
@@ -198,7 +202,18 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   // A few chunks per thread balance the load; at least one per thread (see run()).
-  m.chunks = std::max(pool->size(), std::min(4 * pool->size(), max_ph));
+  const int threads = pool->size();
+  m.chunks = std::max(threads, std::min(4 * threads, max_ph));
+  m.claims = std::make_unique<std::atomic<std::uint32_t>[]>(static_cast<std::size_t>(m.chunks));
+  m.chunk_order.reserve(static_cast<std::size_t>(threads * m.chunks));
+  const auto first_chunk = [&m, threads](int t) { return t * m.chunks / threads; };
+  for (int t = 0; t < threads; ++t) {
+    for (int c = first_chunk(t); c < first_chunk(t + 1); ++c) m.chunk_order.push_back(c);
+    for (int k = 1; k < threads; ++k) {
+      const int v = (t + k) % threads;
+      for (int c = first_chunk(v + 1) - 1; c >= first_chunk(v); --c) m.chunk_order.push_back(c);
+    }
+  }
 }
 
 ProductionSampler::~ProductionSampler() = default;
@@ -216,7 +231,7 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
   const detail::PlaneSet ps = m.planes_for(problem);
   const UnaryCoefficients coefficients = unary_coefficients(problem);
   const auto chunks = static_cast<std::uint32_t>(m.chunks);
-  m.next_ticket.store(0, std::memory_order_relaxed);
+  for (std::uint32_t c = 0; c < chunks; ++c) m.claims[c].store(0, std::memory_order_relaxed);
   m.phases_done.store(0, std::memory_order_relaxed);
   m.chunks_done.store(0, std::memory_order_relaxed);
   m.sweep_changes.store(0, std::memory_order_relaxed);
@@ -232,58 +247,75 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     end = static_cast<int>((c + 1) * static_cast<std::uint32_t>(rows) / chunks);
   };
 
-  auto job = [&](int /*thread*/) {
+  const auto run_chunk = [&](std::uint32_t phase, std::uint32_t chunk, std::uint32_t last) {
+    int begin = 0;
+    int end = 0;
+    if (phase == 0) {
+      for (int plane = 0; plane < 4; ++plane) {
+        chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
+        m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
+                    end);
+      }
+    } else if (phase == last) {
+      for (int plane = 0; plane < 4; ++plane) {
+        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+        Impl::scatter_rows(ps, plane, begin, end, labels);
+      }
+    } else {
+      const int sweep = static_cast<int>((phase - 1) / 4);
+      const int plane = kColourOrder[(phase - 1) % 4];
+      const SweepKeys keys = sweep_keys(seed, sweep);
+      detail::SweepParams params;
+      params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
+      params.beta = problem.beta;
+      params.beta_diag = problem.beta_diag;
+      params.key1 = keys.k1;
+      params.key2 = keys.k2;
+      chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+      const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
+      if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+    }
+    if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
+      // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
+      m.chunks_done.store(0, std::memory_order_relaxed);
+      if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
+        const int sweep = static_cast<int>((phase - 1) / 4);
+        const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
+        m.sweeps_run = sweep + 1;
+        m.last_changes = total;
+        if (detail::should_stop(schedule, total, stats.sampled_cells)) {
+          m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
+        }
+      }
+      m.phases_done.store(phase + 1, std::memory_order_release);
+      m.phases_done.notify_all();
+    }
+  };
+
+  auto job = [&](int thread) {
+    const int* order = &m.chunk_order[static_cast<std::size_t>(thread * m.chunks)];
+    std::uint32_t phase = 0;
     for (;;) {
-      const std::uint32_t ticket = m.next_ticket.fetch_add(1, std::memory_order_relaxed);
-      const std::uint32_t phase = ticket / chunks;
-      const std::uint32_t chunk = ticket % chunks;
       // Start once the previous phase is complete, or leave once the run is over.
       spin_then_wait(m.phases_done,
                      [&](std::uint32_t done) { return done >= phase || done > last_phase(); });
+      const std::uint32_t done = m.phases_done.load(std::memory_order_acquire);
       const std::uint32_t last = last_phase();
-      if (phase > last) return;
-      int begin = 0;
-      int end = 0;
-      if (phase == 0) {
-        for (int plane = 0; plane < 4; ++plane) {
-          chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
-          m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
-                      end);
+      if (done > last) return;
+      phase = std::max(phase, done);  // a thread woken late skips what the others did
+      for (std::uint32_t i = 0; i < chunks; ++i) {
+        const auto c = static_cast<std::uint32_t>(order[i]);
+        // claims[c] == phase: chunk c is still free in this phase (set to phase + 1 by the
+        // thread that takes it); any other value: taken, or this thread is behind.
+        std::uint32_t expected = phase;
+        if (m.claims[c].load(std::memory_order_relaxed) != phase ||
+            !m.claims[c].compare_exchange_strong(expected, phase + 1,
+                                                 std::memory_order_acq_rel)) {
+          continue;
         }
-      } else if (phase == last) {
-        for (int plane = 0; plane < 4; ++plane) {
-          chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-          Impl::scatter_rows(ps, plane, begin, end, labels);
-        }
-      } else {
-        const int sweep = static_cast<int>((phase - 1) / 4);
-        const int plane = kColourOrder[(phase - 1) % 4];
-        const SweepKeys keys = sweep_keys(seed, sweep);
-        detail::SweepParams params;
-        params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
-        params.beta = problem.beta;
-        params.beta_diag = problem.beta_diag;
-        params.key1 = keys.k1;
-        params.key2 = keys.k2;
-        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-        const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
-        if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+        run_chunk(phase, c, last);
       }
-      if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
-        // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
-        m.chunks_done.store(0, std::memory_order_relaxed);
-        if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
-          const int sweep = static_cast<int>((phase - 1) / 4);
-          const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
-          m.sweeps_run = sweep + 1;
-          m.last_changes = total;
-          if (detail::should_stop(schedule, total, stats.sampled_cells)) {
-            m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
-          }
-        }
-        m.phases_done.store(phase + 1, std::memory_order_release);
-        m.phases_done.notify_all();
-      }
+      ++phase;
     }
   };
   m.pool->run_shared(job);
