@@ -32,9 +32,10 @@ std::string MapReader::full(const std::string& key) const {
 std::string MapReader::where(const std::string& key) const {
   std::ostringstream o;
   o << ctx_.origin;
-  YAML::Node n;
   const YAML::Node& cn = node_;
-  if (cn && cn.IsMap()) n = cn[key];
+  // Constructed, not assigned: assigning the invalid node yaml-cpp returns for an absent key
+  // throws InvalidNode, and fail() is also called for keys that are absent.
+  const YAML::Node n = (cn && cn.IsMap()) ? cn[key] : YAML::Node();
   std::string l = n ? line_of(n) : line_of(node_);
   if (n && l.empty()) {
     o << " (--set)";
@@ -178,6 +179,41 @@ bool MapReader::get(const std::string& key, std::vector<int>& out, int lo, int h
     }
     if (x < lo || x > hi) fail(key, "list value " + e.Scalar() + " out of range");
     v.push_back(static_cast<int>(x));
+  }
+  out = std::move(v);
+  return true;
+}
+
+bool MapReader::get(const std::string& key, std::vector<double>& out, double lo, double hi) {
+  YAML::Node n = find(key);
+  if (!n.IsDefined()) return false;
+  if (!n.IsSequence()) fail(key, "expected a list of numbers");
+  std::vector<double> v;
+  for (const auto& e : n) {
+    double x = 0.0;
+    try {
+      if (!e.IsScalar()) throw std::invalid_argument("not scalar");
+      std::size_t used = 0;
+      x = std::stod(e.Scalar(), &used);
+      if (used != e.Scalar().size()) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      fail(key, "expected a list of numbers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "'");
+    }
+    if (!std::isfinite(x) || x < lo || x > hi) fail(key, "list value " + e.Scalar() + " out of range");
+    v.push_back(x);
+  }
+  out = std::move(v);
+  return true;
+}
+
+bool MapReader::get(const std::string& key, std::vector<std::string>& out) {
+  YAML::Node n = find(key);
+  if (!n.IsDefined()) return false;
+  if (!n.IsSequence()) fail(key, "expected a list of strings");
+  std::vector<std::string> v;
+  for (const auto& e : n) {
+    if (!e.IsScalar()) fail(key, "expected a list of strings");
+    v.push_back(e.Scalar());
   }
   out = std::move(v);
   return true;
