@@ -14,7 +14,10 @@
 #include <vector>
 
 #include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/point.hpp"
 #include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
+#include "terraind/pipeline/terrain/features.hpp"
 
 namespace terraind::test {
 
@@ -42,6 +45,54 @@ struct ScanGridOptions {
   int min_points = 3;
   double fill_radius_m = 2.0;
 };
+
+/// Reads a KITTI .bin scan (float32 x, y, z, intensity, little-endian).
+inline std::vector<Point> read_scan_points(const std::filesystem::path& bin) {
+  std::ifstream in(bin, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open scan " + bin.string());
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() % 16 != 0) throw std::runtime_error("scan size not a multiple of 16: " + bin.string());
+  std::vector<Point> points(bytes.size() / 16);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    float v[4];
+    std::memcpy(v, bytes.data() + 16 * i, sizeof v);
+    points[i].x_m = v[0];
+    points[i].y_m = v[1];
+    points[i].z_m = v[2];
+    points[i].intensity = v[3];
+  }
+  return points;
+}
+
+/// The MRF problem the terrain classifier (pipeline/terrain) builds from a real scan: its
+/// levelled grid, its features (roughness and height difference, log-scaled as in
+/// docs/terrain.md) and fill radius, with a hand-set model in that feature space (the
+/// thesis_like_model() values through the same log transforms).
+inline mrf::Problem pipeline_scan_problem(const std::filesystem::path& bin, double size_m) {
+  const std::vector<Point> points = read_scan_points(bin);
+  terrain::Model model;
+  model.num_features = 2;
+  model.features[0] = terrain::Feature::Roughness;
+  model.features[1] = terrain::Feature::HeightDifference;
+  const auto set = [&model](Terrain t, float r_mu, float r_sd, float h_mu, float h_sd) {
+    const auto l = static_cast<std::size_t>(t);
+    model.gaussians.mean[l][0] = std::log(0.005F + r_mu);
+    model.gaussians.stddev[l][0] = r_sd;
+    model.gaussians.mean[l][1] = std::log(0.02F + h_mu);
+    model.gaussians.stddev[l][1] = h_sd;
+  };
+  set(Terrain::Street, 0.015F, 0.5F, 0.06F, 0.5F);
+  set(Terrain::Rough, 0.05F, 0.6F, 0.20F, 0.6F);
+  set(Terrain::Obstacle, 0.25F, 1.0F, 1.50F, 1.0F);
+  terrain::ClassifierConfig config;
+  config.geometry = GridGeometry::from_size(size_m, config.geometry.cell_m);
+  config.schedule.sweeps = 0;  // only the problem is wanted here
+  config.max_points = std::max<std::size_t>(config.max_points, points.size());
+  terrain::TerrainClassifier classifier(config, model);
+  std::vector<std::uint8_t> point_labels(points.size());
+  classifier.classify(points, point_labels);
+  return classifier.problem();
+}
 
 /// Reads a KITTI .bin scan (float32 x, y, z, intensity) and builds an MRF problem on the
 /// sensor-centred grid: height difference (max - min z) and roughness (mean absolute deviation

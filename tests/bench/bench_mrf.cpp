@@ -1,13 +1,14 @@
 // BM_Mrf_<Variant>/<grid size in m>: the thesis' Table 4.4 (4.4.1.1) on this machine. Every
 // variant runs the same schedule (the defaults of the config's mrf section, which the shipped
-// configurations use) on the same problem, built from a real KITTI HDL-64E scan
-// (SemanticKITTI sequence 00, scan 0), cold-started every iteration like a first scan.
+// configurations use) on the same problem, built by the terrain classifier of the pipeline
+// (levelled grid, features, fill radius) from a real KITTI HDL-64E scan (SemanticKITTI
+// sequence 00, scan 0) with a hand-set model, cold-started every iteration like a first scan.
 //
-// Counter ns_per_site_update: CPU time of the whole process (all threads, spinning included)
-// per site update (sampled cells x sweeps run). Basic and Feature run on one thread and are
-// timed by CPU time; Multicore and Production are timed by wall time (the latency a scan sees)
-// with process CPU time beside it. Run with --benchmark_repetitions=N for mean, stddev, min
-// and max (the min and max statistics are registered here).
+// Counters: ns_per_site_update, the CPU time of the whole process (all threads, spinning
+// included) per site update (sampled cells x sweeps run); cpu_ms, that CPU time per run. The
+// Time column is wall time (for Multicore and Production: the latency a scan sees), the CPU
+// column the CPU time of the calling thread only. Run with --benchmark_repetitions=N for
+// mean, stddev, min and max (min and max are registered here).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -37,14 +38,10 @@ const mrf::Problem& problem_for(int size_m) {
   static std::map<int, mrf::Problem> cache;
   auto it = cache.find(size_m);
   if (it == cache.end()) {
-    terraind::test::ScanGridOptions o;
-    o.size_m = size_m;
-    o.cell_m = terraind::config::GridConfig{}.cell_m;
-    o.min_points = terraind::config::FeaturesConfig{}.min_points;
-    o.fill_radius_m = terraind::config::MrfConfig{}.fill_radius_m;
     it = cache
-             .emplace(size_m, terraind::test::scan_problem(
-                                  terraind::test::data("semantickitti/sequences/00/velodyne/000000.bin"), o))
+             .emplace(size_m, terraind::test::pipeline_scan_problem(
+                                  terraind::test::data("semantickitti/sequences/00/velodyne/000000.bin"),
+                                  size_m))
              .first;
   }
   return it->second;
@@ -85,7 +82,11 @@ void bench_variant(benchmark::State& state, const char* variant) {
   }
   const double cpu_ns = process_cpu_ns() - cpu_begin;
   state.counters["ns_per_site_update"] = updates > 0.0 ? cpu_ns / updates : 0.0;
+  state.counters["cpu_ms"] = cpu_ns * 1e-6 / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
   state.counters["cells"] = static_cast<double>(p.width * p.height);
+  int sampled = 0;
+  for (const mrf::CellState c : p.state) sampled += c != mrf::CellState::Fixed ? 1 : 0;
+  state.counters["sampled"] = sampled;
   std::string label = "sweeps=" + std::to_string(schedule.sweeps);
   if (std::string(variant) == "production") label += " simd=" + std::string(mrf::ProductionSampler::simd_target());
   if (std::string(variant) == "multicore" || std::string(variant) == "production") {
@@ -109,7 +110,10 @@ void sizes(benchmark::internal::Benchmark* b) {
 
 BENCHMARK(BM_Mrf_Basic)->Apply(sizes);
 BENCHMARK(BM_Mrf_Feature)->Apply(sizes);
-BENCHMARK(BM_Mrf_Multicore)->Apply(sizes)->UseRealTime()->MeasureProcessCPUTime();
-BENCHMARK(BM_Mrf_Production)->Apply(sizes)->UseRealTime()->MeasureProcessCPUTime();
+// No UseRealTime()/MeasureProcessCPUTime() here: they would append "/real_time" and
+// "/process_time" to the names, which DESIGN.md fixes. The Time column is wall time anyway,
+// and the counters below give process CPU time.
+BENCHMARK(BM_Mrf_Multicore)->Apply(sizes);
+BENCHMARK(BM_Mrf_Production)->Apply(sizes);
 
 }  // namespace

@@ -115,65 +115,86 @@ struct ProductionSampler::Impl {
     return ps;
   }
 
-  // Fills padded rows [r_begin, r_end) of one plane: codes (start labels; 0 for the border,
-  // Fixed cells and the columns past the plane), active mask (likewise) and the unary energies
-  // alpha * E_f of the sampled cells. Columns up to the widest plane + one vector + border are
-  // written: all that the kernel reads. Unary entries of cells that are not sampled keep
-  // whatever finite value they had (the kernel masks those lanes), which saves clearing them.
-  void fill_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
-                 std::span<const Terrain> labels, bool warm, std::uint64_t seed, int plane,
-                 int r_begin, int r_end) const {
-    const int px = plane & 1;
-    const int py = plane >> 1;
-    const int pw = ps.plane_width[px];
-    const int ph = ps.plane_height[py];
+  // Fills the plane rows of grid rows [iy_begin, iy_end): codes (start labels; 0 for Fixed
+  // cells and the columns past the plane), active mask (likewise), the unary energies
+  // alpha * E_f of the sampled cells and the span of sampled cells per plane row; with
+  // `borders`, also the border rows of every plane. Columns up to the widest plane + one
+  // vector + border are written: all that the kernel reads. Unary entries of cells that are
+  // not sampled keep whatever finite value they had (the kernel masks those lanes). The grid
+  // rows are read in storage order (state, features and labels contiguous).
+  void fill_grid_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
+                      std::span<const Terrain> labels, bool warm, std::uint64_t seed,
+                      int iy_begin, int iy_end, bool borders) const {
     const auto columns = std::min<std::ptrdiff_t>(
         ps.stride, std::max(ps.plane_width[0], ps.plane_width[1]) + lanes + 2);
+    const int width = p.width;
     const int nf = p.model.num_features;
-    for (int r = r_begin; r < r_end; ++r) {
-      std::uint32_t* code = ps.codes_row(plane, r);
-      std::uint32_t* act = ps.active_row(plane, r);
-      float* u[3] = {ps.unary_row(plane, 0, r), ps.unary_row(plane, 1, r),
-                     ps.unary_row(plane, 2, r)};
-      std::fill_n(code, columns, 0U);
-      std::fill_n(act, columns, 0U);
-      int& first = ps.span_begin[plane * ps.span_stride + r];
-      int& past = ps.span_end[plane * ps.span_stride + r];
-      first = 0;
-      past = 0;
-      if (r < 1 || r > ph) continue;
-      const int iy = 2 * (r - 1) + py;
-      for (int xp = 1; xp <= pw; ++xp) {
-        const int ix = 2 * (xp - 1) + px;
-        const int cell = iy * p.width + ix;
-        const CellState state = p.state[static_cast<std::size_t>(cell)];
-        if (state == CellState::Fixed) continue;
+    if (borders) {
+      for (int plane = 0; plane < 4; ++plane) {
+        for (const int r : {0, ps.plane_height[plane >> 1] + 1}) {
+          std::fill_n(ps.codes_row(plane, r), columns, 0U);
+          std::fill_n(ps.active_row(plane, r), columns, 0U);
+          ps.span_begin[plane * ps.span_stride + r] = 0;
+          ps.span_end[plane * ps.span_stride + r] = 0;
+        }
+      }
+    }
+    for (int iy = iy_begin; iy < iy_end; ++iy) {
+      const int py = iy & 1;
+      const int r = (iy >> 1) + 1;
+      std::uint32_t* code[2];
+      std::uint32_t* act[2];
+      float* u[2][3];
+      int first[2] = {0, 0};
+      int past[2] = {0, 0};
+      for (int px = 0; px < 2; ++px) {
+        const int plane = px + 2 * py;
+        code[px] = ps.codes_row(plane, r);
+        act[px] = ps.active_row(plane, r);
+        for (int li = 0; li < 3; ++li) u[px][li] = ps.unary_row(plane, li, r);
+        std::fill_n(code[px], columns, 0U);
+        std::fill_n(act[px], columns, 0U);
+      }
+      const CellState* state = p.state.data() + static_cast<std::ptrdiff_t>(iy) * width;
+      const float* features = p.features.data() + static_cast<std::ptrdiff_t>(iy) * width * nf;
+      const Terrain* previous = labels.data() + static_cast<std::ptrdiff_t>(iy) * width;
+      for (int ix = 0; ix < width; ++ix) {
+        const CellState st = state[ix];
+        if (st == CellState::Fixed) continue;
+        const int px = ix & 1;
+        const int xp = (ix >> 1) + 1;
         float u3[kNumSampled] = {0.0F, 0.0F, 0.0F};
-        if (state == CellState::Data) {
-          const float* f = p.features.data() + static_cast<std::ptrdiff_t>(cell) * nf;
+        if (st == CellState::Data) {
           for (int li = 0; li < kNumSampled; ++li) {
-            u3[li] = std::min(unary_energy(c, f, li), 1e30F);  // as unary_table()
+            u3[li] = std::min(unary_energy(c, features + ix * nf, li), 1e30F);  // as unary_table()
           }
         }
-        for (int li = 0; li < kNumSampled; ++li) u[li][xp] = u3[li];
-        act[xp] = ~0U;
-        if (past == 0) first = xp;
-        past = xp + 1;
-        code[xp] = encode(detail::start_label(state, labels[static_cast<std::size_t>(cell)],
-                                              warm, u3, seed, cell));
+        for (int li = 0; li < kNumSampled; ++li) u[px][li][xp] = u3[li];
+        act[px][xp] = ~0U;
+        code[px][xp] = encode(
+            detail::start_label(st, previous[ix], warm, u3, seed, iy * width + ix));
+        if (past[px] == 0) first[px] = xp;
+        past[px] = xp + 1;
+      }
+      for (int px = 0; px < 2; ++px) {
+        const int plane = px + 2 * py;
+        ps.span_begin[plane * ps.span_stride + r] = first[px];
+        ps.span_end[plane * ps.span_stride + r] = past[px];
       }
     }
   }
 
-  static void scatter_rows(const detail::PlaneSet& ps, int plane, int y_begin, int y_end,
-                           std::span<Terrain> labels) {
-    const int px = plane & 1;
-    const int py = plane >> 1;
-    for (int y = y_begin; y < y_end; ++y) {
-      const std::uint32_t* code = ps.codes_row(plane, y + 1);
-      const int iy = 2 * y + py;
-      for (int x = 0; x < ps.plane_width[px]; ++x) {
-        labels[static_cast<std::size_t>(iy * ps.width + 2 * x + px)] = decode(code[x + 1]);
+  // Writes the labels of grid rows [iy_begin, iy_end) back from the planes.
+  static void scatter_grid_rows(const detail::PlaneSet& ps, int iy_begin, int iy_end,
+                                std::span<Terrain> labels) {
+    for (int iy = iy_begin; iy < iy_end; ++iy) {
+      const int py = iy & 1;
+      const int r = (iy >> 1) + 1;
+      const std::uint32_t* even = ps.codes_row(2 * py, r) + 1;
+      const std::uint32_t* odd = ps.codes_row(1 + 2 * py, r) + 1;
+      Terrain* out = labels.data() + static_cast<std::ptrdiff_t>(iy) * ps.width;
+      for (int ix = 0; ix < ps.width; ++ix) {
+        out[ix] = decode(((ix & 1) == 0 ? even : odd)[ix >> 1]);
       }
     }
   }
@@ -251,16 +272,12 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     int begin = 0;
     int end = 0;
     if (phase == 0) {
-      for (int plane = 0; plane < 4; ++plane) {
-        chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
-        m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
-                    end);
-      }
+      chunk_rows(ps.height, chunk, begin, end);
+      m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, begin, end,
+                       chunk == 0);
     } else if (phase == last) {
-      for (int plane = 0; plane < 4; ++plane) {
-        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-        Impl::scatter_rows(ps, plane, begin, end, labels);
-      }
+      chunk_rows(ps.height, chunk, begin, end);
+      Impl::scatter_grid_rows(ps, begin, end, labels);
     } else {
       const int sweep = static_cast<int>((phase - 1) / 4);
       const int plane = kColourOrder[(phase - 1) % 4];
@@ -338,10 +355,7 @@ ProblemStatus ProductionSampler::conditional_energies(const Problem& problem,
   if (!m.energies) m.energies = make_aligned<float>(static_cast<std::size_t>(12 * m.plane_size));
   const detail::PlaneSet ps = m.planes_for(problem);
   const UnaryCoefficients coefficients = unary_coefficients(problem);
-  for (int plane = 0; plane < 4; ++plane) {
-    m.fill_rows(ps, problem, coefficients, labels, true, 0, plane, 0,
-                ps.plane_height[plane >> 1] + 2);
-  }
+  m.fill_grid_rows(ps, problem, coefficients, labels, true, 0, 0, problem.height, true);
   for (int plane = 0; plane < 4; ++plane) {
     const int px = plane & 1;
     const int py = plane >> 1;
