@@ -35,7 +35,7 @@ inline void cpu_relax() noexcept {
 /// `a` must change (and be notified) whenever done's answer may change.
 template <class T, class Pred>
 void spin_then_wait(const std::atomic<T>& a, Pred done) noexcept {
-  constexpr int kSpinIterations = 4000;
+  constexpr int kSpinIterations = 1000;
   for (int i = 0; i < kSpinIterations; ++i) {
     if (done(a.load(std::memory_order_acquire))) return;
     cpu_relax();
