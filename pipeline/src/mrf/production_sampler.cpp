@@ -6,18 +6,21 @@
 // a sequential scan in colour order. Layout and vector kernel: production_kernel.hpp/.cpp.
 //
 // Parallel schedule: a run is a sequence of phases (fill the planes, 4 colours per sweep,
-// write the labels back), each cut into a fixed number of chunks of plane rows. Threads take
-// tickets from one counter (ticket = phase * chunks + chunk) and start a ticket's chunk once
-// the previous phase is complete; whoever completes a phase's last chunk opens the next one
-// (and, after the last colour of a sweep, applies the stopping rule). The pool runs the job
-// with run_shared(): a worker the scheduler does not get to in time simply takes no tickets,
-// and the caller does the rest, where a barrier per colour would wait for it. The random
-// numbers depend only on (seed, sweep, cell), so the labels are the same whichever thread
-// does which chunk, for any number of threads.
+// write the labels back), each cut into a fixed number of chunks of plane rows. Each thread
+// owns a contiguous range of chunks (the same rows every phase, so its rows stay in its own
+// cache) and claims a chunk of the current phase by a compare-exchange on the chunk's phase
+// stamp; when its own are done it takes the others' unclaimed chunks from their far end. A
+// chunk starts once the previous phase is complete; whoever completes a phase's last chunk
+// opens the next one (and, after the last colour of a sweep, applies the stopping rule). The
+// pool runs the job with run_shared(): a worker the scheduler does not get to in time claims
+// nothing, and the caller does its chunks, where a barrier per colour would wait for it. The
+// random numbers depend only on (seed, sweep, cell), so the labels are the same whichever
+// thread does which chunk, for any number of threads.
 //
 // All storage is allocated at construction for the largest grid; a run allocates nothing.
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <new>
 
 #include "mrf/production_kernel.hpp"
@@ -52,14 +55,12 @@ std::uint32_t encode(Terrain t) {
   return 0U;
 }
 
+// One-hot code (production_kernel.hpp) to label, without branches: Street 1 << 0, Rough 1 << 8,
+// Obstacle 1 << 16 -> 1, 2, 3; 0 -> Unknown.
 Terrain decode(std::uint32_t code) {
-  switch (code) {
-    case detail::kCodeStreet: return Terrain::Street;
-    case detail::kCodeRough: return Terrain::Rough;
-    case detail::kCodeObstacle: return Terrain::Obstacle;
-    default: break;
-  }
-  return Terrain::Unknown;
+  const auto zeros = static_cast<unsigned>(std::countr_zero(code | (1U << 24U)));
+  const auto index = static_cast<std::uint8_t>((zeros >> 3U) + 1U);
+  return static_cast<Terrain>(index & 3U);  // 0 -> 4 & 3 = 0
 }
 
 // Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
@@ -83,8 +84,10 @@ struct ProductionSampler::Impl {
   AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
   int chunks = 1;                ///< chunks per phase
 
+  std::vector<int> chunk_order;  ///< [threads][chunks]: the order in which a thread claims
+  std::unique_ptr<std::atomic<std::uint32_t>[]> claims;  ///< per chunk: phase it is free in
+
   // State of the run in progress, shared by its threads (reset by the caller of each run).
-  alignas(64) std::atomic<std::uint32_t> next_ticket{0};
   alignas(64) std::atomic<std::uint32_t> phases_done{0};
   alignas(64) std::atomic<std::uint32_t> chunks_done{0};
   alignas(64) std::atomic<int> sweep_changes{0};
@@ -112,64 +115,86 @@ struct ProductionSampler::Impl {
     return ps;
   }
 
-  // Fills padded rows [r_begin, r_end) of one plane: codes (start labels), active mask and the
-  // unary energies alpha * E_f; the border and the columns past the plane get zeros. Columns
-  // up to the widest plane + one vector + border are written: all that the kernel reads.
-  void fill_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
-                 std::span<const Terrain> labels, bool warm, std::uint64_t seed, int plane,
-                 int r_begin, int r_end) const {
-    const int px = plane & 1;
-    const int py = plane >> 1;
-    const int pw = ps.plane_width[px];
-    const int ph = ps.plane_height[py];
+  // Fills the plane rows of grid rows [iy_begin, iy_end): codes (start labels; 0 for Fixed
+  // cells and the columns past the plane), active mask (likewise), the unary energies
+  // alpha * E_f of the sampled cells and the span of sampled cells per plane row; with
+  // `borders`, also the border rows of every plane. Columns up to the widest plane + one
+  // vector + border are written: all that the kernel reads. Unary entries of cells that are
+  // not sampled keep whatever finite value they had (the kernel masks those lanes). The grid
+  // rows are read in storage order (state, features and labels contiguous).
+  void fill_grid_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
+                      std::span<const Terrain> labels, bool warm, std::uint64_t seed,
+                      int iy_begin, int iy_end, bool borders) const {
     const auto columns = std::min<std::ptrdiff_t>(
         ps.stride, std::max(ps.plane_width[0], ps.plane_width[1]) + lanes + 2);
+    const int width = p.width;
     const int nf = p.model.num_features;
-    for (int r = r_begin; r < r_end; ++r) {
-      std::uint32_t* code = ps.codes_row(plane, r);
-      std::uint32_t* act = ps.active_row(plane, r);
-      float* u[3] = {ps.unary_row(plane, 0, r), ps.unary_row(plane, 1, r),
-                     ps.unary_row(plane, 2, r)};
-      std::fill_n(code, columns, 0U);
-      std::fill_n(act, columns, 0U);
-      for (float* ul : u) std::fill_n(ul, columns, 0.0F);
-      int& first = ps.span_begin[plane * ps.span_stride + r];
-      int& past = ps.span_end[plane * ps.span_stride + r];
-      first = 0;
-      past = 0;
-      if (r < 1 || r > ph) continue;
-      const int iy = 2 * (r - 1) + py;
-      for (int xp = 1; xp <= pw; ++xp) {
-        const int ix = 2 * (xp - 1) + px;
-        const int cell = iy * p.width + ix;
-        const CellState state = p.state[static_cast<std::size_t>(cell)];
-        if (state == CellState::Fixed) continue;
+    if (borders) {
+      for (int plane = 0; plane < 4; ++plane) {
+        for (const int r : {0, ps.plane_height[plane >> 1] + 1}) {
+          std::fill_n(ps.codes_row(plane, r), columns, 0U);
+          std::fill_n(ps.active_row(plane, r), columns, 0U);
+          ps.span_begin[plane * ps.span_stride + r] = 0;
+          ps.span_end[plane * ps.span_stride + r] = 0;
+        }
+      }
+    }
+    for (int iy = iy_begin; iy < iy_end; ++iy) {
+      const int py = iy & 1;
+      const int r = (iy >> 1) + 1;
+      std::uint32_t* code[2];
+      std::uint32_t* act[2];
+      float* u[2][3];
+      int first[2] = {0, 0};
+      int past[2] = {0, 0};
+      for (int px = 0; px < 2; ++px) {
+        const int plane = px + 2 * py;
+        code[px] = ps.codes_row(plane, r);
+        act[px] = ps.active_row(plane, r);
+        for (int li = 0; li < 3; ++li) u[px][li] = ps.unary_row(plane, li, r);
+        std::fill_n(code[px], columns, 0U);
+        std::fill_n(act[px], columns, 0U);
+      }
+      const CellState* state = p.state.data() + static_cast<std::ptrdiff_t>(iy) * width;
+      const float* features = p.features.data() + static_cast<std::ptrdiff_t>(iy) * width * nf;
+      const Terrain* previous = labels.data() + static_cast<std::ptrdiff_t>(iy) * width;
+      for (int ix = 0; ix < width; ++ix) {
+        const CellState st = state[ix];
+        if (st == CellState::Fixed) continue;
+        const int px = ix & 1;
+        const int xp = (ix >> 1) + 1;
         float u3[kNumSampled] = {0.0F, 0.0F, 0.0F};
-        if (state == CellState::Data) {
-          const float* f = p.features.data() + static_cast<std::ptrdiff_t>(cell) * nf;
+        if (st == CellState::Data) {
           for (int li = 0; li < kNumSampled; ++li) {
-            u3[li] = std::min(unary_energy(c, f, li), 1e30F);  // as unary_table()
+            u3[li] = std::min(unary_energy(c, features + ix * nf, li), 1e30F);  // as unary_table()
           }
         }
-        for (int li = 0; li < kNumSampled; ++li) u[li][xp] = u3[li];
-        act[xp] = ~0U;
-        if (past == 0) first = xp;
-        past = xp + 1;
-        code[xp] = encode(detail::start_label(state, labels[static_cast<std::size_t>(cell)],
-                                              warm, u3, seed, cell));
+        for (int li = 0; li < kNumSampled; ++li) u[px][li][xp] = u3[li];
+        act[px][xp] = ~0U;
+        code[px][xp] = encode(
+            detail::start_label(st, previous[ix], warm, u3, seed, iy * width + ix));
+        if (past[px] == 0) first[px] = xp;
+        past[px] = xp + 1;
+      }
+      for (int px = 0; px < 2; ++px) {
+        const int plane = px + 2 * py;
+        ps.span_begin[plane * ps.span_stride + r] = first[px];
+        ps.span_end[plane * ps.span_stride + r] = past[px];
       }
     }
   }
 
-  static void scatter_rows(const detail::PlaneSet& ps, int plane, int y_begin, int y_end,
-                           std::span<Terrain> labels) {
-    const int px = plane & 1;
-    const int py = plane >> 1;
-    for (int y = y_begin; y < y_end; ++y) {
-      const std::uint32_t* code = ps.codes_row(plane, y + 1);
-      const int iy = 2 * y + py;
-      for (int x = 0; x < ps.plane_width[px]; ++x) {
-        labels[static_cast<std::size_t>(iy * ps.width + 2 * x + px)] = decode(code[x + 1]);
+  // Writes the labels of grid rows [iy_begin, iy_end) back from the planes.
+  static void scatter_grid_rows(const detail::PlaneSet& ps, int iy_begin, int iy_end,
+                                std::span<Terrain> labels) {
+    for (int iy = iy_begin; iy < iy_end; ++iy) {
+      const int py = iy & 1;
+      const int r = (iy >> 1) + 1;
+      const std::uint32_t* even = ps.codes_row(2 * py, r) + 1;
+      const std::uint32_t* odd = ps.codes_row(1 + 2 * py, r) + 1;
+      Terrain* out = labels.data() + static_cast<std::ptrdiff_t>(iy) * ps.width;
+      for (int ix = 0; ix < ps.width; ++ix) {
+        out[ix] = decode(((ix & 1) == 0 ? even : odd)[ix >> 1]);
       }
     }
   }
@@ -198,7 +223,18 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   // A few chunks per thread balance the load; at least one per thread (see run()).
-  m.chunks = std::max(pool->size(), std::min(4 * pool->size(), max_ph));
+  const int threads = pool->size();
+  m.chunks = std::max(threads, std::min(4 * threads, max_ph));
+  m.claims = std::make_unique<std::atomic<std::uint32_t>[]>(static_cast<std::size_t>(m.chunks));
+  m.chunk_order.reserve(static_cast<std::size_t>(threads * m.chunks));
+  const auto first_chunk = [&m, threads](int t) { return t * m.chunks / threads; };
+  for (int t = 0; t < threads; ++t) {
+    for (int c = first_chunk(t); c < first_chunk(t + 1); ++c) m.chunk_order.push_back(c);
+    for (int k = 1; k < threads; ++k) {
+      const int v = (t + k) % threads;
+      for (int c = first_chunk(v + 1) - 1; c >= first_chunk(v); --c) m.chunk_order.push_back(c);
+    }
+  }
 }
 
 ProductionSampler::~ProductionSampler() = default;
@@ -216,7 +252,7 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
   const detail::PlaneSet ps = m.planes_for(problem);
   const UnaryCoefficients coefficients = unary_coefficients(problem);
   const auto chunks = static_cast<std::uint32_t>(m.chunks);
-  m.next_ticket.store(0, std::memory_order_relaxed);
+  for (std::uint32_t c = 0; c < chunks; ++c) m.claims[c].store(0, std::memory_order_relaxed);
   m.phases_done.store(0, std::memory_order_relaxed);
   m.chunks_done.store(0, std::memory_order_relaxed);
   m.sweep_changes.store(0, std::memory_order_relaxed);
@@ -232,58 +268,71 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     end = static_cast<int>((c + 1) * static_cast<std::uint32_t>(rows) / chunks);
   };
 
-  auto job = [&](int /*thread*/) {
+  const auto run_chunk = [&](std::uint32_t phase, std::uint32_t chunk, std::uint32_t last) {
+    int begin = 0;
+    int end = 0;
+    if (phase == 0) {
+      chunk_rows(ps.height, chunk, begin, end);
+      m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, begin, end,
+                       chunk == 0);
+    } else if (phase == last) {
+      chunk_rows(ps.height, chunk, begin, end);
+      Impl::scatter_grid_rows(ps, begin, end, labels);
+    } else {
+      const int sweep = static_cast<int>((phase - 1) / 4);
+      const int plane = kColourOrder[(phase - 1) % 4];
+      const SweepKeys keys = sweep_keys(seed, sweep);
+      detail::SweepParams params;
+      params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
+      params.beta = problem.beta;
+      params.beta_diag = problem.beta_diag;
+      params.key1 = keys.k1;
+      params.key2 = keys.k2;
+      chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+      const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
+      if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+    }
+    if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
+      // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
+      m.chunks_done.store(0, std::memory_order_relaxed);
+      if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
+        const int sweep = static_cast<int>((phase - 1) / 4);
+        const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
+        m.sweeps_run = sweep + 1;
+        m.last_changes = total;
+        if (detail::should_stop(schedule, total, stats.sampled_cells)) {
+          m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
+        }
+      }
+      m.phases_done.store(phase + 1, std::memory_order_release);
+      m.phases_done.notify_all();
+    }
+  };
+
+  auto job = [&](int thread) {
+    const int* order = &m.chunk_order[static_cast<std::size_t>(thread * m.chunks)];
+    std::uint32_t phase = 0;
     for (;;) {
-      const std::uint32_t ticket = m.next_ticket.fetch_add(1, std::memory_order_relaxed);
-      const std::uint32_t phase = ticket / chunks;
-      const std::uint32_t chunk = ticket % chunks;
       // Start once the previous phase is complete, or leave once the run is over.
       spin_then_wait(m.phases_done,
                      [&](std::uint32_t done) { return done >= phase || done > last_phase(); });
+      const std::uint32_t done = m.phases_done.load(std::memory_order_acquire);
       const std::uint32_t last = last_phase();
-      if (phase > last) return;
-      int begin = 0;
-      int end = 0;
-      if (phase == 0) {
-        for (int plane = 0; plane < 4; ++plane) {
-          chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
-          m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
-                      end);
+      if (done > last) return;
+      phase = std::max(phase, done);  // a thread woken late skips what the others did
+      for (std::uint32_t i = 0; i < chunks; ++i) {
+        const auto c = static_cast<std::uint32_t>(order[i]);
+        // claims[c] == phase: chunk c is still free in this phase (set to phase + 1 by the
+        // thread that takes it); any other value: taken, or this thread is behind.
+        std::uint32_t expected = phase;
+        if (m.claims[c].load(std::memory_order_relaxed) != phase ||
+            !m.claims[c].compare_exchange_strong(expected, phase + 1,
+                                                 std::memory_order_acq_rel)) {
+          continue;
         }
-      } else if (phase == last) {
-        for (int plane = 0; plane < 4; ++plane) {
-          chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-          Impl::scatter_rows(ps, plane, begin, end, labels);
-        }
-      } else {
-        const int sweep = static_cast<int>((phase - 1) / 4);
-        const int plane = kColourOrder[(phase - 1) % 4];
-        const SweepKeys keys = sweep_keys(seed, sweep);
-        detail::SweepParams params;
-        params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
-        params.beta = problem.beta;
-        params.beta_diag = problem.beta_diag;
-        params.key1 = keys.k1;
-        params.key2 = keys.k2;
-        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-        const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
-        if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+        run_chunk(phase, c, last);
       }
-      if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
-        // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
-        m.chunks_done.store(0, std::memory_order_relaxed);
-        if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
-          const int sweep = static_cast<int>((phase - 1) / 4);
-          const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
-          m.sweeps_run = sweep + 1;
-          m.last_changes = total;
-          if (detail::should_stop(schedule, total, stats.sampled_cells)) {
-            m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
-          }
-        }
-        m.phases_done.store(phase + 1, std::memory_order_release);
-        m.phases_done.notify_all();
-      }
+      ++phase;
     }
   };
   m.pool->run_shared(job);
@@ -306,10 +355,7 @@ ProblemStatus ProductionSampler::conditional_energies(const Problem& problem,
   if (!m.energies) m.energies = make_aligned<float>(static_cast<std::size_t>(12 * m.plane_size));
   const detail::PlaneSet ps = m.planes_for(problem);
   const UnaryCoefficients coefficients = unary_coefficients(problem);
-  for (int plane = 0; plane < 4; ++plane) {
-    m.fill_rows(ps, problem, coefficients, labels, true, 0, plane, 0,
-                ps.plane_height[plane >> 1] + 2);
-  }
+  m.fill_grid_rows(ps, problem, coefficients, labels, true, 0, 0, problem.height, true);
   for (int plane = 0; plane < 4; ++plane) {
     const int px = plane & 1;
     const int py = plane >> 1;
