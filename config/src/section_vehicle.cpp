@@ -33,6 +33,7 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("cost_unknown", p.cost_unknown, 0.01, 1000.0);
     r.get("smoothness_per_deg", p.smoothness_per_deg, 0.0, 100.0);
     r.get("band_penalty", p.band_penalty, 0.0, 1000.0);
+    r.get("inject_delay_ms", p.inject_delay_ms, 0.0, 10000.0);
     if (!(p.slow_speed_mps < p.medium_speed_mps)) r.fail("medium_speed_mps", "must exceed slow_speed_mps");
     if (!(p.medium_speed_mps < p.fast_speed_mps)) r.fail("fast_speed_mps", "must exceed medium_speed_mps");
     if (!(p.cost_street <= p.cost_rough)) r.fail("cost_rough", "must not be below cost_street");
@@ -50,7 +51,8 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("status_id", k.status_id, 0, 0x7FF);
     r.get("drive_command_data_id", k.drive_command_data_id, -1, 0xFFFF);
     r.get("status_data_id", k.status_data_id, -1, 0xFFFF);
-    r.get("period_ms", k.period_ms, 5.0, 1000.0);
+    r.get("period_ms", k.period_ms, 0.0, 1000.0);
+    if (k.period_ms != 0.0 && k.period_ms < 5.0) r.fail("period_ms", "must be 0 (scan period) or at least 5");
     if (k.drive_command_id == k.status_id) r.fail("status_id", "must differ from drive_command_id");
     if (k.interface.empty()) r.fail("interface", "must not be empty");
     if (k.backend == "socket") {

@@ -30,6 +30,7 @@ struct PlannerConfig {
   double cost_unknown = 6.0;
   double smoothness_per_deg = 0.1;
   double band_penalty = 2.0;
+  double inject_delay_ms = 0.0;       ///< fault injection: extra time spent per plan (tests)
 };
 
 struct CanConfig {
@@ -41,7 +42,7 @@ struct CanConfig {
   std::uint32_t status_id = 0x101;
   int drive_command_data_id = -1;     ///< E2E data id; -1 = the CAN id
   int status_data_id = -1;
-  double period_ms = 100.0;           ///< command period while no scans arrive (= scan period)
+  double period_ms = 0.0;             ///< command period while no scans arrive; 0 = 60/lidar.rpm s
 };
 
 struct GpioConfig {
