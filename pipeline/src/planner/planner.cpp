@@ -12,6 +12,8 @@ namespace terraind::planner {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Cost-to-go resolution: 1/100 of a street metre.
+constexpr double kCostQuantum = 100.0;
 }
 
 Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
@@ -27,8 +29,30 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   ctg_.assign(n, kInf);
   blocked_.assign(n, 0);
   row_count_.assign(n, 0);
-  // Lazy-deletion Dijkstra pushes at most once per improvement: 8 neighbours per cell bound it.
-  heap_.reserve(9 * n + 4 * static_cast<std::size_t>(grid.cells));
+  // Dial's algorithm: quantised edge costs [diag][from][to]; entries are pushed once per
+  // improvement, at most 8 per cell plus the seeds.
+  std::uint32_t max_edge = 1;
+  for (int d = 0; d < 2; ++d) {
+    for (int a = 0; a < kNumTerrain; ++a) {
+      for (int b = 0; b < kNumTerrain; ++b) {
+        const double ca = cell_cost_[static_cast<std::size_t>(a)];
+        const double cb = cell_cost_[static_cast<std::size_t>(b)];
+        // a blocked seed (point goal inside an obstacle) leaves with its neighbour's cost
+        const double c = std::isfinite(ca) ? 0.5 * (ca + cb) : cb;
+        const double w = (d == 0 ? 1.0 : std::sqrt(2.0)) * grid.cell_m * c * kCostQuantum;
+        const auto q = std::isfinite(w) ? static_cast<std::uint32_t>(std::max(1.0, std::round(w))) : 0U;
+        edge_q_[static_cast<std::size_t>((d * kNumTerrain + a) * kNumTerrain + b)] = q;
+        max_edge = std::max(max_edge, q);
+      }
+    }
+  }
+  std::size_t buckets = 1;
+  while (buckets <= max_edge) buckets <<= 1;
+  bucket_head_.assign(buckets, -1);
+  dist_q_.assign(n, 0);
+  entry_cell_.assign(9 * n + 4 * static_cast<std::size_t>(grid.cells), 0);
+  entry_next_.assign(entry_cell_.size(), -1);
+  seeds_.reserve(4 * static_cast<std::size_t>(grid.cells) + 1);
   candidates_.reserve(static_cast<std::size_t>(templates_.size()));
 }
 
@@ -92,63 +116,89 @@ void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
     }
   }
 
-  std::fill(ctg_.begin(), ctg_.end(), kInf);
-  heap_.clear();
-  const auto cmp = std::greater<std::pair<double, std::int32_t>>();
-  auto push = [&](double c, std::int32_t i) {
-    if (heap_.size() == heap_.capacity()) return;  // cannot happen (bound above); never grow
-    heap_.emplace_back(c, i);
-    std::push_heap(heap_.begin(), heap_.end(), cmp);
-  };
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+  std::fill(dist_q_.begin(), dist_q_.end(), kNone);
+  std::fill(bucket_head_.begin(), bucket_head_.end(), -1);
+  seeds_.clear();
   int gx = 0;
   int gy = 0;
   if (goal.kind == Goal::Kind::Point && grid_.cell_of(goal.x_m, goal.y_m, gx, gy)) {
-    const std::int32_t i = gy * n + gx;
-    ctg_[static_cast<std::size_t>(i)] = 0.0;
-    push(0.0, i);
+    seeds_.emplace_back(0U, gy * n + gx);
   } else {
+    // Heading, or a point beyond the grid: every free border cell, with the straight-line
+    // cost from there to the goal.
     for (int i = 0; i < n; ++i) {
       const int border[4][2] = {{i, 0}, {i, n - 1}, {0, i}, {n - 1, i}};
       for (const auto& b : border) {
         const std::int32_t idx = b[1] * n + b[0];
         if (blocked_[static_cast<std::size_t>(idx)] != 0) continue;
         const double c = outside_cost(grid_.center_m(b[0]), grid_.center_m(b[1]), goal);
-        if (c < ctg_[static_cast<std::size_t>(idx)]) {
-          ctg_[static_cast<std::size_t>(idx)] = c;
-          push(c, idx);
+        seeds_.emplace_back(static_cast<std::uint32_t>(std::round(c * kCostQuantum)), idx);
+      }
+    }
+    std::sort(seeds_.begin(), seeds_.end());
+  }
+  const std::size_t mask = bucket_head_.size() - 1;
+  std::size_t entries = 0;
+  std::size_t queued = 0;
+  auto push = [&](std::uint32_t q, std::int32_t cell) {
+    if (entries == entry_cell_.size()) return;  // cannot happen (bound above); never grow
+    const std::size_t b = q & mask;
+    entry_cell_[entries] = cell;
+    entry_next_[entries] = bucket_head_[b];
+    bucket_head_[b] = static_cast<std::int32_t>(entries);
+    ++entries;
+    ++queued;
+  };
+  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
+  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
+  std::size_t si = 0;
+  std::uint32_t cur = seeds_.empty() ? 0 : seeds_.front().first;
+  while (si < seeds_.size() || queued > 0) {
+    // seeds join when the sweep reaches their cost (their spread exceeds the bucket ring)
+    while (si < seeds_.size() && seeds_[si].first <= cur) {
+      const auto [q, cell] = seeds_[si++];
+      if (q < dist_q_[static_cast<std::size_t>(cell)]) {
+        dist_q_[static_cast<std::size_t>(cell)] = q;
+        push(q, cell);
+      }
+    }
+    const std::size_t b = cur & mask;
+    std::int32_t h = bucket_head_[b];
+    bucket_head_[b] = -1;
+    while (h >= 0) {
+      const auto e = static_cast<std::size_t>(h);
+      const std::int32_t i = entry_cell_[e];
+      h = entry_next_[e];
+      --queued;
+      if (dist_q_[static_cast<std::size_t>(i)] != cur) continue;  // stale entry
+      const int ix = i % n;
+      const int iy = i / n;
+      const auto li = static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(i)]);
+      for (int d = 0; d < 8; ++d) {
+        const int jx = ix + kDx[d];
+        const int jy = iy + kDy[d];
+        if (jx < 0 || jy < 0 || jx >= n || jy >= n) continue;
+        const std::int32_t j = jy * n + jx;
+        if (blocked_[static_cast<std::size_t>(j)] != 0) continue;
+        const auto lj = static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(j)]);
+        const std::uint32_t nq =
+            cur + edge_q_[((d < 4 ? 0U : 1U) * kNumTerrain + li) * kNumTerrain + lj];
+        if (nq < dist_q_[static_cast<std::size_t>(j)]) {
+          dist_q_[static_cast<std::size_t>(j)] = nq;
+          push(nq, j);
         }
       }
     }
-  }
-  static constexpr int kDx[8] = {1, -1, 0, 0, 1, 1, -1, -1};
-  static constexpr int kDy[8] = {0, 0, 1, -1, 1, -1, 1, -1};
-  const double diag = std::sqrt(2.0);
-  while (!heap_.empty()) {
-    std::pop_heap(heap_.begin(), heap_.end(), cmp);
-    const auto [c, i] = heap_.back();
-    heap_.pop_back();
-    if (c > ctg_[static_cast<std::size_t>(i)]) continue;  // stale entry
-    const int ix = i % n;
-    const int iy = i / n;
-    const double ci = cell_cost_[static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(i)])];
-    for (int d = 0; d < 8; ++d) {
-      const int jx = ix + kDx[d];
-      const int jy = iy + kDy[d];
-      if (jx < 0 || jy < 0 || jx >= n || jy >= n) continue;
-      const std::int32_t j = jy * n + jx;
-      if (blocked_[static_cast<std::size_t>(j)] != 0) continue;
-      const double cj = cell_cost_[static_cast<std::size_t>(grid.labels[static_cast<std::size_t>(j)])];
-      // edge cost: metres stepped times the mean cost of the two cells (finite: j not blocked;
-      // a blocked seed cell i only ever happens for a point goal inside an obstacle)
-      const double w = (d < 4 ? 1.0 : diag) * grid_.cell_m * 0.5 * (std::isfinite(ci) ? ci + cj : 2.0 * cj);
-      const double nc = c + w;
-      if (nc < ctg_[static_cast<std::size_t>(j)]) {
-        ctg_[static_cast<std::size_t>(j)] = nc;
-        push(nc, j);
-      }
+    if (queued == 0 && si < seeds_.size()) {
+      cur = seeds_[si].first;
+    } else {
+      ++cur;
     }
   }
-  (void)N;
+  for (std::size_t i = 0; i < N; ++i) {
+    ctg_[i] = dist_q_[i] == kNone ? kInf : static_cast<double>(dist_q_[i]) / kCostQuantum;
+  }
 }
 
 bool Planner::admissible(const LabelGrid& grid, int t) const {

@@ -105,7 +105,13 @@ class Planner {
   std::vector<double> ctg_;
   std::vector<std::uint8_t> blocked_;       ///< grown obstacles for the goal search
   std::vector<std::uint16_t> row_count_;    ///< scratch for the separable growing
-  std::vector<std::pair<double, std::int32_t>> heap_;
+  // Dial's bucket queue over integer (quantised) costs: no heap, O(cells + cost range).
+  std::vector<std::uint32_t> dist_q_;       ///< cost-to-go in 1/kCostQuantum units
+  std::vector<std::int32_t> bucket_head_;   ///< circular, size a power of two > max edge
+  std::vector<std::int32_t> entry_cell_;
+  std::vector<std::int32_t> entry_next_;
+  std::vector<std::pair<std::uint32_t, std::int32_t>> seeds_;
+  std::array<std::uint32_t, 2 * kNumTerrain * kNumTerrain> edge_q_{};  ///< [diag][from][to]
   std::vector<Candidate> candidates_;
 };
 
