@@ -1,0 +1,341 @@
+// The production sampler: exact Gibbs sampling in parallel by graph colouring [GLGG11]
+// (thesis 4.4.1). The king's graph of the 8-neighbourhood needs 4 colours (a 2-colouring would
+// put diagonal neighbours in one colour): cell (ix, iy) has colour (ix mod 2) + 2 (iy mod 2).
+// A sweep updates the 4 colours in turn; the sites of one colour are conditionally independent
+// given the others, so updating them all at once draws from exactly the same conditionals as
+// a sequential scan in colour order. Layout and vector kernel: production_kernel.hpp/.cpp.
+//
+// Parallel schedule: a run is a sequence of phases (fill the planes, 4 colours per sweep,
+// write the labels back), each cut into a fixed number of chunks of plane rows. Threads take
+// tickets from one counter (ticket = phase * chunks + chunk) and start a ticket's chunk once
+// the previous phase is complete; whoever completes a phase's last chunk opens the next one
+// (and, after the last colour of a sweep, applies the stopping rule). The pool runs the job
+// with run_shared(): a worker the scheduler does not get to in time simply takes no tickets,
+// and the caller does the rest, where a barrier per colour would wait for it. The random
+// numbers depend only on (seed, sweep, cell), so the labels are the same whichever thread
+// does which chunk, for any number of threads.
+//
+// All storage is allocated at construction for the largest grid; a run allocates nothing.
+#include <algorithm>
+#include <atomic>
+#include <new>
+
+#include "mrf/production_kernel.hpp"
+#include "sampler_common.hpp"
+#include "terraind/pipeline/mrf/random.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
+#include "terraind/pipeline/worker_pool.hpp"
+
+namespace terraind::mrf {
+namespace {
+
+template <class T>
+struct AlignedDelete {
+  void operator()(T* p) const { ::operator delete[](p, std::align_val_t{64}); }
+};
+template <class T>
+using AlignedArray = std::unique_ptr<T[], AlignedDelete<T>>;
+template <class T>
+AlignedArray<T> make_aligned(std::size_t n) {
+  auto* p = static_cast<T*>(::operator new[](n * sizeof(T), std::align_val_t{64}));
+  std::fill_n(p, n, T{});
+  return AlignedArray<T>(p);
+}
+
+std::uint32_t encode(Terrain t) {
+  switch (t) {
+    case Terrain::Street: return detail::kCodeStreet;
+    case Terrain::Rough: return detail::kCodeRough;
+    case Terrain::Obstacle: return detail::kCodeObstacle;
+    case Terrain::Unknown: break;
+  }
+  return 0U;
+}
+
+Terrain decode(std::uint32_t code) {
+  switch (code) {
+    case detail::kCodeStreet: return Terrain::Street;
+    case detail::kCodeRough: return Terrain::Rough;
+    case detail::kCodeObstacle: return Terrain::Obstacle;
+    default: break;
+  }
+  return Terrain::Unknown;
+}
+
+// Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
+constexpr int kColourOrder[4] = {0, 1, 2, 3};
+
+}  // namespace
+
+struct ProductionSampler::Impl {
+  SamplerConfig config;
+  std::unique_ptr<WorkerPool> owned_pool;
+  WorkerPool* pool = nullptr;
+  std::ptrdiff_t stride = 0;
+  std::ptrdiff_t plane_size = 0;
+  int lanes = 1;
+  AlignedArray<std::uint32_t> codes;
+  AlignedArray<std::uint32_t> active;
+  AlignedArray<float> unary;
+  std::vector<int> span_begin;  ///< [4][max plane rows + 2]
+  std::vector<int> span_end;
+  std::ptrdiff_t span_stride = 0;
+  AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
+  int chunks = 1;                ///< chunks per phase
+
+  // State of the run in progress, shared by its threads (reset by the caller of each run).
+  alignas(64) std::atomic<std::uint32_t> next_ticket{0};
+  alignas(64) std::atomic<std::uint32_t> phases_done{0};
+  alignas(64) std::atomic<std::uint32_t> chunks_done{0};
+  alignas(64) std::atomic<int> sweep_changes{0};
+  alignas(64) std::atomic<int> sweeps_to_run{0};
+  // Written by the thread completing a sweep, read by the caller after the run.
+  int sweeps_run = 0;
+  int last_changes = 0;
+
+  [[nodiscard]] detail::PlaneSet planes_for(const Problem& p) {
+    detail::PlaneSet ps;
+    ps.width = p.width;
+    ps.height = p.height;
+    ps.plane_width[0] = (p.width + 1) / 2;
+    ps.plane_width[1] = p.width / 2;
+    ps.plane_height[0] = (p.height + 1) / 2;
+    ps.plane_height[1] = p.height / 2;
+    ps.stride = stride;
+    ps.plane_size = plane_size;
+    ps.codes = codes.get();
+    ps.active = active.get();
+    ps.unary = unary.get();
+    ps.span_begin = span_begin.data();
+    ps.span_end = span_end.data();
+    ps.span_stride = span_stride;
+    return ps;
+  }
+
+  // Fills padded rows [r_begin, r_end) of one plane: codes (start labels), active mask and the
+  // unary energies alpha * E_f; the border and the columns past the plane get zeros. Columns
+  // up to the widest plane + one vector + border are written: all that the kernel reads.
+  void fill_rows(const detail::PlaneSet& ps, const Problem& p, const UnaryCoefficients& c,
+                 std::span<const Terrain> labels, bool warm, std::uint64_t seed, int plane,
+                 int r_begin, int r_end) const {
+    const int px = plane & 1;
+    const int py = plane >> 1;
+    const int pw = ps.plane_width[px];
+    const int ph = ps.plane_height[py];
+    const auto columns = std::min<std::ptrdiff_t>(
+        ps.stride, std::max(ps.plane_width[0], ps.plane_width[1]) + lanes + 2);
+    const int nf = p.model.num_features;
+    for (int r = r_begin; r < r_end; ++r) {
+      std::uint32_t* code = ps.codes_row(plane, r);
+      std::uint32_t* act = ps.active_row(plane, r);
+      float* u[3] = {ps.unary_row(plane, 0, r), ps.unary_row(plane, 1, r),
+                     ps.unary_row(plane, 2, r)};
+      std::fill_n(code, columns, 0U);
+      std::fill_n(act, columns, 0U);
+      for (float* ul : u) std::fill_n(ul, columns, 0.0F);
+      int& first = ps.span_begin[plane * ps.span_stride + r];
+      int& past = ps.span_end[plane * ps.span_stride + r];
+      first = 0;
+      past = 0;
+      if (r < 1 || r > ph) continue;
+      const int iy = 2 * (r - 1) + py;
+      for (int xp = 1; xp <= pw; ++xp) {
+        const int ix = 2 * (xp - 1) + px;
+        const int cell = iy * p.width + ix;
+        const CellState state = p.state[static_cast<std::size_t>(cell)];
+        if (state == CellState::Fixed) continue;
+        float u3[kNumSampled] = {0.0F, 0.0F, 0.0F};
+        if (state == CellState::Data) {
+          const float* f = p.features.data() + static_cast<std::ptrdiff_t>(cell) * nf;
+          for (int li = 0; li < kNumSampled; ++li) {
+            u3[li] = std::min(unary_energy(c, f, li), 1e30F);  // as unary_table()
+          }
+        }
+        for (int li = 0; li < kNumSampled; ++li) u[li][xp] = u3[li];
+        act[xp] = ~0U;
+        if (past == 0) first = xp;
+        past = xp + 1;
+        code[xp] = encode(detail::start_label(state, labels[static_cast<std::size_t>(cell)],
+                                              warm, u3, seed, cell));
+      }
+    }
+  }
+
+  static void scatter_rows(const detail::PlaneSet& ps, int plane, int y_begin, int y_end,
+                           std::span<Terrain> labels) {
+    const int px = plane & 1;
+    const int py = plane >> 1;
+    for (int y = y_begin; y < y_end; ++y) {
+      const std::uint32_t* code = ps.codes_row(plane, y + 1);
+      const int iy = 2 * y + py;
+      for (int x = 0; x < ps.plane_width[px]; ++x) {
+        labels[static_cast<std::size_t>(iy * ps.width + 2 * x + px)] = decode(code[x + 1]);
+      }
+    }
+  }
+};
+
+ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* pool)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.config = config;
+  if (pool == nullptr) {
+    m.owned_pool = std::make_unique<WorkerPool>(config.threads);
+    pool = m.owned_pool.get();
+  }
+  m.pool = pool;
+  m.lanes = std::min(detail::kernel_lanes(), detail::kMaxLanes);
+  const int max_pw = (std::max(config.max_width, 1) + 1) / 2;
+  const int max_ph = (std::max(config.max_height, 1) + 1) / 2;
+  // Border column + widest plane + a full vector past it + border, rounded to 64 bytes.
+  m.stride = ((max_pw + 2 + detail::kMaxLanes + 15) / 16) * 16;
+  m.plane_size = static_cast<std::ptrdiff_t>(max_ph + 2) * m.stride;
+  const auto n = static_cast<std::size_t>(4 * m.plane_size);
+  m.codes = make_aligned<std::uint32_t>(n);
+  m.active = make_aligned<std::uint32_t>(n);
+  m.unary = make_aligned<float>(3 * n);
+  m.span_stride = max_ph + 2;
+  m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  // A few chunks per thread balance the load; at least one per thread (see run()).
+  m.chunks = std::max(pool->size(), std::min(4 * pool->size(), max_ph));
+}
+
+ProductionSampler::~ProductionSampler() = default;
+
+const char* ProductionSampler::simd_target() { return detail::kernel_target_name(); }
+
+SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> labels,
+                                   const Schedule& schedule, std::uint64_t seed) {
+  Impl& m = *impl_;
+  SampleStats stats;
+  stats.status = detail::check_run(problem, labels.size(), schedule, m.config);
+  if (!stats.ok()) return stats;
+  stats.sampled_cells = detail::count_sampled(problem);
+
+  const detail::PlaneSet ps = m.planes_for(problem);
+  const UnaryCoefficients coefficients = unary_coefficients(problem);
+  const auto chunks = static_cast<std::uint32_t>(m.chunks);
+  m.next_ticket.store(0, std::memory_order_relaxed);
+  m.phases_done.store(0, std::memory_order_relaxed);
+  m.chunks_done.store(0, std::memory_order_relaxed);
+  m.sweep_changes.store(0, std::memory_order_relaxed);
+  m.sweeps_to_run.store(schedule.sweeps, std::memory_order_relaxed);
+  m.sweeps_run = 0;
+  m.last_changes = 0;
+  const auto last_phase = [&m] {
+    return 4U * static_cast<std::uint32_t>(m.sweeps_to_run.load(std::memory_order_relaxed)) + 1U;
+  };
+  // Rows [begin, end) of chunk c when `rows` rows are cut into `chunks` chunks.
+  const auto chunk_rows = [chunks](int rows, std::uint32_t c, int& begin, int& end) {
+    begin = static_cast<int>(c * static_cast<std::uint32_t>(rows) / chunks);
+    end = static_cast<int>((c + 1) * static_cast<std::uint32_t>(rows) / chunks);
+  };
+
+  auto job = [&](int /*thread*/) {
+    for (;;) {
+      const std::uint32_t ticket = m.next_ticket.fetch_add(1, std::memory_order_relaxed);
+      const std::uint32_t phase = ticket / chunks;
+      const std::uint32_t chunk = ticket % chunks;
+      // Start once the previous phase is complete, or leave once the run is over.
+      spin_then_wait(m.phases_done,
+                     [&](std::uint32_t done) { return done >= phase || done > last_phase(); });
+      const std::uint32_t last = last_phase();
+      if (phase > last) return;
+      int begin = 0;
+      int end = 0;
+      if (phase == 0) {
+        for (int plane = 0; plane < 4; ++plane) {
+          chunk_rows(ps.plane_height[plane >> 1] + 2, chunk, begin, end);
+          m.fill_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, plane, begin,
+                      end);
+        }
+      } else if (phase == last) {
+        for (int plane = 0; plane < 4; ++plane) {
+          chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+          Impl::scatter_rows(ps, plane, begin, end, labels);
+        }
+      } else {
+        const int sweep = static_cast<int>((phase - 1) / 4);
+        const int plane = kColourOrder[(phase - 1) % 4];
+        const SweepKeys keys = sweep_keys(seed, sweep);
+        detail::SweepParams params;
+        params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
+        params.beta = problem.beta;
+        params.beta_diag = problem.beta_diag;
+        params.key1 = keys.k1;
+        params.key2 = keys.k2;
+        chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
+        const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
+        if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+      }
+      if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
+        // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
+        m.chunks_done.store(0, std::memory_order_relaxed);
+        if (phase >= 1 && phase < last && (phase - 1) % 4 == 3) {
+          const int sweep = static_cast<int>((phase - 1) / 4);
+          const int total = m.sweep_changes.exchange(0, std::memory_order_relaxed);
+          m.sweeps_run = sweep + 1;
+          m.last_changes = total;
+          if (detail::should_stop(schedule, total, stats.sampled_cells)) {
+            m.sweeps_to_run.store(sweep + 1, std::memory_order_relaxed);
+          }
+        }
+        m.phases_done.store(phase + 1, std::memory_order_release);
+        m.phases_done.notify_all();
+      }
+    }
+  };
+  m.pool->run_shared(job);
+  stats.sweeps = m.sweeps_run;
+  stats.changes_last_sweep = m.last_changes;
+  stats.stopped_early = m.sweeps_run < schedule.sweeps;
+  if (m.config.compute_energy) stats.energy = total_energy(problem, labels);
+  return stats;
+}
+
+ProblemStatus ProductionSampler::conditional_energies(const Problem& problem,
+                                                      std::span<const Terrain> labels,
+                                                      std::span<double> out) {
+  Impl& m = *impl_;
+  if (const ProblemStatus s = validate(problem, labels.size()); s != ProblemStatus::Ok) return s;
+  if (problem.width > m.config.max_width || problem.height > m.config.max_height) {
+    return ProblemStatus::TooLarge;
+  }
+  if (out.size() < labels.size() * kNumSampled) return ProblemStatus::BadLabelsSize;
+  if (!m.energies) m.energies = make_aligned<float>(static_cast<std::size_t>(12 * m.plane_size));
+  const detail::PlaneSet ps = m.planes_for(problem);
+  const UnaryCoefficients coefficients = unary_coefficients(problem);
+  for (int plane = 0; plane < 4; ++plane) {
+    m.fill_rows(ps, problem, coefficients, labels, true, 0, plane, 0,
+                ps.plane_height[plane >> 1] + 2);
+  }
+  for (int plane = 0; plane < 4; ++plane) {
+    const int px = plane & 1;
+    const int py = plane >> 1;
+    detail::plane_energies(ps, plane, 0, ps.plane_height[py], problem.beta, problem.beta_diag,
+                           m.energies.get());
+    for (int y = 0; y < ps.plane_height[py]; ++y) {
+      for (int x = 0; x < ps.plane_width[px]; ++x) {
+        const auto cell = static_cast<std::size_t>((2 * y + py) * problem.width + 2 * x + px);
+        for (int li = 0; li < kNumSampled; ++li) {
+          out[cell * kNumSampled + static_cast<std::size_t>(li)] =
+              m.energies[static_cast<std::size_t>((plane * 3 + li) * m.plane_size +
+                                                  (y + 1) * m.stride + x + 1)];
+        }
+      }
+    }
+  }
+  return ProblemStatus::Ok;
+}
+
+std::unique_ptr<Sampler> make_sampler(std::string_view name, const SamplerConfig& config,
+                                      WorkerPool* pool) {
+  if (name == "basic") return std::make_unique<BasicSampler>(config);
+  if (name == "feature") return std::make_unique<FeatureSampler>(config);
+  if (name == "multicore") return std::make_unique<MulticoreSampler>(config, pool);
+  if (name == "production") return std::make_unique<ProductionSampler>(config, pool);
+  return nullptr;
+}
+
+}  // namespace terraind::mrf
