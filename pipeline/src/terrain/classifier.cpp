@@ -441,6 +441,7 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
   (void)points;
   std::fill(out.begin(), out.end(), static_cast<std::uint8_t>(Terrain::Unknown));
   const float thr = static_cast<float>(config_.point_ground_m);
+  const float plane_mad = static_cast<float>(config_.plane_ground_m);
   // The ground label of an Obstacle cell's area: the more frequent of Street / Rough among
   // the cells within 2, then 5 cells; the cell's own cheaper ground label when none is near.
   auto area_ground = [&](int c) {
@@ -469,7 +470,17 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
     if (c < 0) continue;
     const auto cu = static_cast<std::size_t>(c);
     Terrain t = grid_.labels[cu];
-    if (t == Terrain::Obstacle && point_z_[3 * i + 2] - cell_ground_[cu] < thr) {
+    // Ground level: less than point_ground_m above the cell's ground elevation, or, in a
+    // cell the ground surface reached whose points lie on a plane (a slope, an embankment:
+    // mean deviation under plane_ground_m), less than point_ground_m above that plane.
+    const float z = point_z_[3 * i + 2];
+    bool ground_level = z - cell_ground_[cu] < thr;
+    if (!ground_level && reached_[cu] != 0 && count_[cu] >= config_.shape_min_points &&
+        absdev_[cu] < plane_mad * static_cast<float>(count_[cu])) {
+      const auto& pl = plane_[cu];
+      ground_level = z - (pl[0] + pl[1] * point_z_[3 * i] + pl[2] * point_z_[3 * i + 1]) < thr;
+    }
+    if (t == Terrain::Obstacle && ground_level) {
       if (scratch_[cu] < 0.0F) scratch_[cu] = static_cast<float>(area_ground(c));
       t = static_cast<Terrain>(static_cast<int>(scratch_[cu]));
     }

@@ -27,6 +27,9 @@ struct FeaturesConfig {
   /// Per-point output: points of an Obstacle cell less than this above the cell's ground are
   /// ground points (they take the ground label of the area).
   double point_ground_m = 0.2;
+  /// ... or above the cell's fitted plane, in sloped cells whose points deviate from their
+  /// plane by less than this on average (m; 0 disables).
+  double plane_ground_m = 0.03;
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

@@ -34,6 +34,10 @@ struct ClassifierConfig {
   /// Per-point output: points of an Obstacle cell lower than this above the cell's ground are
   /// ground points and take the ground label of the area.
   double point_ground_m = 0.2;
+  /// ... or less than point_ground_m above the cell's fitted plane when the cell was reached by
+  /// the ground surface and its points deviate from that plane by less than this on average
+  /// (sloped ground; 0 disables).
+  double plane_ground_m = 0.03;
   double fill_radius_m = 2.0;       ///< no-data cells within this of data are sampled
   float alpha = 0.4F;               ///< eq. 4.5
   float beta = 0.8F;                ///< eq. 4.3, 4-neighbours; diagonals beta / sqrt(2)

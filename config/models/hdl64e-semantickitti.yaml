@@ -1,0 +1,20 @@
+# terraind feature model: per-label Gaussian (mean, standard deviation) per feature,
+# thesis eq. 4.4. Features are defined in docs/terrain.md (logs of metres where noted).
+features: [roughness, height_difference, top_height, area_intensity, local_relief, area_relief]
+labels:
+  street:
+    mean: [-5.84947205, -3.16606116, -2.56067967, 0.239634961, -1.14927733, -2.96821475]
+    stddev: [0.853919506, 0.65320015, 0.592648745, 0.0799081847, 0.769323528, 0.847999036]
+    cells: 124597
+  rough:
+    mean: [-4.88455153, -2.50446415, -2.31686234, 0.315711498, -0.710668564, -2.4582665]
+    stddev: [1.21250498, 0.864575684, 0.719401836, 0.0500487499, 0.55495894, 0.694866478]
+    cells: 92948
+  obstacle:
+    mean: [-1.65310109, -0.0243690033, 0.290097445, 0.282673776, -0.0475276262, -0.846813977]
+    stddev: [1.20272386, 1.01714146, 1.05742323, 0.0813450441, 0.938829362, 0.823656678]
+    cells: 72432
+training:
+  scans: 50
+  label_map: semantickitti
+  min_purity: 0
