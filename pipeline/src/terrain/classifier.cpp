@@ -10,7 +10,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "reference_sampler.hpp"
+#include "terraind/pipeline/mrf/sampler.hpp"
 
 namespace terraind::terrain {
 
@@ -33,6 +33,32 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 constexpr float kRoughEps = 0.001F;
 constexpr float kHeightEps = 0.02F;
 constexpr float kGroundEps = 0.05F;
+
+// alpha * E_f (eq. 4.4, 4.5) of every cell for Street, Rough, Obstacle (3 floats per cell,
+// kSampledLabels order), 0 for cells without data: the initial labels and the per-point
+// rule's fallback use it; the samplers compute their own.
+void feature_energies(const mrf::Problem& p, std::span<float> energy) {
+  const int k = p.model.num_features;
+  const std::size_t cells = static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height);
+  constexpr float kLogSqrt2Pi = 0.91893853F;
+  for (std::size_t c = 0; c < cells; ++c) {
+    for (std::size_t li = 0; li < mrf::kSampledLabels.size(); ++li) {
+      float e = 0.0F;
+      if (p.state[c] == mrf::CellState::Data) {
+        const auto l = static_cast<std::size_t>(mrf::kSampledLabels[li]);
+        const float* f = p.features.data() + c * static_cast<std::size_t>(k);
+        for (int j = 0; j < k; ++j) {
+          const auto ju = static_cast<std::size_t>(j);
+          const float sd = p.model.stddev[l][ju];
+          const float d = f[j] - p.model.mean[l][ju];
+          e += d * d / (2.0F * sd * sd) + kLogSqrt2Pi + std::log(sd);
+        }
+        e *= p.alpha;
+      }
+      energy[c * 3 + li] = e;
+    }
+  }
+}
 
 }  // namespace
 
@@ -139,7 +165,15 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   problem_.features.assign(cells * static_cast<std::size_t>(model.num_features), 0.0F);
   energy_.assign(cells * 3, 0.0F);
   grid_ = LabelGrid(config.geometry);
+  mrf::SamplerConfig sc;
+  sc.max_width = n_;
+  sc.max_height = n_;
+  sc.threads = config.threads;
+  sampler_ = mrf::make_sampler(config.sampler, sc);
+  if (!sampler_) throw std::invalid_argument("unknown sampler '" + config.sampler + "'");
 }
+
+TerrainClassifier::~TerrainClassifier() = default;
 
 void TerrainClassifier::bin(std::span<const Point> points) {
   std::fill(count_.begin(), count_.end(), 0);
@@ -506,7 +540,7 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   features();
   lap(stats_.times.features_ms);
   build_problem();
-  detail::feature_energies(problem_, energy_);
+  feature_energies(problem_, energy_);
   // Start: Data cells at their cheapest label, others at the most frequent label of their
   // Data neighbours (Street when none).
   const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
@@ -534,7 +568,12 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
     grid_.labels[c] = best;
   }
   lap(stats_.times.problem_ms);
-  stats_.sweeps = detail::reference_gibbs(problem_, energy_, config_.schedule, config_.seed, grid_.labels);
+  // The labels above are the starting point (warm start); the sampler anneals from there.
+  mrf::Schedule schedule = config_.schedule;
+  schedule.warm_start = true;
+  const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
+  stats_.sweeps = ss.sweeps;
+  stats_.sampler_status = ss.status;
   lap(stats_.times.mrf_ms);
   label_points(points, point_labels);
   lap(stats_.times.points_ms);

@@ -5,14 +5,20 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "terraind/pipeline/mrf/energy.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
 #include "terraind/pipeline/point.hpp"
 #include "terraind/pipeline/terrain.hpp"
 #include "terraind/pipeline/terrain/features.hpp"
+
+namespace terraind::mrf {
+class Sampler;
+}
 
 namespace terraind::terrain {
 
@@ -42,6 +48,8 @@ struct ClassifierConfig {
   float alpha = 0.4F;               ///< eq. 4.5
   float beta = 0.8F;                ///< eq. 4.3, 4-neighbours; diagonals beta / sqrt(2)
   mrf::Schedule schedule;
+  std::string sampler = "production";  ///< basic | feature | multicore | production (mrf/sampler.hpp)
+  int threads = 2;                  ///< sampler threads (multicore, production)
   std::uint64_t seed = 1;
   std::size_t max_points = 300000;  ///< points per scan the buffers hold (more are dropped)
 };
@@ -64,6 +72,7 @@ struct ScanStats {
   std::size_t dropped = 0;         ///< beyond max_points (labelled Unknown)
   int data_cells = 0;
   int sweeps = 0;
+  mrf::ProblemStatus sampler_status = mrf::ProblemStatus::Ok;  ///< not Ok: grid left at the start labels
   StageTimes times;
 };
 
@@ -71,6 +80,9 @@ class TerrainClassifier {
  public:
   /// Throws std::invalid_argument for an inconsistent configuration or model.
   TerrainClassifier(const ClassifierConfig& config, const Model& model);
+  ~TerrainClassifier();
+  TerrainClassifier(const TerrainClassifier&) = delete;
+  TerrainClassifier& operator=(const TerrainClassifier&) = delete;
 
   /// Bins and computes the per-cell features only (training uses this).
   void compute_features(std::span<const Point> points);
@@ -146,6 +158,7 @@ class TerrainClassifier {
 
   std::array<float, mrf::kMaxFeatures> neutral_{};
   mrf::Problem problem_;
+  std::unique_ptr<mrf::Sampler> sampler_;
   std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
   LabelGrid grid_;
   ScanStats stats_;
