@@ -94,6 +94,29 @@ TEST(UdpSource, DeliversRealDatagramsWithStampsAndAddresses) {
   EXPECT_EQ(src.stats().filtered + src.stats().oversized, 0U);
 }
 
+TEST(UdpSource, MonotonicStampsWhenAskedFor) {
+  auto c = loopback_config(false);
+  c.monotonic_stamps = true;
+  UdpSource src(c);
+  LoopbackSender tx;
+  const std::uint8_t b[8] = {};
+  const auto mono = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
+  };
+  const std::int64_t before = mono();
+  tx.send(src.data_port(), b, sizeof b);
+  Datagram d;
+  ASSERT_EQ(src.next(d, 1000 * kMs), ReadStatus::Ok);
+  const std::int64_t after = mono();
+  // On the monotonic clock: between the send and the return (1 ms slack for the offset
+  // between the clocks being read a few hundred ns apart).
+  EXPECT_GE(d.arrival_ns, before - kMs);
+  EXPECT_LE(d.arrival_ns, after + kMs);
+  EXPECT_EQ(src.udp_counters().kernel_stamped, 1U);
+}
+
 TEST(UdpSource, AcceptsOnlyTheConfiguredSensorAddress) {
   const auto capture = short_capture();
   const auto& pkt = capture.front().payload;
@@ -179,22 +202,26 @@ TEST(UdpSource, LargeReceiveBufferHoldsABurst) {
   // at net.core.rmem_max.
   const long expect = 2 * std::min<long>(c.rcvbuf_bytes, rmem_max());
   EXPECT_GE(src.granted_rcvbuf_bytes(), expect);
-  // 2000 sensor packets (2.4 MB, more than a second of HDL-32E data) sent before any
-  // read: all of them are held and delivered.
+  // A burst of sensor packets sent before any read is held whole. The kernel charges each
+  // datagram its buffer's true size (about 2.3 KiB for 1206 bytes on loopback; 4.5 KiB is
+  // assumed), so the burst is sized to the buffer granted: 1820 packets, about one second
+  // of HDL-32E data, where net.core.rmem_max is 4 MiB.
+  const auto burst = static_cast<int>(std::min<long>(2000, src.granted_rcvbuf_bytes() / 4608));
   const auto capture = short_capture();
   std::vector<const std::vector<std::uint8_t>*> data;
   for (const auto& f : capture) {
     if (f.dst_port == 2368) data.push_back(&f.payload);
   }
   LoopbackSender tx;
-  for (int i = 0; i < 2000; ++i) {
+  for (int i = 0; i < burst; ++i) {
     const auto& p = *data[static_cast<std::size_t>(i) % data.size()];
     tx.send(src.data_port(), p.data(), p.size());
   }
   Datagram d;
   int got = 0;
   while (src.next(d, 200 * kMs) == ReadStatus::Ok) ++got;
-  EXPECT_EQ(got, 2000);
+  EXPECT_GT(burst, 80);
+  EXPECT_EQ(got, burst);
   EXPECT_EQ(src.udp_counters().kernel_drops, 0U);
 }
 
