@@ -22,6 +22,9 @@ struct BadCase {
   std::vector<std::string> expect;  ///< every one of these must appear in the message
 };
 
+// Readable names in test listings (instead of the bytes of the struct).
+void PrintTo(const BadCase& c, std::ostream* os) { *os << c.name; }
+
 std::string message_of(const std::string& yaml, const std::vector<std::string>& overrides) {
   // Written to a real file so that load_file (what `terraind run` calls) is what is tested.
   const auto dir = std::filesystem::temp_directory_path() /
