@@ -202,8 +202,8 @@ struct Telemetry::Impl {
   void accept() {
     acceptor->async_accept([this](const boost::system::error_code& ec, tcp::socket s) {
       if (ec) return;
-      auto session = std::make_shared<Session>(std::move(s), this);
-      session->read();
+      auto conn = std::make_shared<Connection>(std::move(s), this);
+      conn->read();
       if (!stopping) accept();
     });
   }
@@ -240,13 +240,13 @@ struct Telemetry::Impl {
     return o.str();
   }
 
-  struct Session : std::enable_shared_from_this<Session> {
+  struct Connection : std::enable_shared_from_this<Connection> {
     tcp::socket sock;
     Impl* owner;
     beast::flat_buffer buf;
     http::request<http::string_body> req;
     http::response<http::string_body> res;
-    Session(tcp::socket s, Impl* o) : sock(std::move(s)), owner(o) {}
+    Connection(tcp::socket s, Impl* o) : sock(std::move(s)), owner(o) {}
     void read() {
       http::async_read(sock, buf, req,
                        [self = shared_from_this()](const boost::system::error_code& ec,

@@ -5,10 +5,13 @@
 //   BM_Pipeline_Hdl32eRevolution  the real HDL-32E capture hdl32e-monterey.pcap, datagram by
 //                                 datagram: decode -> assemble -> classify -> plan -> command;
 //                                 one iteration is the whole capture (17 full revolutions).
-// Counters (from the pipeline's own per-scan histograms, thread CPU time): cpu_ms_p50/p99 per
-// scan and per stage, and budget_share_p99 = p99 CPU per scan / 67 ms deadline.
+// Counters (from the pipeline's own per-scan histograms, CPU time of the perception thread):
+// cpu_ms_p50/p99 per scan and per stage, budget_share_p99 = p99 CPU per scan / 67 ms deadline;
+// and process_cpu_ms_per_scan: CPU time of the whole process (perception thread + the sampler's
+// worker pool) per scan, mean over the run.
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -50,6 +53,12 @@ fs::path model_file() {
   return out;
 }
 
+std::int64_t process_cpu_ns() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 struct Rig {
   config::Config cfg;
   PipelineMetrics metrics;
@@ -69,7 +78,14 @@ struct Rig {
     perception = std::make_unique<daemon::Perception>(cfg, std::move(st), metrics, log, grids.get());
   }
 
+  std::int64_t process_cpu0 = process_cpu_ns();
+
   void report(benchmark::State& state) const {
+    const double scans = static_cast<double>(metrics.stage(Stage::EndToEnd).cpu.count());
+    if (scans > 0) {
+      state.counters["process_cpu_ms_per_scan"] =
+          static_cast<double>(process_cpu_ns() - process_cpu0) * 1e-6 / scans;
+    }
     const auto ms = [](std::int64_t ns) { return static_cast<double>(ns) * 1e-6; };
     const StageStats& e2e = metrics.stage(Stage::EndToEnd);
     state.counters["scans"] = static_cast<double>(e2e.cpu.count());
@@ -103,6 +119,7 @@ void BM_Pipeline_KittiHdl64e(benchmark::State& state) {
     return;
   }
   std::uint64_t i = 0;
+  rig.process_cpu0 = process_cpu_ns();
   for (auto _ : state) {
     const auto& pts = scans[i % scans.size()];
     daemon::ScanView v{pts.data(), pts.size(), i, static_cast<std::int64_t>(i) * 100'000'000, false};
@@ -129,6 +146,7 @@ void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
     while (src.next(d, 0) == hal::ReadStatus::Ok) packets.push_back(d);
   }
   std::uint64_t scans_before = 0;
+  rig.process_cpu0 = process_cpu_ns();
   for (auto _ : state) {
     for (const auto& d : packets) {
       rig.perception->on_packet(d, monotonic_ns(), 0);

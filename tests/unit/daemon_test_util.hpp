@@ -1,4 +1,4 @@
-// Helpers for the tests that start the real `terraind` binary: free loopback ports, a child
+// Support code for the tests that start the real `terraind` binary: free loopback ports, a child
 // process with its own environment, a minimal HTTP GET, a fake NOTIFY_SOCKET, and a sender that
 // replays a real capture's lidar datagrams over UDP to 127.0.0.1.
 #pragma once

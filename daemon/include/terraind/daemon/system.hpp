@@ -1,4 +1,4 @@
-// Start-up helpers around the operating system: systemd notification, real-time scheduling,
+// Start-up functions around the operating system: systemd notification, real-time scheduling,
 // CPU affinity, memory locking, signals. Start-up tier (STYLE.md habit 5): may allocate, log.
 #pragma once
 
