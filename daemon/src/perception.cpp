@@ -113,7 +113,8 @@ void Perception::finish(std::int64_t now_mono_ns) {
 
 std::int64_t Perception::idle(std::int64_t now_mono_ns) {
   if (!stages_.command) return now_mono_ns + 1'000'000'000;
-  const std::int64_t period = stages_.command->period_ns();
+  // Never spin: a command period under 5 ms would be a configuration error.
+  const std::int64_t period = std::max<std::int64_t>(stages_.command->period_ns(), 5'000'000);
   if (now_mono_ns - last_command_mono_ns_ >= period) {
     // Not timed into the per-scan stage histograms: no scan goes with it.
     if (stages_.command->idle(now_mono_ns, 0) >= 0) m_.commands_total.add();

@@ -134,12 +134,13 @@ class PlannerAdapter final : public PlannerStage {
 class VehicleCommand final : public CommandStage {
  public:
   VehicleCommand(std::unique_ptr<hal::CanBus> bus, std::unique_ptr<hal::VehicleGpio> gpio,
-                 const vehicle::ControllerParams& cp, const config::CanConfig& can)
+                 const vehicle::ControllerParams& cp, const config::CanConfig& can,
+                 double period_ms)
       : bus_(std::move(bus)),
         gpio_(std::move(gpio)),
         controller_(cp),
         link_(*bus_, gpio_.get(), controller_, can.drive_command_id, can.status_id),
-        period_ns_(static_cast<std::int64_t>(can.period_ms * 1e6)) {}
+        period_ns_(static_cast<std::int64_t>(period_ms * 1e6)) {}
 
   int send(const CommandInput& in, std::uint8_t* payload) override {
     const PlanResult& p = *in.plan;
@@ -298,7 +299,10 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     char ids[64];
     std::snprintf(ids, sizeof ids, "DriveCommand 0x%X + Status 0x%X", c.can.drive_command_id,
                   c.can.status_id);
-    s.command = std::make_unique<VehicleCommand>(std::move(bus), std::move(gpio), cp, c.can);
+    // Command period between scans: can.period_ms, 0 = the scan period (60 / lidar.rpm s).
+    const double period_ms = c.can.period_ms > 0.0 ? c.can.period_ms : 60000.0 / c.lidar.rpm;
+    s.command =
+        std::make_unique<VehicleCommand>(std::move(bus), std::move(gpio), cp, c.can, period_ms);
     s.present.push_back(std::string("command (safety monitor, ") + ids + " on " + name +
                         (c.gpio.backend != "none" && !opt.replay ? ", GPIO " + c.gpio.backend : "") +
                         ")");

@@ -30,6 +30,7 @@ TEST(DaemonNotify, ReadyWatchdogWhileScansCompleteStoppingOnSigterm) {
   t::Child d(run_args(lidar_port, t::free_port(SOCK_STREAM), dir),
              {notify.env(), "WATCHDOG_USEC=400000"}, dir / "terraind.log");
   ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "see " << (dir / "terraind.log");
+  const auto started = std::chrono::steady_clock::now();
 
   // No scans yet: no watchdog ping even though the watchdog is enabled.
   EXPECT_FALSE(notify.wait_for("WATCHDOG=1", 700ms));
@@ -50,6 +51,15 @@ TEST(DaemonNotify, ReadyWatchdogWhileScansCompleteStoppingOnSigterm) {
   d.terminate();
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 10s));
   EXPECT_EQ(d.wait(15s), 0);
+  const auto ran = std::chrono::steady_clock::now() - started;
+  // Between scans the vehicle still gets a DriveCommand every command period (the scan period,
+  // 100 ms at 600 rpm), never more often: about 10 per second plus one per scan.
+  const std::string log = t::slurp(dir / "commands.log");
+  std::size_t drive = 0;
+  for (std::size_t p = log.find(" 100#"); p != std::string::npos; p = log.find(" 100#", p + 1)) ++drive;
+  const double seconds = std::chrono::duration<double>(ran).count();
+  EXPECT_GE(static_cast<double>(drive), seconds * 10.0 * 0.5) << drive << " in " << seconds << " s";
+  EXPECT_LE(static_cast<double>(drive), seconds * 10.0 + 19 + 5) << drive << " in " << seconds << " s";
   std::filesystem::remove_all(dir);
 }
 
