@@ -8,7 +8,7 @@ lidar:
   address: 127.0.0.1
   port: 2368
   rpm: 600
-  mount: {x_m: 0.0, y_m: 0.0, z_m: 1.9, roll_deg: 0.0, pitch_deg: 0.0, yaw_deg: 0.0}
+  mount: {x_m: 0.0, y_m: 0.0, z_m: 2.24, roll_deg: 0.0, pitch_deg: 0.0, yaw_deg: 0.0}
 
 grid:
   size_m: 60.0
@@ -17,8 +17,30 @@ grid:
 model:
   path: ../models/hdl64e-semantickitti.yaml
 
+# Per-cell features and the per-point ground rule (docs/terrain.md). The model file names
+# the features it was trained on; `set` is what `terraind train` learns.
+features:
+  set: [roughness, height_difference, top_height, area_intensity, local_relief, area_relief]
+  min_points: 1
+  shape_min_points: 5
+  ground_radius_m: 5.0
+  ground_seed_m: 0.1
+  ground_step_m: 0.2
+  point_ground_m: 0.15
+  plane_ground_m: 0.08
+
+# MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
+# sparse far cells; see docs/terrain.md for the comparison).
 mrf:
+  alpha: 0.4
+  beta: 0.4
   sampler: production
+  sweeps: 20
+  t_start: 1.0
+  cooling: 0.85
+  t_end: 0.05
+  fill_radius_m: 2.0
+  seed: 1
 
 pipeline:
   deadline_ms: 67
