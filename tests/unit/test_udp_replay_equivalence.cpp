@@ -140,6 +140,7 @@ void expect_same_scans(const Decoded& ref, const Decoded& got, const std::string
 /// (about 3x the sensor's own rate) so that no socket buffer overflows.
 void send_capture(const std::vector<terraind::test::CapturedDatagram>& frames,
                   std::uint16_t data_port, std::uint16_t position_port) {
+  terraind::test::PinToCurrentCpu pin;  // keeps loopback delivery in send order
   terraind::test::LoopbackSender tx;
   std::size_t n = 0;
   for (const auto& f : frames) {

@@ -60,15 +60,25 @@ TEST(UdpSource, DeliversRealDatagramsWithStampsAndAddresses) {
   // Linux has SO_TIMESTAMPNS; the stamps then come from the kernel.
   EXPECT_EQ(src.arrival_clock(), ArrivalClock::KernelRealtime);
 
+  // Linux turns receive stamping on for the first stamping socket through deferred work;
+  // until then a datagram is stamped only when read. Give it a moment, so that every
+  // datagram below carries the stamp of its arrival.
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   const auto capture = short_capture();
   LoopbackSender tx;
   std::vector<const terraind::test::CapturedDatagram*> sent;
   const std::int64_t before_ns = terraind::test::realtime_ns();
+  terraind::test::PinToCurrentCpu pin;
   for (const auto& f : capture) {
     const std::uint16_t port = f.dst_port == 8308 ? src.position_port() : src.data_port();
     tx.send(port, f.payload.data(), f.payload.size());
     sent.push_back(&f);
   }
+  // Loopback hands datagrams to the receiving sockets through per-CPU backlogs; when the
+  // sender moved between CPUs, a later datagram can reach its socket before an earlier one
+  // reaches the other socket. Once all are queued, the source must give them back in the
+  // order of their kernel stamps (taken as they were sent).
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   Datagram d;
   std::int64_t last_ns = 0;
   for (std::size_t i = 0; i < sent.size(); ++i) {

@@ -2,6 +2,8 @@
 #pragma once
 
 #include <arpa/inet.h>
+#include <pthread.h>
+#include <sched.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <time.h>
@@ -22,6 +24,34 @@ inline std::int64_t realtime_ns() {
 }
 
 inline constexpr std::uint32_t kLoopback = 0x7F000001U;  // 127.0.0.1
+
+/// Keeps the calling thread on the CPU it runs on while alive. Loopback queues each sent
+/// datagram on the sending CPU's backlog; a sender that moves between CPUs can have its
+/// datagrams delivered out of order, which a test comparing streams must rule out.
+class PinToCurrentCpu {
+ public:
+  PinToCurrentCpu() {
+    pinned_ = pthread_getaffinity_np(pthread_self(), sizeof old_, &old_) == 0;
+    const int cpu = sched_getcpu();
+    if (!pinned_ || cpu < 0) {
+      pinned_ = false;
+      return;
+    }
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(static_cast<std::size_t>(cpu), &one);
+    pinned_ = pthread_setaffinity_np(pthread_self(), sizeof one, &one) == 0;
+  }
+  ~PinToCurrentCpu() {
+    if (pinned_) (void)pthread_setaffinity_np(pthread_self(), sizeof old_, &old_);
+  }
+  PinToCurrentCpu(const PinToCurrentCpu&) = delete;
+  PinToCurrentCpu& operator=(const PinToCurrentCpu&) = delete;
+
+ private:
+  cpu_set_t old_{};
+  bool pinned_ = false;
+};
 
 class LoopbackSender {
  public:
