@@ -235,7 +235,7 @@ void TerrainClassifier::features() {
   const float cell = static_cast<float>(config_.geometry.cell_m);
   // Ridge on the slopes (per point, in units of the cell's second moment): a cell crossed by
   // one scan ring (points on a line) gets zero slope across the line instead of a singular fit.
-  const float ridge = 0.01F * cell * cell;
+  const float ridge = 0.001F * cell * cell;
   for (std::size_t c = 0; c < cells; ++c) {
     const int cnt = count_[c];
     absdev_[c] = 0.0F;

@@ -1,0 +1,232 @@
+// Evaluation counting rules (thesis 4.6 and ../shared/tools/score_terrain.py) on hand-made
+// cases, label maps and model files.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "terraind/config/config.hpp"
+#include "terraind/config/label_map.hpp"
+#include "terraind/config/model_file.hpp"
+#include "terraind/pipeline/terrain/labels.hpp"
+#include "test_data.hpp"
+
+namespace {
+
+using terraind::LabelGrid;
+using terraind::Point;
+using terraind::Terrain;
+namespace tt = terraind::terrain;
+
+// ids: 1 street, 2 rough, 3 obstacle, 4 obstacle (vegetation: not scored point-wise), 0 ignored
+tt::LabelMap tiny_map() {
+  tt::LabelMap m;
+  std::fill(m.terrain.begin(), m.terrain.end(), static_cast<std::int8_t>(3));
+  m.terrain[0] = tt::LabelMap::kIgnored;
+  m.terrain[1] = 1;
+  m.terrain[2] = 2;
+  m.pointwise_ignored[4] = true;
+  return m;
+}
+
+// 4x4 grid of 1 m cells centred on the sensor: cell (ix, iy) spans [ix - 2, ix - 1) in x.
+Point at_cell(int ix, int iy, float z = -1.5F) {
+  Point p;
+  p.x_m = static_cast<float>(ix - 2) + 0.5F;
+  p.y_m = static_cast<float>(iy - 2) + 0.5F;
+  p.z_m = z;
+  return p;
+}
+
+struct Case {
+  std::vector<Point> pts;
+  std::vector<std::uint16_t> cls;
+  std::vector<std::uint8_t> out;
+  void add(int ix, int iy, std::uint16_t c, std::uint8_t pred) {
+    pts.push_back(at_cell(ix, iy));
+    cls.push_back(c);
+    out.push_back(pred);
+  }
+};
+
+TEST(TerrainEval, ObstacleRuleAndMajority) {
+  LabelGrid g(terraind::GridGeometry{1.0, 4});
+  Case k;
+  // cell (0,0): predicted Obstacle, 2 street + 1 obstacle point: TP Obstacle (any Obstacle point)
+  g.at(0, 0) = Terrain::Obstacle;
+  k.add(0, 0, 1, 1);
+  k.add(0, 0, 1, 1);
+  k.add(0, 0, 3, 3);
+  // cell (1,0): predicted Street, 2 rough 1 street: FP Street, FN Rough
+  g.at(1, 0) = Terrain::Street;
+  k.add(1, 0, 2, 1);
+  k.add(1, 0, 2, 1);
+  k.add(1, 0, 1, 1);
+  // cell (2,0): predicted Obstacle, only street points: FP Obstacle, FN Street
+  g.at(2, 0) = Terrain::Obstacle;
+  k.add(2, 0, 1, 1);
+  // cell (3,0): predicted Unknown, obstacle majority: FN Obstacle, no FP
+  k.add(3, 0, 3, 0);
+  // cell (0,1): predicted Rough, tie street / rough -> truth Street (lower code): FP Rough, FN Street
+  g.at(0, 1) = Terrain::Rough;
+  k.add(0, 1, 1, 2);
+  k.add(0, 1, 2, 2);
+  // cell (1,1): only ignored points: not scored
+  g.at(1, 1) = Terrain::Street;
+  k.add(1, 1, 0, 1);
+  // cell (2,1): predicted Street, street points: TP Street
+  g.at(2, 1) = Terrain::Street;
+  k.add(2, 1, 1, 1);
+  tt::Evaluator ev;
+  ev.add_frame(k.pts, k.cls, k.out, g, tiny_map());
+  EXPECT_EQ(ev.cells_scored, 6);
+  EXPECT_EQ(ev.cells_agree, 2);
+  const auto& o = ev.cellwise[3];
+  EXPECT_EQ(o.tp, 1);
+  EXPECT_EQ(o.fp, 1);
+  EXPECT_EQ(o.fn, 1);
+  const auto& s = ev.cellwise[1];
+  EXPECT_EQ(s.tp, 1);
+  EXPECT_EQ(s.fp, 1);
+  EXPECT_EQ(s.fn, 2);
+  const auto& r = ev.cellwise[2];
+  EXPECT_EQ(r.tp, 0);
+  EXPECT_EQ(r.fp, 1);
+  EXPECT_EQ(r.fn, 1);
+  // TN: scored cells not counted for that label
+  EXPECT_EQ(o.tn, 6 - 3);
+  EXPECT_EQ(s.tn, 6 - 4);
+  EXPECT_NEAR(s.fpr(), 1.0 / 3.0, 1e-12);
+  // thesis point-wise: cell (0,0)'s street points count for nothing, its obstacle point is a TP;
+  // (1,0): 2 rough points FP Street / FN Rough, street point TP; (2,0): FP Obstacle, FN Street;
+  // (3,0): FN Obstacle; (0,1): street FP Rough + FN Street, rough TP; (2,1): TP Street
+  EXPECT_EQ(ev.pointwise[3].tp, 1);
+  EXPECT_EQ(ev.pointwise[3].fp, 1);
+  EXPECT_EQ(ev.pointwise[3].fn, 1);
+  EXPECT_EQ(ev.pointwise[1].tp, 2);
+  EXPECT_EQ(ev.pointwise[1].fp, 2);
+  EXPECT_EQ(ev.pointwise[1].fn, 2);
+  EXPECT_EQ(ev.pointwise[2].tp, 1);
+  EXPECT_EQ(ev.pointwise[2].fp, 1);
+  EXPECT_EQ(ev.pointwise[2].fn, 2);
+}
+
+TEST(TerrainEval, PointwiseGroundVersusObstacle) {
+  LabelGrid g(terraind::GridGeometry{1.0, 4});
+  Case k;
+  k.add(0, 0, 1, 1);  // ground as ground: TP
+  k.add(0, 0, 2, 3);  // ground as obstacle: FN
+  k.add(0, 0, 1, 0);  // ground as unknown: FN (unknown is not ground)
+  k.add(0, 0, 3, 2);  // obstacle as ground: FP
+  k.add(0, 0, 3, 3);  // obstacle as obstacle: TN
+  k.add(0, 0, 4, 1);  // vegetation: not scored point-wise
+  k.add(0, 0, 0, 1);  // ignored
+  Point far = at_cell(0, 0);
+  far.x_m = 25.0F;  // outside the 40x40 m square
+  k.pts.push_back(far);
+  k.cls.push_back(1);
+  k.out.push_back(3);
+  k.pts.push_back(Point{});  // no return: never scored
+  k.cls.push_back(1);
+  k.out.push_back(3);
+  tt::Evaluator ev;
+  ev.add_frame(k.pts, k.cls, k.out, g, tiny_map());
+  EXPECT_EQ(ev.ground_pointwise.tp, 1);
+  EXPECT_EQ(ev.ground_pointwise.fn, 2);
+  EXPECT_EQ(ev.ground_pointwise.fp, 1);
+  EXPECT_NEAR(ev.ground_pointwise.f1(), 2.0 * 0.5 * (1.0 / 3.0) / (0.5 + 1.0 / 3.0), 1e-12);
+}
+
+TEST(TerrainEval, CellsOutsideTheGridCountAsUnknown) {
+  LabelGrid g(terraind::GridGeometry{1.0, 4});  // 4 m: a point at x = 10 m is outside
+  Case k;
+  Point p = at_cell(0, 0);
+  p.x_m = 10.0F;
+  k.pts.push_back(p);
+  k.cls.push_back(1);
+  k.out.push_back(0);
+  tt::Evaluator ev;
+  ev.add_frame(k.pts, k.cls, k.out, g, tiny_map());
+  EXPECT_EQ(ev.cells_scored, 1);
+  EXPECT_EQ(ev.cellwise[1].fn, 1);
+  EXPECT_EQ(ev.cellwise[1].fp + ev.cellwise[2].fp + ev.cellwise[3].fp, 0);
+}
+
+TEST(TerrainLabelMap, ShippedMapsMatchTheScorersSets) {
+  const auto k = terraind::config::load_label_map(terraind::test::source_dir() / "config/labels/semantickitti.yaml");
+  for (int id : {40, 44, 48, 49, 60}) EXPECT_EQ(k.of(static_cast<std::uint16_t>(id)), 1) << id;
+  EXPECT_EQ(k.of(72), 2);
+  for (int id : {0, 1}) EXPECT_EQ(k.of(static_cast<std::uint16_t>(id)), tt::LabelMap::kIgnored);
+  for (int id : {10, 50, 70, 71, 80, 252, 259, 999}) EXPECT_EQ(k.of(static_cast<std::uint16_t>(id)), 3) << id;
+  EXPECT_TRUE(k.pointwise_ignored[70]);
+  EXPECT_FALSE(k.pointwise_ignored[71]);
+  const auto r = terraind::config::load_label_map(terraind::test::source_dir() / "config/labels/rellis3d.yaml");
+  for (int id : {10, 23}) EXPECT_EQ(r.of(static_cast<std::uint16_t>(id)), 1);
+  for (int id : {1, 3, 6, 31, 33}) EXPECT_EQ(r.of(static_cast<std::uint16_t>(id)), 2);
+  for (int id : {4, 5, 8, 9, 12, 15, 17, 18, 19, 27, 34}) EXPECT_EQ(r.of(static_cast<std::uint16_t>(id)), 3);
+  EXPECT_EQ(r.of(0), tt::LabelMap::kIgnored);
+  EXPECT_TRUE(r.pointwise_ignored[19]);
+}
+
+TEST(TerrainLabelMap, ErrorsNameKeyAndLine) {
+  try {
+    terraind::config::load_label_map_string("name: x\nstreet: [1, 2]\nrough: [2]\n", "m.yaml");
+    FAIL() << "an id under two labels must be rejected";
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("m.yaml:3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'rough'"), std::string::npos) << e.what();
+  }
+  try {
+    terraind::config::load_label_map_string("name: x\nstreets: [1]\n", "m.yaml");
+    FAIL();
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'streets'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TerrainModelFile, RoundTripAndValidation) {
+  tt::Model m;
+  m.num_features = 3;
+  m.features = {tt::Feature::Roughness, tt::Feature::HeightDifference, tt::Feature::AreaIntensity};
+  m.gaussians.num_features = 3;
+  for (int l = 1; l <= 3; ++l) {
+    for (int k = 0; k < 3; ++k) {
+      m.gaussians.mean[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)] = 0.1F * static_cast<float>(l) - 0.37F * static_cast<float>(k);
+      m.gaussians.stddev[static_cast<std::size_t>(l)][static_cast<std::size_t>(k)] = 0.123456789F * static_cast<float>(l + k);
+    }
+  }
+  terraind::config::ModelInfo info;
+  info.scans = 7;
+  info.cells = {0, 10, 20, 30};
+  const std::string y = terraind::config::model_to_yaml(m, info);
+  terraind::config::ModelInfo back_info;
+  const tt::Model back = terraind::config::load_model_string(y, "model.yaml", &back_info);
+  EXPECT_EQ(back.num_features, 3);
+  EXPECT_EQ(back.features[2], tt::Feature::AreaIntensity);
+  EXPECT_EQ(back.gaussians.mean, m.gaussians.mean);
+  EXPECT_EQ(back.gaussians.stddev, m.gaussians.stddev);
+  EXPECT_EQ(back_info.cells[3], 30);
+  EXPECT_EQ(back_info.scans, 7);
+  try {
+    terraind::config::load_model_string(
+        "features: [roughness]\nlabels:\n  street: {mean: [0], stddev: [0]}\n", "bad.yaml");
+    FAIL();
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.yaml:3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("labels.street.stddev"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(terraind::config::load_model_string("features: [colour]\n", "bad.yaml"),
+               terraind::config::ConfigError);
+}
+
+TEST(TerrainModelFile, ShippedModelsLoad) {
+  for (const char* f : {"config/models/hdl64e-semantickitti.yaml", "config/models/os1-rellis.yaml"}) {
+    const tt::Model m = terraind::config::load_model_file(terraind::test::source_dir() / f);
+    EXPECT_GE(m.num_features, 2) << f;
+    // Obstacle cells are higher than street cells in every shipped model
+    EXPECT_GT(m.gaussians.mean[3][1], m.gaussians.mean[1][1]) << f;
+  }
+}
+
+}  // namespace

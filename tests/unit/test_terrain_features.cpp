@@ -1,0 +1,242 @@
+// Per-cell features (thesis 4.3.2) on hand-built cells, the ground surface and the MRF's
+// single-obstacle rule.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "terraind/pipeline/terrain/classifier.hpp"
+
+namespace {
+
+using terraind::Point;
+using terraind::Terrain;
+namespace tt = terraind::terrain;
+
+constexpr double kCell = 0.5;
+constexpr int kCells = 21;  // 10.5 m; cell (10, 10) holds the sensor at its centre
+
+double centre(int i) { return (i - kCells / 2) * kCell; }  // cell centre coordinate
+
+// Points on a regular n x n lattice inside cell (ix, iy), z from `height(dx, dy)`.
+void fill_cell(std::vector<Point>& pts, int ix, int iy, int n, auto height, float intensity = 0.3F) {
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) {
+      const double dx = (a + 0.5) / n * kCell - kCell / 2;
+      const double dy = (b + 0.5) / n * kCell - kCell / 2;
+      Point p;
+      p.x_m = static_cast<float>(centre(ix) + dx);
+      p.y_m = static_cast<float>(centre(iy) + dy);
+      p.z_m = static_cast<float>(height(dx, dy));
+      p.intensity = intensity;
+      pts.push_back(p);
+    }
+  }
+}
+
+tt::ClassifierConfig small_config() {
+  tt::ClassifierConfig c;
+  c.geometry = terraind::GridGeometry{kCell, kCells};
+  c.min_points = 1;
+  c.shape_min_points = 3;
+  c.ground_radius_m = 2.0;
+  c.sampler = "basic";
+  c.threads = 1;
+  return c;
+}
+
+// A model over all feature kinds, plausible street / rough / obstacle Gaussians.
+tt::Model full_model() {
+  tt::Model m;
+  m.num_features = 2;
+  m.features = {tt::Feature::Roughness, tt::Feature::HeightDifference};
+  m.gaussians.num_features = 2;
+  m.gaussians.mean[1] = {-6.0F, -3.5F};
+  m.gaussians.stddev[1] = {0.6F, 0.5F};
+  m.gaussians.mean[2] = {-5.0F, -2.6F};
+  m.gaussians.stddev[2] = {0.9F, 0.8F};
+  m.gaussians.mean[3] = {-2.0F, -0.2F};
+  m.gaussians.stddev[3] = {1.4F, 1.2F};
+  return m;
+}
+
+float feature(const tt::TerrainClassifier& c, int ix, int iy, tt::Feature f) {
+  return c.all_features(iy * kCells + ix)[static_cast<std::size_t>(f)];
+}
+
+TEST(TerrainFeatures, FlatCellHasNoRoughnessNorHeightDifference) {
+  std::vector<Point> pts;
+  fill_cell(pts, 12, 10, 5, [](double, double) { return -1.7; });
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  const int cell = 10 * kCells + 12;
+  ASSERT_TRUE(c.has_features(cell));
+  EXPECT_EQ(c.cell_count(cell), 25);
+  EXPECT_NEAR(feature(c, 12, 10, tt::Feature::Roughness), std::log(0.001F), 1e-3);
+  EXPECT_NEAR(feature(c, 12, 10, tt::Feature::HeightDifference), std::log(0.02F), 1e-3);
+  EXPECT_NEAR(feature(c, 12, 10, tt::Feature::Intensity), 0.3F, 1e-6);
+}
+
+TEST(TerrainFeatures, TiltedPlaneIsSmoothButHasHeightDifference) {
+  std::vector<Point> pts;
+  // 20 % slope along x: height difference 0.2 * (0.4 m between the outer lattice points)
+  fill_cell(pts, 12, 10, 5, [](double dx, double) { return -1.7 + 0.2 * dx; });
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  // the plane takes the slope (up to the small ridge on the slopes): well under a millimetre
+  EXPECT_LT(std::exp(feature(c, 12, 10, tt::Feature::Roughness)) - 0.001F, 5e-4F);
+  EXPECT_NEAR(std::exp(feature(c, 12, 10, tt::Feature::HeightDifference)) - 0.02F, 0.08F, 1e-4);
+}
+
+TEST(TerrainFeatures, RoughnessIsMeanAbsoluteDeviationFromThePlane) {
+  std::vector<Point> pts;
+  // a checkerboard of +-3 cm around a plane: every point deviates 3 cm from the fitted plane
+  fill_cell(pts, 12, 10, 4, [](double dx, double dy) {
+    const int a = static_cast<int>(std::floor((dx + 0.25) / 0.125));
+    const int b = static_cast<int>(std::floor((dy + 0.25) / 0.125));
+    return -1.7 + 0.1 * dy + (((a + b) % 2 == 0) ? 0.03 : -0.03);
+  });
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  EXPECT_NEAR(std::exp(feature(c, 12, 10, tt::Feature::Roughness)) - 0.001F, 0.03F, 2e-3);
+}
+
+TEST(TerrainFeatures, FewerThanMinPointsHasNoFeatures) {
+  std::vector<Point> pts;
+  fill_cell(pts, 12, 10, 1, [](double, double) { return -1.7; });  // one point
+  auto cfg = small_config();
+  cfg.min_points = 2;
+  tt::TerrainClassifier c(cfg, full_model());
+  c.compute_features(pts);
+  EXPECT_EQ(c.cell_count(10 * kCells + 12), 1);
+  EXPECT_FALSE(c.has_features(10 * kCells + 12));
+}
+
+TEST(TerrainFeatures, SparseCellKeepsHeightFeaturesButNotShape) {
+  std::vector<Point> pts;
+  fill_cell(pts, 12, 10, 1, [](double, double) { return -1.7; });
+  auto cfg = small_config();
+  cfg.shape_min_points = 5;
+  tt::TerrainClassifier c(cfg, full_model());
+  c.compute_features(pts);
+  const int cell = 10 * kCells + 12;
+  ASSERT_TRUE(c.has_features(cell));
+  EXPECT_FALSE(c.feature_measured(cell, tt::Feature::Roughness));
+  EXPECT_FALSE(c.feature_measured(cell, tt::Feature::HeightDifference));
+  EXPECT_TRUE(c.feature_measured(cell, tt::Feature::TopHeight));
+  // the imputed value tells the labels apart least: between the street and obstacle means
+  EXPECT_GT(c.neutral_value(1), -3.5F);
+  EXPECT_LT(c.neutral_value(1), -0.2F);
+}
+
+TEST(TerrainFeatures, CellsSeenOnlyHighAboveTheGroundStandOut) {
+  std::vector<Point> pts;
+  for (int ix = 5; ix <= 15; ++ix) {
+    for (int iy = 5; iy <= 15; ++iy) {
+      if (ix == 12 && iy == 10) continue;
+      fill_cell(pts, ix, iy, 3, [](double, double) { return -1.7; });
+    }
+  }
+  // a tree crown seen at 3 m above the ground, no ground points under it
+  fill_cell(pts, 12, 10, 3, [](double, double) { return 1.3; });
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  EXPECT_NEAR(std::exp(feature(c, 12, 10, tt::Feature::GroundHeight)) - 0.05F, 3.0F, 1e-3);
+  EXPECT_NEAR(std::exp(feature(c, 11, 10, tt::Feature::GroundHeight)) - 0.05F, 0.0F, 1e-3);
+  EXPECT_NEAR(std::exp(feature(c, 12, 10, tt::Feature::HeightDifference)) - 0.02F, 0.0F, 1e-4);
+}
+
+TEST(TerrainFeatures, GridIsLevelledWithTheMountingPitch) {
+  // A flat floor seen by a sensor pitched 10 degrees down: in the sensor frame the floor
+  // rises with x. Levelled, the cell must be flat again.
+  const double pitch = 10.0 * std::numbers::pi / 180.0;
+  std::vector<Point> pts;
+  for (int a = 0; a < 5; ++a) {
+    for (int b = 0; b < 5; ++b) {
+      // level-frame point (x, y, -1.7) expressed in the sensor frame: R^T * p
+      const double x = centre(12) - 0.2 + 0.1 * a, y = centre(10) - 0.2 + 0.1 * b, z = -1.7;
+      Point p;
+      p.x_m = static_cast<float>(std::cos(pitch) * x - std::sin(pitch) * z);
+      p.y_m = static_cast<float>(y);
+      p.z_m = static_cast<float>(std::sin(pitch) * x + std::cos(pitch) * z);
+      pts.push_back(p);
+    }
+  }
+  auto cfg = small_config();
+  cfg.mount_pitch_deg = 10.0;
+  tt::TerrainClassifier c(cfg, full_model());
+  c.compute_features(pts);
+  ASSERT_EQ(c.cell_count(10 * kCells + 12), 25);
+  EXPECT_LT(std::exp(feature(c, 12, 10, tt::Feature::HeightDifference)) - 0.02F, 1e-3F);
+  auto unlevelled = small_config();
+  tt::TerrainClassifier u(unlevelled, full_model());
+  u.compute_features(pts);
+  float hd_max = 0.0F;
+  for (int cell = 0; cell < kCells * kCells; ++cell) {
+    if (u.cell_count(cell) >= 3) hd_max = std::max(hd_max, u.all_features(cell)[1]);
+  }
+  EXPECT_GT(std::exp(hd_max) - 0.02F, 0.03F);
+}
+
+TEST(TerrainFeatures, NoReturnPointsAreSkipped) {
+  std::vector<Point> pts(3);  // (0, 0, 0): no return
+  pts[1].x_m = NAN;
+  tt::TerrainClassifier c(small_config(), full_model());
+  std::vector<std::uint8_t> out(pts.size(), 9);
+  const auto& st = c.classify(pts, out);
+  EXPECT_EQ(st.no_return, 3U);
+  EXPECT_EQ(st.in_grid, 0U);
+  for (auto v : out) EXPECT_EQ(v, 0);
+}
+
+// A street plane with one pole cell in the middle: the pole cell must stay Obstacle after the
+// annealing although all 8 neighbours are Street (thesis 4.4.1: single trees, poles).
+TEST(TerrainMrf, SingleObstacleCellSurvivesAmongStreet) {
+  for (const char* sampler : {"basic", "production"}) {
+    std::vector<Point> pts;
+    for (int ix = 2; ix <= 18; ++ix) {
+      for (int iy = 2; iy <= 18; ++iy) fill_cell(pts, ix, iy, 4, [](double, double) { return -1.7; });
+    }
+    // the pole: a thin vertical line of points up to 2 m in cell (13, 9)
+    for (int k = 0; k < 20; ++k) {
+      Point p;
+      p.x_m = static_cast<float>(centre(13) + 0.05);
+      p.y_m = static_cast<float>(centre(9) - 0.05);
+      p.z_m = static_cast<float>(-1.6 + 0.1 * k);
+      pts.push_back(p);
+    }
+    auto cfg = small_config();
+    cfg.sampler = sampler;
+    cfg.beta = 0.8F;  // the thesis' weights
+    cfg.alpha = 0.4F;
+    cfg.fill_radius_m = 0.6;  // 1.2 cells: the grid corner (0, 20) is 2.8 cells from data
+    tt::TerrainClassifier c(cfg, full_model());
+    std::vector<std::uint8_t> out(pts.size());
+    c.classify(pts, out);
+    EXPECT_EQ(c.grid().at(13, 9), Terrain::Obstacle) << sampler;
+    int street = 0;
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        if (dx != 0 || dy != 0) street += c.grid().at(13 + dx, 9 + dy) == Terrain::Street ? 1 : 0;
+      }
+    }
+    EXPECT_EQ(street, 8) << sampler;
+    // per-point rule: the pole cell's ground points take the area's ground label, the pole
+    // points stay Obstacle
+    const std::size_t pole0 = pts.size() - 20;
+    EXPECT_EQ(out[pole0 + 15], static_cast<std::uint8_t>(Terrain::Obstacle));
+    int ground_in_pole_cell = 0;
+    for (std::size_t i = 0; i < pole0; ++i) {
+      if (c.point_cells()[i] == 9 * kCells + 13) {
+        EXPECT_EQ(out[i], static_cast<std::uint8_t>(Terrain::Street));
+        ++ground_in_pole_cell;
+      }
+    }
+    EXPECT_EQ(ground_in_pole_cell, 16);
+    // far from any data the grid stays Unknown (fill radius)
+    EXPECT_EQ(c.grid().at(0, 20), Terrain::Unknown) << sampler;
+  }
+}
+
+}  // namespace
