@@ -32,6 +32,9 @@ def summ(results, title):
     for l, (t, f_, n, tn) in cw.items():
         line += f" {l} P {t / max(t + f_, 1):.3f} R {t / max(t + n, 1):.3f} |"
     print(line, flush=True)
+    if os.environ.get("LOSO_RATES"):
+        print("  " + " ".join(f"{l} TPR {100 * t / max(t + n, 1):.1f}% FPR {100 * f_ / max(f_ + tn, 1):.1f}%"
+                               for l, (t, f_, n, tn) in cw.items()), flush=True)
     return F
 
 def main():

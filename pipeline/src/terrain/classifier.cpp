@@ -20,7 +20,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 
 double cpu_now_ms() {
   timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);  // includes the sampler's worker threads
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 

@@ -62,7 +62,7 @@ struct StageTimes {
   double mrf_ms = 0.0;       ///< Gibbs sampler
   double points_ms = 0.0;    ///< per-point labels
   double total_ms = 0.0;
-  double cpu_ms = 0.0;       ///< CPU time of the calling thread for the whole scan
+  double cpu_ms = 0.0;       ///< process CPU time over the scan (all threads, sampler workers included)
 };
 
 struct ScanStats {
