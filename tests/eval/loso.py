@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
 
-Usage: tools/loso.py [--set key=value ...] [--kitti-only|--rellis-only]
+Usage: tests/eval/loso.py [--set key=value ...] [--kitti-only|--rellis-only]
 Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
 for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
 evaluates on the other (both ways). Run from the repository root after building.
