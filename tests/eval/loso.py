@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
 
-Usage: tools/loso.py [--set key=value ...] [--kitti-only|--rellis-only]
+Usage: tests/eval/loso.py [--set key=value ...] [--kitti-only|--rellis-only]
 Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
 for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
 evaluates on the other (both ways). Run from the repository root after building.
@@ -32,6 +32,9 @@ def summ(results, title):
     for l, (t, f_, n, tn) in cw.items():
         line += f" {l} P {t / max(t + f_, 1):.3f} R {t / max(t + n, 1):.3f} |"
     print(line, flush=True)
+    if os.environ.get("LOSO_RATES"):
+        print("  " + " ".join(f"{l} TPR {100 * t / max(t + n, 1):.1f}% FPR {100 * f_ / max(f_ + tn, 1):.1f}%"
+                               for l, (t, f_, n, tn) in cw.items()), flush=True)
     return F
 
 def main():
