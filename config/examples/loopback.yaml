@@ -15,12 +15,12 @@ grid:
   cell_m: 0.51282
 
 model:
-  path: ../models/hdl64e-semantickitti.yaml
+  path: ../models/hdl64e-semantickitti-geometry.yaml   # no intensity: it does not transfer between sensors
 
 # Per-cell features and the per-point ground rule (docs/terrain.md). The model file names
 # the features it was trained on; `set` is what `terraind train` learns.
 features:
-  set: [roughness, height_difference, top_height, area_intensity, local_relief, area_relief]
+  set: [roughness, height_difference, top_height, local_relief, area_relief]
   min_points: 1
   shape_min_points: 5
   ground_radius_m: 5.0
