@@ -63,6 +63,9 @@ Terrain decode(std::uint32_t code) {
   return static_cast<Terrain>(index & 3U);  // 0 -> 4 & 3 = 0
 }
 
+// Grids with fewer cells run on the calling thread only (see run()).
+constexpr int kMinCellsForPool = 4096;
+
 // Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
 constexpr int kColourOrder[4] = {0, 1, 2, 3};
 
@@ -335,7 +338,14 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
       ++phase;
     }
   };
-  m.pool->run_shared(job);
+  // A small grid (the 20 m one has 1521 cells) is done in tens of microseconds, less than
+  // what waking and synchronising a second thread 80 times costs: the caller does it alone.
+  // The labels are the same either way.
+  if (problem.width * problem.height < kMinCellsForPool) {
+    job(0);
+  } else {
+    m.pool->run_shared(job);
+  }
   stats.sweeps = m.sweeps_run;
   stats.changes_last_sweep = m.last_changes;
   stats.stopped_early = m.sweeps_run < schedule.sweeps;
