@@ -55,7 +55,8 @@ struct SampleStats {
 
 /// labels: width * height cells. On return every Fixed cell is Unknown and every other cell
 /// holds one of kSampledLabels. With schedule.warm_start, valid sampled labels passed in are
-/// the starting point; other cells start from initial_label() (energy.hpp).
+/// the starting point; other cells start from initial_label() (energy.hpp). A sampler object
+/// serves one run at a time (it owns the run's buffers); use one object per calling thread.
 class Sampler {
  public:
   virtual ~Sampler() = default;
