@@ -128,7 +128,7 @@ TEST(ConfigValidation, ExamplesLoadAndSetOverrides) {
   EXPECT_EQ(c.threads.perception_cpus, std::vector<int>{1});
   // Relative paths resolve against the file's directory, not the working directory.
   EXPECT_TRUE(c.model.path.is_absolute());
-  EXPECT_EQ(c.model.path.filename(), "hdl64e-semantickitti.yaml");
+  EXPECT_TRUE(std::filesystem::exists(c.model.path)) << c.model.path;
 }
 
 TEST(ConfigValidation, DefaultsWhenSectionsAreAbsent) {
