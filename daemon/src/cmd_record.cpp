@@ -21,11 +21,11 @@ namespace {
 
 // Signal handlers only set this flag (STYLE.md, systemd notify example).
 volatile std::sig_atomic_t g_stop = 0;
-extern "C" void on_stop_signal(int /*sig*/) { g_stop = 1; }
+extern "C" void on_record_stop_signal(int /*sig*/) { g_stop = 1; }
 
 void install_stop_handlers() {
   struct sigaction sa {};
-  sa.sa_handler = on_stop_signal;
+  sa.sa_handler = on_record_stop_signal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0;  // no SA_RESTART: a signal ends the current wait at once
   sigaction(SIGINT, &sa, nullptr);

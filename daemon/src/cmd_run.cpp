@@ -28,6 +28,7 @@
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/daemon/system.hpp"
 #include "terraind/daemon/telemetry.hpp"
+#include "terraind/daemon/vehicle_setup.hpp"
 #include "terraind/pipeline/spsc_ring.hpp"
 
 #include <spdlog/spdlog.h>
@@ -232,8 +233,20 @@ int run(int argc, char** argv) {
         perception.on_packet(*d, d->arrival_ns, ring.size() - 1);
         ring.pop();
       }
+      perception.idle(terraind::monotonic_ns());
       if (perception_stop.load(std::memory_order_acquire)) break;
       wake.wait(seen, std::memory_order_acquire);
+    }
+  });
+  // Command timer: wakes the perception thread five times per command period so the command
+  // stage can keep sending (stop) frames while no scans arrive (safety.*, never silence).
+  std::atomic<bool> ticker_stop{false};
+  std::thread ticker([&] {
+    const auto step = std::chrono::nanoseconds(setup::command_period_ns(cfg) / 5);
+    while (!ticker_stop.load(std::memory_order_acquire)) {
+      std::this_thread::sleep_for(step);
+      wake.fetch_add(1, std::memory_order_release);
+      wake.notify_one();
     }
   });
   running.wait();
@@ -254,6 +267,8 @@ int run(int argc, char** argv) {
   wake.fetch_add(1, std::memory_order_release);
   wake.notify_one();
   perception_thread.join();
+  ticker_stop.store(true, std::memory_order_release);
+  ticker.join();
   telemetry.drain_logs();
   logger->info("stopped: {} packets received, {} decoded, {} dropped; {} scans, {} dropped; "
                "{} commands; {} deadline misses",

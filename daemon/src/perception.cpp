@@ -108,6 +108,10 @@ void Perception::finish(std::int64_t now_mono_ns) {
   if (stages_.front_end && stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
 }
 
+void Perception::idle(std::int64_t now_mono_ns) {
+  if (stages_.command) m_.commands_total.add(static_cast<std::uint64_t>(stages_.command->idle(now_mono_ns)));
+}
+
 void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                           std::int64_t front_cpu_ns) {
   const std::int64_t cpu0 = thread_cpu_ns();

@@ -11,10 +11,12 @@
 
 #include "terraind/config/model_file.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
+#include "terraind/daemon/vehicle_setup.hpp"
 #include "terraind/hal/can_bus.hpp"
 #include "terraind/hal/velodyne/calibration.hpp"
 #include "terraind/hal/velodyne/decoder.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
+#include "terraind/pipeline/stage_metrics.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 
 namespace terraind::daemon {
@@ -91,35 +93,52 @@ class TerrainAdapter final : public TerrainStage {
   terrain::TerrainClassifier c_;
 };
 
-/// DriveCommand frames (pipeline/vehicle) onto a CAN back-end (hal/can).
-class CanCommand final : public CommandStage {
+/// Spline-template planner (pipeline/planner, thesis 4.7) over the classified grid.
+class PlannerAdapter final : public PlannerStage {
  public:
-  CanCommand(std::unique_ptr<hal::CanBus> bus, std::uint32_t id, bool capture_clock)
-      : bus_(std::move(bus)), id_(id), capture_clock_(capture_clock) {}
-  int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) override {
-    vehicle::DriveCommand dc;
-    dc.speed_mps = cmd.speed_mps;
-    dc.steering_deg = cmd.steering_deg;
-    dc.mode = cmd.mode;
-    dc.alive_counter = alive_;
-    hal::CanFrame f;
-    f.id = id_;
-    f.dlc = static_cast<std::uint8_t>(vehicle::kFrameBytes);
-    // Data id of the E2E CRC: the frame's CAN id (DESIGN.md "CAN").
-    (void)vehicle::encode_drive_command(dc, static_cast<std::uint16_t>(id_), f.data.data());
-    // Replay stamps frames with the capture's clock; live frames take the bus's wall clock.
-    f.stamp_ns = capture_clock_ ? stamp_ns : 0;
-    std::copy(f.data.begin(), f.data.end(), payload);
-    if (bus_->send(f) != 1) return -1;
-    alive_ = static_cast<std::uint8_t>((alive_ + 1) & 0x0F);
-    return static_cast<int>(vehicle::kFrameBytes);
+  PlannerAdapter(const config::Config& c, const GridGeometry& g) : runner_(c, g) {}
+  void plan(const LabelGrid& grid, const ScanView& /*scan*/, PlanResult& out) override {
+    const planner::PlanResult& r = runner_.plan(grid);
+    out.speed_mps = static_cast<float>(r.speed_mps);
+    out.steering_deg = static_cast<float>(r.steering_deg);
+    out.mode = r.mode;
+    out.template_index = r.template_index;
   }
 
  private:
-  std::unique_ptr<hal::CanBus> bus_;
-  std::uint32_t id_;
-  bool capture_clock_;
-  std::uint8_t alive_ = 0;
+  setup::PlannerRunner runner_;
+};
+
+/// DriveCommand + Status frames through the safety controller (pipeline/vehicle) onto a CAN
+/// back-end (hal/can), with the e-stop / system-OK lines (hal/gpio). Live, the safety clock is
+/// CLOCK_MONOTONIC and the scan's stamp is its last packet's arrival (the deadline's start);
+/// in replay both are the capture's clock and frames carry it.
+class SafeCommand final : public CommandStage {
+ public:
+  SafeCommand(const config::Config& c, const StageOptions& opt)
+      : link_(c, opt.replay ? "log" : std::string(), opt.replay ? opt.command_log : std::filesystem::path()),
+        replay_(opt.replay) {}
+  int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) override {
+    vehicle::PlanCommand pc;
+    pc.ok = cmd.mode == vehicle::DriveMode::Drive;
+    pc.speed_mps = cmd.speed_mps;
+    pc.steering_deg = cmd.steering_deg;
+    pc.template_index = cmd.template_index;
+    const std::uint64_t failures = link_.link().stats().send_failures;
+    const std::int64_t now = replay_ ? stamp_ns : monotonic_ns();
+    const vehicle::ControllerOutput& out =
+        link_.send(now, replay_ ? stamp_ns : 0, replay_ ? now : stamp_ns, now, pc);
+    std::copy(out.drive_bytes.begin(), out.drive_bytes.end(), payload);
+    return link_.link().stats().send_failures == failures ? static_cast<int>(vehicle::kFrameBytes) : -1;
+  }
+  int idle(std::int64_t now_mono_ns) override {
+    if (replay_) return 0;
+    return link_.idle(now_mono_ns) ? 1 : 0;
+  }
+
+ private:
+  setup::CommandLink link_;
+  bool replay_;
 };
 
 vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
@@ -171,22 +190,21 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     s.terrain = std::make_unique<TerrainAdapter>(k, m);
     s.present.push_back("classify (model " + c.model.path.filename().string() + ")");
   }
-  s.absent.emplace_back("plan (spline-template planner not in this build: every command is Stop)");
+  if (s.terrain) {
+    s.planner = std::make_unique<PlannerAdapter>(c, s.terrain->geometry());
+    s.present.push_back("plan (spline templates, goal " + c.planner.goal + ")");
+  } else {
+    s.absent.emplace_back("plan (no classified grid to plan on: every command is Stop)");
+  }
   // command
   {
-    hal::CanBusOptions o;
-    o.backend = opt.replay ? "log" : c.can.backend;
-    o.interface = c.can.interface;
-    o.log_path = opt.replay ? opt.command_log : c.can.log_path;
-    o.socket_address = c.can.socket_address;
-    auto bus = hal::open_can_bus(o);
-    const std::string name = bus->name();
-    s.command = std::make_unique<CanCommand>(std::move(bus), c.can.drive_command_id, opt.replay);
-    s.present.push_back("command (DriveCommand 0x" + [&] {
-      char b[16];
-      std::snprintf(b, sizeof b, "%X", c.can.drive_command_id);
-      return std::string(b);
-    }() + " on " + name + ")");
+    auto cmd = std::make_unique<SafeCommand>(c, opt);
+    std::string name = opt.replay ? "log:" + opt.command_log.string() : c.can.backend;
+    char b[64];
+    std::snprintf(b, sizeof b, "command (DriveCommand 0x%X, Status 0x%X on ", c.can.drive_command_id,
+                  c.can.status_id);
+    s.command = std::move(cmd);
+    s.present.push_back(std::string(b) + name + ", gpio " + c.gpio.backend + ")");
   }
   return s;
 }

@@ -79,32 +79,23 @@ std::int64_t command_period_ns(const config::Config& c) {
   return static_cast<std::int64_t>(std::llround(ms * 1e6));
 }
 
-VehicleStack::VehicleStack(const config::Config& c, const GridGeometry& grid)
-    : planner_(planner_params(c), grid),
-      goal_(planner_goal(c)),
-      controller_(controller_params(c)),
-      bus_(hal::open_can_bus(can_options(c))),
-      gpio_(hal::open_gpio(gpio_options(c))),
-      inject_delay_ms_(c.planner.inject_delay_ms),
-      deadline_ns_(static_cast<std::int64_t>(std::llround(c.pipeline.deadline_ms * 1e6))),
-      period_ns_(command_period_ns(c)) {
-  link_ = std::make_unique<hal::VehicleLink>(*bus_, gpio_.get(), controller_, c.can.drive_command_id,
-                                             c.can.status_id);
-}
+PlannerRunner::PlannerRunner(const config::Config& c, const GridGeometry& grid)
+    : planner_(planner_params(c), grid), goal_(planner_goal(c)), inject_delay_ms_(c.planner.inject_delay_ms) {}
 
-VehicleStack::~VehicleStack() = default;
-
-void VehicleStack::scan_arrived(std::int64_t now_ns) { controller_.on_scan(now_ns); }
-
-const planner::PlanResult& VehicleStack::plan(const LabelGrid& grid) {
+const planner::PlanResult& PlannerRunner::plan(const LabelGrid& grid) {
   const double t0 = thread_cpu_ms();
   const auto w0 = std::chrono::steady_clock::now();
   planner::PlanRequest req;
   req.goal = goal_;
-  const auto& last = controller_.last().command;
-  req.last_steering_deg = last.steering_deg;
-  req.current_band = last.mode == vehicle::DriveMode::Drive ? planner_.band_of_speed(last.speed_mps) : 0;
+  req.last_steering_deg = last_steering_deg_;
+  req.current_band = band_;
   planner_.plan(grid, req, plan_);
+  if (plan_.ok) {
+    last_steering_deg_ = plan_.steering_deg;
+    band_ = plan_.band;
+  } else {
+    band_ = 0;  // stopping: start again in the slowest band
+  }
   if (inject_delay_ms_ > 0.0) {
     // Fault injection (planner.inject_delay_ms): burn time as an overrunning planner would.
     const auto until = w0 + std::chrono::microseconds(static_cast<std::int64_t>(inject_delay_ms_ * 1e3));
@@ -115,26 +106,45 @@ const planner::PlanResult& VehicleStack::plan(const LabelGrid& grid) {
   return plan_;
 }
 
-const vehicle::ControllerOutput& VehicleStack::command(std::int64_t now_ns, std::int64_t stamp_ns,
-                                                       std::int64_t last_packet_ns) {
-  vehicle::PlanCommand pc;
-  pc.ok = plan_.ok;
-  pc.speed_mps = plan_.speed_mps;
-  pc.steering_deg = plan_.steering_deg;
-  pc.template_index = plan_.template_index;
-  pc.plan_time_ms = plan_ms_;
-  controller_.on_plan(now_ns, pc, now_ns - last_packet_ns > deadline_ns_);
+CommandLink::CommandLink(const config::Config& c, const std::string& backend_override,
+                         const std::filesystem::path& log_override)
+    : controller_(controller_params(c)),
+      deadline_ns_(static_cast<std::int64_t>(std::llround(c.pipeline.deadline_ms * 1e6))),
+      period_ns_(command_period_ns(c)) {
+  hal::CanBusOptions o = can_options(c);
+  if (!backend_override.empty()) o.backend = backend_override;
+  if (!log_override.empty()) o.log_path = log_override;
+  bus_ = hal::open_can_bus(o);
+  gpio_ = hal::open_gpio(gpio_options(c));
+  link_ = std::make_unique<hal::VehicleLink>(*bus_, gpio_.get(), controller_, c.can.drive_command_id,
+                                             c.can.status_id);
+}
+
+CommandLink::~CommandLink() = default;
+
+const vehicle::ControllerOutput& CommandLink::send(std::int64_t now_ns, std::int64_t stamp_ns,
+                                                   std::int64_t last_packet_ns, std::int64_t done_ns,
+                                                   const vehicle::PlanCommand& plan) {
+  controller_.on_scan(now_ns);
+  controller_.on_plan(now_ns, plan, done_ns - last_packet_ns > deadline_ns_);
+  last_scan_tx_ns_ = now_ns;
   last_tx_ns_ = now_ns;
   return link_->tick(now_ns, stamp_ns);
 }
 
-const vehicle::ControllerOutput& VehicleStack::tick(std::int64_t now_ns, std::int64_t stamp_ns) {
-  last_tx_ns_ = now_ns;
-  return link_->tick(now_ns, stamp_ns);
+bool CommandLink::idle(std::int64_t now_ns) {
+  // 1.5 periods without a scan frame before the timer takes over, so a scan that is merely
+  // late does not get a timer frame squeezed in just before it.
+  if (now_ns - last_scan_tx_ns_ < period_ns_ + period_ns_ / 2) return false;
+  if (now_ns - last_tx_ns_ < period_ns_) return false;
+  // keep the timer frames on a fixed grid rather than drifting with the wake-ups
+  last_tx_ns_ = (last_tx_ns_ == last_scan_tx_ns_ || now_ns - last_tx_ns_ > 2 * period_ns_)
+                    ? now_ns
+                    : last_tx_ns_ + period_ns_;
+  (void)link_->tick(now_ns, 0);
+  return true;
 }
 
-void VehicleStack::shutdown(std::int64_t now_ns, std::int64_t stamp_ns) {
-  link_->shutdown(now_ns, stamp_ns);
-}
+void CommandLink::shutdown(std::int64_t now_ns, std::int64_t stamp_ns) { link_->shutdown(now_ns, stamp_ns); }
 
 }  // namespace terraind::setup

@@ -102,7 +102,8 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"no_decoder\"}"], 0.0);
   EXPECT_GE(m["terraind_scans_total"], 10.0);
   EXPECT_EQ(m.count("terraind_scans_dropped_total"), 1U);
-  EXPECT_EQ(m["terraind_commands_total"], m["terraind_scans_total"]);
+  // one command per scan, plus the timer's stop frames once the capture has ended
+  EXPECT_GE(m["terraind_commands_total"], m["terraind_scans_total"]);
   EXPECT_EQ(m.count("terraind_deadline_misses_total{stage=\"end_to_end\"}"), 1U);
   EXPECT_EQ(m.count("terraind_stage_seconds{stage=\"classify\",quantile=\"0.99\"}"), 1U);
   EXPECT_GT(m["terraind_stage_seconds{stage=\"classify\",quantile=\"0.5\"}"], 0.0);
@@ -151,6 +152,12 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
     terraind::hal::CanFrame f;
     ASSERT_EQ(terraind::hal::parse_can_log_line(line.data(), line.size(), f),
               terraind::hal::CanLogParse::Ok) << line;
+    if (f.id == 0x101U) {  // the Status frame after each DriveCommand
+      terraind::vehicle::StatusReport st;
+      EXPECT_EQ(terraind::vehicle::decode_status(f.data.data(), f.dlc, 0x101, st),
+                terraind::vehicle::FrameStatus::Ok) << line;
+      continue;
+    }
     EXPECT_EQ(f.id, 0x100U);
     terraind::vehicle::DriveCommand c;
     EXPECT_EQ(terraind::vehicle::decode_drive_command(f.data.data(), f.dlc, 0x100, c),
@@ -158,6 +165,6 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
     EXPECT_EQ(c.alive_counter, lines % 16);
     ++lines;
   }
-  EXPECT_EQ(static_cast<double>(lines), m["terraind_commands_total"]);
+  EXPECT_GE(static_cast<double>(lines), m["terraind_commands_total"]);  // the timer kept sending
   std::filesystem::remove_all(dir);
 }

@@ -59,7 +59,11 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_EQ(a.count("grids/000019.pgm"), 0U);
   ASSERT_EQ(a.count("commands.log"), 1U);
   const std::string& log = a.at("commands.log");
-  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 19);
+  // one DriveCommand and one Status frame per scan
+  EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 2 * 19);
+  std::size_t drive = 0;
+  for (std::size_t at = log.find(" 100#"); at != std::string::npos; at = log.find(" 100#", at + 1)) ++drive;
+  EXPECT_EQ(drive, 19U);
   // Stamped with the capture's clock (December 2012), not today's.
   EXPECT_EQ(log.rfind("(13552", 0), 0U) << log.substr(0, 60);
 
@@ -76,7 +80,7 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_NE(mj.find("\"packets_received\": 2702"), std::string::npos) << mj;
   EXPECT_NE(mj.find("\"packets_decoded\": 2702"), std::string::npos);
   EXPECT_NE(mj.find("\"scans_total\": 19"), std::string::npos);
-  EXPECT_NE(mj.find("\"absent\": [\"plan"), std::string::npos);  // says which stages are absent
+  EXPECT_NE(mj.find("plan (spline templates"), std::string::npos) << mj;  // says which stages run
   fs::remove_all(dir);
 }
 

@@ -66,6 +66,9 @@ class Perception {
   void on_scan(const ScanView& scan, std::int64_t arrival_mono_ns);
   /// End of input: processes the final partial revolution, if the front end holds one.
   void finish(std::int64_t now_mono_ns);
+  /// Between packets (live daemon): the command stage's timer path (stop frames while no
+  /// scans arrive).
+  void idle(std::int64_t now_mono_ns);
 
   [[nodiscard]] const Stages& stages() const { return stages_; }
   /// A snapshot prototype sized for this pipeline's grid (for the TripleBuffer).

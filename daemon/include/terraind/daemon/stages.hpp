@@ -63,6 +63,7 @@ struct PlanResult {
   float speed_mps = 0.0F;
   float steering_deg = 0.0F;
   vehicle::DriveMode mode = vehicle::DriveMode::Stop;  ///< default: stop the vehicle
+  int template_index = -1;  ///< spline template chosen (Status frame), -1 none
 };
 
 /// Planner over the classified grid (vehicle area, thesis 4.7).
@@ -79,6 +80,12 @@ class CommandStage {
   /// Sends one DriveCommand stamped `stamp_ns` (the capture clock in replay). Writes the
   /// frame's payload (up to 8 bytes) into `payload` and returns its length; -1 on a send error.
   virtual int send(const PlanResult& cmd, std::int64_t stamp_ns, std::uint8_t* payload) = 0;
+  /// Timer path of the live daemon, called a few times per command period whether scans come
+  /// or not: keeps (stop) frames flowing when scans stop (safety.*). Returns frames sent.
+  virtual int idle(std::int64_t now_mono_ns) {
+    (void)now_mono_ns;
+    return 0;
+  }
 };
 
 struct Stages {
