@@ -1,0 +1,219 @@
+// The daemon-level checks: `terraind run` fed a real HDL-32E capture over UDP on
+// 127.0.0.1, its CAN frames on the local-socket back-end read by the test ECU, which checks
+// every frame (CRC, alive counter, period). Then: the feed stops -> stop frames within 2 scan
+// periods of safety.lidar_timeout_s, driving state again only after safety.resume_after_s of
+// fresh data; the e-stop line (file GPIO) -> emergency stop and system-OK low; a planner forced
+// to overrun the deadline (planner.inject_delay_ms) -> stop after max_consecutive_misses.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <thread>
+
+#include "daemon_test_util.hpp"
+#include "terraind/pipeline/vehicle/frames.hpp"
+#include "tools/test_ecu.hpp"
+
+using namespace std::chrono_literals;
+namespace t = terraind::test;
+using terraind::vehicle::DriveMode;
+using terraind::vehicle::SafetyState;
+
+namespace {
+
+std::int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+constexpr std::int64_t kPeriodNs = 100'000'000;  // HDL-32E at lidar.rpm 600 (loopback.yaml)
+
+struct Daemon {
+  std::filesystem::path dir;
+  std::uint16_t lidar_port = 0;
+  std::unique_ptr<t::NotifySocket> notify;
+  std::unique_ptr<t::Child> child;
+
+  Daemon(const std::string& name, std::uint16_t ecu_port, const std::vector<std::string>& extra) {
+    dir = t::temp_dir(name);
+    const auto model = t::model_file(dir);
+    lidar_port = t::free_port(SOCK_DGRAM);
+    std::ofstream(dir / "estop") << "0\n";
+    notify = std::make_unique<t::NotifySocket>(dir / "notify.sock");
+    std::vector<std::string> args = {
+        TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
+        "--set", "lidar.port=" + std::to_string(lidar_port),
+        "--set", "status.address=127.0.0.1:" + std::to_string(t::free_port(SOCK_STREAM)),
+        "--set", "status.grid_publish_address=127.0.0.1:" + std::to_string(t::free_port(SOCK_DGRAM)),
+        "--set", "model.path=" + model.string(),
+        "--set", "can.backend=socket",
+        "--set", "can.socket_address=127.0.0.1:" + std::to_string(ecu_port),
+        "--set", "gpio.backend=file", "--set", "gpio.file_dir=" + dir.string(),
+        "--set", "gpio.estop_line=estop", "--set", "gpio.system_ok_line=system_ok",
+        // this 2-core VM runs at a load of ~10: a 100 ms deadline (the scan period) and a
+        // tolerant miss count keep scheduling hiccups from stopping the car in the tests
+        // that are not about deadlines
+        "--set", "pipeline.deadline_ms=100"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    child = std::make_unique<t::Child>(args, std::vector<std::string>{notify->env()}, dir / "terraind.log");
+  }
+  bool ready() const { return notify->wait_for("READY=1", 30s); }
+  int stop() {
+    child->terminate();
+    return child->wait(20s);
+  }
+  std::string read(const std::string& line) const {
+    std::string s;
+    std::ifstream(dir / line) >> s;
+    return s;
+  }
+  ~Daemon() { std::filesystem::remove_all(dir); }
+};
+
+void expect_every_frame_valid(const t::TestEcu& ecu) {
+  const auto r = ecu.report();
+  EXPECT_GT(r.drive_frames, 10U);
+  EXPECT_EQ(r.bad_crc, 0U);
+  EXPECT_EQ(r.counter_jumps, 0U);
+  EXPECT_EQ(r.malformed, 0U);
+  EXPECT_EQ(r.status_frames, r.drive_frames);
+  // Never silent: no gap much beyond the 1.5 periods the timer waits for a late scan (this
+  // VM's scheduling jitter reaches tens of ms).
+  EXPECT_LT(r.max_period_ms, 250.0);
+}
+
+}  // namespace
+
+TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
+  t::TestEcu ecu;
+  Daemon d("safety-feed", ecu.port(),
+           {"--set", "safety.lidar_timeout_s=0.3", "--set", "safety.plan_timeout_s=0.3", "--set",
+            "safety.resume_after_s=0.5", "--set", "safety.max_consecutive_misses=1000"});
+  ASSERT_TRUE(d.ready()) << "see " << (d.dir / "terraind.log");
+  const auto pcap = t::data("velodyne/pcap/hdl32e-monterey.pcap");
+  ASSERT_EQ(t::send_capture(pcap, d.lidar_port, 1.0), 2702U);  // ~1.5 s of real time
+  const std::int64_t feed_end = mono_ns();
+  std::this_thread::sleep_for(1200ms);
+  const std::int64_t feed_back = mono_ns();
+  ASSERT_EQ(t::send_capture(pcap, d.lidar_port, 1.0), 2702U);
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(d.stop(), 0);
+  ecu.stop();
+  expect_every_frame_valid(ecu);
+
+  const auto frames = ecu.frames();
+  const t::EcuFrame* first_stale = nullptr;
+  for (const auto& f : frames) {
+    if (f.arrival_ns > feed_end - kPeriodNs && (f.status.reasons & terraind::vehicle::kReasonLidarStale)) {
+      first_stale = &f;
+      break;
+    }
+  }
+  ASSERT_NE(first_stale, nullptr) << "no stop frame after the feed stopped";
+  EXPECT_NE(first_stale->cmd.mode, DriveMode::Drive);
+  EXPECT_EQ(first_stale->cmd.speed_mps, 0.0);
+  // the last scan completed at or before feed_end: stop within timeout + 2 scan periods
+  EXPECT_LE(first_stale->arrival_ns - feed_end, 300'000'000 + 2 * kPeriodNs);
+  // stop frames keep coming through the gap, none of them driving
+  int gap_frames = 0;
+  for (const auto& f : frames) {
+    if (f.arrival_ns > first_stale->arrival_ns && f.arrival_ns < feed_back) {
+      ++gap_frames;
+      EXPECT_NE(f.status.state, SafetyState::Driving);
+      EXPECT_NE(f.cmd.mode, DriveMode::Drive);
+    }
+  }
+  EXPECT_GE(gap_frames, 5);
+  // fresh data again: not driving before resume_after_s has passed, driving after
+  bool drove_again = false;
+  for (const auto& f : frames) {
+    if (f.arrival_ns <= feed_back) continue;
+    if (f.arrival_ns < feed_back + 500'000'000) {
+      EXPECT_NE(f.status.state, SafetyState::Driving) << (f.arrival_ns - feed_back) / 1000000 << " ms";
+    }
+    if (f.status.state == SafetyState::Driving) drove_again = true;
+  }
+  EXPECT_TRUE(drove_again) << "driving state never came back after fresh data";
+}
+
+TEST(SafetyDaemon, EStopThroughFileGpioGivesEmergencyStopAndDropsSystemOk) {
+  t::TestEcu ecu;
+  Daemon d("safety-estop", ecu.port(),
+           {"--set", "safety.resume_after_s=0.3", "--set", "safety.max_consecutive_misses=1000"});
+  ASSERT_TRUE(d.ready()) << "see " << (d.dir / "terraind.log");
+  const auto pcap = t::data("velodyne/pcap/hdl32e-monterey.pcap");
+  std::int64_t pressed = 0;
+  std::int64_t released = 0;
+  std::string ok_before;
+  std::string ok_during;
+  std::thread gpio([&] {
+    std::this_thread::sleep_for(1000ms);
+    ok_before = d.read("system_ok");
+    pressed = mono_ns();
+    std::ofstream(d.dir / "estop") << "1\n";
+    std::this_thread::sleep_for(800ms);
+    ok_during = d.read("system_ok");
+    released = mono_ns();
+    std::ofstream(d.dir / "estop") << "0\n";
+  });
+  // the capture three times back to back (~4.5 s)
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(t::send_capture(pcap, d.lidar_port, 1.0), 2702U);
+  gpio.join();
+  const std::string ok_end = d.read("system_ok");
+  EXPECT_EQ(d.stop(), 0);
+  EXPECT_EQ(d.read("system_ok"), "0");  // dropped when the daemon stops driving
+  ecu.stop();
+  expect_every_frame_valid(ecu);
+  EXPECT_EQ(ok_during, "0");
+
+  const auto frames = ecu.frames();
+  int estop_frames = 0;
+  bool drove_before = false;
+  bool drove_after = false;
+  for (const auto& f : frames) {
+    if (f.arrival_ns < pressed && f.status.state == SafetyState::Driving) drove_before = true;
+    // the e-stop is read every command period: allow one period (plus scheduling) to see it
+    if (f.arrival_ns > pressed + kPeriodNs + 50'000'000 && f.arrival_ns < released) {
+      ++estop_frames;
+      EXPECT_EQ(f.cmd.mode, DriveMode::EmergencyStop);
+      EXPECT_EQ(f.status.state, SafetyState::EmergencyStop);
+      EXPECT_EQ(f.cmd.speed_mps, 0.0);
+    }
+    if (f.arrival_ns > released && f.arrival_ns < released + 300'000'000) {
+      EXPECT_NE(f.status.state, SafetyState::Driving);
+    }
+    if (f.arrival_ns > released + 300'000'000 && f.status.state == SafetyState::Driving) drove_after = true;
+  }
+  EXPECT_GE(estop_frames, 4);
+  EXPECT_TRUE(drove_before);
+  EXPECT_TRUE(drove_after);
+  (void)ok_before;
+  (void)ok_end;
+}
+
+TEST(SafetyDaemon, PlannerOverrunningTheDeadlineStops) {
+  t::TestEcu ecu;
+  Daemon d("safety-deadline", ecu.port(),
+           {"--set", "planner.inject_delay_ms=130", "--set", "safety.max_consecutive_misses=3",
+            "--set", "safety.resume_after_s=0.2"});
+  ASSERT_TRUE(d.ready()) << "see " << (d.dir / "terraind.log");
+  ASSERT_EQ(t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), d.lidar_port, 1.0), 2702U);
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(d.stop(), 0);
+  ecu.stop();
+  const auto r = ecu.report();
+  EXPECT_EQ(r.bad_crc, 0U);
+  EXPECT_EQ(r.counter_jumps, 0U);
+  const auto frames = ecu.frames();
+  ASSERT_FALSE(frames.empty());
+  int miss_frames = 0;
+  for (const auto& f : frames) {
+    // every plan misses, so the resume condition never holds: the vehicle never drives
+    EXPECT_NE(f.cmd.mode, DriveMode::Drive);
+    if (f.status.reasons & terraind::vehicle::kReasonDeadlineMisses) {
+      ++miss_frames;
+      EXPECT_GT(f.status.deadline_misses, 3);
+    }
+  }
+  EXPECT_GE(miss_frames, 3);
+}
