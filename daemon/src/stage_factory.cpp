@@ -127,7 +127,7 @@ class SafeCommand final : public CommandStage {
     const std::uint64_t failures = link_.link().stats().send_failures;
     const std::int64_t now = replay_ ? stamp_ns : monotonic_ns();
     const vehicle::ControllerOutput& out =
-        link_.send(now, replay_ ? stamp_ns : 0, replay_ ? now : stamp_ns, now, pc);
+        link_.send(now, replay_ ? std::max<std::int64_t>(stamp_ns, 1) : 0, replay_ ? now : stamp_ns, now, pc);
     std::copy(out.drive_bytes.begin(), out.drive_bytes.end(), payload);
     return link_.link().stats().send_failures == failures ? static_cast<int>(vehicle::kFrameBytes) : -1;
   }
