@@ -51,8 +51,7 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("status_id", k.status_id, 0, 0x7FF);
     r.get("drive_command_data_id", k.drive_command_data_id, -1, 0xFFFF);
     r.get("status_data_id", k.status_data_id, -1, 0xFFFF);
-    r.get("period_ms", k.period_ms, 0.0, 1000.0);
-    if (k.period_ms != 0.0 && k.period_ms < 5.0) r.fail("period_ms", "must be 0 (scan period) or at least 5");
+    r.get("period_ms", k.period_ms, 5.0, 1000.0);
     if (k.drive_command_id == k.status_id) r.fail("status_id", "must differ from drive_command_id");
     if (k.interface.empty()) r.fail("interface", "must not be empty");
     if (k.backend == "socket") {

@@ -157,9 +157,15 @@ TemplateSet::TemplateSet(const TemplateParams& params, const GridGeometry& grid)
         for (const CellOffset& o : cells) {
           const int ix = c0 + o.dx;
           const int iy = c0 + o.dy;
+          if (!center && params.skip_start_footprint &&
+              std::abs(grid.center_m(ix)) <= 0.5 * rb.length_m &&
+              std::abs(grid.center_m(iy)) <= half_width_m_) {
+            continue;  // under the robot now (see TemplateParams::skip_start_footprint)
+          }
           const bool inside = ix >= 0 && iy >= 0 && ix < grid.cells && iy < grid.cells;
           first_cells_.push_back(inside ? iy * grid.cells + ix : -1);
         }
+        rg.count = static_cast<std::uint32_t>(first_cells_.size() - rg.begin);
         ranges.push_back(rg);
       };
       add_first(false, first_corridor_);

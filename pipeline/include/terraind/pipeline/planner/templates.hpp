@@ -41,6 +41,10 @@ struct TemplateParams {
   double ramp_fraction = 0.3;           ///< share of the length spent ramping the curvature
   double sample_step_m = 0.1;           ///< centre-line sampling for the corridor raster
   int heading_bins = 36;                ///< start headings of chained (second-level) templates
+  /// First-level corridors leave out the cells the robot stands on now (centre within
+  /// |x| <= length/2, |y| <= width/2 + d of the sensor): the robot is already there, and a
+  /// roof-mounted lidar cannot see them (blind zone), so their labels come from filling.
+  bool skip_start_footprint = true;
 };
 
 /// Offset of a cell from the cell a template starts in.
