@@ -4,6 +4,7 @@
 #include "terraind/daemon/stage_factory.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <span>
@@ -99,14 +100,22 @@ class TerrainAdapter final : public TerrainStage {
 /// Spline-template planner (pipeline/planner, thesis 4.7).
 class PlannerAdapter final : public PlannerStage {
  public:
-  PlannerAdapter(const planner::PlannerParams& p, const GridGeometry& g, const planner::Goal& goal)
-      : planner_(p, g), goal_(goal), result_(std::make_unique<planner::PlanResult>()) {}
+  PlannerAdapter(const planner::PlannerParams& p, const GridGeometry& g, const planner::Goal& goal,
+                 double inject_delay_ms)
+      : planner_(p, g), goal_(goal), result_(std::make_unique<planner::PlanResult>()),
+        inject_delay_(std::chrono::microseconds(static_cast<std::int64_t>(inject_delay_ms * 1e3))) {}
   void plan(const LabelGrid& grid, const ScanView& /*scan*/, PlanResult& out) override {
     planner::PlanRequest req;
     req.goal = goal_;
     req.last_steering_deg = last_steering_deg_;
     req.current_band = band_;
+    const auto t0 = std::chrono::steady_clock::now();
     planner_.plan(grid, req, *result_);
+    if (inject_delay_.count() > 0) {
+      // Fault injection (planner.inject_delay_ms): run late like an overrunning planner.
+      while (std::chrono::steady_clock::now() < t0 + inject_delay_) {
+      }
+    }
     const planner::PlanResult& r = *result_;
     out.ok = r.ok;
     out.mode = r.mode;
@@ -125,6 +134,7 @@ class PlannerAdapter final : public PlannerStage {
   planner::Planner planner_;
   planner::Goal goal_;
   std::unique_ptr<planner::PlanResult> result_;  // holds a 4 kB path: on the heap, once
+  std::chrono::microseconds inject_delay_;
   double last_steering_deg_ = 0.0;
   int band_ = 0;
 };
@@ -257,7 +267,8 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     if (!planner::parse_goal(c.planner.goal, goal, err)) {
       throw std::runtime_error("planner.goal: " + err);
     }
-    s.planner = std::make_unique<PlannerAdapter>(planner_params(c.planner), s.terrain->geometry(), goal);
+    s.planner = std::make_unique<PlannerAdapter>(planner_params(c.planner), s.terrain->geometry(), goal,
+                                                 c.planner.inject_delay_ms);
     s.present.push_back("plan (spline templates, goal " + c.planner.goal + ")");
   } else {
     s.absent.emplace_back("plan (no classified grid to plan on: every command is Stop)");
