@@ -29,6 +29,9 @@ features:
   ground_step_m: 0.2
   point_ground_m: 0.15
   plane_ground_m: 0.08
+  # points of a Street / Rough cell this far above the cell's ground are Obstacle points
+  # (trunks, bush tops; tall grass stays below)
+  point_obstacle_m: 0.3
 
 # MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
 # sparse far cells; see docs/terrain.md for the comparison).

@@ -240,3 +240,49 @@ TEST(TerrainMrf, SingleObstacleCellSurvivesAmongStreet) {
 }
 
 }  // namespace
+
+namespace {
+
+// Street cells carry a trunk-like return 0.6 m and a grass-like return 0.2 m above their
+// ground; the roughness-only model keeps the cell Street (the single high return moves the
+// cell's mean deviation little).
+TEST(TerrainMrf, HighPointsOfGroundCellsAreObstaclePoints) {
+  std::vector<Point> pts;
+  for (int ix = 2; ix <= 18; ++ix) {
+    for (int iy = 2; iy <= 18; ++iy) fill_cell(pts, ix, iy, 6, [](double, double) { return -1.7; });
+  }
+  const std::size_t high = pts.size();
+  for (double z : {-1.1, -1.5}) {
+    Point p;
+    p.x_m = static_cast<float>(centre(12) + 0.02);
+    p.y_m = static_cast<float>(centre(8) + 0.02);
+    p.z_m = static_cast<float>(z);
+    pts.push_back(p);
+  }
+  tt::Model m;
+  m.num_features = 1;
+  m.features = {tt::Feature::Roughness};
+  m.gaussians.num_features = 1;
+  m.gaussians.mean[1] = {-3.0F};
+  m.gaussians.stddev[1] = {1.0F};
+  m.gaussians.mean[2] = {-2.0F};
+  m.gaussians.stddev[2] = {0.3F};
+  m.gaussians.mean[3] = {0.0F};
+  m.gaussians.stddev[3] = {0.5F};
+  for (double thr : {0.0, 0.3}) {
+    auto cfg = small_config();
+    cfg.point_ground_m = 0.15;
+    cfg.point_obstacle_m = thr;
+    tt::TerrainClassifier c(cfg, m);
+    std::vector<std::uint8_t> out(pts.size());
+    c.classify(pts, out);
+    ASSERT_EQ(c.grid().at(12, 8), Terrain::Street) << thr;
+    const auto street = static_cast<std::uint8_t>(Terrain::Street);
+    const auto obstacle = static_cast<std::uint8_t>(Terrain::Obstacle);
+    EXPECT_EQ(out[high], thr > 0.0 ? obstacle : street) << thr;  // 0.6 m above the ground
+    EXPECT_EQ(out[high + 1], street) << thr;                     // 0.2 m: below the threshold
+    EXPECT_EQ(out[0], street) << thr;
+  }
+}
+
+}  // namespace

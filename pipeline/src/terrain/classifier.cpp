@@ -476,6 +476,7 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
   std::fill(out.begin(), out.end(), static_cast<std::uint8_t>(Terrain::Unknown));
   const float thr = static_cast<float>(config_.point_ground_m);
   const float plane_mad = static_cast<float>(config_.plane_ground_m);
+  const float obstacle_thr = config_.point_obstacle_m > 0.0 ? static_cast<float>(config_.point_obstacle_m) : kInf;
   // The ground label of an Obstacle cell's area: the more frequent of Street / Rough among
   // the cells within 2, then 5 cells; the cell's own cheaper ground label when none is near.
   auto area_ground = [&](int c) {
@@ -517,6 +518,8 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
     if (t == Terrain::Obstacle && ground_level) {
       if (scratch_[cu] < 0.0F) scratch_[cu] = static_cast<float>(area_ground(c));
       t = static_cast<Terrain>(static_cast<int>(scratch_[cu]));
+    } else if (t != Terrain::Obstacle && t != Terrain::Unknown && z - cell_ground_[cu] > obstacle_thr) {
+      t = Terrain::Obstacle;  // a trunk or bush standing in a cell the grid calls ground
     }
     out[i] = static_cast<std::uint8_t>(t);
   }

@@ -44,6 +44,9 @@ struct ClassifierConfig {
   /// the ground surface and its points deviate from that plane by less than this on average
   /// (sloped ground; 0 disables).
   double plane_ground_m = 0.03;
+  /// Points of a Street or Rough cell more than this above the cell's ground are Obstacle
+  /// points (0 disables).
+  double point_obstacle_m = 0.0;
   double fill_radius_m = 2.0;       ///< no-data cells within this of data are sampled
   float alpha = 0.4F;               ///< eq. 4.5
   float beta = 0.8F;                ///< eq. 4.3, 4-neighbours; diagonals beta / sqrt(2)
