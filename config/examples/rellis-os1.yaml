@@ -28,6 +28,8 @@ features:
   # points of a Street / Rough cell this far above the cell's ground are Obstacle points
   # (trunks, bush tops; tall grass stays below)
   point_obstacle_m: 0.3
+  # a cell holding a point this far above its ground is Obstacle, whatever its features
+  cell_obstacle_m: 0.6
 
 # MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
 # sparse far cells; see docs/terrain.md for the comparison).

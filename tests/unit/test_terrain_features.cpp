@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <tuple>
 #include <vector>
 
 #include "terraind/pipeline/terrain/classifier.hpp"
@@ -282,6 +283,55 @@ TEST(TerrainMrf, HighPointsOfGroundCellsAreObstaclePoints) {
     EXPECT_EQ(out[high], thr > 0.0 ? obstacle : street) << thr;  // 0.6 m above the ground
     EXPECT_EQ(out[high + 1], street) << thr;                     // 0.2 m: below the threshold
     EXPECT_EQ(out[0], street) << thr;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// A Street cell holding one return 0.8 m above its ground becomes Obstacle by the cell rule;
+// a cell whose highest return is 0.3 m up stays Street; the first cell's ground returns keep
+// the area's ground label (per-point rule).
+TEST(TerrainMrf, CellWithAPointHighAboveItsGroundIsObstacle) {
+  std::vector<Point> pts;
+  for (int ix = 2; ix <= 18; ++ix) {
+    for (int iy = 2; iy <= 18; ++iy) fill_cell(pts, ix, iy, 6, [](double, double) { return -1.7; });
+  }
+  const std::size_t high = pts.size();
+  for (const auto& [ix, iy, z] : {std::tuple{12, 8, -0.9}, std::tuple{6, 6, -1.4}}) {
+    Point p;
+    p.x_m = static_cast<float>(centre(ix) + 0.02);
+    p.y_m = static_cast<float>(centre(iy) + 0.02);
+    p.z_m = static_cast<float>(z);
+    pts.push_back(p);
+  }
+  tt::Model m;
+  m.num_features = 1;
+  m.features = {tt::Feature::Roughness};
+  m.gaussians.num_features = 1;
+  m.gaussians.mean[1] = {-3.0F};
+  m.gaussians.stddev[1] = {1.0F};
+  m.gaussians.mean[2] = {-2.0F};
+  m.gaussians.stddev[2] = {0.3F};
+  m.gaussians.mean[3] = {0.0F};
+  m.gaussians.stddev[3] = {0.5F};
+  for (double lim : {0.0, 0.6}) {
+    auto cfg = small_config();
+    cfg.point_ground_m = 0.15;
+    cfg.cell_obstacle_m = lim;
+    tt::TerrainClassifier c(cfg, m);
+    std::vector<std::uint8_t> out(pts.size());
+    c.classify(pts, out);
+    EXPECT_EQ(c.grid().at(12, 8), lim > 0.0 ? Terrain::Obstacle : Terrain::Street) << lim;
+    EXPECT_EQ(c.grid().at(6, 6), Terrain::Street) << lim;
+    EXPECT_EQ(c.grid().at(11, 8), Terrain::Street) << lim;
+    EXPECT_EQ(out[high], static_cast<std::uint8_t>(lim > 0.0 ? Terrain::Obstacle : Terrain::Street)) << lim;
+    for (std::size_t i = 0; i < high; ++i) {
+      if (c.point_cells()[i] == 8 * kCells + 12) {
+        EXPECT_EQ(out[i], static_cast<std::uint8_t>(Terrain::Street));
+      }
+    }
   }
 }
 

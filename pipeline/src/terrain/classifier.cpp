@@ -577,6 +577,14 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
   stats_.sweeps = ss.sweeps;
   stats_.sampler_status = ss.status;
+  if (config_.cell_obstacle_m > 0.0) {
+    const float lim = static_cast<float>(config_.cell_obstacle_m);
+    for (std::size_t c = 0; c < cells; ++c) {
+      if (problem_.state[c] == mrf::CellState::Data && zmax_[c] - cell_ground_[c] > lim) {
+        grid_.labels[c] = Terrain::Obstacle;
+      }
+    }
+  }
   lap(stats_.times.mrf_ms);
   label_points(points, point_labels);
   lap(stats_.times.points_ms);

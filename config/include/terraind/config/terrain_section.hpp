@@ -33,6 +33,9 @@ struct FeaturesConfig {
   /// Per-point output: points of a Street or Rough cell more than this above the cell's
   /// ground are obstacle points (a trunk or bush in a cell the grid calls ground; 0 disables).
   double point_obstacle_m = 0.0;
+  /// Grid: a cell whose highest point lies more than this above the cell's ground is Obstacle
+  /// whatever its features say (0 disables).
+  double cell_obstacle_m = 0.0;
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

@@ -47,6 +47,9 @@ struct ClassifierConfig {
   /// Points of a Street or Rough cell more than this above the cell's ground are Obstacle
   /// points (0 disables).
   double point_obstacle_m = 0.0;
+  /// A cell whose highest point lies more than this above the cell's ground is Obstacle after
+  /// the MRF, whatever its features (0 disables).
+  double cell_obstacle_m = 0.0;
   double fill_radius_m = 2.0;       ///< no-data cells within this of data are sampled
   float alpha = 0.4F;               ///< eq. 4.5
   float beta = 0.8F;                ///< eq. 4.3, 4-neighbours; diagonals beta / sqrt(2)
