@@ -32,7 +32,7 @@ features:
   # (trunks, bush tops; tall grass stays below)
   point_obstacle_m: 0.3
   # a cell holding a point this far above its ground is Obstacle, whatever its features
-  cell_obstacle_m: 0.6
+  cell_obstacle_m: 0     # off: marks cells beside the car Obstacle and blocks the planner (docs/terrain.md)
 
 # MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
 # sparse far cells; see docs/terrain.md for the comparison).
