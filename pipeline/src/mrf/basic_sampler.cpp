@@ -44,12 +44,8 @@ SampleStats BasicSampler::run(const Problem& problem, std::span<Terrain> labels,
         for (int li = 0; li < kNumSampled; ++li) {
           e[li] = site_energy(problem, labels, ix, iy, kSampledLabels[static_cast<std::size_t>(li)]);
         }
-        double emin = e[0];
-        for (int li = 1; li < kNumSampled; ++li) emin = e[li] < emin ? e[li] : emin;
-        double w[kNumSampled];
-        for (int li = 0; li < kNumSampled; ++li) w[li] = std::exp(-(e[li] - emin) / t);
         const Terrain drawn =
-            kSampledLabels[static_cast<std::size_t>(detail::draw(w, rng.uniform()))];
+            kSampledLabels[static_cast<std::size_t>(detail::heat_bath(e, t, rng.uniform()))];
         changes += (drawn != labels[i]) ? 1 : 0;
         labels[i] = drawn;
       }

@@ -99,20 +99,7 @@ SampleStats MulticoreSampler::run(const Problem& problem, std::span<Terrain> lab
 ProblemStatus MulticoreSampler::conditional_energies(const Problem& problem,
                                                      std::span<const Terrain> labels,
                                                      std::span<double> out) {
-  if (const ProblemStatus s = validate(problem, labels.size()); s != ProblemStatus::Ok) return s;
-  if (problem.width > config_.max_width || problem.height > config_.max_height) {
-    return ProblemStatus::TooLarge;
-  }
-  if (out.size() < labels.size() * kNumSampled) return ProblemStatus::BadLabelsSize;
-  unary_table(problem, unary_coefficients(problem), 0, problem.height, unary_);
-  for (int iy = 0; iy < problem.height; ++iy) {
-    for (int ix = 0; ix < problem.width; ++ix) {
-      const auto i = static_cast<std::size_t>(iy * problem.width + ix);
-      detail::feature_site_energies(problem, labels, &unary_[i * kNumSampled], ix, iy,
-                                    &out[i * kNumSampled]);
-    }
-  }
-  return ProblemStatus::Ok;
+  return detail::precomputed_conditional_energies(problem, labels, config_, unary_, out);
 }
 
 }  // namespace terraind::mrf

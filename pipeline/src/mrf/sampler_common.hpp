@@ -1,8 +1,10 @@
 // Pieces shared by the sampler variants (internal to the pipeline library).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <span>
+#include <vector>
 
 #include "terraind/pipeline/mrf/energy.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
@@ -58,6 +60,30 @@ inline void feature_site_energies(const Problem& problem, std::span<const Terrai
     e[li] = neighbour_energy(problem, labels, ix, iy, kSampledLabels[static_cast<std::size_t>(li)]) +
             unary3[li];
   }
+}
+
+/// Conditional energies of every cell for the variants that precompute alpha * E_f (Feature,
+/// Multicore): fills `unary` (preallocated, max cells * 3) from the problem, then writes
+/// out[cell * 3 + label] with feature_site_energies.
+inline ProblemStatus precomputed_conditional_energies(const Problem& problem,
+                                                      std::span<const Terrain> labels,
+                                                      const SamplerConfig& config,
+                                                      std::vector<float>& unary,
+                                                      std::span<double> out) {
+  if (const ProblemStatus s = validate(problem, labels.size()); s != ProblemStatus::Ok) return s;
+  if (problem.width > config.max_width || problem.height > config.max_height) {
+    return ProblemStatus::TooLarge;
+  }
+  if (out.size() < labels.size() * kNumSampled) return ProblemStatus::BadLabelsSize;
+  unary_table(problem, unary_coefficients(problem), 0, problem.height, unary);
+  for (int iy = 0; iy < problem.height; ++iy) {
+    for (int ix = 0; ix < problem.width; ++ix) {
+      const auto i = static_cast<std::size_t>(iy * problem.width + ix);
+      feature_site_energies(problem, labels, &unary[i * kNumSampled], ix, iy,
+                            &out[i * kNumSampled]);
+    }
+  }
+  return ProblemStatus::Ok;
 }
 
 /// Heat-bath draw at temperature t from the site energies e (std::exp per label; the least
