@@ -5,7 +5,8 @@
 // sequence 00, scan 0) with a hand-set model, cold-started every iteration like a first scan.
 //
 // Counters: ns_per_site_update, the CPU time of the whole process (all threads, spinning
-// included) per site update (sampled cells x sweeps run); cpu_ms, that CPU time per run. The
+// included) per site update (sampled cells x sweeps run); cpu_ms, that CPU time per run;
+// frozen_share (Production), the share of site updates the kernel's frozen shortcut drew. The
 // Time column is wall time (for Multicore and Production: the latency a scan sees), the CPU
 // column the CPU time of the calling thread only. Run with --benchmark_repetitions=N for
 // mean, stddev, min and max (min and max are registered here).
@@ -69,6 +70,7 @@ void bench_variant(benchmark::State& state, const char* variant) {
   const mrf::Schedule schedule = shipped_schedule();
   std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
   double updates = 0.0;
+  double frozen = 0.0;
   const double cpu_begin = process_cpu_ns();
   for (auto _ : state) {
     const mrf::SampleStats st = sampler->run(p, labels, schedule, 1);
@@ -79,10 +81,14 @@ void bench_variant(benchmark::State& state, const char* variant) {
     benchmark::DoNotOptimize(labels.data());
     benchmark::ClobberMemory();
     updates += static_cast<double>(st.sweeps) * st.sampled_cells;
+    frozen += static_cast<double>(st.frozen_updates);
   }
   const double cpu_ns = process_cpu_ns() - cpu_begin;
   state.counters["ns_per_site_update"] = updates > 0.0 ? cpu_ns / updates : 0.0;
   state.counters["cpu_ms"] = cpu_ns * 1e-6 / static_cast<double>(std::max<benchmark::IterationCount>(state.iterations(), 1));
+  if (std::string(variant) == "production") {
+    state.counters["frozen_share"] = updates > 0.0 ? frozen / updates : 0.0;
+  }
   state.counters["cells"] = static_cast<double>(p.width * p.height);
   int sampled = 0;
   for (const mrf::CellState c : p.state) sampled += c != mrf::CellState::Fixed ? 1 : 0;

@@ -136,6 +136,38 @@ TEST(MrfSamplers, ParallelVariantsIndependentOfThreadCount) {
   }
 }
 
+// The frozen shortcut of the production kernel skips the exponentials and random numbers of
+// sites whose draw can give only one label: it must change nothing but the time. Checked on the
+// real scan on the pooled path (60 m) and the caller-only path (20 m), where it must also fire
+// often enough to matter: it is what makes the 20 m grid 20x faster than Basic.
+TEST(MrfSamplers, ProductionFrozenShortcutChangesNoLabel) {
+  static const Problem small = test::pipeline_scan_problem(
+      test::data("semantickitti/sequences/00/velodyne/000000.bin"), 20.0);
+  for (const Problem* p : {&real_problem(), &small}) {
+    for (const int threads : {1, 2}) {
+      SamplerConfig full = config_for(threads);
+      full.frozen_shortcut = false;
+      const auto exact = make_sampler("production", full);
+      const auto fast = make_sampler("production", config_for(threads));
+      for (const std::uint64_t seed : {3ULL, 4ULL}) {
+        std::vector<Terrain> a(p->state.size(), Terrain::Unknown);
+        std::vector<Terrain> b(p->state.size(), Terrain::Unknown);
+        const SampleStats sa = exact->run(*p, a, shipped_schedule(), seed);
+        const SampleStats sb = fast->run(*p, b, shipped_schedule(), seed);
+        ASSERT_TRUE(sa.ok() && sb.ok());
+        EXPECT_EQ(a, b) << p->width << " cells wide, threads " << threads << ", seed " << seed;
+        EXPECT_EQ(sa.sweeps, sb.sweeps);
+        EXPECT_EQ(sa.changes_last_sweep, sb.changes_last_sweep);
+        EXPECT_EQ(sa.frozen_updates, 0);
+        const double updates = static_cast<double>(sb.sweeps) * sb.sampled_cells;
+        EXPECT_GT(static_cast<double>(sb.frozen_updates), 0.25 * updates)
+            << p->width << " cells wide: " << sb.frozen_updates << " of " << updates;
+        EXPECT_LE(static_cast<double>(sb.frozen_updates), updates);
+      }
+    }
+  }
+}
+
 TEST(MrfSamplers, WarmStartKeepsValidLabelsAndReplacesOthers) {
   const Problem p = single_obstacle_problem();
   Schedule s = shipped_schedule();

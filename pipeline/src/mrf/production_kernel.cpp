@@ -10,6 +10,12 @@
 // and the new label is drawn by one uniform u: the first l with u * sum(p) < p_0 + .. + p_l,
 // the same rule as the scalar samplers. u comes from counter_uniform() of random.hpp, computed
 // lane by lane from the cell index, so the result depends on neither lane count nor thread.
+//
+// Frozen shortcut: once the temperature is low, most sites have one label so much likelier
+// than the others (log2 gap >= kFrozenGapLog2) that the draw gives that label for every u
+// counter_uniform() can return. Where all active lanes of a vector are such sites, the kernel
+// writes the most likely labels without the exponentials and the random numbers: exactly the
+// labels the full draw would give, at a fraction of the cost (most of the later sweeps).
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "mrf/production_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
@@ -113,8 +119,8 @@ HWY_INLINE hn::Vec<DU> hash32(DU du, hn::Vec<DU> x) {
   return hn::Xor(x, hn::ShiftRight<16>(x));
 }
 
-int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
-                   const SweepParams& params) {
+SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
+                           const SweepParams& params) {
   const hn::ScalableTag<float> df;
   const hn::RebindToUnsigned<decltype(df)> du;
   const hn::RebindToSigned<decltype(df)> di;
@@ -130,13 +136,17 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
   const auto key1 = hn::Set(du, params.key1);
   const auto key2 = hn::Set(du, params.key2);
   const auto lane_cells = hn::Mul(hn::Iota(du, 0), hn::Set(du, 2U));  // plane column step = 2 cells
-  const auto to_unit = hn::Set(df, 0x1.0p-24F);
+  const auto to_unit = hn::Set(df, 0x1.0p-23F);
+  const auto half_unit = hn::Set(df, 0x1.0p-24F);
+  const auto frozen_gap = hn::Set(df, kFrozenGapLog2);
+  const bool shortcut = params.frozen_shortcut;
   const auto code0 = hn::Set(du, kCodeStreet);
   const auto code1 = hn::Set(du, kCodeRough);
   const auto code2 = hn::Set(du, kCodeObstacle);
   const auto zero = hn::Zero(du);
 
   std::size_t changes = 0;
+  std::size_t frozen = 0;
   for (int y = row_begin; y < row_end; ++y) {
     const int r = y + 1;
     const NeighbourRows n = neighbour_rows(ps, plane, r);
@@ -158,6 +168,22 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
       const auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
       const auto x2 = hn::NegMulAdd(hn::LoadU(df, u2 + xp), inv_t, hn::Mul(s2, two_inv_t));
       const auto xmax = hn::Max(hn::Max(x0, x1), x2);
+      const auto old = hn::LoadU(du, cur + xp);
+      const auto active = hn::Ne(mask, zero);
+      if (shortcut) {
+        const auto second = hn::Max(hn::Min(x0, x1), hn::Min(hn::Max(x0, x1), x2));
+        const auto sure = hn::Ge(hn::Sub(xmax, second), frozen_gap);
+        if (hn::AllTrue(du, hn::Or(hn::RebindMask(du, sure), hn::Not(active)))) {
+          const auto likeliest = hn::IfThenElse(
+              hn::RebindMask(du, hn::Eq(x0, xmax)), code0,
+              hn::IfThenElse(hn::RebindMask(du, hn::Eq(x1, xmax)), code1, code2));
+          const auto next = hn::Or(hn::And(mask, likeliest), hn::AndNot(mask, old));
+          changes += hn::CountTrue(du, hn::Ne(next, old));
+          frozen += hn::CountTrue(du, active);
+          hn::StoreU(next, du, cur + xp);
+          continue;
+        }
+      }
       const auto p0 = exp2_nonpositive(df, hn::Sub(x0, xmax));
       const auto p1 = exp2_nonpositive(df, hn::Sub(x1, xmax));
       const auto p2 = exp2_nonpositive(df, hn::Sub(x2, xmax));
@@ -166,19 +192,18 @@ int SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row_end,
       const auto cell = hn::Add(
           hn::Set(du, row_cell + 2U * static_cast<std::uint32_t>(xp - 1)), lane_cells);
       const auto bits = hash32(du, hn::Add(hash32(du, hn::Xor(cell, key1)), key2));
-      const auto u = hn::Mul(hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<8>(bits))),
-                             to_unit);
+      const auto u = hn::MulAdd(hn::ConvertTo(df, hn::BitCast(di, hn::ShiftRight<9>(bits))),
+                                to_unit, half_unit);
       const auto t = hn::Mul(u, hn::Add(p01, p2));
       const auto drawn =
           hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p0)), code0,
                          hn::IfThenElse(hn::RebindMask(du, hn::Lt(t, p01)), code1, code2));
-      const auto old = hn::LoadU(du, cur + xp);
       const auto next = hn::Or(hn::And(mask, drawn), hn::AndNot(mask, old));
       changes += hn::CountTrue(du, hn::Ne(next, old));
       hn::StoreU(next, du, cur + xp);
     }
   }
-  return static_cast<int>(changes);
+  return SweepCounts{static_cast<int>(changes), static_cast<int>(frozen)};
 }
 
 void PlaneEnergies(const PlaneSet& ps, int plane, int row_begin, int row_end, float beta_f,
@@ -220,8 +245,8 @@ HWY_EXPORT(PlaneEnergies);
 HWY_EXPORT(TargetName);
 HWY_EXPORT(Lanes);
 
-int sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
-                     const SweepParams& params) {
+SweepCounts sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
+                             const SweepParams& params) {
   return HWY_DYNAMIC_DISPATCH(SweepPlaneRows)(planes, plane, row_begin, row_end, params);
 }
 

@@ -59,12 +59,23 @@ struct SweepParams {
   float beta_diag = 0.0F;
   std::uint32_t key1 = 0;  ///< SweepKeys of random.hpp
   std::uint32_t key2 = 0;
+  bool frozen_shortcut = true;  ///< SamplerConfig::frozen_shortcut
+};
+
+/// log2 gap between the most likely label and each other one beyond which a heat-bath draw
+/// can only give the most likely label: the others' weights sum to at most 2^-26, below the
+/// least uniform counter_uniform() draws (2^-24), and 1 + 2^-26 rounds to 1 in float.
+inline constexpr float kFrozenGapLog2 = 27.0F;
+
+struct SweepCounts {
+  int changes = 0;  ///< labels that changed
+  int frozen = 0;   ///< sites drawn by the frozen shortcut (active lanes only)
 };
 
 /// One heat-bath update of the plane rows [row_begin, row_end) (unpadded plane rows) of plane
-/// `plane`. Returns the number of labels that changed.
-int sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
-                     const SweepParams& params);
+/// `plane`.
+SweepCounts sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
+                             const SweepParams& params);
 
 /// For tests: the kernel's conditional energies of the sites of plane rows [row_begin,
 /// row_end), relative per cell (alpha * E_f(l) - 2 * sum_j w_j [l_j == l]), written like the

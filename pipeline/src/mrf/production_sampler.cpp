@@ -69,6 +69,20 @@ constexpr int kMinCellsForPool = 4096;
 // Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
 constexpr int kColourOrder[4] = {0, 1, 2, 3};
 
+// Constants of one sweep's colour updates.
+detail::SweepParams sweep_params(const Problem& problem, const Schedule& schedule,
+                                 std::uint64_t seed, int sweep, bool frozen_shortcut) {
+  const SweepKeys keys = sweep_keys(seed, sweep);
+  detail::SweepParams params;
+  params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
+  params.beta = problem.beta;
+  params.beta_diag = problem.beta_diag;
+  params.key1 = keys.k1;
+  params.key2 = keys.k2;
+  params.frozen_shortcut = frozen_shortcut;
+  return params;
+}
+
 }  // namespace
 
 struct ProductionSampler::Impl {
@@ -95,6 +109,7 @@ struct ProductionSampler::Impl {
   alignas(64) std::atomic<std::uint32_t> chunks_done{0};
   alignas(64) std::atomic<int> sweep_changes{0};
   alignas(64) std::atomic<int> sweeps_to_run{0};
+  alignas(64) std::atomic<long long> frozen_updates{0};
   // Written by the thread completing a sweep, read by the caller after the run.
   int sweeps_run = 0;
   int last_changes = 0;
@@ -260,6 +275,7 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
   m.chunks_done.store(0, std::memory_order_relaxed);
   m.sweep_changes.store(0, std::memory_order_relaxed);
   m.sweeps_to_run.store(schedule.sweeps, std::memory_order_relaxed);
+  m.frozen_updates.store(0, std::memory_order_relaxed);
   m.sweeps_run = 0;
   m.last_changes = 0;
   const auto last_phase = [&m] {
@@ -284,16 +300,11 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     } else {
       const int sweep = static_cast<int>((phase - 1) / 4);
       const int plane = kColourOrder[(phase - 1) % 4];
-      const SweepKeys keys = sweep_keys(seed, sweep);
-      detail::SweepParams params;
-      params.inv_temperature = static_cast<float>(1.0 / temperature(schedule, sweep));
-      params.beta = problem.beta;
-      params.beta_diag = problem.beta_diag;
-      params.key1 = keys.k1;
-      params.key2 = keys.k2;
+      const detail::SweepParams params = sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
       chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
-      const int changes = detail::sweep_plane_rows(ps, plane, begin, end, params);
-      if (changes != 0) m.sweep_changes.fetch_add(changes, std::memory_order_relaxed);
+      const detail::SweepCounts counts = detail::sweep_plane_rows(ps, plane, begin, end, params);
+      if (counts.changes != 0) m.sweep_changes.fetch_add(counts.changes, std::memory_order_relaxed);
+      if (counts.frozen != 0) m.frozen_updates.fetch_add(counts.frozen, std::memory_order_relaxed);
     }
     if (m.chunks_done.fetch_add(1, std::memory_order_acq_rel) + 1 == chunks) {
       // Last chunk of the phase: nobody touches chunks_done again before phases_done moves.
@@ -339,16 +350,33 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     }
   };
   // A small grid (the 20 m one has 1521 cells) is done in tens of microseconds, less than
-  // what waking and synchronising a second thread 80 times costs: the caller does it alone.
-  // The labels are the same either way.
+  // what waking and synchronising a second thread 80 times costs: the caller does it alone,
+  // phase after phase without chunks or atomics. The labels are the same either way.
   if (problem.width * problem.height < kMinCellsForPool) {
-    job(0);
+    m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, 0,
+                     ps.height, true);
+    for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
+      const detail::SweepParams params = sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
+      int changes = 0;
+      for (const int plane : kColourOrder) {
+        const detail::SweepCounts counts =
+            detail::sweep_plane_rows(ps, plane, 0, ps.plane_height[plane >> 1], params);
+        changes += counts.changes;
+        m.frozen_updates.store(m.frozen_updates.load(std::memory_order_relaxed) + counts.frozen,
+                               std::memory_order_relaxed);
+      }
+      m.sweeps_run = sweep + 1;
+      m.last_changes = changes;
+      if (detail::should_stop(schedule, changes, stats.sampled_cells)) break;
+    }
+    Impl::scatter_grid_rows(ps, 0, ps.height, labels);
   } else {
     m.pool->run_shared(job);
   }
   stats.sweeps = m.sweeps_run;
   stats.changes_last_sweep = m.last_changes;
   stats.stopped_early = m.sweeps_run < schedule.sweeps;
+  stats.frozen_updates = m.frozen_updates.load(std::memory_order_relaxed);
   if (m.config.compute_energy) stats.energy = total_energy(problem, labels);
   return stats;
 }

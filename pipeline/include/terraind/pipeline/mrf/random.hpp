@@ -55,12 +55,14 @@ inline SweepKeys sweep_keys(std::uint64_t seed, int sweep) {
   return {static_cast<std::uint32_t>(s), static_cast<std::uint32_t>(s >> 32U)};
 }
 
-/// Counter-based uniform in [0, 1) (24 bits) for one site update: two keyed rounds of hash32
-/// over the cell index. Needs no state, so any thread and any SIMD lane can draw the number
-/// of any cell; the vector kernel computes exactly this function.
+/// Counter-based uniform for one site update: two keyed rounds of hash32 over the cell index,
+/// whose top 23 bits pick one of the 2^23 midpoints (k + 1/2) 2^-23, so 2^-24 <= u <= 1 - 2^-24
+/// (never 0: the frozen shortcut of the vector kernel relies on it). Needs no state, so any
+/// thread and any SIMD lane can draw the number of any cell; the vector kernel computes exactly
+/// this function.
 inline float counter_uniform(SweepKeys k, std::uint32_t cell) {
   const std::uint32_t h = hash32(hash32(cell ^ k.k1) + k.k2);
-  return static_cast<float>(h >> 8U) * 0x1.0p-24F;
+  return static_cast<float>(h >> 9U) * 0x1.0p-23F + 0x1.0p-24F;
 }
 
 }  // namespace terraind::mrf

@@ -41,6 +41,9 @@ struct SamplerConfig {
   int max_height = 195;
   int threads = 2;       ///< Multicore and Production (a pool of this size is started)
   bool compute_energy = false;  ///< fill SampleStats::energy (one more pass over the grid)
+  /// Production: draw sites whose heat bath can give only one label without the exponentials
+  /// (production_kernel.cpp). false: every site takes the full draw; the labels are the same.
+  bool frozen_shortcut = true;
 };
 
 struct SampleStats {
@@ -49,6 +52,7 @@ struct SampleStats {
   int changes_last_sweep = 0;   ///< labels changed by the last sweep
   int sampled_cells = 0;        ///< cells that are not Fixed (site updates per sweep)
   bool stopped_early = false;   ///< the stopping rule of Schedule ended the run
+  long long frozen_updates = 0; ///< Production: site updates drawn by the frozen shortcut
   double energy = std::numeric_limits<double>::quiet_NaN();  ///< total_energy, if asked for
   [[nodiscard]] bool ok() const { return status == ProblemStatus::Ok; }
 };
