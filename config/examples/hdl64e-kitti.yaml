@@ -51,9 +51,12 @@ features:
   point_obstacle_m: 0.3
   # a cell holding a point this far above its ground is Obstacle, whatever its features
   cell_obstacle_m: 0.55  # with the self-filter above; without it the car body trips it (docs/terrain.md)
-  # the edge-cell rule (rellis-os1.yaml) stays off: it buys Obstacle recall with precision
-  # (0.3 m: P/R 0.931/0.916 -> 0.923/0.927, docs/terrain.md)
-  edge_obstacle_m: 0
+  # an Obstacle cell of the grown ground whose points lie within 5 cm of it is ground (flat
+  # cells beside a wall or a car, Obstacle only by the neighbourhood term); the precision it
+  # gives pays for the edge-cell rule, the cell beside an Obstacle holding a point 0.25 m up:
+  # Obstacle P/R 0.935/0.924 -> 0.937/0.931 leave-one-sequence-out, docs/terrain.md
+  flat_ground_m: 0.05
+  edge_obstacle_m: 0.25
 
 # MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
 # sparse far cells; see docs/terrain.md for the comparison).

@@ -248,12 +248,14 @@ TEST(TerrainScanline, LabelBiasIsTheSameInEveryEnergyPath) {
 TEST(TerrainConfig, LabelBiasAndNeighbourKeysAreValidated) {
   const auto ok = terraind::config::load_string(
       "mrf:\n  label_bias: [0.45, 0, -0.5]\nfeatures:\n  point_ground_neighbours: 3\n"
-      "  set: [scanline_roughness, area_scanline, area_top]\n  edge_obstacle_m: 0.3\n",
+      "  set: [scanline_roughness, area_scanline, area_top]\n  edge_obstacle_m: 0.3\n"
+      "  flat_ground_m: 0.05\n",
       "t.yaml", ".");
   EXPECT_DOUBLE_EQ(ok.mrf.label_bias[0], 0.45);
   EXPECT_DOUBLE_EQ(ok.mrf.label_bias[2], -0.5);
   EXPECT_EQ(ok.features.point_ground_neighbours, 3);
   EXPECT_DOUBLE_EQ(ok.features.edge_obstacle_m, 0.3);
+  EXPECT_DOUBLE_EQ(ok.features.flat_ground_m, 0.05);
   auto error = [](const std::string& yaml) {
     try {
       (void)terraind::config::load_string(yaml, "t.yaml", ".");
@@ -265,6 +267,7 @@ TEST(TerrainConfig, LabelBiasAndNeighbourKeysAreValidated) {
   EXPECT_NE(error("mrf:\n  label_bias: [1, 2]\n").find("expected 3 numbers"), std::string::npos);
   EXPECT_NE(error("features:\n  point_ground_neighbours: 9\n").find("features.point_ground_neighbours"),
             std::string::npos);
+  EXPECT_NE(error("features:\n  flat_ground_m: -1\n").find("features.flat_ground_m"), std::string::npos);
   EXPECT_NE(error("features:\n  set: [scanline]\n").find("unknown feature 'scanline'"), std::string::npos);
 }
 
@@ -312,6 +315,47 @@ TEST(TerrainGroundRise, GrownGroundDoesNotClimbAVergeButFollowsAGrade) {
     tt::TerrainClassifier c(cfg, m);
     c.compute_features(grade);
     for (int ix = 2; ix <= 18; ++ix) EXPECT_LT(top_above_ground(c, ix, iy), 0.05F) << ix;
+  }
+}
+
+// A flat road (intensity 0.3: Street to the model) with a Rough patch (0.6) on it; three cells
+// read 1.2, Obstacle to their features: A on the road and B in the Rough patch, both flat at
+// road level, and C, which also holds a return 0.3 m up. With flat_ground_m 0.05 the flat ones
+// are ground and take their neighbours' label (A Street, B Rough); C stays Obstacle. Off, all
+// three are Obstacle.
+TEST(TerrainFlatCells, FlatObstacleCellsAtGroundLevelAreGround) {
+  auto add_cell = [](std::vector<Point>& pts, int ix, int iy, float intensity) {
+    const std::size_t first = pts.size();
+    fill(pts, ix, iy, -1.7);
+    for (std::size_t i = first; i < pts.size(); ++i) pts[i].intensity = intensity;
+  };
+  constexpr int ax = 5, ay = 10, bx = 15, by = 10, cx = 10, cy = 15;
+  std::vector<Point> pts;
+  for (int ix = 2; ix <= 18; ++ix) {
+    for (int iy = 2; iy <= 18; ++iy) {
+      const bool rough = ix >= 13 && ix <= 17 && iy >= 8 && iy <= 12;
+      const bool odd = (ix == ax && iy == ay) || (ix == bx && iy == by) || (ix == cx && iy == cy);
+      add_cell(pts, ix, iy, odd ? 1.2F : (rough ? 0.6F : 0.3F));
+    }
+  }
+  Point high;
+  high.x_m = static_cast<float>(centre(cx));
+  high.y_m = static_cast<float>(centre(cy));
+  high.z_m = -1.4F;
+  high.intensity = 1.2F;
+  pts.push_back(high);
+  const auto m = one_feature_model(tt::Feature::Intensity, 0.3F, 0.6F, 0.9F, 0.05F);
+  for (const double lim : {0.0, 0.05}) {
+    auto cfg = small_config();
+    cfg.flat_ground_m = lim;
+    tt::TerrainClassifier c(cfg, m);
+    std::vector<std::uint8_t> out(pts.size());
+    c.classify(pts, out);
+    ASSERT_EQ(c.grid().at(ax + 1, ay), Terrain::Street);
+    ASSERT_EQ(c.grid().at(bx + 1, by), Terrain::Rough);
+    EXPECT_EQ(c.grid().at(ax, ay), lim > 0.0 ? Terrain::Street : Terrain::Obstacle) << lim;
+    EXPECT_EQ(c.grid().at(bx, by), lim > 0.0 ? Terrain::Rough : Terrain::Obstacle) << lim;
+    EXPECT_EQ(c.grid().at(cx, cy), Terrain::Obstacle) << lim;
   }
 }
 

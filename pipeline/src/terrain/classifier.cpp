@@ -654,6 +654,36 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
   }
 }
 
+void TerrainClassifier::flat_ground_cells() {
+  const float lim = static_cast<float>(config_.flat_ground_m);
+  const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
+  // Decided on the sampler's labels: scratch_ holds the new label (as a float code; -1 none),
+  // so that a cell turned does not sway its neighbours' choice.
+  std::fill(scratch_.begin(), scratch_.end(), -1.0F);
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (problem_.state[c] != mrf::CellState::Data || grid_.labels[c] != Terrain::Obstacle ||
+        reached_[c] == 0 || !(zmax_[c] - cell_ground_[c] < lim)) {
+      continue;
+    }
+    const int cx = static_cast<int>(c) % n_, cy = static_cast<int>(c) / n_;
+    int street = 0, rough = 0;
+    for (int y = std::max(0, cy - 1); y <= std::min(n_ - 1, cy + 1); ++y) {
+      for (int x = std::max(0, cx - 1); x <= std::min(n_ - 1, cx + 1); ++x) {
+        const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
+        street += t == Terrain::Street ? 1 : 0;
+        rough += t == Terrain::Rough ? 1 : 0;
+      }
+    }
+    const float* e = energy_.data() + c * 3;
+    Terrain g = e[0] <= e[1] ? Terrain::Street : Terrain::Rough;
+    if (street != rough) g = street > rough ? Terrain::Street : Terrain::Rough;
+    scratch_[c] = static_cast<float>(g);
+  }
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (scratch_[c] >= 0.0F) grid_.labels[c] = static_cast<Terrain>(static_cast<int>(scratch_[c]));
+  }
+}
+
 const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
                                              std::span<std::uint8_t> point_labels) {
   if (point_labels.size() != points.size()) {
@@ -707,6 +737,7 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
   stats_.sweeps = ss.sweeps;
   stats_.sampler_status = ss.status;
+  if (config_.flat_ground_m > 0.0) flat_ground_cells();
   if (config_.cell_obstacle_m > 0.0) {
     // A cell needs cell_obstacle_min_points points that high. With 2 or more, one return in the
     // air above an open road (a bird, a spurious echo) does not make an Obstacle cell, while a

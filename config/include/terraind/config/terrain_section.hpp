@@ -47,6 +47,10 @@ struct FeaturesConfig {
   /// Grid: a Street / Rough cell next to an Obstacle cell whose highest point lies more than
   /// this above its ground is Obstacle (0 disables).
   double edge_obstacle_m = 0.0;
+  /// Grid: an Obstacle cell the ground surface reached whose highest point lies less than
+  /// this above its ground (flat, at ground level: the neighbourhood term spread Obstacle into
+  /// it) is ground (0 disables).
+  double flat_ground_m = 0.0;
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

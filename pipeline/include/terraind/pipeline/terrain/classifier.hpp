@@ -82,6 +82,12 @@ struct ClassifierConfig {
   /// whose highest point lies more than this above its ground is Obstacle: the edge cell of a
   /// car, a wall or a hedge holding part of it (0 disables).
   double edge_obstacle_m = 0.0;
+  /// An Obstacle cell (after the MRF, before the cell and edge rules) that the ground surface
+  /// reached and whose highest point lies less than this above its ground is ground: the more
+  /// frequent of Street / Rough among its 8 neighbours, on a tie its own cheaper one. Flat
+  /// cells at ground level next to a wall or a car take Obstacle from the neighbourhood term;
+  /// the robot can drive there, and they hold no obstacle (0 disables).
+  double flat_ground_m = 0.0;
   double fill_radius_m = 2.0;       ///< no-data cells within this of data are sampled
   /// No-data cells whose centre lies closer than this to the sensor stay Unknown whatever
   /// their neighbours: the lidar's blind zone (no beam reaches the ground there), which is not
@@ -185,6 +191,7 @@ class TerrainClassifier {
   void area_sums();
   void scanlines(std::span<const Point> points);
   void build_problem();
+  void flat_ground_cells();
   void label_points(std::span<const Point> points, std::span<std::uint8_t> out);
 
   ClassifierConfig config_;
