@@ -18,6 +18,7 @@ void parse_lidar(MapReader& root, Config& c) {
   r.get("min_range_m", l.min_range_m, 0.0, 10.0);
   r.get("max_range_m", l.max_range_m, 1.0, 300.0);
   r.get_enum("hdl64_return_mode", l.hdl64_return_mode, {"auto", "strongest", "last", "dual"});
+  r.get("max_scan_points", l.max_scan_points, 0U, 1U << 19);
   MapReader m = r.sub("mount");
   m.get("x_m", l.mount.x_m, -20.0, 20.0);
   m.get("y_m", l.mount.y_m, -20.0, 20.0);

@@ -137,6 +137,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                           std::int64_t front_cpu_ns) {
   const std::int64_t cpu0 = thread_cpu_ns();
   ScanView scan = scan_in;
+  if (scan.overflow != 0) m_.points_truncated.add(scan.overflow);
   if (scan.count > kMaxScanPoints) {
     m_.points_truncated.add(scan.count - kMaxScanPoints);
     scan.count = kMaxScanPoints;
@@ -150,6 +151,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       stages_.terrain->classify(scan, grid_, point_labels_.data());
     }
     m_.points_self_filtered.add(stages_.terrain->last_self_filtered());
+    m_.points_truncated.add(stages_.terrain->last_dropped());
     res.grid = &grid_;
     res.point_labels = point_labels_.data();
     if (stages_.planner) {

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "terraind/config/model_file.hpp"
+#include "terraind/daemon/perception.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
 #include "terraind/hal/can_bus.hpp"
 #include "terraind/hal/gpio.hpp"
@@ -29,12 +30,20 @@ namespace vd = hal::velodyne;
 
 namespace {
 
+/// lidar.max_scan_points, or the sensor's largest revolution; at most what the per-point
+/// buffers of the perception stage hold.
+std::size_t scan_capacity(const config::Config& c, vd::SensorModel model) {
+  const std::size_t n =
+      c.lidar.max_scan_points != 0 ? c.lidar.max_scan_points : vd::revolution_capacity(model);
+  return std::min(n, Perception::kMaxScanPoints);
+}
+
 /// Velodyne decoder (hal/velodyne) + scan assembler (pipeline): datagrams -> revolutions.
 class VelodyneFrontEnd final : public LidarFrontEnd {
  public:
   VelodyneFrontEnd(vd::SensorModel model, const vd::Calibration& cal, const config::Config& c)
       : decoder_(model, cal, decoder_config(c)),
-        assembler_(assembler_config(c)),
+        assembler_(assembler_config(c, model)),
         scan_(assembler_.make_scan()),
         packet_(std::make_unique<DecodedPacket>()) {}
 
@@ -58,7 +67,7 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
   }
   [[nodiscard]] ScanView scan() const override {
     return ScanView{scan_.points.data(), scan_.points.size(), scan_.index, scan_stamp_ns_,
-                    scan_.partial()};
+                    scan_.partial(), scan_.overflow_points};
   }
 
  private:
@@ -71,9 +80,10 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
         vd::parse_hdl64_return_mode(c.lidar.hdl64_return_mode).value_or(vd::Hdl64ReturnMode::Auto);
     return d;
   }
-  static ScanAssemblerConfig assembler_config(const config::Config& c) {
+  static ScanAssemblerConfig assembler_config(const config::Config& c, vd::SensorModel model) {
     ScanAssemblerConfig a;
     a.cut_angle_deg = c.lidar.cut_angle_deg;
+    a.max_points = scan_capacity(c, model);
     return a;
   }
   vd::PacketDecoder decoder_;
@@ -96,6 +106,7 @@ class TerrainAdapter final : public TerrainStage {
   }
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
   [[nodiscard]] std::size_t last_self_filtered() const override { return c_.stats().self_filtered; }
+  [[nodiscard]] std::size_t last_dropped() const override { return c_.stats().dropped; }
 
  private:
   terrain::TerrainClassifier c_;
@@ -252,7 +263,7 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
                                                      : c.lidar.calibration.filename().string()) +
                         ")");
     s.present.emplace_back("assemble (revolutions cut at " + std::to_string(c.lidar.cut_angle_deg) +
-                           " deg)");
+                           " deg, up to " + std::to_string(scan_capacity(c, model)) + " points)");
   }
   // classify
   if (c.model.path.empty()) {

@@ -1,12 +1,18 @@
-// The vehicle's own returns (lidar.self_filter) are counted in the daemon's metrics, not lost
-// silently: `terraind replay` of the real HDL-32E capture writes points_self_filtered to
-// metrics.json (the capture holds 200-275 returns of the vehicle per revolution,
-// docs/terrain.md), and moving the box away leaves the count at zero.
+// Points the daemon leaves out are counted in its metrics, not lost silently (`terraind replay`
+// of the real HDL-32E capture, metrics.json):
+// - the vehicle's own returns (lidar.self_filter): the capture holds 200-275 returns of the
+//   vehicle per revolution (docs/terrain.md), and moving the box away leaves the count at zero;
+// - returns beyond a revolution's capacity (lidar.max_scan_points) and points beyond the
+//   classifier's buffers (features.max_points): points_truncated, exactly the difference.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <numeric>
 #include <regex>
 #include <string>
+#include <vector>
 
 #include "daemon_test_util.hpp"
 
@@ -14,7 +20,8 @@ namespace t = terraind::test;
 
 namespace {
 
-long self_filtered_after_replay(const std::filesystem::path& out, const std::string& extra) {
+long counter_after_replay(const std::filesystem::path& out, const std::string& extra,
+                          const std::string& counter) {
   const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
                           (t::source_dir() / "config/examples/hdl32e.yaml").string() + " --pcap " +
                           t::data("velodyne/pcap/hdl32e-monterey.pcap").string() + " --out " +
@@ -22,11 +29,28 @@ long self_filtered_after_replay(const std::filesystem::path& out, const std::str
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   const std::string json = t::slurp(out / "metrics.json");
   std::smatch m;
-  if (!std::regex_search(json, m, std::regex("\"points_self_filtered\": ([0-9]+)"))) {
-    ADD_FAILURE() << "no points_self_filtered in metrics.json:\n" << json;
+  if (!std::regex_search(json, m, std::regex("\"" + counter + "\": ([0-9]+)"))) {
+    ADD_FAILURE() << "no " << counter << " in metrics.json:\n" << json;
     return -1;
   }
   return std::stol(m[1].str());
+}
+
+long self_filtered_after_replay(const std::filesystem::path& out, const std::string& extra) {
+  return counter_after_replay(out, extra, "points_self_filtered");
+}
+
+// Points per scan as replay wrote them (points/NNNNNN.u8: one label per point of the scan).
+std::vector<long> points_per_scan(const std::filesystem::path& out) {
+  std::vector<long> n;
+  for (int i = 0;; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.u8", i);
+    const auto f = out / "points" / name;
+    if (!std::filesystem::exists(f)) break;
+    n.push_back(static_cast<long>(std::filesystem::file_size(f)));
+  }
+  return n;
 }
 
 }  // namespace
@@ -39,5 +63,32 @@ TEST(DaemonMetrics, SelfFilteredPointsAreCounted) {
   const long away = self_filtered_after_replay(
       dir / "away", " --set lidar.self_filter.z_min_m=40 --set lidar.self_filter.z_max_m=41");
   EXPECT_EQ(away, 0);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DaemonMetrics, PointsBeyondTheBuffersAreCounted) {
+  const auto dir = t::temp_dir("truncated-metrics");
+  EXPECT_EQ(counter_after_replay(dir / "all", "", "points_truncated"), 0);
+  const std::vector<long> all = points_per_scan(dir / "all");
+  ASSERT_EQ(all.size(), 19U);
+  const long total = std::accumulate(all.begin(), all.end(), 0L);
+
+  // A revolution of this capture holds about 49,000 returns: 20,000 fit.
+  const long cut = counter_after_replay(dir / "scan", " --set lidar.max_scan_points=20000",
+                                        "points_truncated");
+  const std::vector<long> kept = points_per_scan(dir / "scan");
+  ASSERT_EQ(kept.size(), all.size());
+  for (const long k : kept) EXPECT_LE(k, 20000);
+  EXPECT_GT(cut, 19L * 20000);
+  EXPECT_EQ(std::accumulate(kept.begin(), kept.end(), 0L) + cut, total);
+
+  // The classifier's buffers: the scan is whole, points past 30,000 stay Unknown, counted.
+  const long dropped = counter_after_replay(dir / "classifier", " --set features.max_points=30000",
+                                            "points_truncated");
+  long expected = 0;
+  for (const long n : all) expected += std::max(0L, n - 30000);
+  EXPECT_GT(expected, 0);
+  EXPECT_EQ(dropped, expected);
+  EXPECT_EQ(points_per_scan(dir / "classifier"), all);
   std::filesystem::remove_all(dir);
 }

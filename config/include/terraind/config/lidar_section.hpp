@@ -37,6 +37,9 @@ struct LidarConfig {
   double max_range_m = 120.0;
   /// HDL-64E S2/S3 return mode: auto (the unit's status cycle) | strongest | last | dual
   std::string hdl64_return_mode = "auto";
+  /// Points a revolution holds (more are dropped and counted); 0: the sensor's most at its
+  /// slowest rotation in dual-return mode, + 10 % (hal/velodyne/sensor.hpp).
+  std::uint32_t max_scan_points = 0;
   MountPose mount;
   SelfFilterConfig self_filter;
 };

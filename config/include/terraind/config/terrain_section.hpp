@@ -56,7 +56,7 @@ struct FeaturesConfig {
   std::vector<std::string> set = {"roughness", "height_difference"};
   /// Training leaves out cells whose majority label holds less than this share of points.
   double train_min_purity = 0.0;
-  std::size_t max_points = 300000;  ///< points per scan the classifier's buffers hold
+  std::size_t max_points = 1U << 19;  ///< points per scan the classifier's buffers hold
 };
 
 struct MrfConfig {

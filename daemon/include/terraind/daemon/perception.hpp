@@ -50,8 +50,8 @@ class ScanObserver {
 
 class Perception {
  public:
-  /// Largest scan the per-point buffers hold (an HDL-64E revolution at 5 Hz is about 266,000
-  /// returns in dual-return mode; larger scans are cut there and counted).
+  /// Largest scan the per-point buffers hold (an HDL-64E S3 revolution at 5 Hz is about
+  /// 444,000 returns in dual-return mode; larger scans are cut there and counted).
   static constexpr std::size_t kMaxScanPoints = 1u << 19;
 
   /// `capture_clock` (replay): the safety monitor and the command frames run on the capture's

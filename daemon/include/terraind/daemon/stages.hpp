@@ -28,6 +28,7 @@ struct ScanView {
   std::uint64_t index = 0;       ///< scans numbered from 0 in arrival order
   std::int64_t stamp_ns = 0;     ///< capture / sensor clock of the scan's last packet
   bool partial = false;          ///< first or last revolution of a recording
+  std::size_t overflow = 0;      ///< returns dropped before this view: the scan was full
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).
@@ -58,6 +59,8 @@ class TerrainStage {
   [[nodiscard]] virtual GridGeometry geometry() const = 0;
   /// Points of the last scan left out as the vehicle's own returns (lidar.self_filter).
   [[nodiscard]] virtual std::size_t last_self_filtered() const { return 0; }
+  /// Points of the last scan beyond the classifier's buffers (features.max_points): Unknown.
+  [[nodiscard]] virtual std::size_t last_dropped() const { return 0; }
 };
 
 /// What the planner asks of the vehicle (before the safety monitor and framing).

@@ -41,6 +41,27 @@ constexpr std::size_t laser_count(SensorModel m) {
   return 0;
 }
 
+/// Most returns a model can give per second: every laser's every return in a dual-return mode
+/// (HDL-64E S2/S3: 64 lasers x 2 returns per 57.6 us firing; HDL-32E: 32 x 2 per 46.08 us;
+/// VLP-16: 16 x 2 per 55.296 us), twice the single-return rate.
+constexpr double max_returns_per_second(SensorModel m) {
+  switch (m) {
+    case SensorModel::Hdl64e: return 64.0 * 2.0 / 57.6e-6;
+    case SensorModel::Hdl32e: return 32.0 * 2.0 / 46.08e-6;
+    case SensorModel::Vlp16: return 16.0 * 2.0 / 55.296e-6;
+    case SensorModel::Unknown: break;
+  }
+  return 0.0;
+}
+
+/// Points one revolution can hold at most, with a tenth to spare: the slowest rotation the
+/// units allow (300 rpm, 5 Hz; whatever lidar.rpm says, a unit set slower would still fit)
+/// and both returns of a dual-return mode. HDL-64E S3: 488,889 (444,444 returns at 5 Hz dual);
+/// HDL-32E 305,556; VLP-16 127,315.
+constexpr std::size_t revolution_capacity(SensorModel m) {
+  return static_cast<std::size_t>(max_returns_per_second(m) * 0.2 * 1.1);
+}
+
 constexpr std::string_view to_string(SensorModel m) {
   switch (m) {
     case SensorModel::Hdl64e: return "hdl64e";

@@ -103,7 +103,7 @@ struct ClassifierConfig {
   std::string sampler = "production";  ///< basic | feature | multicore | production (mrf/sampler.hpp)
   int threads = 2;                  ///< sampler threads (multicore, production)
   std::uint64_t seed = 1;
-  std::size_t max_points = 300000;  ///< points per scan the buffers hold (more are dropped)
+  std::size_t max_points = 1U << 19;  ///< points per scan the buffers hold (more are dropped)
 };
 
 /// Wall and CPU time per stage of one scan (milliseconds).
