@@ -143,6 +143,11 @@ TEST(MrfSamplers, ParallelVariantsIndependentOfThreadCount) {
 TEST(MrfSamplers, ProductionFrozenShortcutChangesNoLabel) {
   static const Problem small = test::pipeline_scan_problem(
       test::data("semantickitti/sequences/00/velodyne/000000.bin"), 20.0);
+  // A schedule that heats up (0.05 -> 1.9 over 20 sweeps): frozen rows must not be skipped.
+  Schedule heating = shipped_schedule();
+  heating.t_start = 0.05F;
+  heating.t_end = 0.05F;
+  heating.cooling = 1.2F;
   for (const Problem* p : {&real_problem(), &small}) {
     for (const int threads : {1, 2}) {
       SamplerConfig full = config_for(threads);
@@ -150,19 +155,25 @@ TEST(MrfSamplers, ProductionFrozenShortcutChangesNoLabel) {
       const auto exact = make_sampler("production", full);
       const auto fast = make_sampler("production", config_for(threads));
       for (const std::uint64_t seed : {3ULL, 4ULL}) {
-        std::vector<Terrain> a(p->state.size(), Terrain::Unknown);
-        std::vector<Terrain> b(p->state.size(), Terrain::Unknown);
-        const SampleStats sa = exact->run(*p, a, shipped_schedule(), seed);
-        const SampleStats sb = fast->run(*p, b, shipped_schedule(), seed);
-        ASSERT_TRUE(sa.ok() && sb.ok());
-        EXPECT_EQ(a, b) << p->width << " cells wide, threads " << threads << ", seed " << seed;
-        EXPECT_EQ(sa.sweeps, sb.sweeps);
-        EXPECT_EQ(sa.changes_last_sweep, sb.changes_last_sweep);
-        EXPECT_EQ(sa.frozen_updates, 0);
-        const double updates = static_cast<double>(sb.sweeps) * sb.sampled_cells;
-        EXPECT_GT(static_cast<double>(sb.frozen_updates), 0.25 * updates)
-            << p->width << " cells wide: " << sb.frozen_updates << " of " << updates;
-        EXPECT_LE(static_cast<double>(sb.frozen_updates), updates);
+        for (const bool heats : {false, true}) {
+          const Schedule schedule = heats ? heating : shipped_schedule();
+          std::vector<Terrain> a(p->state.size(), Terrain::Unknown);
+          std::vector<Terrain> b(p->state.size(), Terrain::Unknown);
+          const SampleStats sa = exact->run(*p, a, schedule, seed);
+          const SampleStats sb = fast->run(*p, b, schedule, seed);
+          ASSERT_TRUE(sa.ok() && sb.ok());
+          EXPECT_EQ(a, b) << p->width << " cells wide, threads " << threads << ", seed " << seed
+                          << (heats ? ", heating" : "");
+          EXPECT_EQ(sa.sweeps, sb.sweeps);
+          EXPECT_EQ(sa.changes_last_sweep, sb.changes_last_sweep);
+          EXPECT_EQ(sa.frozen_updates, 0);
+          const double updates = static_cast<double>(sb.sweeps) * sb.sampled_cells;
+          EXPECT_LE(static_cast<double>(sb.frozen_updates), updates);
+          if (!heats) {
+            EXPECT_GT(static_cast<double>(sb.frozen_updates), 0.25 * updates)
+                << p->width << " cells wide: " << sb.frozen_updates << " of " << updates;
+          }
+        }
       }
     }
   }

@@ -16,6 +16,8 @@
 // counter_uniform() can return. Where all active lanes of a vector are such sites, the kernel
 // writes the most likely labels without the exponentials and the random numbers: exactly the
 // labels the full draw would give, at a fraction of the cost (most of the later sweeps).
+// A row found all frozen is skipped at its next update when no neighbour row changed since and
+// the schedule does not heat up: its gaps can only have grown (PlaneSet::row_frozen).
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "mrf/production_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
@@ -147,8 +149,30 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
 
   std::size_t changes = 0;
   std::size_t frozen = 0;
+  // Rows of the other planes that hold the neighbours of padded row r (see neighbour_rows).
+  const int horizontal = (1 - px) + 2 * py;
+  const int vertical = px + 2 * (1 - py);
+  const int diagonal = (1 - px) + 2 * (1 - py);
+  const int off_south = py == 0 ? -1 : 0;
+  const int off_north = py == 0 ? 0 : 1;
+  const auto at = [&ps](int p, int row) { return p * ps.span_stride + row; };
   for (int y = row_begin; y < row_end; ++y) {
     const int r = y + 1;
+    const std::ptrdiff_t own = at(plane, r);
+    if (shortcut && params.never_heats && ps.row_frozen[own] != 0) {
+      const std::uint32_t since = ps.row_updated[own];
+      if (ps.row_changed[at(horizontal, r)] < since &&
+          ps.row_changed[at(vertical, r + off_south)] < since &&
+          ps.row_changed[at(vertical, r + off_north)] < since &&
+          ps.row_changed[at(diagonal, r + off_south)] < since &&
+          ps.row_changed[at(diagonal, r + off_north)] < since) {
+        ps.row_updated[own] = params.phase;
+        frozen += static_cast<std::size_t>(ps.row_cells[own]);
+        continue;
+      }
+    }
+    const std::size_t changes_before = changes;
+    const std::size_t frozen_before = frozen;
     const NeighbourRows n = neighbour_rows(ps, plane, r);
     std::uint32_t* cur = ps.codes_row(plane, r);
     const std::uint32_t* act = ps.active_row(plane, r);
@@ -202,6 +226,10 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
       changes += hn::CountTrue(du, hn::Ne(next, old));
       hn::StoreU(next, du, cur + xp);
     }
+    ps.row_updated[own] = params.phase;
+    ps.row_frozen[own] =
+        frozen - frozen_before == static_cast<std::size_t>(ps.row_cells[own]) ? 1U : 0U;
+    if (changes != changes_before) ps.row_changed[own] = params.phase;
   }
   return SweepCounts{static_cast<int>(changes), static_cast<int>(frozen)};
 }

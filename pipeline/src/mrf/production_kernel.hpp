@@ -38,6 +38,14 @@ struct PlaneSet {
   int* span_begin = nullptr;
   int* span_end = nullptr;
   std::ptrdiff_t span_stride = 0;
+  /// Per plane and padded row (like the spans), for the frozen rows of the kernel: sampled
+  /// cells of the row; colour phase (SweepParams::phase) of the row's last update and whether
+  /// every sampled cell of it was frozen then; phase in which a label of the row last changed.
+  /// All 0 at the start of a run.
+  int* row_cells = nullptr;
+  std::uint32_t* row_updated = nullptr;
+  std::uint8_t* row_frozen = nullptr;
+  std::uint32_t* row_changed = nullptr;
 
   [[nodiscard]] std::uint32_t* codes_row(int plane, int padded_row) const {
     return codes + plane * plane_size + padded_row * stride;
@@ -60,6 +68,11 @@ struct SweepParams {
   std::uint32_t key1 = 0;  ///< SweepKeys of random.hpp
   std::uint32_t key2 = 0;
   bool frozen_shortcut = true;  ///< SamplerConfig::frozen_shortcut
+  /// Colour phase of the run, 1 + 4 * sweep + colour index: later phases have larger numbers
+  /// and temperatures that are not higher (the schedule never heats up).
+  std::uint32_t phase = 1;
+  /// The schedule never heats up (cooling <= 1): frozen rows may be skipped (above).
+  bool never_heats = true;
 };
 
 /// log2 gap between the most likely label and each other one beyond which a heat-bath draw
@@ -73,7 +86,10 @@ struct SweepCounts {
 };
 
 /// One heat-bath update of the plane rows [row_begin, row_end) (unpadded plane rows) of plane
-/// `plane`.
+/// `plane`. With the frozen shortcut, a row whose sampled cells were all frozen at its last
+/// update, and none of whose neighbour rows (in the other planes) changed since, is skipped:
+/// its conditionals are what they were, the temperature is not higher, so every log2 gap is at
+/// least what it was, the likeliest labels are the same, and so are the draws.
 SweepCounts sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, int row_end,
                              const SweepParams& params);
 

@@ -80,6 +80,7 @@ detail::SweepParams sweep_params(const Problem& problem, const Schedule& schedul
   params.key1 = keys.k1;
   params.key2 = keys.k2;
   params.frozen_shortcut = frozen_shortcut;
+  params.never_heats = schedule.cooling <= 1.0F;
   return params;
 }
 
@@ -98,6 +99,10 @@ struct ProductionSampler::Impl {
   std::vector<int> span_begin;  ///< [4][max plane rows + 2]
   std::vector<int> span_end;
   std::ptrdiff_t span_stride = 0;
+  std::vector<int> row_cells;  ///< [4][max plane rows + 2], as the spans
+  std::vector<std::uint32_t> row_updated;
+  std::vector<std::uint8_t> row_frozen;
+  std::vector<std::uint32_t> row_changed;
   AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
   int chunks = 1;                ///< chunks per phase
 
@@ -130,6 +135,10 @@ struct ProductionSampler::Impl {
     ps.span_begin = span_begin.data();
     ps.span_end = span_end.data();
     ps.span_stride = span_stride;
+    ps.row_cells = row_cells.data();
+    ps.row_updated = row_updated.data();
+    ps.row_frozen = row_frozen.data();
+    ps.row_changed = row_changed.data();
     return ps;
   }
 
@@ -152,8 +161,13 @@ struct ProductionSampler::Impl {
         for (const int r : {0, ps.plane_height[plane >> 1] + 1}) {
           std::fill_n(ps.codes_row(plane, r), columns, 0U);
           std::fill_n(ps.active_row(plane, r), columns, 0U);
-          ps.span_begin[plane * ps.span_stride + r] = 0;
-          ps.span_end[plane * ps.span_stride + r] = 0;
+          const std::ptrdiff_t i = plane * ps.span_stride + r;
+          ps.span_begin[i] = 0;
+          ps.span_end[i] = 0;
+          ps.row_cells[i] = 0;
+          ps.row_updated[i] = 0;
+          ps.row_frozen[i] = 0;
+          ps.row_changed[i] = 0;
         }
       }
     }
@@ -165,6 +179,7 @@ struct ProductionSampler::Impl {
       float* u[2][3];
       int first[2] = {0, 0};
       int past[2] = {0, 0};
+      int cells[2] = {0, 0};
       for (int px = 0; px < 2; ++px) {
         const int plane = px + 2 * py;
         code[px] = ps.codes_row(plane, r);
@@ -193,11 +208,17 @@ struct ProductionSampler::Impl {
             detail::start_label(st, previous[ix], warm, u3, seed, iy * width + ix));
         if (past[px] == 0) first[px] = xp;
         past[px] = xp + 1;
+        ++cells[px];
       }
       for (int px = 0; px < 2; ++px) {
         const int plane = px + 2 * py;
-        ps.span_begin[plane * ps.span_stride + r] = first[px];
-        ps.span_end[plane * ps.span_stride + r] = past[px];
+        const std::ptrdiff_t i = plane * ps.span_stride + r;
+        ps.span_begin[i] = first[px];
+        ps.span_end[i] = past[px];
+        ps.row_cells[i] = cells[px];
+        ps.row_updated[i] = 0;
+        ps.row_frozen[i] = 0;
+        ps.row_changed[i] = 0;
       }
     }
   }
@@ -240,6 +261,10 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.span_stride = max_ph + 2;
   m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.row_cells.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.row_updated.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.row_frozen.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.row_changed.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   // A few chunks per thread balance the load; at least one per thread (see run()).
   const int threads = pool->size();
   m.chunks = std::max(threads, std::min(4 * threads, max_ph));
@@ -300,7 +325,9 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     } else {
       const int sweep = static_cast<int>((phase - 1) / 4);
       const int plane = kColourOrder[(phase - 1) % 4];
-      const detail::SweepParams params = sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
+      detail::SweepParams params =
+          sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
+      params.phase = phase;
       chunk_rows(ps.plane_height[plane >> 1], chunk, begin, end);
       const detail::SweepCounts counts = detail::sweep_plane_rows(ps, plane, begin, end, params);
       if (counts.changes != 0) m.sweep_changes.fetch_add(counts.changes, std::memory_order_relaxed);
@@ -356,9 +383,12 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
     m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, 0,
                      ps.height, true);
     for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
-      const detail::SweepParams params = sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
+      detail::SweepParams params =
+          sweep_params(problem, schedule, seed, sweep, m.config.frozen_shortcut);
       int changes = 0;
-      for (const int plane : kColourOrder) {
+      for (int k = 0; k < 4; ++k) {
+        const int plane = kColourOrder[k];
+        params.phase = static_cast<std::uint32_t>(1 + 4 * sweep + k);
         const detail::SweepCounts counts =
             detail::sweep_plane_rows(ps, plane, 0, ps.plane_height[plane >> 1], params);
         changes += counts.changes;
