@@ -16,6 +16,7 @@
 #include <cstring>
 #include <iostream>
 #include <latch>
+#include <mutex>
 #include <thread>
 
 #include "terraind/config/config.hpp"
@@ -223,7 +224,7 @@ int run(int argc, char** argv) {
 
   // Each thread reports its real-time settings once and counts down when it runs.
   std::latch running(2);
-  std::string rx_rt, perception_rt;
+  std::string rx_rt, perception_rt, sampler_rt;
   std::thread rx_thread([&] {
     rx_rt = daemon::apply_thread_settings("terraind-rx", cfg.threads.rx_priority,
                                           cfg.threads.rx_cpus).message;
@@ -233,6 +234,17 @@ int run(int argc, char** argv) {
   std::thread perception_thread([&] {
     perception_rt = daemon::apply_thread_settings("terraind-perc", cfg.threads.perception_priority,
                                                   cfg.threads.perception_cpus).message;
+    // The sampler's workers were started with the stages, on the main thread: they take the
+    // perception thread's priority and CPU set here, or a classify would wait for a worker
+    // that runs below it.
+    std::mutex sampler_rt_mutex;
+    perception.on_worker_threads([&](int) {
+      const std::string m = daemon::apply_thread_settings(
+          "terraind-mrf", cfg.threads.perception_priority, cfg.threads.perception_cpus).message;
+      if (m.empty()) return;
+      const std::lock_guard<std::mutex> lock(sampler_rt_mutex);
+      sampler_rt = m;
+    });
     running.count_down();
     for (;;) {
       const std::uint32_t seen = wake.seq.load(std::memory_order_acquire);
@@ -250,6 +262,7 @@ int run(int argc, char** argv) {
   running.wait();
   if (!rx_rt.empty()) logger->warn("rx thread: {}", rx_rt);
   if (!perception_rt.empty()) logger->warn("perception thread: {}", perception_rt);
+  if (!sampler_rt.empty()) logger->warn("sampler worker threads: {}", sampler_rt);
   if (!rx.kernel_stamps()) logger->warn("no kernel arrival stamps (SO_TIMESTAMPNS): stamped after recvmsg");
   logger->info("ready: lidar on {}:{}, status on {}, grids to {}, deadline {} ms", cfg.lidar.address,
                rx.port(), cfg.status.address.empty() ? "(off)" : cfg.status.address,

@@ -107,6 +107,7 @@ class TerrainAdapter final : public TerrainStage {
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
   [[nodiscard]] std::size_t last_self_filtered() const override { return c_.stats().self_filtered; }
   [[nodiscard]] std::size_t last_dropped() const override { return c_.stats().dropped; }
+  void on_worker_threads(const std::function<void(int)>& fn) override { c_.on_sampler_threads(fn); }
 
  private:
   terrain::TerrainClassifier c_;

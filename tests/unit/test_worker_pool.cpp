@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <thread>
 #include <vector>
 
 #include "terraind/pipeline/worker_pool.hpp"
@@ -53,3 +54,23 @@ TEST(WorkerPool, RunSharedDoesAllWorkExactlyOnce) {
 
 }  // namespace
 }  // namespace terraind
+
+// on_each_worker: once on every worker thread, never on the caller, each on its own thread.
+TEST(WorkerPool, OnEachWorkerRunsOnceOnEveryWorkerThread) {
+  for (const int n : {1, 2, 4}) {
+    terraind::WorkerPool pool(n);
+    std::vector<std::atomic<int>> calls(static_cast<std::size_t>(n));
+    std::vector<std::thread::id> ids(static_cast<std::size_t>(n));
+    auto fn = [&](int index) {
+      calls[static_cast<std::size_t>(index)].fetch_add(1);
+      ids[static_cast<std::size_t>(index)] = std::this_thread::get_id();
+    };
+    pool.on_each_worker(fn);
+    EXPECT_EQ(calls[0].load(), 0) << n;
+    for (int i = 1; i < n; ++i) {
+      EXPECT_EQ(calls[static_cast<std::size_t>(i)].load(), 1) << n << " threads, worker " << i;
+      EXPECT_NE(ids[static_cast<std::size_t>(i)], std::this_thread::get_id());
+      for (int j = 1; j < i; ++j) EXPECT_NE(ids[static_cast<std::size_t>(i)], ids[static_cast<std::size_t>(j)]);
+    }
+  }
+}

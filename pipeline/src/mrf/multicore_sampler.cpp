@@ -15,6 +15,10 @@
 
 namespace terraind::mrf {
 
+void MulticoreSampler::on_worker_threads(const std::function<void(int)>& fn) {
+  pool_->on_each_worker(fn);
+}
+
 MulticoreSampler::MulticoreSampler(const SamplerConfig& config, WorkerPool* pool)
     : config_(config),
       unary_(static_cast<std::size_t>(config.max_width) *

@@ -282,6 +282,10 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
 
 ProductionSampler::~ProductionSampler() = default;
 
+void ProductionSampler::on_worker_threads(const std::function<void(int)>& fn) {
+  impl_->pool->on_each_worker(fn);
+}
+
 const char* ProductionSampler::simd_target() { return detail::kernel_target_name(); }
 
 SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> labels,

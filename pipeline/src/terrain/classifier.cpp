@@ -684,6 +684,10 @@ void TerrainClassifier::flat_ground_cells() {
   }
 }
 
+void TerrainClassifier::on_sampler_threads(const std::function<void(int)>& fn) {
+  sampler_->on_worker_threads(fn);
+}
+
 const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
                                              std::span<std::uint8_t> point_labels) {
   if (point_labels.size() != points.size()) {

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "terraind/config/config.hpp"
@@ -79,6 +80,11 @@ class Perception {
   void shutdown(std::int64_t now_mono_ns);
 
   [[nodiscard]] const Stages& stages() const { return stages_; }
+  /// fn(index) once on each helper thread of the stages (TerrainStage::on_worker_threads).
+  /// Call from the perception thread before the first scan.
+  void on_worker_threads(const std::function<void(int)>& fn) {
+    if (stages_.terrain) stages_.terrain->on_worker_threads(fn);
+  }
   /// A snapshot prototype sized for this pipeline's grid (for the TripleBuffer).
   [[nodiscard]] static GridSnapshot snapshot_prototype(const config::Config& cfg,
                                                        const Stages& stages);

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -61,6 +62,9 @@ class TerrainStage {
   [[nodiscard]] virtual std::size_t last_self_filtered() const { return 0; }
   /// Points of the last scan beyond the classifier's buffers (features.max_points): Unknown.
   [[nodiscard]] virtual std::size_t last_dropped() const { return 0; }
+  /// fn(index) once on each helper thread the stage started (the sampler's workers), so that
+  /// they can take the real-time settings of the thread that runs the stage.
+  virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }
 };
 
 /// What the planner asks of the vehicle (before the safety monitor and framing).

@@ -106,6 +106,16 @@ class WorkerPool {
     run_raw(&invoke<Job>, &job, true);
   }
 
+  /// Runs fn(index) once on each worker thread (indices 1..size()-1), not on the caller, and
+  /// returns when all are done (thread settings such as priority and CPU set). Not inside a job.
+  template <class Fn>
+  void on_each_worker(Fn& fn) {
+    auto job = [&fn](int thread) {
+      if (thread != 0) fn(thread);
+    };
+    run(job);
+  }
+
   /// Waits until every thread of the pool has reached this barrier. Only inside a job, and
   /// every thread must call it the same number of times.
   void barrier() noexcept;

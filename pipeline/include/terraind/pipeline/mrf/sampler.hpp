@@ -19,6 +19,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <span>
@@ -66,6 +67,11 @@ class Sampler {
   virtual ~Sampler() = default;
   virtual SampleStats run(const Problem& problem, std::span<Terrain> labels,
                           const Schedule& schedule, std::uint64_t seed) = 0;
+  /// Runs fn(index) once on each worker thread the sampler owns or borrows (index 1..; the
+  /// calling thread is not one of them) and returns when all are done: for thread settings
+  /// (priority, CPU set) that the workers, started at construction, cannot take from the
+  /// thread that calls run(). No-op for the single-thread variants. Not during a run.
+  virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }
   [[nodiscard]] virtual std::string_view name() const = 0;
   /// Conditional site energies of this variant for every cell, out[cell * 3 + li] for the
   /// label kSampledLabels[li], up to a constant per cell (only differences between labels of
@@ -113,6 +119,7 @@ class MulticoreSampler final : public Sampler {
   MulticoreSampler& operator=(const MulticoreSampler&) = delete;
   SampleStats run(const Problem& problem, std::span<Terrain> labels, const Schedule& schedule,
                   std::uint64_t seed) override;
+  void on_worker_threads(const std::function<void(int)>& fn) override;
   [[nodiscard]] std::string_view name() const override { return "multicore"; }
   ProblemStatus conditional_energies(const Problem& problem, std::span<const Terrain> labels,
                                      std::span<double> out) override;
@@ -134,6 +141,7 @@ class ProductionSampler final : public Sampler {
   ProductionSampler& operator=(const ProductionSampler&) = delete;
   SampleStats run(const Problem& problem, std::span<Terrain> labels, const Schedule& schedule,
                   std::uint64_t seed) override;
+  void on_worker_threads(const std::function<void(int)>& fn) override;
   [[nodiscard]] std::string_view name() const override { return "production"; }
   ProblemStatus conditional_energies(const Problem& problem, std::span<const Terrain> labels,
                                      std::span<double> out) override;

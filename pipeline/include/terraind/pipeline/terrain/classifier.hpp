@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -146,6 +147,8 @@ class TerrainClassifier {
 
   [[nodiscard]] const LabelGrid& grid() const { return grid_; }
   [[nodiscard]] const ScanStats& stats() const { return stats_; }
+  /// fn(index) once on each worker thread of the sampler (mrf::Sampler::on_worker_threads).
+  void on_sampler_threads(const std::function<void(int)>& fn);
   /// Points removed by the self-filter box over all scans since construction.
   [[nodiscard]] std::uint64_t self_filtered_total() const { return self_filtered_total_; }
   [[nodiscard]] const ClassifierConfig& config() const { return config_; }
