@@ -263,6 +263,13 @@ int run(int argc, char** argv) {
   if (!rx_rt.empty()) logger->warn("rx thread: {}", rx_rt);
   if (!perception_rt.empty()) logger->warn("perception thread: {}", perception_rt);
   if (!sampler_rt.empty()) logger->warn("sampler worker threads: {}", sampler_rt);
+  if (!cfg.threads.perception_cpus.empty() &&
+      cfg.threads.perception_cpus.size() < static_cast<std::size_t>(cfg.mrf.threads) &&
+      (cfg.mrf.sampler == "production" || cfg.mrf.sampler == "multicore")) {
+    logger->warn("threads.perception_cpus names {} CPU(s) for mrf.threads {}: the sampler's "
+                 "workers share them with the perception thread and add nothing",
+                 cfg.threads.perception_cpus.size(), cfg.mrf.threads);
+  }
   if (!rx.kernel_stamps()) logger->warn("no kernel arrival stamps (SO_TIMESTAMPNS): stamped after recvmsg");
   logger->info("ready: lidar on {}:{}, status on {}, grids to {}, deadline {} ms", cfg.lidar.address,
                rx.port(), cfg.status.address.empty() ? "(off)" : cfg.status.address,

@@ -63,4 +63,7 @@ TEST(DaemonThreads, SamplerWorkersTakeThePerceptionThreadsCpuSet) {
   ASSERT_EQ(threads.count("terraind-rx"), 1U);
   EXPECT_EQ(threads.find("terraind-rx")->second, all_cpus);
   EXPECT_EQ(d.stop(SIGTERM), 0);
+  // One CPU for two sampler threads: said at start-up.
+  EXPECT_NE(t::slurp(dir / "terraind.log").find("threads.perception_cpus names 1 CPU(s) for mrf.threads 2"),
+            std::string::npos);
 }
