@@ -57,6 +57,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("cell_obstacle_min_points", f.cell_obstacle_min_points, 1, 100000);
     r.get("edge_obstacle_m", f.edge_obstacle_m, 0.0, 10.0);
     r.get("flat_ground_m", f.flat_ground_m, 0.0, 10.0);
+    r.get("intensity_scale", f.intensity_scale, 1e-6, 1e6);
     if (r.get("set", f.set)) {
       if (f.set.empty() || f.set.size() > 8) r.fail("set", "expected 1 to 8 feature names");
       for (const auto& name : f.set) {

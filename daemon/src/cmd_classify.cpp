@@ -34,6 +34,11 @@ int classify(int argc, char** argv) {
             << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride() << ", "
             << st.sweeps << " sweeps, "
             << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
+  if (st.intensity_out_of_model_range) {
+    std::cerr << "terraind classify: warning: mean intensity " << st.mean_intensity
+              << " is outside the model's intensity range: set features.intensity_scale, or use a "
+                 "model trained for this sensor\n";
+  }
   return 0;
 }
 

@@ -23,6 +23,7 @@ constexpr const char* kNames[] = {"Unknown", "Street", "Rough", "Obstacle"};
 struct Runtimes {
   terrain::RuntimeStats total, cpu, bin, features, problem, mrf, points;
   long points_total = 0, self_filtered = 0, dropped = 0;  // input points, and those not classified
+  long intensity_mismatch = 0;  // scans whose mean intensity is outside the model's range
 };
 
 void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::string& grid_desc) {
@@ -31,6 +32,11 @@ void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::s
   std::printf("%ld frames, grid %s\n", ev.frames, grid_desc.c_str());
   std::printf("%ld points, %ld inside the self-filter box (Unknown), %ld beyond max_points (Unknown)\n\n",
               rt.points_total, rt.self_filtered, rt.dropped);
+  if (rt.intensity_mismatch > 0) {
+    std::printf("warning: %ld scans with a mean intensity outside the model's intensity range "
+                "(features.intensity_scale, or a model trained for another sensor)\n\n",
+                rt.intensity_mismatch);
+  }
   std::printf("Point-wise ground vs obstacle inside 40x40 m: P %.4f R %.4f F1 %.4f (TP %ld FP %ld FN %ld)\n\n",
               g.precision(), g.recall(), g.f1(), g.tp, g.fp, g.fn);
   std::printf("Thesis 4.6 (Tables 4.5-4.7), central 60x60 m:\n");
@@ -78,6 +84,7 @@ void write_json(const std::string& file, const terrain::Evaluator& ev, const Run
     o << "  \"" << kNames[l] << "_P\": " << num(c.precision()) << ", \"" << kNames[l] << "_R\": " << num(c.recall())
       << ",\n";
   }
+  o << "  \"intensity_mismatch_scans\": " << rt.intensity_mismatch << ",\n";
   o << "  \"points\": " << rt.points_total << ", \"self_filtered\": " << rt.self_filtered
     << ", \"dropped\": " << rt.dropped << ",\n";
   o << "  \"cells_scored\": " << ev.cells_scored << ", \"cells_agree\": " << ev.cells_agree << ",\n";
@@ -144,6 +151,7 @@ int eval(int argc, char** argv) {
     rt.points_total += static_cast<long>(st.points);
     rt.self_filtered += static_cast<long>(st.self_filtered);
     rt.dropped += static_cast<long>(st.dropped);
+    rt.intensity_mismatch += st.intensity_out_of_model_range ? 1 : 0;
     detail::keep_half(half, pts, cls, map, "eval");
     ev.add_frame(pts, cls, out, classifier.grid(), map);
   }

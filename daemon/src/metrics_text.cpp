@@ -74,6 +74,10 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_commands_total", "Drive commands sent.", m.commands_total.get());
   counter(o, "terraind_points_truncated_total", "Points beyond the per-scan buffers.",
           m.points_truncated.get());
+  counter(o, "terraind_scans_intensity_mismatch_total",
+          "Scans whose mean intensity lies outside the feature model's intensity range "
+          "(features.intensity_scale or the model does not fit the sensor).",
+          m.scans_intensity_mismatch.get());
   counter(o, "terraind_points_self_filtered_total",
           "Points left out as the vehicle's own returns (lidar.self_filter).",
           m.points_self_filtered.get());
@@ -120,6 +124,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"commands_failed\": " << m.commands_failed.get()
     << ",\n  \"points_truncated\": " << m.points_truncated.get()
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
+    << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
     << ",\n  \"grids_published\": " << m.grids_published.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";

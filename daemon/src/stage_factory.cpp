@@ -107,6 +107,10 @@ class TerrainAdapter final : public TerrainStage {
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
   [[nodiscard]] std::size_t last_self_filtered() const override { return c_.stats().self_filtered; }
   [[nodiscard]] std::size_t last_dropped() const override { return c_.stats().dropped; }
+  [[nodiscard]] bool last_intensity_mismatch() const override {
+    return c_.stats().intensity_out_of_model_range;
+  }
+  [[nodiscard]] float last_mean_intensity() const override { return c_.stats().mean_intensity; }
   void on_worker_threads(const std::function<void(int)>& fn) override { c_.on_sampler_threads(fn); }
 
  private:

@@ -3,7 +3,9 @@
 // - the vehicle's own returns (lidar.self_filter): the capture holds 200-275 returns of the
 //   vehicle per revolution (docs/terrain.md), and moving the box away leaves the count at zero;
 // - returns beyond a revolution's capacity (lidar.max_scan_points) and points beyond the
-//   classifier's buffers (features.max_points): points_truncated, exactly the difference.
+//   classifier's buffers (features.max_points): points_truncated, exactly the difference;
+// - scans fed to a model trained in other intensity units (the KITTI model, 0-1, on the
+//   decoder's 0-255): scans_intensity_mismatch, every scan, and a warning in the log.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -90,5 +92,21 @@ TEST(DaemonMetrics, PointsBeyondTheBuffersAreCounted) {
   EXPECT_GT(expected, 0);
   EXPECT_EQ(dropped, expected);
   EXPECT_EQ(points_per_scan(dir / "classifier"), all);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
+  const auto dir = t::temp_dir("intensity-metrics");
+  // hdl32e.yaml ships the geometry-only model: no intensity feature, nothing to flag.
+  EXPECT_EQ(counter_after_replay(dir / "geometry", "", "scans_intensity_mismatch"), 0);
+  const std::string kitti =
+      " --set model.path=" + (t::source_dir() / "config/models/hdl64e-semantickitti.yaml").string();
+  EXPECT_EQ(counter_after_replay(dir / "kitti", kitti, "scans_intensity_mismatch"), 19);
+  EXPECT_NE(t::slurp(dir / "kitti.log").find("outside the feature model's intensity range"),
+            std::string::npos);
+  // Brought to the model's units, the capture's mean intensity (about 11.5) fits.
+  EXPECT_EQ(counter_after_replay(dir / "scaled", kitti + " --set features.intensity_scale=0.0235",
+                                 "scans_intensity_mismatch"),
+            0);
   std::filesystem::remove_all(dir);
 }

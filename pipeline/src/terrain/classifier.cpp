@@ -108,6 +108,24 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
       throw std::invalid_argument("self-filter box: each minimum must be below its maximum");
     }
   }
+  // Plausible range of a scan's mean intensity for the model: the widest of its labels'
+  // intensity Gaussians (mean +- 4 sd), when it has an intensity feature.
+  for (int k = 0; k < model.num_features; ++k) {
+    const Feature f = model.features[static_cast<std::size_t>(k)];
+    if (f != Feature::Intensity && f != Feature::AreaIntensity) continue;
+    float lo = kInf, hi = -kInf;
+    for (Terrain l : mrf::kSampledLabels) {
+      const auto lu = static_cast<std::size_t>(l);
+      const auto ku = static_cast<std::size_t>(k);
+      lo = std::min(lo, model.gaussians.mean[lu][ku] - 4.0F * model.gaussians.stddev[lu][ku]);
+      hi = std::max(hi, model.gaussians.mean[lu][ku] + 4.0F * model.gaussians.stddev[lu][ku]);
+    }
+    intensity_lo_ = std::max(intensity_lo_, lo);
+    intensity_hi_ = std::min(intensity_hi_, hi);
+  }
+  if (!(config.intensity_scale > 0.0) || !std::isfinite(config.intensity_scale)) {
+    throw std::invalid_argument("intensity_scale must be positive and finite");
+  }
   // Least informative value per feature: grid search over the span of the three Gaussians.
   for (int k = 0; k < model.num_features; ++k) {
     const auto ku = static_cast<std::size_t>(k);
@@ -208,6 +226,8 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   const float origin = static_cast<float>(g.origin_m());
   const float inv_cell = static_cast<float>(1.0 / g.cell_m);
   const float cell = static_cast<float>(g.cell_m);
+  const auto iscale = static_cast<float>(config_.intensity_scale);
+  double intensity_sum = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     point_cell_[i] = -1;
@@ -244,13 +264,21 @@ void TerrainClassifier::bin(std::span<const Point> points) {
     ++count_[cu];
     zmin_[cu] = std::min(zmin_[cu], z);
     zmax_[cu] = std::max(zmax_[cu], z);
-    isum_[cu] += p.intensity;
+    const float intensity = p.intensity * iscale;
+    isum_[cu] += intensity;
+    intensity_sum += static_cast<double>(intensity);
     auto& m = moments_[cu];
     m[0] += dx; m[1] += dy; m[2] += z;
     m[3] += dx * dx; m[4] += dx * dy; m[5] += dy * dy;
     m[6] += dx * z; m[7] += dy * z; m[8] += z * z;
   }
   self_filtered_total_ += stats_.self_filtered;
+  stats_.mean_intensity = stats_.in_grid > 0
+                              ? static_cast<float>(intensity_sum / static_cast<double>(stats_.in_grid))
+                              : std::numeric_limits<float>::quiet_NaN();
+  stats_.intensity_out_of_model_range =
+      stats_.in_grid > 0 &&
+      !(stats_.mean_intensity >= intensity_lo_ && stats_.mean_intensity <= intensity_hi_);
 }
 
 void TerrainClassifier::features() {

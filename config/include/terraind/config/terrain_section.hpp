@@ -51,6 +51,9 @@ struct FeaturesConfig {
   /// this above its ground (flat, at ground level: the neighbourhood term spread Obstacle into
   /// it) is ground (0 disables).
   double flat_ground_m = 0.0;
+  /// Input intensities are multiplied by this before the features see them (the model's
+  /// units: 0-1 in KITTI's files, 0-255 from the Velodyne decoder).
+  double intensity_scale = 1.0;
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

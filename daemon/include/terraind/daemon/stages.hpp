@@ -62,6 +62,9 @@ class TerrainStage {
   [[nodiscard]] virtual std::size_t last_self_filtered() const { return 0; }
   /// Points of the last scan beyond the classifier's buffers (features.max_points): Unknown.
   [[nodiscard]] virtual std::size_t last_dropped() const { return 0; }
+  /// The last scan's mean intensity lies outside the model's intensity range (ScanStats).
+  [[nodiscard]] virtual bool last_intensity_mismatch() const { return false; }
+  [[nodiscard]] virtual float last_mean_intensity() const { return 0.0F; }
   /// fn(index) once on each helper thread the stage started (the sampler's workers), so that
   /// they can take the real-time settings of the thread that runs the stage.
   virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }

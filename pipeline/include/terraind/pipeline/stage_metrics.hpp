@@ -166,6 +166,7 @@ struct PipelineMetrics {
   Counter commands_failed;      ///< drive commands the bus back-end refused
   Counter points_truncated;     ///< points beyond the per-scan buffers (scan cut there)
   Counter points_self_filtered; ///< points inside lidar.self_filter (the vehicle itself)
+  Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
   Counter grids_published;      ///< grids handed to telemetry
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now

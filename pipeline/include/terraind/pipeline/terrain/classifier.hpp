@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -41,6 +42,10 @@ struct ClassifierConfig {
   double mount_roll_deg = 0.0;      ///< the grid is levelled with the mounting roll and pitch
   double mount_pitch_deg = 0.0;
   SelfFilterBox self_filter;        ///< lidar.self_filter: the vehicle's own returns (off by default)
+  /// Input intensities are multiplied by this before any feature sees them: the model's
+  /// intensity features are in the units of its training scans (0-1 in KITTI's files, 0-255
+  /// from the Velodyne decoder).
+  double intensity_scale = 1.0;
   int min_points = 1;               ///< a cell with fewer points has no features
   /// Cells with fewer points than this have no reliable shape (roughness, height difference):
   /// those two features take the model's least informative value (neutral_value) and are not
@@ -127,6 +132,12 @@ struct ScanStats {
   int data_cells = 0;
   int sweeps = 0;
   mrf::ProblemStatus sampler_status = mrf::ProblemStatus::Ok;  ///< not Ok: grid left at the start labels
+  /// Mean intensity of the scan's binned points (after intensity_scale); NaN without points.
+  float mean_intensity = std::numeric_limits<float>::quiet_NaN();
+  /// The model uses an intensity feature and mean_intensity lies outside every label's
+  /// mean +- 4 sd of it: the scan's intensities are not in the model's units (a sensor or
+  /// scale the model was not trained for), and its intensity energies mean nothing.
+  bool intensity_out_of_model_range = false;
   StageTimes times;
 };
 
@@ -227,6 +238,8 @@ class TerrainClassifier {
 
   std::array<float, mrf::kMaxFeatures> neutral_{};
   mrf::Problem problem_;
+  float intensity_lo_ = -std::numeric_limits<float>::infinity();  ///< see ScanStats
+  float intensity_hi_ = std::numeric_limits<float>::infinity();
   std::unique_ptr<mrf::Sampler> sampler_;
   std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
   LabelGrid grid_;
