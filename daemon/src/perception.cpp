@@ -150,16 +150,17 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       ScopeTimer t(m_.stage(Stage::Classify));
       stages_.terrain->classify(scan, grid_, point_labels_.data());
     }
-    m_.points_self_filtered.add(stages_.terrain->last_self_filtered());
-    m_.points_truncated.add(stages_.terrain->last_dropped());
-    if (stages_.terrain->last_intensity_mismatch()) {
+    const TerrainScanCounts counts = stages_.terrain->last_counts();
+    m_.points_self_filtered.add(counts.self_filtered);
+    m_.points_truncated.add(counts.dropped);
+    if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {
         log_.log(LogLevel::Warn,
                  "scan %llu: mean intensity %.3g is outside the feature model's intensity range "
                  "(set features.intensity_scale, or use a model trained for this sensor)",
                  static_cast<unsigned long long>(scan.index),
-                 static_cast<double>(stages_.terrain->last_mean_intensity()));
+                 static_cast<double>(counts.mean_intensity));
       }
       m_.scans_intensity_mismatch.add();
     }

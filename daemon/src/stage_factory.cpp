@@ -105,12 +105,10 @@ class TerrainAdapter final : public TerrainStage {
     std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), grid.labels.begin());
   }
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
-  [[nodiscard]] std::size_t last_self_filtered() const override { return c_.stats().self_filtered; }
-  [[nodiscard]] std::size_t last_dropped() const override { return c_.stats().dropped; }
-  [[nodiscard]] bool last_intensity_mismatch() const override {
-    return c_.stats().intensity_out_of_model_range;
+  [[nodiscard]] TerrainScanCounts last_counts() const override {
+    const terrain::ScanStats& s = c_.stats();
+    return {s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
   }
-  [[nodiscard]] float last_mean_intensity() const override { return c_.stats().mean_intensity; }
   void on_worker_threads(const std::function<void(int)>& fn) override { c_.on_sampler_threads(fn); }
 
  private:

@@ -17,7 +17,7 @@
 // writes the most likely labels without the exponentials and the random numbers: exactly the
 // labels the full draw would give, at a fraction of the cost (most of the later sweeps).
 // A row found all frozen is skipped at its next update when no neighbour row changed since and
-// the schedule does not heat up: its gaps can only have grown (PlaneSet::row_frozen).
+// the schedule does not heat up: its gaps can only have grown (PlaneRow).
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "mrf/production_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
@@ -159,15 +159,16 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
   for (int y = row_begin; y < row_end; ++y) {
     const int r = y + 1;
     const std::ptrdiff_t own = at(plane, r);
-    if (shortcut && params.never_heats && ps.row_frozen[own] != 0) {
-      const std::uint32_t since = ps.row_updated[own];
-      if (ps.row_changed[at(horizontal, r)] < since &&
-          ps.row_changed[at(vertical, r + off_south)] < since &&
-          ps.row_changed[at(vertical, r + off_north)] < since &&
-          ps.row_changed[at(diagonal, r + off_south)] < since &&
-          ps.row_changed[at(diagonal, r + off_north)] < since) {
-        ps.row_updated[own] = params.phase;
-        frozen += static_cast<std::size_t>(ps.row_cells[own]);
+    PlaneRow& row = ps.rows[own];
+    if (shortcut && params.never_heats && row.frozen) {
+      const std::uint32_t since = row.updated;
+      if (ps.rows[at(horizontal, r)].changed < since &&
+          ps.rows[at(vertical, r + off_south)].changed < since &&
+          ps.rows[at(vertical, r + off_north)].changed < since &&
+          ps.rows[at(diagonal, r + off_south)].changed < since &&
+          ps.rows[at(diagonal, r + off_north)].changed < since) {
+        row.updated = params.phase;
+        frozen += static_cast<std::size_t>(row.cells);
         continue;
       }
     }
@@ -226,10 +227,9 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
       changes += hn::CountTrue(du, hn::Ne(next, old));
       hn::StoreU(next, du, cur + xp);
     }
-    ps.row_updated[own] = params.phase;
-    ps.row_frozen[own] =
-        frozen - frozen_before == static_cast<std::size_t>(ps.row_cells[own]) ? 1U : 0U;
-    if (changes != changes_before) ps.row_changed[own] = params.phase;
+    row.updated = params.phase;
+    row.frozen = frozen - frozen_before == static_cast<std::size_t>(row.cells);
+    if (changes != changes_before) row.changed = params.phase;
   }
   return SweepCounts{static_cast<int>(changes), static_cast<int>(frozen)};
 }

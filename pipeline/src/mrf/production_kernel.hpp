@@ -22,6 +22,15 @@ inline constexpr std::uint32_t kCodeStreet = 1U;
 inline constexpr std::uint32_t kCodeRough = 1U << 8U;
 inline constexpr std::uint32_t kCodeObstacle = 1U << 16U;
 
+/// One padded plane row's state for the frozen rows of the kernel; all but `cells` 0 at the
+/// start of a run.
+struct PlaneRow {
+  int cells = 0;              ///< sampled cells of the row
+  std::uint32_t updated = 0;  ///< colour phase (SweepParams::phase) of the row's last update
+  std::uint32_t changed = 0;  ///< phase in which a label of the row last changed
+  bool frozen = false;        ///< every sampled cell of it was frozen at its last update
+};
+
 struct PlaneSet {
   int width = 0;                ///< grid cells along x
   int height = 0;
@@ -38,14 +47,8 @@ struct PlaneSet {
   int* span_begin = nullptr;
   int* span_end = nullptr;
   std::ptrdiff_t span_stride = 0;
-  /// Per plane and padded row (like the spans), for the frozen rows of the kernel: sampled
-  /// cells of the row; colour phase (SweepParams::phase) of the row's last update and whether
-  /// every sampled cell of it was frozen then; phase in which a label of the row last changed.
-  /// All 0 at the start of a run.
-  int* row_cells = nullptr;
-  std::uint32_t* row_updated = nullptr;
-  std::uint8_t* row_frozen = nullptr;
-  std::uint32_t* row_changed = nullptr;
+  /// Per plane and padded row (like the spans): the state of the kernel's frozen rows.
+  PlaneRow* rows = nullptr;
 
   [[nodiscard]] std::uint32_t* codes_row(int plane, int padded_row) const {
     return codes + plane * plane_size + padded_row * stride;

@@ -99,10 +99,7 @@ struct ProductionSampler::Impl {
   std::vector<int> span_begin;  ///< [4][max plane rows + 2]
   std::vector<int> span_end;
   std::ptrdiff_t span_stride = 0;
-  std::vector<int> row_cells;  ///< [4][max plane rows + 2], as the spans
-  std::vector<std::uint32_t> row_updated;
-  std::vector<std::uint8_t> row_frozen;
-  std::vector<std::uint32_t> row_changed;
+  std::vector<detail::PlaneRow> rows;  ///< [4][max plane rows + 2], as the spans
   AlignedArray<float> energies;  ///< only for conditional_energies(); allocated on first use
   int chunks = 1;                ///< chunks per phase
 
@@ -135,10 +132,7 @@ struct ProductionSampler::Impl {
     ps.span_begin = span_begin.data();
     ps.span_end = span_end.data();
     ps.span_stride = span_stride;
-    ps.row_cells = row_cells.data();
-    ps.row_updated = row_updated.data();
-    ps.row_frozen = row_frozen.data();
-    ps.row_changed = row_changed.data();
+    ps.rows = rows.data();
     return ps;
   }
 
@@ -164,10 +158,7 @@ struct ProductionSampler::Impl {
           const std::ptrdiff_t i = plane * ps.span_stride + r;
           ps.span_begin[i] = 0;
           ps.span_end[i] = 0;
-          ps.row_cells[i] = 0;
-          ps.row_updated[i] = 0;
-          ps.row_frozen[i] = 0;
-          ps.row_changed[i] = 0;
+          ps.rows[i] = detail::PlaneRow{};
         }
       }
     }
@@ -215,10 +206,7 @@ struct ProductionSampler::Impl {
         const std::ptrdiff_t i = plane * ps.span_stride + r;
         ps.span_begin[i] = first[px];
         ps.span_end[i] = past[px];
-        ps.row_cells[i] = cells[px];
-        ps.row_updated[i] = 0;
-        ps.row_frozen[i] = 0;
-        ps.row_changed[i] = 0;
+        ps.rows[i] = detail::PlaneRow{.cells = cells[px]};
       }
     }
   }
@@ -261,10 +249,7 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.span_stride = max_ph + 2;
   m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
-  m.row_cells.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
-  m.row_updated.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
-  m.row_frozen.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
-  m.row_changed.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
+  m.rows.assign(static_cast<std::size_t>(4 * m.span_stride), detail::PlaneRow{});
   // A few chunks per thread balance the load; at least one per thread (see run()).
   const int threads = pool->size();
   m.chunks = std::max(threads, std::min(4 * threads, max_ph));
@@ -384,6 +369,7 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
   // what waking and synchronising a second thread 80 times costs: the caller does it alone,
   // phase after phase without chunks or atomics. The labels are the same either way.
   if (problem.width * problem.height < kMinCellsForPool) {
+    long long frozen = 0;
     m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, 0,
                      ps.height, true);
     for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
@@ -396,14 +382,14 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
         const detail::SweepCounts counts =
             detail::sweep_plane_rows(ps, plane, 0, ps.plane_height[plane >> 1], params);
         changes += counts.changes;
-        m.frozen_updates.store(m.frozen_updates.load(std::memory_order_relaxed) + counts.frozen,
-                               std::memory_order_relaxed);
+        frozen += counts.frozen;
       }
       m.sweeps_run = sweep + 1;
       m.last_changes = changes;
       if (detail::should_stop(schedule, changes, stats.sampled_cells)) break;
     }
     Impl::scatter_grid_rows(ps, 0, ps.height, labels);
+    m.frozen_updates.store(frozen, std::memory_order_relaxed);
   } else {
     m.pool->run_shared(job);
   }

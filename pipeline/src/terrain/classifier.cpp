@@ -108,18 +108,25 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
       throw std::invalid_argument("self-filter box: each minimum must be below its maximum");
     }
   }
-  // Plausible range of a scan's mean intensity for the model: the widest of its labels'
-  // intensity Gaussians (mean +- 4 sd), when it has an intensity feature.
-  for (int k = 0; k < model.num_features; ++k) {
-    const Feature f = model.features[static_cast<std::size_t>(k)];
-    if (f != Feature::Intensity && f != Feature::AreaIntensity) continue;
-    float lo = kInf, hi = -kInf;
+  // Span of feature k's three Gaussians: [lowest mean - 4 sd, highest mean + 4 sd].
+  auto span_of = [&model](std::size_t ku, float& lo, float& hi) {
+    lo = kInf;
+    hi = -kInf;
     for (Terrain l : mrf::kSampledLabels) {
       const auto lu = static_cast<std::size_t>(l);
-      const auto ku = static_cast<std::size_t>(k);
       lo = std::min(lo, model.gaussians.mean[lu][ku] - 4.0F * model.gaussians.stddev[lu][ku]);
       hi = std::max(hi, model.gaussians.mean[lu][ku] + 4.0F * model.gaussians.stddev[lu][ku]);
     }
+  };
+  // Plausible range of a scan's mean intensity for the model: the span of its intensity
+  // features' Gaussians, when it has one.
+  for (int k = 0; k < model.num_features; ++k) {
+    const auto ku = static_cast<std::size_t>(k);
+    if (model.features[ku] != Feature::Intensity && model.features[ku] != Feature::AreaIntensity) {
+      continue;
+    }
+    float lo = 0.0F, hi = 0.0F;
+    span_of(ku, lo, hi);
     intensity_lo_ = std::max(intensity_lo_, lo);
     intensity_hi_ = std::min(intensity_hi_, hi);
   }
@@ -129,12 +136,8 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   // Least informative value per feature: grid search over the span of the three Gaussians.
   for (int k = 0; k < model.num_features; ++k) {
     const auto ku = static_cast<std::size_t>(k);
-    float lo = kInf, hi = -kInf;
-    for (Terrain l : mrf::kSampledLabels) {
-      const auto lu = static_cast<std::size_t>(l);
-      lo = std::min(lo, model.gaussians.mean[lu][ku] - 4.0F * model.gaussians.stddev[lu][ku]);
-      hi = std::max(hi, model.gaussians.mean[lu][ku] + 4.0F * model.gaussians.stddev[lu][ku]);
-    }
+    float lo = 0.0F, hi = 0.0F;
+    span_of(ku, lo, hi);
     float best = lo, best_spread = kInf;
     for (int i = 0; i <= 4000; ++i) {
       const float f = lo + (hi - lo) * static_cast<float>(i) / 4000.0F;
@@ -227,7 +230,6 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   const float inv_cell = static_cast<float>(1.0 / g.cell_m);
   const float cell = static_cast<float>(g.cell_m);
   const auto iscale = static_cast<float>(config_.intensity_scale);
-  double intensity_sum = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     point_cell_[i] = -1;
@@ -264,15 +266,15 @@ void TerrainClassifier::bin(std::span<const Point> points) {
     ++count_[cu];
     zmin_[cu] = std::min(zmin_[cu], z);
     zmax_[cu] = std::max(zmax_[cu], z);
-    const float intensity = p.intensity * iscale;
-    isum_[cu] += intensity;
-    intensity_sum += static_cast<double>(intensity);
+    isum_[cu] += p.intensity * iscale;
     auto& m = moments_[cu];
     m[0] += dx; m[1] += dy; m[2] += z;
     m[3] += dx * dx; m[4] += dx * dy; m[5] += dy * dy;
     m[6] += dx * z; m[7] += dy * z; m[8] += z * z;
   }
   self_filtered_total_ += stats_.self_filtered;
+  double intensity_sum = 0.0;
+  for (const float s : isum_) intensity_sum += static_cast<double>(s);
   stats_.mean_intensity = stats_.in_grid > 0
                               ? static_cast<float>(intensity_sum / static_cast<double>(stats_.in_grid))
                               : std::numeric_limits<float>::quiet_NaN();
@@ -611,6 +613,19 @@ void TerrainClassifier::build_problem() {
   stats_.data_cells = data;
 }
 
+TerrainClassifier::GroundVotes TerrainClassifier::ground_votes(int c, int radius) const {
+  const int cx = c % n_, cy = c / n_;
+  GroundVotes v;
+  for (int y = std::max(0, cy - radius); y <= std::min(n_ - 1, cy + radius); ++y) {
+    for (int x = std::max(0, cx - radius); x <= std::min(n_ - 1, cx + radius); ++x) {
+      const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
+      v.street += t == Terrain::Street ? 1 : 0;
+      v.rough += t == Terrain::Rough ? 1 : 0;
+    }
+  }
+  return v;
+}
+
 void TerrainClassifier::label_points(std::span<const Point> points, std::span<std::uint8_t> out) {
   (void)points;
   std::fill(out.begin(), out.end(), static_cast<std::uint8_t>(Terrain::Unknown));
@@ -620,17 +635,9 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
   // The ground label of an Obstacle cell's area: the more frequent of Street / Rough among
   // the cells within 2, then 5 cells; the cell's own cheaper ground label when none is near.
   auto area_ground = [&](int c) {
-    const int cx = c % n_, cy = c / n_;
     for (int rad : {2, 5}) {
-      int street = 0, rough = 0;
-      for (int y = std::max(0, cy - rad); y <= std::min(n_ - 1, cy + rad); ++y) {
-        for (int x = std::max(0, cx - rad); x <= std::min(n_ - 1, cx + rad); ++x) {
-          const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
-          street += t == Terrain::Street ? 1 : 0;
-          rough += t == Terrain::Rough ? 1 : 0;
-        }
-      }
-      if (street + rough > 0) return street >= rough ? Terrain::Street : Terrain::Rough;
+      const GroundVotes v = ground_votes(c, rad);
+      if (v.street + v.rough > 0) return v.street >= v.rough ? Terrain::Street : Terrain::Rough;
     }
     const auto cu = static_cast<std::size_t>(c);
     if (problem_.state[cu] == mrf::CellState::Data && energy_[cu * 3 + 1] < energy_[cu * 3]) {
@@ -642,15 +649,8 @@ void TerrainClassifier::label_points(std::span<const Point> points, std::span<st
   // point_ground_neighbours of its 8 neighbours are Street / Rough.
   auto open_ground = [&](int c) {
     if (config_.point_ground_neighbours <= 0) return true;
-    const int cx = c % n_, cy = c / n_;
-    int ground = 0;
-    for (int y = std::max(0, cy - 1); y <= std::min(n_ - 1, cy + 1); ++y) {
-      for (int x = std::max(0, cx - 1); x <= std::min(n_ - 1, cx + 1); ++x) {
-        const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
-        ground += t == Terrain::Street || t == Terrain::Rough ? 1 : 0;
-      }
-    }
-    return ground >= config_.point_ground_neighbours;
+    const GroundVotes v = ground_votes(c, 1);
+    return v.street + v.rough >= config_.point_ground_neighbours;
   };
   // scratch_ caches the area label of Obstacle cells (as float codes; -1 = not computed,
   // 3 = Obstacle: the floor under a canopy keeps the cell's label)
@@ -693,18 +693,10 @@ void TerrainClassifier::flat_ground_cells() {
         reached_[c] == 0 || !(zmax_[c] - cell_ground_[c] < lim)) {
       continue;
     }
-    const int cx = static_cast<int>(c) % n_, cy = static_cast<int>(c) / n_;
-    int street = 0, rough = 0;
-    for (int y = std::max(0, cy - 1); y <= std::min(n_ - 1, cy + 1); ++y) {
-      for (int x = std::max(0, cx - 1); x <= std::min(n_ - 1, cx + 1); ++x) {
-        const Terrain t = grid_.labels[static_cast<std::size_t>(y * n_ + x)];
-        street += t == Terrain::Street ? 1 : 0;
-        rough += t == Terrain::Rough ? 1 : 0;
-      }
-    }
+    const GroundVotes v = ground_votes(static_cast<int>(c), 1);
     const float* e = energy_.data() + c * 3;
     Terrain g = e[0] <= e[1] ? Terrain::Street : Terrain::Rough;
-    if (street != rough) g = street > rough ? Terrain::Street : Terrain::Rough;
+    if (v.street != v.rough) g = v.street > v.rough ? Terrain::Street : Terrain::Rough;
     scratch_[c] = static_cast<float>(g);
   }
   for (std::size_t c = 0; c < cells; ++c) {

@@ -32,6 +32,14 @@ struct ScanView {
   std::size_t overflow = 0;      ///< returns dropped before this view: the scan was full
 };
 
+/// Per-scan counts of the terrain stage.
+struct TerrainScanCounts {
+  std::size_t self_filtered = 0;    ///< points left out as the vehicle's own (lidar.self_filter)
+  std::size_t dropped = 0;          ///< points beyond the classifier's buffers (Unknown)
+  bool intensity_mismatch = false;  ///< mean intensity outside the model's intensity range
+  float mean_intensity = 0.0F;      ///< after features.intensity_scale
+};
+
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).
 class LidarFrontEnd {
  public:
@@ -58,13 +66,8 @@ class TerrainStage {
   /// `point_labels` has room for scan.count codes (DESIGN.md "Per-point output").
   virtual void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) = 0;
   [[nodiscard]] virtual GridGeometry geometry() const = 0;
-  /// Points of the last scan left out as the vehicle's own returns (lidar.self_filter).
-  [[nodiscard]] virtual std::size_t last_self_filtered() const { return 0; }
-  /// Points of the last scan beyond the classifier's buffers (features.max_points): Unknown.
-  [[nodiscard]] virtual std::size_t last_dropped() const { return 0; }
-  /// The last scan's mean intensity lies outside the model's intensity range (ScanStats).
-  [[nodiscard]] virtual bool last_intensity_mismatch() const { return false; }
-  [[nodiscard]] virtual float last_mean_intensity() const { return 0.0F; }
+  /// What the last scan left out or did not fit (for the pipeline's counters).
+  [[nodiscard]] virtual TerrainScanCounts last_counts() const { return {}; }
   /// fn(index) once on each helper thread the stage started (the sampler's workers), so that
   /// they can take the real-time settings of the thread that runs the stage.
   virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }

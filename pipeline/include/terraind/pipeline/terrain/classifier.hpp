@@ -206,6 +206,13 @@ class TerrainClassifier {
   void scanlines(std::span<const Point> points);
   void build_problem();
   void flat_ground_cells();
+  /// Street and Rough cells of the grid's current labels in the (2 radius + 1)^2 square
+  /// around cell c (c itself included).
+  struct GroundVotes {
+    int street = 0;
+    int rough = 0;
+  };
+  [[nodiscard]] GroundVotes ground_votes(int c, int radius) const;
   void label_points(std::span<const Point> points, std::span<std::uint8_t> out);
 
   ClassifierConfig config_;
