@@ -27,6 +27,11 @@ endif()
 
 if(TERRAIND_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # GCC 12 with the sanitizers reports libstdc++'s own std::regex internals as maybe
+  # uninitialized (a false positive inside the standard headers).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -57,15 +57,21 @@ features:
   # Obstacle P/R 0.935/0.924 -> 0.937/0.931 leave-one-sequence-out, docs/terrain.md
   flat_ground_m: 0.05
   edge_obstacle_m: 0.25
+  # each label's density a mixture of 4 diagonal Gaussians (EM): roads, sidewalks, sparse
+  # far cells and clamped features form separate clusters that one Gaussian blurs. With the
+  # offsets below, Street P/R 0.935/0.860 -> 0.951/0.890, Rough 0.803/0.893 -> 0.845/0.919,
+  # Obstacle 0.937/0.931 -> 0.937/0.936 leave-one-sequence-out (docs/terrain.md)
+  train_components: 4
 
 # MRF (eq. 4.3-4.5): alpha as in the thesis; beta 0.4 (the thesis' 0.8 smooths away the
 # sparse far cells; see docs/terrain.md for the comparison).
 mrf:
   alpha: 0.4
   beta: 0.4
-  # Street's feature energy + 0.1: sparse far terrain cells whose Gaussians read road go to
-  # Rough (leave-one-sequence-out, docs/terrain.md)
-  label_bias: [0.1, 0.0, 0.0]
+  # Street's feature energy + 0.2: sparse far terrain cells whose densities read road go to
+  # Rough; Obstacle's + 0.5: the mixture's Obstacle reaches into low terrain
+  # (leave-one-sequence-out, docs/terrain.md)
+  label_bias: [0.2, 0.0, 0.5]
   sampler: production
   sweeps: 20
   t_start: 1.0

@@ -1,5 +1,6 @@
 #include "terraind/config/model_file.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -30,6 +31,48 @@ std::string read_text(const std::filesystem::path& file, const char* what) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+// labels.<label>.mixture: a list of {weight, mean, stddev}, 2..kMaxComponents entries whose
+// weights sum to 1 (FeatureModel::components).
+void read_mixture(detail::MapReader& lr, std::size_t num_features, mrf::FeatureModel& g, std::size_t l) {
+  std::vector<detail::MapReader> list = lr.sub_list("mixture");
+  const std::size_t n = list.size();
+  if (n == 0) return;
+  if (n < 2 || n > static_cast<std::size_t>(mrf::kMaxComponents)) {
+    lr.fail("mixture", "expected 2 to " + std::to_string(mrf::kMaxComponents) + " components");
+  }
+  double weights = 0.0;
+  for (std::size_t c = 0; c < n; ++c) {
+    detail::MapReader& cr = list[c];
+    double w = 0.0;
+    std::vector<double> mean, sd;
+    if (!cr.get("weight", w, 1e-9, 1.0)) cr.fail("weight", "missing (0 < weight <= 1)");
+    if (!cr.get("mean", mean, -1e9, 1e9)) cr.fail("mean", "missing");
+    if (!cr.get("stddev", sd, 1e-9, 1e9)) cr.fail("stddev", "missing (positive numbers)");
+    if (mean.size() != num_features) cr.fail("mean", "expected one value per feature (" + std::to_string(num_features) + ")");
+    if (sd.size() != num_features) cr.fail("stddev", "expected one value per feature (" + std::to_string(num_features) + ")");
+    cr.finish();
+    auto& mc = g.mixture[l][c];
+    mc.weight = static_cast<float>(w);
+    for (std::size_t k = 0; k < num_features; ++k) {
+      mc.mean[k] = static_cast<float>(mean[k]);
+      mc.stddev[k] = static_cast<float>(sd[k]);
+    }
+    weights += w;
+  }
+  if (std::abs(weights - 1.0) > 1e-3) lr.fail("mixture", "component weights sum to " + std::to_string(weights) + ", not 1");
+  g.components[l] = static_cast<int>(n);
+}
+
+void write_floats(std::ostringstream& o, const float* v, int n) {
+  char buf[64];
+  o << "[";
+  for (int k = 0; k < n; ++k) {
+    std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v[k]));
+    o << (k > 0 ? ", " : "") << buf;
+  }
+  o << "]";
 }
 
 }  // namespace
@@ -71,6 +114,7 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
         m.gaussians.mean[static_cast<std::size_t>(l)][k] = static_cast<float>(mean[k]);
         m.gaussians.stddev[static_cast<std::size_t>(l)][k] = static_cast<float>(sd[k]);
       }
+      read_mixture(lr, names.size(), m.gaussians, static_cast<std::size_t>(l));
       lr.finish();
     }
     labels.finish();
@@ -116,6 +160,18 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
       o << (k > 0 ? ", " : "") << buf;
     }
     o << "]\n    cells: " << info.cells[lu] << "\n";
+    if (model.gaussians.components[lu] > 1) {
+      o << "    mixture:\n";
+      for (int c = 0; c < model.gaussians.components[lu]; ++c) {
+        const auto& mc = model.gaussians.mixture[lu][static_cast<std::size_t>(c)];
+        std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(mc.weight));
+        o << "      - weight: " << buf << "\n        mean: ";
+        write_floats(o, mc.mean.data(), model.num_features);
+        o << "\n        stddev: ";
+        write_floats(o, mc.stddev.data(), model.num_features);
+        o << "\n";
+      }
+    }
   }
   o << "training:\n  scans: " << info.scans << "\n";
   if (!info.label_map.empty()) o << "  label_map: " << info.label_map << "\n";

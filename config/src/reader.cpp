@@ -273,6 +273,19 @@ MapReader MapReader::sub(const std::string& key) {
   return MapReader(n.IsDefined() ? n : YAML::Node(YAML::NodeType::Undefined), full(key), ctx_);
 }
 
+std::vector<MapReader> MapReader::sub_list(const std::string& key) {
+  YAML::Node n = find(key);
+  std::vector<MapReader> out;
+  if (!n.IsDefined()) return out;
+  if (!n.IsSequence()) fail(key, "expected a list of mappings");
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    const std::string name = key + "[" + std::to_string(i) + "]";
+    if (!n[i].IsMap()) fail(name, "expected a mapping");
+    out.emplace_back(n[i], full(name), ctx_);
+  }
+  return out;
+}
+
 void MapReader::finish() const {
   if (!node_ || !node_.IsMap()) return;
   for (auto it = node_.begin(); it != node_.end(); ++it) {

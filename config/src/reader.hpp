@@ -43,6 +43,8 @@ class MapReader {
 
   /// A nested mapping (an absent key gives an empty reader).
   MapReader sub(const std::string& key);
+  /// A list of mappings, one reader each (named key[0], key[1], ...); absent: empty.
+  std::vector<MapReader> sub_list(const std::string& key);
   /// Throws ConfigError for every key that was not read (the first one found).
   void finish() const;
 

@@ -1,5 +1,6 @@
 // grid:, features:, mrf:, model: sections.
 #include "reader.hpp"
+#include "terraind/pipeline/mrf/problem.hpp"
 
 namespace terraind::config::detail {
 
@@ -73,6 +74,7 @@ void parse_terrain(MapReader& root, Config& c) {
       }
     }
     r.get("train_min_purity", f.train_min_purity, 0.0, 1.0);
+    r.get("train_components", f.train_components, 1, mrf::kMaxComponents);
     int max_points = static_cast<int>(f.max_points);
     r.get("max_points", max_points, 1000, 10000000);
     f.max_points = static_cast<std::size_t>(max_points);

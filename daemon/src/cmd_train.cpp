@@ -60,7 +60,7 @@ int train(int argc, char** argv) {
   const std::string half = detail::check_half(args, "train");
   const terrain::Model features = setup::feature_set(cfg);
   terrain::TerrainClassifier classifier(setup::classifier_config(cfg), features);
-  terrain::Trainer trainer(features, cfg.features.train_min_purity);
+  terrain::Trainer trainer(features, cfg.features.train_min_purity, cfg.features.train_components);
   std::ofstream dump;
   if (args.has("dump")) {
     dump.open(args.get("dump"));

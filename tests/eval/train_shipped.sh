@@ -11,7 +11,7 @@ $B train --config config/examples/hdl64e-kitti.yaml --label-map config/labels/se
 $B train --config config/examples/hdl64e-kitti.yaml --label-map config/labels/semantickitti.yaml \
   --sequence $K/00 --sequence $K/01 --sequence $K/03 --sequence $K/04 --sequence $K/10 \
   --set 'features.set=[roughness, height_difference, top_height, local_relief, area_relief]' \
-  --set features.shape_min_points=5 \
+  --set features.shape_min_points=5 --set features.train_components=1 \
   --set features.ground_seed_m=0.1 --set features.ground_rise_m=0 \
   --out config/models/hdl64e-semantickitti-geometry.yaml "$@"
 $B train --config config/examples/rellis-os1.yaml --label-map config/labels/rellis3d.yaml \

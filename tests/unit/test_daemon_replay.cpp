@@ -53,7 +53,9 @@ std::map<std::string, std::string> outputs(const fs::path& dir) {
 TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   const t::TempDir tmp("replay");
   const auto& dir = tmp.path();
-  const auto model = t::model_file(dir);
+  // The model hdl32e.yaml ships with (geometry only): the KITTI model's intensity features read
+  // this sensor's 0-255 intensities as far outside every label, and its labels freeze.
+  const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
   const auto pcap = t::data("velodyne/pcap/hdl32e-monterey.pcap");
   ASSERT_EQ(replay(dir / "a", model, "7", "--pcap", pcap, "hdl32e.yaml"), 0);
   ASSERT_EQ(replay(dir / "b", model, "7", "--pcap", pcap, "hdl32e.yaml"), 0);

@@ -47,6 +47,23 @@ Problem small_problem(bool with_fixed) {
   return p;
 }
 
+// The same with Rough and Obstacle as two-component mixtures (FeatureModel::components).
+Problem mixture_problem(bool with_fixed) {
+  Problem p = small_problem(with_fixed);
+  const auto set = [&p](Terrain t, std::size_t c, float w, float m0, float s0, float m1, float s1) {
+    const auto l = static_cast<std::size_t>(t);
+    p.model.components[l] = 2;
+    p.model.mixture[l][c].weight = w;
+    p.model.mixture[l][c].mean = {m0, m1};
+    p.model.mixture[l][c].stddev = {s0, s1};
+  };
+  set(Terrain::Rough, 0, 0.6F, 0.04F, 0.03F, 0.12F, 0.1F);
+  set(Terrain::Rough, 1, 0.4F, 0.1F, 0.05F, 0.35F, 0.2F);
+  set(Terrain::Obstacle, 0, 0.3F, 0.05F, 0.05F, 0.2F, 0.2F);
+  set(Terrain::Obstacle, 1, 0.7F, 0.3F, 0.2F, 1.2F, 0.6F);
+  return p;
+}
+
 // Enumerates the labellings of the sampled cells. index = sum_i li * 3^(rank of cell i).
 struct Enumeration {
   std::vector<int> sampled;  // cell indices
@@ -146,8 +163,8 @@ Run run_chain(Sampler& sampler, const Problem& p, const Enumeration& e, double t
   return r;
 }
 
-void check_sampler(Sampler& sampler, bool with_fixed, double t, int samples) {
-  const Problem p = small_problem(with_fixed);
+void check_sampler(Sampler& sampler, bool with_fixed, double t, int samples, bool mixture = false) {
+  const Problem p = mixture ? mixture_problem(with_fixed) : small_problem(with_fixed);
   const Enumeration e = enumerate(p);
   const std::vector<double> target = exact(p, e, t, 1.0);
   const std::vector<double> double_counted = exact(p, e, t, 2.0);
@@ -216,6 +233,20 @@ TEST(MrfBruteForce, ProductionChainIndependentOfThreads) {
     ASSERT_TRUE(two.run(p, b, s, mix64(k)).ok());
     ASSERT_EQ(a, b) << "call " << k;
   }
+}
+
+// Mixture labels: the exact distribution comes from feature_energy's density (double), the
+// samplers' from their float log-sum-exp coefficients.
+TEST(MrfBruteForce, BasicSamplesGibbsDistributionWithMixtures) {
+  BasicSampler s;
+  check_sampler(s, false, 1.0, kSamples, true);
+}
+
+TEST(MrfBruteForce, ProductionSamplesGibbsDistributionWithMixtures) {
+  SamplerConfig c;
+  c.threads = 1;
+  ProductionSampler s(c);
+  check_sampler(s, true, 1.0, kSamples, true);
 }
 
 TEST(MrfBruteForce, BasicWithFixedCellAndHotter) {

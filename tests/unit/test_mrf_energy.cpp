@@ -152,6 +152,105 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
   }
 }
 
+// Gives each sampled label a mixture of `components` Gaussians (random weights summing to 1).
+void add_mixtures(std::mt19937& rng, Problem& p, int components) {
+  std::uniform_real_distribution<float> u01(0.0F, 1.0F);
+  for (const Terrain t : kSampledLabels) {
+    const auto l = static_cast<std::size_t>(t);
+    p.model.components[l] = components;
+    float total = 0.0F;
+    for (int c = 0; c < components; ++c) {
+      MixtureComponent& m = p.model.mixture[l][static_cast<std::size_t>(c)];
+      m.weight = 0.1F + u01(rng);
+      total += m.weight;
+      for (int k = 0; k < p.model.num_features; ++k) {
+        m.mean[static_cast<std::size_t>(k)] = u01(rng);
+        m.stddev[static_cast<std::size_t>(k)] = 0.05F + 0.5F * u01(rng);
+      }
+    }
+    for (int c = 0; c < components; ++c) p.model.mixture[l][static_cast<std::size_t>(c)].weight /= total;
+  }
+}
+
+// E_f of a mixture label is -log sum_c w_c prod_k N(f_k; mu_ck, sigma_ck) + bias, computed
+// here from the density itself; the plain energy and the samplers' coefficients agree with it,
+// and a label without a mixture keeps eq. 4.4 exactly.
+TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
+  std::mt19937 rng(5);
+  Problem p = random_problem(rng, 4, 4, 3);
+  add_mixtures(rng, p, 3);
+  p.model.components[static_cast<std::size_t>(Terrain::Street)] = 0;  // single Gaussian
+  p.model.bias = {0.0F, 0.25F, -0.5F, 1.0F};
+  ASSERT_EQ(validate(p, 16), ProblemStatus::Ok);
+  const UnaryCoefficients c = unary_coefficients(p);
+  const double pi = 3.14159265358979323846;
+  auto normal = [pi](double x, double mu, double sd) {
+    return std::exp(-0.5 * (x - mu) * (x - mu) / (sd * sd)) / (std::sqrt(2.0 * pi) * sd);
+  };
+  for (int cell = 0; cell < 16; ++cell) {
+    if (p.state[static_cast<std::size_t>(cell)] != CellState::Data) continue;
+    const float* f = p.features.data() + cell * 3;
+    for (int li = 0; li < 3; ++li) {
+      const Terrain t = kSampledLabels[static_cast<std::size_t>(li)];
+      const auto l = static_cast<std::size_t>(t);
+      double density = 0.0;
+      if (t == Terrain::Street) {
+        density = 1.0;
+        for (std::size_t k = 0; k < 3; ++k) density *= normal(f[k], p.model.mean[l][k], p.model.stddev[l][k]);
+      } else {
+        for (std::size_t m = 0; m < 3; ++m) {
+          const MixtureComponent& mc = p.model.mixture[l][m];
+          double d = mc.weight;
+          for (std::size_t k = 0; k < 3; ++k) d *= normal(f[k], mc.mean[k], mc.stddev[k]);
+          density += d;
+        }
+      }
+      const double want = -std::log(density) + p.model.bias[l];
+      EXPECT_NEAR(feature_energy(p, cell, t), want, 1e-9 * std::max(1.0, std::abs(want))) << cell << " " << li;
+      EXPECT_NEAR(unary_energy(c, f, li) / p.alpha, want, 1e-4 * std::max(1.0, std::abs(want))) << cell << " " << li;
+    }
+  }
+  // A broken mixture is refused.
+  Problem bad = p;
+  bad.model.mixture[2][0].weight *= 2.0F;  // weights no longer sum to 1
+  EXPECT_EQ(validate(bad, 16), ProblemStatus::BadModel);
+  bad = p;
+  bad.model.mixture[3][1].stddev[0] = 0.0F;
+  EXPECT_EQ(validate(bad, 16), ProblemStatus::BadModel);
+  bad = p;
+  bad.model.components[2] = kMaxComponents + 1;
+  EXPECT_EQ(validate(bad, 16), ProblemStatus::BadModel);
+}
+
+// With mixtures, too, every variant conditions on the same energies.
+TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithMixtures) {
+  std::mt19937 rng(17);
+  SamplerConfig config;
+  config.max_width = 64;
+  config.max_height = 64;
+  config.threads = 2;
+  for (const auto& [w, h, nf, nc] : {std::tuple{3, 3, 2, 2}, {17, 9, 3, 4}, {64, 64, 8, kMaxComponents}}) {
+    Problem p = random_problem(rng, w, h, nf);
+    add_mixtures(rng, p, nc);
+    const std::vector<Terrain> labels = random_labels(rng, p);
+    std::vector<double> reference(labels.size() * 3);
+    BasicSampler basic;
+    ASSERT_EQ(basic.conditional_energies(p, labels, reference), ProblemStatus::Ok);
+    for (const char* name : {"feature", "multicore", "production"}) {
+      const auto sampler = make_sampler(name, config);
+      std::vector<double> e(labels.size() * 3);
+      ASSERT_EQ(sampler->conditional_energies(p, labels, e), ProblemStatus::Ok);
+      for (std::size_t i = 0; i < labels.size(); ++i) {
+        if (p.state[i] == CellState::Fixed) continue;
+        for (std::size_t li = 1; li < 3; ++li) {
+          const double want = reference[3 * i + li] - reference[3 * i];
+          ASSERT_NEAR(e[3 * i + li] - e[3 * i], want, 1e-4 * std::max(1.0, std::abs(want))) << name << " cell " << i;
+        }
+      }
+    }
+  }
+}
+
 TEST(MrfEnergy, BadInputIsReportedAndLabelsUntouched) {
   std::mt19937 rng(3);
   const Problem good = random_problem(rng, 6, 5, 2);

@@ -246,12 +246,21 @@ TEST(SafetyDaemon, PlannerOverrunningTheDeadlineStops) {
   const auto frames = ecu.frames();
   ASSERT_FALSE(frames.empty());
   int miss_frames = 0;
+  bool stopped = false;
   for (const auto& f : frames) {
-    // every plan misses, so the resume condition never holds: the vehicle never drives
-    EXPECT_NE(f.cmd.mode, DriveMode::Drive);
+    // Up to max_consecutive_misses late plans may still drive (the vehicle's own timeout
+    // covers them); from the next one on the vehicle stops, and as every plan misses, the
+    // count only grows and it never drives again.
+    if (f.status.deadline_misses > 3) {
+      EXPECT_NE(f.status.reasons & terraind::vehicle::kReasonDeadlineMisses, 0U);
+    }
     if (f.status.reasons & terraind::vehicle::kReasonDeadlineMisses) {
+      stopped = true;
       ++miss_frames;
       EXPECT_GT(f.status.deadline_misses, 3);
+    }
+    if (stopped) {
+      EXPECT_NE(f.cmd.mode, DriveMode::Drive);
     }
   }
   EXPECT_GE(miss_frames, 3);

@@ -2,13 +2,16 @@
 // cases, label maps and model files.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "terraind/config/config.hpp"
 #include "terraind/config/label_map.hpp"
 #include "terraind/config/model_file.hpp"
+#include "terraind/pipeline/mrf/random.hpp"
 #include "terraind/pipeline/terrain/labels.hpp"
 #include "test_data.hpp"
 
@@ -218,6 +221,83 @@ TEST(TerrainModelFile, RoundTripAndValidation) {
   }
   EXPECT_THROW(terraind::config::load_model_string("features: [colour]\n", "bad.yaml"),
                terraind::config::ConfigError);
+}
+
+TEST(TerrainModelFile, MixturesRoundTripAndBadOnesAreRefused) {
+  tt::Model m;
+  m.num_features = 2;
+  m.gaussians.num_features = 2;
+  for (std::size_t l = 1; l <= 3; ++l) m.gaussians.stddev[l] = {1.0F, 1.0F};
+  m.gaussians.components[2] = 3;
+  for (std::size_t c = 0; c < 3; ++c) {
+    auto& mc = m.gaussians.mixture[2][c];
+    mc.weight = c == 0 ? 0.5F : 0.25F;
+    mc.mean = {0.3F * static_cast<float>(c), -1.0F / 3.0F};
+    mc.stddev = {0.123456789F + static_cast<float>(c), 2.0F};
+  }
+  const std::string y = terraind::config::model_to_yaml(m, {});
+  const tt::Model back = terraind::config::load_model_string(y, "model.yaml");
+  EXPECT_EQ(back.gaussians.components, m.gaussians.components);
+  for (std::size_t c = 0; c < 3; ++c) {
+    EXPECT_EQ(back.gaussians.mixture[2][c].weight, m.gaussians.mixture[2][c].weight);
+    EXPECT_EQ(back.gaussians.mixture[2][c].mean, m.gaussians.mixture[2][c].mean);
+    EXPECT_EQ(back.gaussians.mixture[2][c].stddev, m.gaussians.mixture[2][c].stddev);
+  }
+  const std::string head =
+      "features: [roughness]\nlabels:\n  street: {mean: [0], stddev: [1]}\n  obstacle: {mean: [0], stddev: [1]}\n"
+      "  rough:\n    mean: [0]\n    stddev: [1]\n    mixture:\n";
+  auto error_of = [](const std::string& yaml) {
+    try {
+      terraind::config::load_model_string(yaml, "mix.yaml");
+    } catch (const terraind::config::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of(head + "      - {weight: 0.5, mean: [0], stddev: [1]}\n      - {weight: 0.4, mean: [1], stddev: [1]}\n")
+                .find("weights sum to"), std::string::npos);
+  EXPECT_NE(error_of(head + "      - {weight: 1.0, mean: [0], stddev: [1]}\n").find("expected 2 to"),
+            std::string::npos);
+  EXPECT_NE(error_of(head + "      - {weight: 0.5, mean: [0], stddev: [0]}\n      - {weight: 0.5, mean: [1], stddev: [1]}\n")
+                .find("labels.rough.mixture[0].stddev"), std::string::npos);
+  EXPECT_NE(error_of(head + "      - {weight: 0.5, mean: [0, 1], stddev: [1]}\n      - {weight: 0.5, mean: [1], stddev: [1]}\n")
+                .find("one value per feature"), std::string::npos);
+  EXPECT_NE(error_of(head + "      - {weight: 0.5, mean: [0], stddev: [1], colour: 1}\n      - {weight: 0.5, mean: [1], stddev: [1]}\n")
+                .find("unknown key 'labels.rough.mixture[0].colour'"), std::string::npos);
+}
+
+// Samples of two well-apart diagonal Gaussians (weights 0.3 / 0.7), a third of them missing
+// their second feature: EM finds both components, and the missing values do not bias them.
+TEST(TerrainTraining, MixtureFitRecoversTwoClusters) {
+  std::vector<float> samples;
+  std::uint64_t state = 99;
+  auto normal = [&state]() {  // Box-Muller on SplitMix64 draws
+    const double u1 = (static_cast<double>(terraind::mrf::mix64(++state) >> 11) + 0.5) * 0x1.0p-53;
+    const double u2 = (static_cast<double>(terraind::mrf::mix64(++state) >> 11) + 0.5) * 0x1.0p-53;
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * 3.14159265358979323846 * u2);
+  };
+  const int n = 6000;
+  for (int i = 0; i < n; ++i) {
+    const bool first = i % 10 < 3;
+    samples.push_back(static_cast<float>(first ? -2.0 + 0.5 * normal() : 3.0 + 1.0 * normal()));
+    const float second = static_cast<float>(first ? 10.0 + 0.2 * normal() : -4.0 + 2.0 * normal());
+    samples.push_back(i % 3 == 0 ? std::numeric_limits<float>::quiet_NaN() : second);
+  }
+  const auto fit = tt::fit_mixture(samples, 2, 2, 1e-3F);
+  const int a = fit[0].mean[0] < fit[1].mean[0] ? 0 : 1;
+  const auto& lo = fit[static_cast<std::size_t>(a)];
+  const auto& hi = fit[static_cast<std::size_t>(1 - a)];
+  EXPECT_NEAR(lo.weight, 0.3F, 0.02F);
+  EXPECT_NEAR(hi.weight, 0.7F, 0.02F);
+  EXPECT_NEAR(lo.mean[0], -2.0F, 0.05F);
+  EXPECT_NEAR(lo.stddev[0], 0.5F, 0.05F);
+  EXPECT_NEAR(lo.mean[1], 10.0F, 0.05F);
+  EXPECT_NEAR(lo.stddev[1], 0.2F, 0.03F);
+  EXPECT_NEAR(hi.mean[0], 3.0F, 0.1F);
+  EXPECT_NEAR(hi.stddev[0], 1.0F, 0.05F);
+  EXPECT_NEAR(hi.mean[1], -4.0F, 0.15F);
+  EXPECT_NEAR(hi.stddev[1], 2.0F, 0.1F);
+  EXPECT_THROW(tt::fit_mixture(std::span<const float>(samples.data(), 6), 2, 2, 1e-3F), std::invalid_argument);
 }
 
 TEST(TerrainModelFile, ShippedModelsLoad) {

@@ -102,7 +102,7 @@ std::uint16_t status_crc16(const std::uint8_t* data, std::size_t size) {
   for (std::size_t i = 0; i < size; ++i) {
     crc = static_cast<std::uint16_t>(crc ^ (data[i] << 8));
     for (int b = 0; b < 8; ++b) {
-      crc = (crc & 0x8000U) != 0 ? static_cast<std::uint16_t>((crc << 1) ^ 0x8005U)
+      crc = (crc & 0x8000U) != 0 ? static_cast<std::uint16_t>((static_cast<unsigned>(crc) << 1U) ^ 0x8005U)
                                  : static_cast<std::uint16_t>(crc << 1);
     }
   }
@@ -118,7 +118,7 @@ std::uint16_t unit_calibration_crc(const std::uint8_t* stream, std::size_t size)
     for (std::size_t i = 0; i < kLaserDataBytes - 1; ++i) {
       crc = static_cast<std::uint16_t>(crc ^ (p[i] << 8));
       for (int b = 0; b < 8; ++b) {
-        crc = (crc & 0x8000U) != 0 ? static_cast<std::uint16_t>((crc << 1) ^ 0x8005U)
+        crc = (crc & 0x8000U) != 0 ? static_cast<std::uint16_t>((static_cast<unsigned>(crc) << 1U) ^ 0x8005U)
                                    : static_cast<std::uint16_t>(crc << 1);
       }
     }

@@ -19,7 +19,8 @@ const char* to_string(ProblemStatus status) {
       return "features.size() is not width * height * model.num_features";
     case ProblemStatus::BadLabelsSize: return "labels.size() is not width * height";
     case ProblemStatus::BadModel:
-      return "model: a sampled label has a mean that is not finite or a stddev that is not > 0";
+      return "model: a sampled label has a mean that is not finite, a stddev that is not > 0, or a "
+             "mixture whose component count or weights are invalid";
     case ProblemStatus::BadFeatureValue: return "a Data cell has a NaN or infinite feature";
     case ProblemStatus::BadCellState: return "a cell state is not Fixed, NoData or Data";
     case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
@@ -51,6 +52,22 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
         return ProblemStatus::BadModel;
       }
     }
+    const int nc = p.model.components[li];
+    if (nc < 0 || nc > kMaxComponents) return ProblemStatus::BadModel;
+    if (nc <= 1) continue;
+    double weights = 0.0;
+    for (int m = 0; m < nc; ++m) {
+      const MixtureComponent& mc = p.model.mixture[li][static_cast<std::size_t>(m)];
+      if (!std::isfinite(mc.weight) || !(mc.weight > 0.0F)) return ProblemStatus::BadModel;
+      weights += mc.weight;
+      for (int k = 0; k < nf; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        if (!std::isfinite(mc.mean[kk]) || !std::isfinite(mc.stddev[kk]) || !(mc.stddev[kk] > 0.0F)) {
+          return ProblemStatus::BadModel;
+        }
+      }
+    }
+    if (std::abs(weights - 1.0) > 1e-3) return ProblemStatus::BadModel;
   }
   for (std::size_t i = 0; i < cells; ++i) {
     const CellState s = p.state[i];
@@ -106,18 +123,35 @@ UnaryCoefficients unary_coefficients(const Problem& p) {
   UnaryCoefficients c;
   c.alpha = p.alpha;
   c.num_features = p.model.num_features;
-  for (int li = 0; li < kNumSampled; ++li) {
-    const auto l = static_cast<std::size_t>(li);
-    const auto label = static_cast<std::size_t>(kSampledLabels[l]);
+  auto fill = [&c](std::size_t l, std::size_t m, const auto& mean, const auto& stddev) {
     double log_norm = 0.0;
     for (int k = 0; k < c.num_features; ++k) {
       const auto kk = static_cast<std::size_t>(k);
-      const double sigma = p.model.stddev[label][kk];
-      c.mean[l][kk] = p.model.mean[label][kk];
-      c.inv_two_var[l][kk] = static_cast<float>(1.0 / (2.0 * sigma * sigma));
+      const double sigma = stddev[kk];
+      c.mean[l][m][kk] = mean[kk];
+      c.inv_two_var[l][m][kk] = static_cast<float>(1.0 / (2.0 * sigma * sigma));
       log_norm += std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
     }
-    c.log_norm[l] = static_cast<float>(log_norm + p.model.bias[label]);  // bias: FeatureModel docs
+    return log_norm;
+  };
+  for (int li = 0; li < kNumSampled; ++li) {
+    const auto l = static_cast<std::size_t>(li);
+    const auto label = static_cast<std::size_t>(kSampledLabels[l]);
+    const int nc = p.model.components[label];
+    c.bias[l] = p.model.bias[label];
+    if (nc <= 1) {
+      c.components[l] = 1;
+      const double log_norm = fill(l, 0, p.model.mean[label], p.model.stddev[label]);
+      c.log_norm[l][0] = static_cast<float>(log_norm + p.model.bias[label]);  // FeatureModel docs
+      continue;
+    }
+    c.components[l] = nc;
+    for (int m = 0; m < nc; ++m) {
+      const MixtureComponent& mc = p.model.mixture[label][static_cast<std::size_t>(m)];
+      const double log_norm = fill(l, static_cast<std::size_t>(m), mc.mean, mc.stddev);
+      c.log_norm[l][static_cast<std::size_t>(m)] =
+          static_cast<float>(log_norm - std::log(static_cast<double>(mc.weight)));
+    }
   }
   return c;
 }

@@ -40,22 +40,12 @@ constexpr float kGroundEps = 0.05F;
 void feature_energies(const mrf::Problem& p, std::span<float> energy) {
   const int k = p.model.num_features;
   const std::size_t cells = static_cast<std::size_t>(p.width) * static_cast<std::size_t>(p.height);
-  constexpr float kLogSqrt2Pi = 0.91893853F;
+  const mrf::UnaryCoefficients coefficients = mrf::unary_coefficients(p);
   for (std::size_t c = 0; c < cells; ++c) {
-    for (std::size_t li = 0; li < mrf::kSampledLabels.size(); ++li) {
-      float e = 0.0F;
-      if (p.state[c] == mrf::CellState::Data) {
-        const auto l = static_cast<std::size_t>(mrf::kSampledLabels[li]);
-        const float* f = p.features.data() + c * static_cast<std::size_t>(k);
-        for (int j = 0; j < k; ++j) {
-          const auto ju = static_cast<std::size_t>(j);
-          const float sd = p.model.stddev[l][ju];
-          const float d = f[j] - p.model.mean[l][ju];
-          e += d * d / (2.0F * sd * sd) + kLogSqrt2Pi + std::log(sd);
-        }
-        e = p.alpha * (e + p.model.bias[l]);
-      }
-      energy[c * 3 + li] = e;
+    const float* f = p.features.data() + c * static_cast<std::size_t>(k);
+    for (int li = 0; li < mrf::kNumSampled; ++li) {
+      energy[c * 3 + static_cast<std::size_t>(li)] =
+          p.state[c] == mrf::CellState::Data ? mrf::unary_energy(coefficients, f, li) : 0.0F;
     }
   }
 }

@@ -59,6 +59,9 @@ struct FeaturesConfig {
   std::vector<std::string> set = {"roughness", "height_difference"};
   /// Training leaves out cells whose majority label holds less than this share of points.
   double train_min_purity = 0.0;
+  /// Gaussians per label `terraind train` fits (1: the single Gaussian of eq. 4.4; 2-4: a
+  /// mixture, FeatureModel::components).
+  int train_components = 1;
   std::size_t max_points = 1U << 19;  ///< points per scan the classifier's buffers hold
 };
 

@@ -87,21 +87,37 @@ const char* to_string(ProblemStatus status);
 ProblemStatus validate(const Problem& problem, std::size_t labels_size);
 ProblemStatus validate(const Schedule& schedule);
 
+/// E_f(l) of eq. 4.4 for one feature vector f, written plainly (no alpha, with the label's
+/// bias); with a mixture (FeatureModel::components), -log sum_c w_c N_c(f) + bias.
+inline double feature_energy(const FeatureModel& model, const float* f, Terrain label) {
+  const auto l = static_cast<std::size_t>(label);
+  const int nf = model.num_features;
+  auto gaussian_energy = [nf, f](const auto& mean, const auto& stddev) {
+    double e = 0.0;
+    for (int k = 0; k < nf; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const double sigma = stddev[kk];
+      const double d = static_cast<double>(f[k]) - mean[kk];
+      e += d * d / (2.0 * sigma * sigma) + std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
+    }
+    return e;
+  };
+  const int nc = model.components[l];
+  if (nc <= 1) return gaussian_energy(model.mean[l], model.stddev[l]) + model.bias[l];
+  double density = 0.0;
+  for (int c = 0; c < nc; ++c) {
+    const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
+    density += static_cast<double>(m.weight) * std::exp(-gaussian_energy(m.mean, m.stddev));
+  }
+  return -std::log(density) + model.bias[l];
+}
+
 /// E_f,i(l) of eq. 4.4 written plainly (no alpha); 0 for NoData and Fixed cells.
 inline double feature_energy(const Problem& problem, int cell, Terrain label) {
   if (problem.state[static_cast<std::size_t>(cell)] != CellState::Data) return 0.0;
-  const auto l = static_cast<std::size_t>(label);
   const int nf = problem.model.num_features;
-  double e = 0.0;
-  for (int k = 0; k < nf; ++k) {
-    const auto kk = static_cast<std::size_t>(k);
-    const double f = problem.features[static_cast<std::size_t>(cell * nf + k)];
-    const double mu = problem.model.mean[l][kk];
-    const double sigma = problem.model.stddev[l][kk];
-    const double d = f - mu;
-    e += d * d / (2.0 * sigma * sigma) + std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
-  }
-  return e + problem.model.bias[l];
+  return feature_energy(problem.model, problem.features.data() + static_cast<std::ptrdiff_t>(cell) * nf,
+                        label);
 }
 
 /// The neighbourhood term of eq. 4.3 at (ix, iy) for label l, each neighbour once.
@@ -132,25 +148,49 @@ double total_energy(const Problem& problem, std::span<const Terrain> labels);
 
 /// Per-label constants of eq. 4.4, so that the feature term needs no log or division in a
 /// sweep: alpha * E_f(l) = alpha * (sum_k (f_k - mean_lk)^2 * inv_two_var_lk + log_norm_l).
+/// A label with a mixture has one such set per component c (log_norm including -log w_c), and
+/// E_f(l) = -log sum_c exp(-e_c) + bias_l, evaluated from the smallest e_c.
 struct UnaryCoefficients {
   float alpha = 0.0F;
   int num_features = 0;
-  std::array<std::array<float, kMaxFeatures>, kNumSampled> mean{};
-  std::array<std::array<float, kMaxFeatures>, kNumSampled> inv_two_var{};
-  std::array<float, kNumSampled> log_norm{};  ///< sum_k log(sqrt(2 pi) sigma_lk) + bias_l
+  std::array<int, kNumSampled> components{1, 1, 1};
+  std::array<std::array<std::array<float, kMaxFeatures>, kMaxComponents>, kNumSampled> mean{};
+  std::array<std::array<std::array<float, kMaxFeatures>, kMaxComponents>, kNumSampled> inv_two_var{};
+  /// sum_k log(sqrt(2 pi) sigma_lck) - log w_lc (+ bias_l for a single Gaussian)
+  std::array<std::array<float, kMaxComponents>, kNumSampled> log_norm{};
+  std::array<float, kNumSampled> bias{};  ///< added after the mixture's log-sum-exp
 };
 UnaryCoefficients unary_coefficients(const Problem& problem);
 
 /// alpha * E_f,i(l) of cell i for the sampled label index li, from the coefficients.
 inline float unary_energy(const UnaryCoefficients& c, const float* features, int li) {
   const auto l = static_cast<std::size_t>(li);
-  float e = c.log_norm[l];
-  for (int k = 0; k < c.num_features; ++k) {
-    const auto kk = static_cast<std::size_t>(k);
-    const float d = features[k] - c.mean[l][kk];
-    e += d * d * c.inv_two_var[l][kk];
+  auto component = [&c, features, l](std::size_t m) {
+    float e = c.log_norm[l][m];
+    for (int k = 0; k < c.num_features; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const float d = features[k] - c.mean[l][m][kk];
+      e += d * d * c.inv_two_var[l][m][kk];
+    }
+    return e;
+  };
+  const int nc = c.components[l];
+  if (nc == 1) return c.alpha * component(0);
+  std::array<float, kMaxComponents> e{};
+  int best = 0;
+  for (int m = 0; m < nc; ++m) {
+    e[static_cast<std::size_t>(m)] = component(static_cast<std::size_t>(m));
+    if (e[static_cast<std::size_t>(m)] < e[static_cast<std::size_t>(best)]) best = m;
   }
-  return c.alpha * e;
+  const float lowest = e[static_cast<std::size_t>(best)];
+  // The lowest component adds exp(0) = 1; one more than 17 above it adds under exp(-17) =
+  // 4.1e-8, less than half a float ulp of a sum >= 1, so it changes nothing and is skipped.
+  float sum = 1.0F;
+  for (int m = 0; m < nc; ++m) {
+    const float d = lowest - e[static_cast<std::size_t>(m)];
+    if (m != best && d > -17.0F) sum += std::exp(d);
+  }
+  return c.alpha * (lowest - (sum > 1.0F ? std::log(sum) : 0.0F) + c.bias[l]);
 }
 
 /// alpha * E_f for the kNumSampled labels of the cells of rows [row_begin, row_end), into

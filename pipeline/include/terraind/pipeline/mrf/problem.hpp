@@ -14,10 +14,19 @@
 namespace terraind::mrf {
 
 inline constexpr int kMaxFeatures = 8;
+/// Most components of a label's Gaussian mixture (FeatureModel::components).
+inline constexpr int kMaxComponents = 8;
 /// Labels the sampler chooses between. Unknown is never sampled: it is the rejection label
 /// of cells fixed as "no data, too far from data" (see CellState::Fixed).
 inline constexpr std::array<Terrain, 3> kSampledLabels = {Terrain::Street, Terrain::Rough,
                                                           Terrain::Obstacle};
+
+/// One component of a label's mixture: a weight and a Gaussian per feature (diagonal).
+struct MixtureComponent {
+  float weight = 0.0F;
+  std::array<float, kMaxFeatures> mean{};
+  std::array<float, kMaxFeatures> stddev{};
+};
 
 /// Per-label Gaussian per feature (eq. 4.4). Index [label][feature], label by Terrain code;
 /// row 0 (Unknown) is unused.
@@ -25,6 +34,13 @@ struct FeatureModel {
   int num_features = 2;
   std::array<std::array<float, kMaxFeatures>, kNumTerrain> mean{};
   std::array<std::array<float, kMaxFeatures>, kNumTerrain> stddev{};
+  /// Optional refinement: a label with components[l] of 2..kMaxComponents has the density
+  /// sum_c w_c prod_k N(f_k; mixture[l][c].mean[k], mixture[l][c].stddev[k]) in place of the
+  /// single Gaussian, so E_f(l) = -log of it (weights summing to 1). mean/stddev then keep the
+  /// label's overall moments, which the classifier's neutral feature values and intensity range
+  /// use. 0 or 1: the single Gaussian of eq. 4.4.
+  std::array<int, kNumTerrain> components{};
+  std::array<std::array<MixtureComponent, kMaxComponents>, kNumTerrain> mixture{};
   /// Per-label offset added to E_f (a label prior, -log P(l) up to a constant; all 0: eq. 4.4
   /// as the thesis writes it). Index by Terrain code.
   std::array<float, kNumTerrain> bias{};

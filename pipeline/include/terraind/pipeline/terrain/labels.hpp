@@ -35,7 +35,9 @@ struct LabelMap {
 /// the Gaussians).
 class Trainer {
  public:
-  Trainer(const Model& features, double min_purity);
+  /// components > 1: each label's density is also fitted as a mixture of that many diagonal
+  /// Gaussians (EM, FeatureModel::components), in addition to its overall mean and stddev.
+  Trainer(const Model& features, double min_purity, int components = 1);
   /// After classifier.compute_features(points): adds the scan's cells.
   void add_scan(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
                 const LabelMap& map);
@@ -52,7 +54,22 @@ class Trainer {
   std::array<std::array<long, mrf::kMaxFeatures>, kNumTerrain> n_{};
   std::array<std::array<double, mrf::kMaxFeatures>, kNumTerrain> sum_{}, sum2_{};
   std::vector<std::array<int, kNumTerrain>> votes_;
+  int components_ = 1;
+  /// With components_ > 1: every training cell's features per label (num_features floats,
+  /// NaN where the cell does not measure the feature).
+  std::array<std::vector<float>, kNumTerrain> samples_;
 };
+
+/// Fits a mixture of `components` diagonal Gaussians to `samples` (rows of `num_features`
+/// floats, NaN = not measured, left out of that feature's terms) by expectation-maximisation
+/// from `restarts` deterministic k-means++ starts, keeping the fit of highest likelihood;
+/// variances regularised by (0.01 x the feature's overall standard deviation)^2 and standard
+/// deviations floored at `min_stddev`.
+/// Throws std::invalid_argument when there are fewer rows than twice the components.
+std::array<mrf::MixtureComponent, mrf::kMaxComponents> fit_mixture(std::span<const float> samples,
+                                                                   int num_features, int components,
+                                                                   float min_stddev, int iterations = 200,
+                                                                   int restarts = 8);
 
 /// One-label counts. TN (cell-wise) lets TPR/FPR be reported as in Table 4.1.
 struct Counts {
