@@ -140,7 +140,8 @@ terrain::Model load_model_file(const std::filesystem::path& file, ModelInfo* inf
 std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
   std::ostringstream o;
   o << "# terraind feature model: per-label Gaussian (mean, standard deviation) per feature,\n"
-       "# thesis eq. 4.4. Features are defined in docs/terrain.md (logs of metres where noted).\n";
+       "# thesis eq. 4.4, or a mixture of such Gaussians where a label lists one.\n"
+       "# Features are defined in docs/terrain.md (logs of metres where noted).\n";
   o << "features: [";
   for (int k = 0; k < model.num_features; ++k) {
     o << (k > 0 ? ", " : "") << terrain::feature_name(model.features[static_cast<std::size_t>(k)]);

@@ -60,98 +60,99 @@ std::array<mrf::MixtureComponent, mrf::kMaxComponents> fit_mixture(std::span<con
   std::vector<double> resp(n * nc);
   constexpr double kRegularisation = 0.01;
   for (int restart = 0; restart < restarts; ++restart) {
-  auto uniform = [restart](std::uint64_t i) {
-    return static_cast<double>(mrf::mix64(0x6d69787475726555ULL + 16 * static_cast<std::uint64_t>(restart) + i) >> 11) * 0x1.0p-53;
-  };
-  // k-means++ start: the first centre is a hashed pick, each next one drawn by squared distance.
-  std::array<mrf::MixtureComponent, mrf::kMaxComponents> out{};
-  auto set_centre = [&](std::size_t c, std::size_t i) {
-    for (std::size_t k = 0; k < nf; ++k) {
-      const float v = x(i, k);
-      out[c].mean[k] = std::isnan(v) ? static_cast<float>(mean[k]) : v;
-      out[c].stddev[k] = static_cast<float>(std::sqrt(var[k]));
-    }
-    out[c].weight = 1.0F / static_cast<float>(nc);
-  };
-  set_centre(0, static_cast<std::size_t>(uniform(0) * static_cast<double>(n)) % n);
-  std::fill(d2.begin(), d2.end(), std::numeric_limits<double>::infinity());
-  for (std::size_t c = 1; c < nc; ++c) {
-    double total = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      d2[i] = std::min(d2[i], dist2(i, out[c - 1].mean));
-      total += d2[i];
-    }
-    double u = uniform(c) * total;
-    std::size_t pick = n - 1;
-    for (std::size_t i = 0; i < n; ++i) {
-      u -= d2[i];
-      if (u <= 0.0) {
-        pick = i;
-        break;
-      }
-    }
-    set_centre(c, pick);
-  }
-  // EM. Missing features drop out of a sample's likelihood and of that feature's moments.
-  double previous = -std::numeric_limits<double>::infinity();
-  for (int it = 0; it < iterations; ++it) {
-    const double before = previous;
-    double loglik = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      std::array<double, mrf::kMaxComponents> e{};
-      double best = std::numeric_limits<double>::infinity();
-      for (std::size_t c = 0; c < nc; ++c) {
-        double ec = -std::log(static_cast<double>(out[c].weight));
-        for (std::size_t k = 0; k < nf; ++k) {
-          const float v = x(i, k);
-          if (std::isnan(v)) continue;
-          const double s = out[c].stddev[k];
-          const double d = (v - out[c].mean[k]) / s;
-          ec += 0.5 * d * d + std::log(s);
-        }
-        e[c] = ec;
-        best = std::min(best, ec);
-      }
-      double sum = 0.0;
-      for (std::size_t c = 0; c < nc; ++c) sum += std::exp(best - e[c]);
-      for (std::size_t c = 0; c < nc; ++c) resp[i * nc + c] = std::exp(best - e[c]) / sum;
-      loglik += -best + std::log(sum);
-    }
-    for (std::size_t c = 0; c < nc; ++c) {
-      double w = 0.0;
-      std::array<double, mrf::kMaxFeatures> rs{}, s1{}, s2{};
-      for (std::size_t i = 0; i < n; ++i) {
-        const double r = resp[i * nc + c];
-        w += r;
-        for (std::size_t k = 0; k < nf; ++k) {
-          const float v = x(i, k);
-          if (std::isnan(v)) continue;
-          rs[k] += r;
-          s1[k] += r * v;
-          s2[k] += r * v * v;
-        }
-      }
-      out[c].weight = static_cast<float>(std::max(w / static_cast<double>(n), 1e-6));
-      // Variances regularised by (kRegularisation * the feature's overall stddev)^2, so that a
-      // component on a clamped value (many cells at a feature's floor) keeps a finite width.
+    const std::uint64_t stream = 0x6d69787475726555ULL + 16 * static_cast<std::uint64_t>(restart);
+    auto uniform = [stream](std::uint64_t i) {
+      return static_cast<double>(mrf::mix64(stream + i) >> 11) * 0x1.0p-53;
+    };
+    // k-means++ start: the first centre is a hashed pick, each next one drawn by squared distance.
+    std::array<mrf::MixtureComponent, mrf::kMaxComponents> out{};
+    auto set_centre = [&](std::size_t c, std::size_t i) {
       for (std::size_t k = 0; k < nf; ++k) {
-        if (rs[k] < 1e-9) continue;  // keeps the previous mean and width
-        const double m = s1[k] / rs[k];
-        const double v = std::max(0.0, s2[k] / rs[k] - m * m) + kRegularisation * kRegularisation * var[k];
-        out[c].mean[k] = static_cast<float>(m);
-        out[c].stddev[k] = std::max(min_stddev, static_cast<float>(std::sqrt(v)));
+        const float v = x(i, k);
+        out[c].mean[k] = std::isnan(v) ? static_cast<float>(mean[k]) : v;
+        out[c].stddev[k] = static_cast<float>(std::sqrt(var[k]));
       }
+      out[c].weight = 1.0F / static_cast<float>(nc);
+    };
+    set_centre(0, static_cast<std::size_t>(uniform(0) * static_cast<double>(n)) % n);
+    std::fill(d2.begin(), d2.end(), std::numeric_limits<double>::infinity());
+    for (std::size_t c = 1; c < nc; ++c) {
+      double total = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        d2[i] = std::min(d2[i], dist2(i, out[c - 1].mean));
+        total += d2[i];
+      }
+      double u = uniform(c) * total;
+      std::size_t pick = n - 1;
+      for (std::size_t i = 0; i < n; ++i) {
+        u -= d2[i];
+        if (u <= 0.0) {
+          pick = i;
+          break;
+        }
+      }
+      set_centre(c, pick);
     }
-    float wsum = 0.0F;
-    for (std::size_t c = 0; c < nc; ++c) wsum += out[c].weight;
-    for (std::size_t c = 0; c < nc; ++c) out[c].weight /= wsum;
-    previous = loglik;
-    if (loglik - before < 1e-7 * std::abs(loglik)) break;
-  }
-  if (previous > best_loglik) {
-    best_loglik = previous;
-    best_fit = out;
-  }
+    // EM. Missing features drop out of a sample's likelihood and of that feature's moments.
+    double previous = -std::numeric_limits<double>::infinity();
+    for (int it = 0; it < iterations; ++it) {
+      const double before = previous;
+      double loglik = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        std::array<double, mrf::kMaxComponents> e{};
+        double best = std::numeric_limits<double>::infinity();
+        for (std::size_t c = 0; c < nc; ++c) {
+          double ec = -std::log(static_cast<double>(out[c].weight));
+          for (std::size_t k = 0; k < nf; ++k) {
+            const float v = x(i, k);
+            if (std::isnan(v)) continue;
+            const double s = out[c].stddev[k];
+            const double d = (v - out[c].mean[k]) / s;
+            ec += 0.5 * d * d + std::log(s);
+          }
+          e[c] = ec;
+          best = std::min(best, ec);
+        }
+        double sum = 0.0;
+        for (std::size_t c = 0; c < nc; ++c) sum += std::exp(best - e[c]);
+        for (std::size_t c = 0; c < nc; ++c) resp[i * nc + c] = std::exp(best - e[c]) / sum;
+        loglik += -best + std::log(sum);
+      }
+      for (std::size_t c = 0; c < nc; ++c) {
+        double w = 0.0;
+        std::array<double, mrf::kMaxFeatures> rs{}, s1{}, s2{};
+        for (std::size_t i = 0; i < n; ++i) {
+          const double r = resp[i * nc + c];
+          w += r;
+          for (std::size_t k = 0; k < nf; ++k) {
+            const float v = x(i, k);
+            if (std::isnan(v)) continue;
+            rs[k] += r;
+            s1[k] += r * v;
+            s2[k] += r * v * v;
+          }
+        }
+        out[c].weight = static_cast<float>(std::max(w / static_cast<double>(n), 1e-6));
+        // Variances regularised by (kRegularisation * the feature's overall stddev)^2, so that a
+        // component on a clamped value (many cells at a feature's floor) keeps a finite width.
+        for (std::size_t k = 0; k < nf; ++k) {
+          if (rs[k] < 1e-9) continue;  // keeps the previous mean and width
+          const double m = s1[k] / rs[k];
+          const double v = std::max(0.0, s2[k] / rs[k] - m * m) + kRegularisation * kRegularisation * var[k];
+          out[c].mean[k] = static_cast<float>(m);
+          out[c].stddev[k] = std::max(min_stddev, static_cast<float>(std::sqrt(v)));
+        }
+      }
+      float wsum = 0.0F;
+      for (std::size_t c = 0; c < nc; ++c) wsum += out[c].weight;
+      for (std::size_t c = 0; c < nc; ++c) out[c].weight /= wsum;
+      previous = loglik;
+      if (loglik - before < 1e-7 * std::abs(loglik)) break;
+    }
+    if (previous > best_loglik) {
+      best_loglik = previous;
+      best_fit = out;
+    }
   }
   return best_fit;
 }

@@ -7,6 +7,10 @@
 //     rough:    {mean: [...], stddev: [...], cells: ...}
 //     obstacle: {mean: [...], stddev: [...], cells: ...}
 //   training: {scans: 40, label_map: semantickitti, min_purity: 0.0}   # informational
+//
+// A label may add `mixture:`, a list of 2-8 {weight, mean, stddev} whose weights sum to 1
+// (mrf::FeatureModel::components): its feature term is then -log of the mixture's density,
+// and mean/stddev are the label's overall moments.
 #pragma once
 
 #include <filesystem>
