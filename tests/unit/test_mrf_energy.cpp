@@ -118,8 +118,8 @@ TEST(MrfEnergy, SiteEnergyIsConditionalOfTotalEnergy) {
   }
 }
 
-TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
-  std::mt19937 rng(11);
+// The four variants, for problems up to 64x64 cells.
+std::vector<std::unique_ptr<Sampler>> all_variants() {
   SamplerConfig config;
   config.max_width = 64;
   config.max_height = 64;
@@ -127,28 +127,39 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
   std::vector<std::unique_ptr<Sampler>> samplers;
   for (const char* name : {"basic", "feature", "multicore", "production"}) {
     samplers.push_back(make_sampler(name, config));
-    ASSERT_NE(samplers.back(), nullptr) << name;
+    EXPECT_NE(samplers.back(), nullptr) << name;
   }
+  return samplers;
+}
+
+// Every variant's conditional energy differences equal Basic's (the plain site energy).
+void expect_same_conditionals(const std::vector<std::unique_ptr<Sampler>>& samplers, const Problem& p,
+                              const std::vector<Terrain>& labels) {
+  const std::size_t n = labels.size() * 3;
+  std::vector<double> reference(n);
+  ASSERT_EQ(samplers[0]->conditional_energies(p, labels, reference), ProblemStatus::Ok);
+  for (std::size_t s = 1; s < samplers.size(); ++s) {
+    std::vector<double> e(n);
+    ASSERT_EQ(samplers[s]->conditional_energies(p, labels, e), ProblemStatus::Ok);
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      if (p.state[i] == CellState::Fixed) continue;
+      for (int li = 1; li < 3; ++li) {
+        const double want = reference[3 * i + static_cast<std::size_t>(li)] - reference[3 * i];
+        const double got = e[3 * i + static_cast<std::size_t>(li)] - e[3 * i];
+        ASSERT_NEAR(got, want, 1e-4 * std::max(1.0, std::abs(want)))
+            << samplers[s]->name() << " " << p.width << "x" << p.height << " cell " << i << " label " << li;
+      }
+    }
+  }
+}
+
+TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
+  std::mt19937 rng(11);
+  const auto samplers = all_variants();
   for (const auto& [w, h, nf] : {std::tuple{1, 1, 1}, {2, 3, 2}, {3, 3, 2}, {17, 9, 3},
                                  {40, 33, 2}, {64, 64, 4}, {1, 37, 1}, {37, 2, 8}}) {
     const Problem p = random_problem(rng, w, h, nf);
-    const std::vector<Terrain> labels = random_labels(rng, p);
-    const std::size_t n = labels.size() * 3;
-    std::vector<double> reference(n);
-    ASSERT_EQ(samplers[0]->conditional_energies(p, labels, reference), ProblemStatus::Ok);
-    for (std::size_t s = 1; s < samplers.size(); ++s) {
-      std::vector<double> e(n);
-      ASSERT_EQ(samplers[s]->conditional_energies(p, labels, e), ProblemStatus::Ok);
-      for (std::size_t i = 0; i < labels.size(); ++i) {
-        if (p.state[i] == CellState::Fixed) continue;
-        for (int li = 1; li < 3; ++li) {
-          const double want = reference[3 * i + static_cast<std::size_t>(li)] - reference[3 * i];
-          const double got = e[3 * i + static_cast<std::size_t>(li)] - e[3 * i];
-          ASSERT_NEAR(got, want, 1e-4 * std::max(1.0, std::abs(want)))
-              << samplers[s]->name() << " " << w << "x" << h << " cell " << i << " label " << li;
-        }
-      }
-    }
+    expect_same_conditionals(samplers, p, random_labels(rng, p));
   }
 }
 
@@ -225,29 +236,11 @@ TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
 // With mixtures, too, every variant conditions on the same energies.
 TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithMixtures) {
   std::mt19937 rng(17);
-  SamplerConfig config;
-  config.max_width = 64;
-  config.max_height = 64;
-  config.threads = 2;
+  const auto samplers = all_variants();
   for (const auto& [w, h, nf, nc] : {std::tuple{3, 3, 2, 2}, {17, 9, 3, 4}, {64, 64, 8, kMaxComponents}}) {
     Problem p = random_problem(rng, w, h, nf);
     add_mixtures(rng, p, nc);
-    const std::vector<Terrain> labels = random_labels(rng, p);
-    std::vector<double> reference(labels.size() * 3);
-    BasicSampler basic;
-    ASSERT_EQ(basic.conditional_energies(p, labels, reference), ProblemStatus::Ok);
-    for (const char* name : {"feature", "multicore", "production"}) {
-      const auto sampler = make_sampler(name, config);
-      std::vector<double> e(labels.size() * 3);
-      ASSERT_EQ(sampler->conditional_energies(p, labels, e), ProblemStatus::Ok);
-      for (std::size_t i = 0; i < labels.size(); ++i) {
-        if (p.state[i] == CellState::Fixed) continue;
-        for (std::size_t li = 1; li < 3; ++li) {
-          const double want = reference[3 * i + li] - reference[3 * i];
-          ASSERT_NEAR(e[3 * i + li] - e[3 * i], want, 1e-4 * std::max(1.0, std::abs(want))) << name << " cell " << i;
-        }
-      }
-    }
+    expect_same_conditionals(samplers, p, random_labels(rng, p));
   }
 }
 
