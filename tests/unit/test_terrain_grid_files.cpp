@@ -125,8 +125,8 @@ std::vector<std::uint8_t> decode_png(const std::vector<std::uint8_t>& png, int& 
   for (;;) {
     const std::uint8_t hdr = idat[p];
     EXPECT_EQ(hdr & 0x6, 0);  // stored block
-    const unsigned len = idat[p + 1] | (idat[p + 2] << 8);
-    const unsigned nlen = idat[p + 3] | (idat[p + 4] << 8);
+    const unsigned len = static_cast<unsigned>(idat[p + 1]) | (static_cast<unsigned>(idat[p + 2]) << 8U);
+    const unsigned nlen = static_cast<unsigned>(idat[p + 3]) | (static_cast<unsigned>(idat[p + 4]) << 8U);
     EXPECT_EQ(len ^ 0xFFFFU, nlen);
     raw.insert(raw.end(), idat.begin() + static_cast<long>(p + 5),
                idat.begin() + static_cast<long>(p + 5 + len));
