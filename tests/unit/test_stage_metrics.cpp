@@ -72,8 +72,8 @@ TEST(StageMetrics, ScopeTimerMeasuresCpuAndWall) {
   terraind::StageAccumulator acc;
   for (int i = 0; i < 3; ++i) {
     ScopeTimer t(acc);
-    volatile int y = 0;
-    for (int k = 0; k < 100'000; ++k) y = y + k;
+    volatile std::uint64_t y = 0;  // unsigned: the sum passes INT_MAX
+    for (int k = 0; k < 100'000; ++k) y = y + static_cast<std::uint64_t>(k);
   }
   EXPECT_GT(acc.cpu_ns, 0);
   StageStats s2;
