@@ -182,19 +182,15 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
     const auto b = static_cast<std::size_t>(best);
     const auto f = classifier.all_features(static_cast<int>(c));
     ++cells_[b];
-    if (components_ > 1) {
-      for (int k = 0; k < model_.num_features; ++k) {
-        const auto ku = static_cast<std::size_t>(k);
-        samples_[b].push_back(classifier.feature_measured(static_cast<int>(c), model_.features[ku])
-                                  ? f[static_cast<std::size_t>(model_.features[ku])]
-                                  : std::numeric_limits<float>::quiet_NaN());
-      }
-    }
     for (int k = 0; k < model_.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
-      if (!classifier.feature_measured(static_cast<int>(c), model_.features[ku])) continue;
+      const bool measured = classifier.feature_measured(static_cast<int>(c), model_.features[ku]);
+      const float value = measured ? f[static_cast<std::size_t>(model_.features[ku])]
+                                   : std::numeric_limits<float>::quiet_NaN();
+      if (components_ > 1) samples_[b].push_back(value);  // NaN: left out of the mixture's terms
+      if (!measured) continue;
       ++n_[b][ku];
-      const double x = f[static_cast<std::size_t>(model_.features[ku])];
+      const double x = value;
       sum_[b][ku] += x;
       sum2_[b][ku] += x * x;
     }
