@@ -13,6 +13,7 @@ void parse_lidar(MapReader& root, Config& c) {
   r.get("position_port", l.position_port);
   r.get("source_address", l.source_address);
   r.get("rcvbuf_bytes", l.rcvbuf_bytes, 65536, 1 << 30);
+  r.get("reorder_hold_us", l.reorder_hold_us, 0U, 100000U);
   r.get("cut_angle_deg", l.cut_angle_deg, 0.0, 360.0);
   r.get("rpm", l.rpm, 300.0, 1200.0);
   r.get("min_range_m", l.min_range_m, 0.0, 10.0);

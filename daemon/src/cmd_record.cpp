@@ -51,6 +51,7 @@ int record(int argc, char** argv) {
   uc.position_port = l.position_port;
   uc.source_address = l.source_address;
   uc.rcvbuf_bytes = l.rcvbuf_bytes;
+  uc.reorder_hold_ns = static_cast<std::int64_t>(l.reorder_hold_us) * 1000;
 
   // SIGINT / SIGTERM only set daemon::g_stop_signal (installed without SA_RESTART, so a
   // signal also ends the source's current wait at once).

@@ -132,6 +132,70 @@ TEST(UdpSource, MonotonicStampsWhenAskedFor) {
   EXPECT_EQ(src.udp_counters().kernel_stamped, 1U);
 }
 
+TEST(UdpSource, LoneDatagramWaitsForTheReorderHold) {
+  // With both ports open, a head with no head on the other socket leaves only once its
+  // arrival stamp is reorder_hold_ns old (an earlier datagram may still be on its way to the
+  // other socket); an arrival there ends the hold, and the earlier stamp leaves first. With
+  // one port there is no hold. A long hold keeps the test clear of scheduling noise.
+  constexpr std::int64_t kHold = 500 * kMs;
+  const auto mono = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
+  };
+  ASSERT_TRUE(terraind::test::wait_for_arrival_stamping(std::chrono::seconds(20)));
+  auto c = loopback_config(true);
+  c.monotonic_stamps = true;
+  c.reorder_hold_ns = kHold;
+  UdpSource src(c);
+  LoopbackSender tx;
+  const std::uint8_t data[6] = {1, 1, 1, 1, 1, 1};
+  const std::uint8_t position[4] = {2, 2, 2, 2};
+  Datagram d;
+
+  // A lone fresh datagram: not handed out by a call that may not wait, then only at the end
+  // of the hold (1 ms slack for the clock offset of monotonic stamps).
+  tx.send(src.data_port(), data, sizeof data);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(src.next(d, 0), ReadStatus::Timeout);
+  EXPECT_EQ(src.stats().datagrams, 0U);
+  ASSERT_EQ(src.next(d, 10'000 * kMs), ReadStatus::Ok);
+  EXPECT_GE(mono(), d.arrival_ns + kHold - kMs);
+  EXPECT_EQ(d.dst_port, src.data_port());
+
+  // One that waited in the buffer longer than the hold leaves at once.
+  tx.send(src.data_port(), data, sizeof data);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  ASSERT_EQ(src.next(d, 0), ReadStatus::Ok);
+  EXPECT_EQ(d.size, sizeof data);
+
+  // A datagram on the other socket ends the hold: the earlier one leaves first, long before
+  // its hold is over; the later one is then alone and waits for its own.
+  tx.send(src.data_port(), data, sizeof data);
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  tx.send(src.position_port(), position, sizeof position);
+  ASSERT_EQ(src.next(d, 10'000 * kMs), ReadStatus::Ok);
+  EXPECT_LT(mono(), d.arrival_ns + kHold / 2);
+  EXPECT_EQ(d.dst_port, src.data_port());
+  const std::int64_t first_ns = d.arrival_ns;
+  ASSERT_EQ(src.next(d, 10'000 * kMs), ReadStatus::Ok);
+  EXPECT_EQ(d.dst_port, src.position_port());
+  EXPECT_GT(d.arrival_ns, first_ns);
+  EXPECT_GE(mono(), d.arrival_ns + kHold - kMs);
+
+  // One port: no hold.
+  auto one = loopback_config(false);
+  one.monotonic_stamps = true;
+  one.reorder_hold_ns = kHold;
+  UdpSource single(one);
+  tx.send(single.data_port(), data, sizeof data);
+  ASSERT_EQ(single.next(d, 10'000 * kMs), ReadStatus::Ok);
+  EXPECT_LT(mono(), d.arrival_ns + kHold / 2);
+
+  c.reorder_hold_ns = -1;
+  EXPECT_THROW(UdpSource{c}, std::runtime_error);
+}
+
 TEST(UdpSource, AcceptsOnlyTheConfiguredSensorAddress) {
   const auto capture = short_capture();
   const auto& pkt = capture.front().payload;

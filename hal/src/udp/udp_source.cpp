@@ -88,6 +88,7 @@ struct UdpSource::Impl {
   std::size_t nports = 0;
   bool filter_source = false;
   bool monotonic = false;
+  std::int64_t hold_ns = 0;     // reorder hold, 0 with one port
   std::uint32_t source_ip = 0;  // host order
   int rcvbuf = 0;
   SourceStats stats;
@@ -235,6 +236,10 @@ UdpSource::UdpSource(const UdpSourceConfig& config) : impl_(std::make_unique<Imp
     impl_->source_ip = src.to_uint();
   }
   impl_->monotonic = config.monotonic_stamps;
+  if (config.reorder_hold_ns < 0) {
+    throw std::runtime_error("udp source: reorder_hold_ns must not be negative, got " +
+                             std::to_string(config.reorder_hold_ns));
+  }
   if (config.rcvbuf_bytes <= 0) {
     throw std::runtime_error("udp source: rcvbuf_bytes must be positive, got " +
                              std::to_string(config.rcvbuf_bytes));
@@ -248,6 +253,7 @@ UdpSource::UdpSource(const UdpSourceConfig& config) : impl_(std::make_unique<Imp
     }
     impl_->open(1, "position", config, config.position_port, bind);
     impl_->nports = 2;
+    impl_->hold_ns = config.reorder_hold_ns;
   }
 }
 
@@ -256,16 +262,28 @@ UdpSource::~UdpSource() = default;
 ReadStatus UdpSource::next(Datagram& out, std::int64_t timeout_ns) {
   Impl& m = *impl_;
   const std::int64_t deadline = clock_ns(CLOCK_MONOTONIC) + (timeout_ns > 0 ? timeout_ns : 0);
+  const clockid_t stamp_clock = m.monotonic ? CLOCK_MONOTONIC : CLOCK_REALTIME;
   for (;;) {
     // Look at the head of every socket, then hand out the earliest: with both ports open,
     // datagrams leave in arrival order, as a capture of the wire would hold them.
     Port* best = nullptr;
+    std::size_t heads = 0;
     for (std::size_t i = 0; i < m.nports; ++i) {
       Port& p = *m.ports[i];
       if (!p.pending && m.fill(p) == Impl::Rx::Fatal) return ReadStatus::Error;
-      if (p.pending && (best == nullptr || p.slot.arrival_ns < best->slot.arrival_ns)) best = &p;
+      if (!p.pending) continue;
+      ++heads;
+      if (best == nullptr || p.slot.arrival_ns < best->slot.arrival_ns) best = &p;
     }
-    if (best != nullptr) {
+    // A head alone may still have an earlier datagram on its way to the other socket: it
+    // leaves once its stamp is reorder_hold_ns old. The wait is bounded by the hold even if
+    // the realtime clock steps.
+    std::int64_t hold_left = 0;
+    if (best != nullptr && heads < m.nports && m.hold_ns > 0) {
+      const std::int64_t age = clock_ns(stamp_clock) - best->slot.arrival_ns;
+      hold_left = age < 0 ? m.hold_ns : m.hold_ns - age;
+    }
+    if (best != nullptr && hold_left <= 0) {
       const Datagram& s = best->slot;
       std::memcpy(out.bytes.data(), s.bytes.data(), s.size);
       out.size = s.size;
@@ -278,15 +296,21 @@ ReadStatus UdpSource::next(Datagram& out, std::int64_t timeout_ns) {
       ++m.stats.datagrams;
       return ReadStatus::Ok;
     }
-    const std::int64_t left = deadline - clock_ns(CLOCK_MONOTONIC);
+    std::int64_t left = deadline - clock_ns(CLOCK_MONOTONIC);
     if (left <= 0) return ReadStatus::Timeout;
+    if (best != nullptr && hold_left < left) left = hold_left;
+    // Wait on the sockets without a head only: one whose head is already taken would wake
+    // the wait at once.
     std::array<pollfd, 2> fds{};
+    nfds_t nfds = 0;
     for (std::size_t i = 0; i < m.nports; ++i) {
-      fds[i].fd = m.ports[i]->socket.native_handle();
-      fds[i].events = POLLIN;
+      if (m.ports[i]->pending) continue;
+      fds[nfds].fd = m.ports[i]->socket.native_handle();
+      fds[nfds].events = POLLIN;
+      ++nfds;
     }
     const timespec ts = to_timespec(left);
-    const int r = ppoll(fds.data(), static_cast<nfds_t>(m.nports), &ts, nullptr);
+    const int r = ppoll(fds.data(), nfds, &ts, nullptr);
     if (r < 0 && errno != EINTR) {
       m.error = std::string("udp source: ppoll: ") + std::strerror(errno);
       return ReadStatus::Error;

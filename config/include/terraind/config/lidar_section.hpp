@@ -31,6 +31,9 @@ struct LidarConfig {
   std::uint16_t position_port = 8308;     ///< position packets (0 = off)
   std::string source_address;             ///< accept datagrams only from here (empty = any)
   int rcvbuf_bytes = 8 * 1024 * 1024;     ///< SO_RCVBUF request
+  /// With both ports received (terraind record): how long a datagram arriving alone waits
+  /// for an earlier one still on its way to the other socket (hal/udp_source.hpp).
+  std::uint32_t reorder_hold_us = 200;
   double cut_angle_deg = 0.0;             ///< a revolution ends where azimuth wraps past this
   double rpm = 600.0;                     ///< nominal rotation rate (scan period = 60/rpm s)
   double min_range_m = 0.9;               ///< returns closer than this are dropped

@@ -29,6 +29,13 @@ struct UdpSourceConfig {
   /// right after the receive, so it keeps the kernel's precision.
   bool monotonic_stamps = false;
   bool reuse_address = false;            ///< SO_REUSEADDR, to share a broadcast port
+  /// With both ports open: how long a datagram whose arrival stamp is younger than this
+  /// waits for the other socket before it is handed out alone. The kernel may deliver a
+  /// datagram to one socket after a later one reached the other (per-CPU backlogs on
+  /// loopback, receive queues hashed by port on a NIC), stamped in the order they came in;
+  /// the hold puts them back in stamp order. 0 = hand out at once. Adds at most this to
+  /// the latency of a datagram that arrives alone; ignored with one port.
+  std::int64_t reorder_hold_ns = 200'000;
 };
 
 /// Which clock stamped a datagram. Both are CLOCK_REALTIME (ns since the Unix epoch), so
@@ -57,7 +64,8 @@ class UdpSource final : public PacketSource {
   UdpSource& operator=(const UdpSource&) = delete;
 
   /// Next datagram from either port, in order of arrival stamps; waits at most
-  /// `timeout_ns` (0: only what is already queued). Datagrams from another source address
+  /// `timeout_ns` (0: only what is already queued and, with both ports, older than
+  /// reorder_hold_ns). Datagrams from another source address
   /// are counted as filtered, longer than kMaxDatagramBytes as oversized; neither is
   /// returned. No allocation.
   [[nodiscard]] ReadStatus next(Datagram& out, std::int64_t timeout_ns) override;
