@@ -1,11 +1,14 @@
 # terraind feature model: per-label Gaussian (mean, standard deviation) per feature,
-# thesis eq. 4.4. Features are defined in docs/terrain.md (logs of metres where noted).
+# thesis eq. 4.4, or a mixture of such Gaussians where a label lists one; unmeasured: the
+# share of the label's training cells without each feature (features.unmeasured: marginal).
+# Features are defined in docs/terrain.md (logs of metres where noted).
 features: [roughness, height_difference, top_height, area_intensity, local_relief, area_relief, scanline_roughness, intensity]
 labels:
   street:
     mean: [-5.97379398, -3.14972734, -2.53160572, 0.239635229, -1.14935613, -2.9691236, -6.24572515, 0.23093234]
     stddev: [0.87947005, 0.655372322, 0.63431704, 0.079910703, 0.769285321, 0.847377181, 0.602872968, 0.0976742059]
     cells: 124589
+    unmeasured: [0.259148091, 0.259148091, 0, 0, 0, 0, 0.0711700097, 0]
     mixture:
       - weight: 0.28795284
         mean: [-6.29182768, -3.42321634, -2.80558872, 0.19436118, -1.30695415, -3.27587509, -6.32276869, 0.170820341]
@@ -23,6 +26,7 @@ labels:
     mean: [-5.12980747, -2.44630885, -2.29784203, 0.315711498, -0.710668564, -2.4582665, -4.99157238, 0.313653201]
     stddev: [1.44986773, 0.855294526, 0.736207724, 0.0500487499, 0.55495894, 0.694866478, 1.00311518, 0.073058553]
     cells: 92948
+    unmeasured: [0.512275696, 0.512275696, 0, 0, 0, 0, 0.236713007, 0]
     mixture:
       - weight: 0.199198037
         mean: [-4.69170332, -2.38492084, -2.10352111, 0.351749986, -0.788312972, -2.71649003, -4.98632669, 0.360538125]
@@ -40,6 +44,7 @@ labels:
     mean: [-1.61120999, 0.0469548069, 0.388336837, 0.282673836, -0.0475276262, -0.846817315, -5.26718187, 0.266970843]
     stddev: [1.15998161, 0.954682469, 0.962018251, 0.0813448876, 0.938829362, 0.823658824, 1.27633488, 0.111430392]
     cells: 72432
+    unmeasured: [0.389979571, 0.389979571, 0, 0, 0, 0, 0.307405561, 0]
     mixture:
       - weight: 0.25542134
         mean: [-0.630989969, 0.920713961, 1.03645074, 0.303799152, -0.384207785, -0.654788196, -5.03055477, 0.298590153]

@@ -1,5 +1,6 @@
 #include "terraind/config/model_file.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -115,6 +116,15 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
         m.gaussians.stddev[static_cast<std::size_t>(l)][k] = static_cast<float>(sd[k]);
       }
       read_mixture(lr, names.size(), m.gaussians, static_cast<std::size_t>(l));
+      std::vector<double> missing;
+      if (lr.get("unmeasured", missing, 0.0, 0.999999)) {
+        if (missing.size() != names.size()) {
+          lr.fail("unmeasured", "expected one value per feature (" + std::to_string(names.size()) + ")");
+        }
+        for (std::size_t k = 0; k < names.size(); ++k) {
+          m.gaussians.unmeasured[static_cast<std::size_t>(l)][k] = static_cast<float>(missing[k]);
+        }
+      }
       lr.finish();
     }
     labels.finish();
@@ -140,7 +150,8 @@ terrain::Model load_model_file(const std::filesystem::path& file, ModelInfo* inf
 std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
   std::ostringstream o;
   o << "# terraind feature model: per-label Gaussian (mean, standard deviation) per feature,\n"
-       "# thesis eq. 4.4, or a mixture of such Gaussians where a label lists one.\n"
+       "# thesis eq. 4.4, or a mixture of such Gaussians where a label lists one; unmeasured: the\n"
+       "# share of the label's training cells without each feature (features.unmeasured: marginal).\n"
        "# Features are defined in docs/terrain.md (logs of metres where noted).\n";
   o << "features: [";
   for (int k = 0; k < model.num_features; ++k) {
@@ -161,6 +172,12 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
       o << (k > 0 ? ", " : "") << buf;
     }
     o << "]\n    cells: " << info.cells[lu] << "\n";
+    const auto& missing = model.gaussians.unmeasured[lu];
+    if (std::any_of(missing.begin(), missing.begin() + model.num_features, [](float r) { return r > 0.0F; })) {
+      o << "    unmeasured: ";
+      write_floats(o, missing.data(), model.num_features);
+      o << "\n";
+    }
     if (model.gaussians.components[lu] > 1) {
       o << "    mixture:\n";
       for (int c = 0; c < model.gaussians.components[lu]; ++c) {

@@ -45,6 +45,7 @@ void parse_terrain(MapReader& root, Config& c) {
     auto& f = c.features;
     r.get("min_points", f.min_points, 1, 1000);
     r.get("shape_min_points", f.shape_min_points, 1, 1000);
+    r.get_enum("unmeasured", f.unmeasured, {"neutral", "marginal"});
     r.get("ground_radius_m", f.ground_radius_m, 0.0, 20.0);
     r.get("ground_seed_m", f.ground_seed_m, 0.0, 10.0);
     r.get("ground_step_m", f.ground_step_m, 0.0, 10.0);

@@ -17,6 +17,7 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.self_filter.z_max_m = static_cast<float>(sf.z_max_m);
   k.min_points = c.features.min_points;
   k.shape_min_points = c.features.shape_min_points;
+  k.marginalise_unmeasured = c.features.unmeasured == "marginal";
   k.ground_radius_m = c.features.ground_radius_m;
   k.ground_seed_m = c.features.ground_seed_m;
   k.ground_step_m = c.features.ground_step_m;

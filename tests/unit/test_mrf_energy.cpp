@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <random>
 #include <tuple>
@@ -183,6 +184,68 @@ void add_mixtures(std::mt19937& rng, Problem& p, int components) {
   }
 }
 
+// -log of a label's density at f (its Gaussian, or its mixture), from the normal densities
+// themselves, over the measured (non-NaN) features only, + the label's bias.
+double density_energy(const Problem& p, const float* f, Terrain t) {
+  const double pi = 3.14159265358979323846;
+  auto normal = [pi](double x, double mu, double sd) {
+    return std::exp(-0.5 * (x - mu) * (x - mu) / (sd * sd)) / (std::sqrt(2.0 * pi) * sd);
+  };
+  const auto l = static_cast<std::size_t>(t);
+  const auto nf = static_cast<std::size_t>(p.model.num_features);
+  double density = 0.0;
+  if (p.model.components[l] <= 1) {
+    density = 1.0;
+    for (std::size_t k = 0; k < nf; ++k) {
+      if (!std::isnan(f[k])) density *= normal(f[k], p.model.mean[l][k], p.model.stddev[l][k]);
+    }
+  } else {
+    for (std::size_t m = 0; m < static_cast<std::size_t>(p.model.components[l]); ++m) {
+      const MixtureComponent& mc = p.model.mixture[l][m];
+      double d = mc.weight;
+      for (std::size_t k = 0; k < nf; ++k) {
+        if (!std::isnan(f[k])) d *= normal(f[k], mc.mean[k], mc.stddev[k]);
+      }
+      density += d;
+    }
+  }
+  double missing = 0.0;  // FeatureModel::unmeasured
+  for (std::size_t k = 0; k < nf; ++k) {
+    const double rate = p.model.unmeasured[l][k];
+    if (rate > 0.0) missing -= std::log(std::isnan(f[k]) ? rate : 1.0 - rate);
+  }
+  return -std::log(density) + p.model.bias[l] + missing;
+}
+
+// The plain energy and the samplers' coefficients against density_energy on every Data cell.
+void expect_energies_are_the_density(const Problem& p) {
+  const UnaryCoefficients c = unary_coefficients(p);
+  const int nf = p.model.num_features;
+  for (std::size_t cell = 0; cell < p.state.size(); ++cell) {
+    if (p.state[cell] != CellState::Data) continue;
+    const float* f = p.features.data() + cell * static_cast<std::size_t>(nf);
+    for (int li = 0; li < 3; ++li) {
+      const Terrain t = kSampledLabels[static_cast<std::size_t>(li)];
+      const double want = density_energy(p, f, t);
+      EXPECT_NEAR(feature_energy(p, static_cast<int>(cell), t), want, 1e-9 * std::max(1.0, std::abs(want)))
+          << cell << " " << li;
+      EXPECT_NEAR(unary_energy(c, f, li) / p.alpha, want, 1e-4 * std::max(1.0, std::abs(want))) << cell << " " << li;
+    }
+  }
+}
+
+// Marks about a third of the Data cells' features as not measured (NaN), some cells wholly.
+void drop_features(std::mt19937& rng, Problem& p) {
+  std::uniform_real_distribution<float> u01(0.0F, 1.0F);
+  const auto nf = static_cast<std::size_t>(p.model.num_features);
+  for (std::size_t i = 0; i < p.state.size(); ++i) {
+    const bool all = u01(rng) < 0.1F;
+    for (std::size_t k = 0; k < nf; ++k) {
+      if (all || u01(rng) < 0.3F) p.features[i * nf + k] = std::nanf("");
+    }
+  }
+}
+
 // E_f of a mixture label is -log sum_c w_c prod_k N(f_k; mu_ck, sigma_ck) + bias, computed
 // here from the density itself; the plain energy and the samplers' coefficients agree with it,
 // and a label without a mixture keeps eq. 4.4 exactly.
@@ -193,34 +256,7 @@ TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
   p.model.components[static_cast<std::size_t>(Terrain::Street)] = 0;  // single Gaussian
   p.model.bias = {0.0F, 0.25F, -0.5F, 1.0F};
   ASSERT_EQ(validate(p, 16), ProblemStatus::Ok);
-  const UnaryCoefficients c = unary_coefficients(p);
-  const double pi = 3.14159265358979323846;
-  auto normal = [pi](double x, double mu, double sd) {
-    return std::exp(-0.5 * (x - mu) * (x - mu) / (sd * sd)) / (std::sqrt(2.0 * pi) * sd);
-  };
-  for (int cell = 0; cell < 16; ++cell) {
-    if (p.state[static_cast<std::size_t>(cell)] != CellState::Data) continue;
-    const float* f = p.features.data() + cell * 3;
-    for (int li = 0; li < 3; ++li) {
-      const Terrain t = kSampledLabels[static_cast<std::size_t>(li)];
-      const auto l = static_cast<std::size_t>(t);
-      double density = 0.0;
-      if (t == Terrain::Street) {
-        density = 1.0;
-        for (std::size_t k = 0; k < 3; ++k) density *= normal(f[k], p.model.mean[l][k], p.model.stddev[l][k]);
-      } else {
-        for (std::size_t m = 0; m < 3; ++m) {
-          const MixtureComponent& mc = p.model.mixture[l][m];
-          double d = mc.weight;
-          for (std::size_t k = 0; k < 3; ++k) d *= normal(f[k], mc.mean[k], mc.stddev[k]);
-          density += d;
-        }
-      }
-      const double want = -std::log(density) + p.model.bias[l];
-      EXPECT_NEAR(feature_energy(p, cell, t), want, 1e-9 * std::max(1.0, std::abs(want))) << cell << " " << li;
-      EXPECT_NEAR(unary_energy(c, f, li) / p.alpha, want, 1e-4 * std::max(1.0, std::abs(want))) << cell << " " << li;
-    }
-  }
+  expect_energies_are_the_density(p);
   // A broken mixture is refused.
   Problem bad = p;
   bad.model.mixture[2][0].weight *= 2.0F;  // weights no longer sum to 1
@@ -233,13 +269,64 @@ TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
   EXPECT_EQ(validate(bad, 16), ProblemStatus::BadModel);
 }
 
-// With mixtures, too, every variant conditions on the same energies.
+// A feature a cell does not measure (NaN) is marginalised out: E_f is -log of the density of
+// the measured features alone, for single Gaussians and mixtures, and a cell measuring
+// nothing has E_f = bias for every label. An infinite feature is still refused.
+TEST(MrfEnergy, UnmeasuredFeaturesAreMarginalisedOut) {
+  std::mt19937 rng(23);
+  Problem p = random_problem(rng, 8, 8, 4);
+  add_mixtures(rng, p, 3);
+  p.model.components[static_cast<std::size_t>(Terrain::Rough)] = 1;  // single Gaussian
+  p.model.bias = {0.0F, 0.5F, -0.25F, 0.75F};
+  drop_features(rng, p);
+  ASSERT_EQ(validate(p, 64), ProblemStatus::Ok);
+  expect_energies_are_the_density(p);
+  int partial = 0;
+  for (std::size_t cell = 0; cell < 64; ++cell) {
+    if (p.state[cell] != CellState::Data) continue;
+    const float* f = p.features.data() + cell * 4;
+    const int missing = std::isnan(f[0]) + std::isnan(f[1]) + std::isnan(f[2]) + std::isnan(f[3]);
+    partial += missing > 0 && missing < 4 ? 1 : 0;
+    if (missing < 4) continue;
+    for (const Terrain t : kSampledLabels) {
+      EXPECT_NEAR(feature_energy(p, static_cast<int>(cell), t), p.model.bias[static_cast<std::size_t>(t)], 1e-6);  // float weights
+    }
+  }
+  EXPECT_GT(partial, 5);
+  // With unmeasured rates, whether a feature is measured adds -log(rate) or -log(1 - rate).
+  std::uniform_real_distribution<float> u01(0.0F, 1.0F);
+  for (const Terrain t : kSampledLabels) {
+    for (int k = 0; k < 4; ++k) {
+      p.model.unmeasured[static_cast<std::size_t>(t)][static_cast<std::size_t>(k)] = k == 2 ? 0.0F : 0.9F * u01(rng);
+    }
+  }
+  ASSERT_EQ(validate(p, 64), ProblemStatus::Ok);
+  expect_energies_are_the_density(p);
+  Problem bad_rate = p;
+  bad_rate.model.unmeasured[2][1] = 1.0F;
+  EXPECT_EQ(validate(bad_rate, 64), ProblemStatus::BadModel);
+  // Not the same as any value in the feature's place: dropping a feature changes E_f.
+  Problem full = random_problem(rng, 1, 1, 2);
+  full.state[0] = CellState::Data;
+  Problem half = full;
+  half.features[1] = std::nanf("");
+  EXPECT_NE(feature_energy(full, 0, Terrain::Street), feature_energy(half, 0, Terrain::Street));
+  half.features[1] = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(validate(half, 1), ProblemStatus::BadFeatureValue);
+}
+
+// With mixtures, too, every variant conditions on the same energies; also with unmeasured
+// features.
 TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithMixtures) {
   std::mt19937 rng(17);
   const auto samplers = all_variants();
   for (const auto& [w, h, nf, nc] : {std::tuple{3, 3, 2, 2}, {17, 9, 3, 4}, {64, 64, 8, kMaxComponents}}) {
     Problem p = random_problem(rng, w, h, nf);
     add_mixtures(rng, p, nc);
+    expect_same_conditionals(samplers, p, random_labels(rng, p));
+    drop_features(rng, p);
+    expect_same_conditionals(samplers, p, random_labels(rng, p));
+    for (const Terrain t : kSampledLabels) p.model.unmeasured[static_cast<std::size_t>(t)].fill(0.2F + 0.1F * static_cast<float>(t));
     expect_same_conditionals(samplers, p, random_labels(rng, p));
   }
 }
@@ -262,8 +349,10 @@ TEST(MrfEnergy, BadInputIsReportedAndLabelsUntouched) {
   expect_status(good, 30, ProblemStatus::Ok);
   expect_status(good, 29, ProblemStatus::BadLabelsSize);
   Problem p = good;
-  p.features[3] = std::nanf("");
+  p.features[3] = std::nanf("");  // not measured: valid
   p.state[1] = CellState::Data;
+  expect_status(p, 30, ProblemStatus::Ok);
+  p.features[3] = -std::numeric_limits<float>::infinity();
   expect_status(p, 30, ProblemStatus::BadFeatureValue);
   p = good;
   p.model.stddev[2][1] = 0.0F;

@@ -209,6 +209,21 @@ TEST(TerrainModelFile, RoundTripAndValidation) {
   EXPECT_EQ(back.features[2], tt::Feature::AreaIntensity);
   EXPECT_EQ(back.gaussians.mean, m.gaussians.mean);
   EXPECT_EQ(back.gaussians.stddev, m.gaussians.stddev);
+  EXPECT_EQ(back.gaussians.unmeasured, m.gaussians.unmeasured);  // none written, none read
+  EXPECT_EQ(y.find("    unmeasured:"), std::string::npos);
+  m.gaussians.unmeasured[1] = {0.25F, 0.0F, 0.123456789F};
+  m.gaussians.unmeasured[3] = {0.5F, 0.5F, 0.0F};
+  const std::string with_rates = terraind::config::model_to_yaml(m, info);
+  EXPECT_EQ(terraind::config::load_model_string(with_rates, "model.yaml").gaussians.unmeasured,
+            m.gaussians.unmeasured);
+  const std::string bad_rates =
+      "features: [roughness]\nlabels:\n  street: {mean: [0], stddev: [1], unmeasured: [1.0]}\n";
+  try {
+    terraind::config::load_model_string(bad_rates, "rates.yaml");
+    FAIL();
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("labels.street.unmeasured"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(back_info.cells[3], 30);
   EXPECT_EQ(back_info.scans, 7);
   try {

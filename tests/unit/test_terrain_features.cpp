@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "terraind/pipeline/terrain/classifier.hpp"
+#include "terraind/pipeline/terrain/labels.hpp"
 #include "terrain_test_util.hpp"
 
 namespace {
@@ -146,6 +147,54 @@ TEST(TerrainFeatures, SparseCellKeepsHeightFeaturesButNotShape) {
   // the imputed value tells the labels apart least: between the street and obstacle means
   EXPECT_GT(c.neutral_value(1), -3.5F);
   EXPECT_LT(c.neutral_value(1), -0.2F);
+
+  // In the MRF problem the unmeasured shape features take the neutral value by default, or
+  // are left out (NaN: marginalised) with marginalise_unmeasured.
+  std::vector<std::uint8_t> labels(pts.size());
+  cfg.marginalise_unmeasured = true;
+  tt::TerrainClassifier marginal(cfg, full_model());
+  marginal.classify(pts, labels);
+  ASSERT_EQ(marginal.problem().state[static_cast<std::size_t>(cell)], terraind::mrf::CellState::Data);
+  const float* f = marginal.problem().features.data() + cell * 2;
+  EXPECT_TRUE(std::isnan(f[0]));
+  EXPECT_TRUE(std::isnan(f[1]));
+  cfg.marginalise_unmeasured = false;
+  tt::TerrainClassifier imputed(cfg, full_model());
+  imputed.classify(pts, labels);
+  const float* g = imputed.problem().features.data() + cell * 2;
+  EXPECT_EQ(g[0], imputed.neutral_value(0));
+  EXPECT_EQ(g[1], imputed.neutral_value(1));
+}
+
+// Training records, per label and feature, the share of its cells that do not measure the
+// feature (FeatureModel::unmeasured): here 2 of the 5 Street cells are sparse (no shape), no
+// Rough cell is; with the rates, a sparse cell's missing shape is evidence for Street.
+TEST(TerrainFeatures, TrainingCountsTheCellsWithoutAFeature) {
+  std::vector<Point> pts;
+  std::vector<std::uint16_t> classes;
+  auto cell = [&](int ix, int iy, int n, double z, std::uint16_t cls) {
+    fill_cell(pts, ix, iy, n, [z](double, double) { return z; });
+    classes.resize(pts.size(), cls);
+  };
+  for (int ix = 2; ix <= 4; ++ix) cell(ix, 3, 3, -1.7, 1);  // Street, 9 points each
+  for (int ix = 5; ix <= 6; ++ix) cell(ix, 3, 1, -1.7, 1);  // Street, 1 point: no shape
+  for (int ix = 2; ix <= 6; ++ix) cell(ix, 15, 3, -1.6 + 0.01 * ix, 2);  // Rough
+  for (int ix = 2; ix <= 4; ++ix) cell(ix, 17, 3, -0.5 - 0.1 * ix, 3);   // Obstacle
+  tt::LabelMap map;
+  map.terrain[1] = 1;
+  map.terrain[2] = 2;
+  map.terrain[3] = 3;
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  tt::Trainer trainer(full_model(), 0.0);
+  trainer.add_scan(c, classes, map);
+  const tt::Model m = trainer.finish(0.01F);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_FLOAT_EQ(m.gaussians.unmeasured[1][k], 2.0F / 5.0F) << k;
+    EXPECT_EQ(m.gaussians.unmeasured[2][k], 0.0F) << k;
+    EXPECT_EQ(m.gaussians.unmeasured[3][k], 0.0F) << k;
+  }
+  EXPECT_EQ(trainer.cells(terraind::Terrain::Street), 5);
 }
 
 TEST(TerrainFeatures, CellsSeenOnlyHighAboveTheGroundStandOut) {

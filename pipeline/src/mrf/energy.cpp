@@ -21,7 +21,7 @@ const char* to_string(ProblemStatus status) {
     case ProblemStatus::BadModel:
       return "model: a sampled label has a mean that is not finite, a stddev that is not > 0, or a "
              "mixture whose component count or weights are invalid";
-    case ProblemStatus::BadFeatureValue: return "a Data cell has a NaN or infinite feature";
+    case ProblemStatus::BadFeatureValue: return "a Data cell has an infinite feature";
     case ProblemStatus::BadCellState: return "a cell state is not Fixed, NoData or Data";
     case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
     case ProblemStatus::BadSchedule:
@@ -51,6 +51,8 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
       if (!std::isfinite(p.model.mean[li][kk]) || !std::isfinite(s) || !(s > 0.0F)) {
         return ProblemStatus::BadModel;
       }
+      const float rate = p.model.unmeasured[li][kk];
+      if (!(rate >= 0.0F && rate < 1.0F)) return ProblemStatus::BadModel;
     }
     const int nc = p.model.components[li];
     if (nc < 0 || nc > kMaxComponents) return ProblemStatus::BadModel;
@@ -73,8 +75,7 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
     const CellState s = p.state[i];
     if (s == CellState::Data) {
       for (int k = 0; k < nf; ++k) {
-        if (!std::isfinite(p.features[i * static_cast<std::size_t>(nf) +
-                                      static_cast<std::size_t>(k)])) {
+        if (std::isinf(p.features[i * static_cast<std::size_t>(nf) + static_cast<std::size_t>(k)])) {
           return ProblemStatus::BadFeatureValue;
         }
       }
@@ -130,7 +131,9 @@ UnaryCoefficients unary_coefficients(const Problem& p) {
       const double sigma = stddev[kk];
       c.mean[l][m][kk] = mean[kk];
       c.inv_two_var[l][m][kk] = static_cast<float>(1.0 / (2.0 * sigma * sigma));
-      log_norm += std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
+      const double feature_log_norm = std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
+      c.feature_log_norm[l][m][kk] = static_cast<float>(feature_log_norm);
+      log_norm += feature_log_norm;
     }
     return log_norm;
   };
@@ -139,6 +142,14 @@ UnaryCoefficients unary_coefficients(const Problem& p) {
     const auto label = static_cast<std::size_t>(kSampledLabels[l]);
     const int nc = p.model.components[label];
     c.bias[l] = p.model.bias[label];
+    for (int k = 0; k < c.num_features; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      const double rate = p.model.unmeasured[label][kk];
+      if (!(rate > 0.0)) continue;
+      c.missing_energy[l][kk] = static_cast<float>(-std::log(rate));
+      c.present_energy[l][kk] = static_cast<float>(-std::log1p(-rate));
+      c.missingness = true;
+    }
     if (nc <= 1) {
       c.components[l] = 1;
       const double log_norm = fill(l, 0, p.model.mean[label], p.model.stddev[label]);

@@ -17,6 +17,7 @@ namespace terraind::terrain {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 double cpu_now_ms() {
   timespec ts{};
@@ -183,6 +184,9 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   for (std::size_t li = 0; li < mrf::kSampledLabels.size(); ++li) {
     problem_.model.bias[static_cast<std::size_t>(mrf::kSampledLabels[li])] = config.label_bias[li];
   }
+  // The unmeasured rates belong with marginalisation: with imputed values no feature is
+  // missing, and every cell would pay the "measured" term.
+  if (!config.marginalise_unmeasured) problem_.model.unmeasured = {};
   problem_.alpha = config.alpha;
   problem_.beta = config.beta;
   problem_.beta_diag = config.beta / std::sqrt(2.0F);
@@ -592,7 +596,9 @@ void TerrainClassifier::build_problem() {
       for (int j = 0; j < k; ++j) {
         const Feature kind = model_.features[static_cast<std::size_t>(j)];
         problem_.features[c * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)] =
-            feature_measured(static_cast<int>(c), kind) ? f[static_cast<int>(kind)] : neutral_[static_cast<std::size_t>(j)];
+            feature_measured(static_cast<int>(c), kind) ? f[static_cast<int>(kind)]
+            : config_.marginalise_unmeasured ? kNaN
+                                             : neutral_[static_cast<std::size_t>(j)];
       }
     } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c))) {
       problem_.state[c] = mrf::CellState::NoData;

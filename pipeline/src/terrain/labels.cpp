@@ -1,5 +1,6 @@
 #include "terraind/pipeline/terrain/labels.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -214,6 +215,10 @@ Model Trainer::finish(float min_stddev) const {
       const double var = std::max(0.0, sum2_[lu][ku] / nn - mean * mean);
       m.gaussians.mean[lu][ku] = static_cast<float>(mean);
       m.gaussians.stddev[lu][ku] = std::max(min_stddev, static_cast<float>(std::sqrt(var)));
+      // The share of the label's cells without the feature; kept below 1 (a label never
+      // measuring a feature has already been refused above).
+      const double missing = 1.0 - nn / static_cast<double>(cells_[lu]);
+      m.gaussians.unmeasured[lu][ku] = static_cast<float>(std::clamp(missing, 0.0, 0.999));
     }
     if (components_ > 1) {
       m.gaussians.components[lu] = components_;

@@ -18,6 +18,7 @@ struct FeaturesConfig {
   /// Cells with fewer points get the model's least informative roughness and height
   /// difference (docs/terrain.md).
   int shape_min_points = 3;
+  std::string unmeasured = "neutral";  ///< neutral | marginal (docs/terrain.md, "Features")
   /// Local ground of a cell: its lowest point within this radius (m).
   double ground_radius_m = 3.0;
   /// Ground seeds: cells whose lowest point is within this of the local ground (m).

@@ -8,7 +8,9 @@
 //   w_ij        = beta for the 4 axis neighbours, beta_diag for the 4 diagonal ones
 //                 (the neighbour's weight by its distance, eq. 4.3)
 //   E_f,i(l)    = sum_k (f_ik - mu_lk)^2 / (2 sigma_lk^2) + log(sqrt(2 pi) sigma_lk)  (eq. 4.4)
-//                 for a Data cell, 0 for a NoData cell.
+//                 for a Data cell, 0 for a NoData cell. A feature the cell does not measure
+//                 (NaN) has no term: the density of the measured ones, which is the
+//                 Gaussian (or mixture) marginalised over the missing feature.
 //
 // Neighbours outside the grid do not exist (no term). Fixed cells keep the label Unknown, are
 // never sampled, and as neighbours are "different" from every sampled label (+w_ij for all l),
@@ -76,8 +78,9 @@ enum class ProblemStatus : std::uint8_t {
   BadFeatureCount,   ///< model.num_features outside 1..kMaxFeatures
   BadFeatureSize,    ///< features.size() != width * height * num_features
   BadLabelsSize,     ///< labels.size() != width * height
-  BadModel,          ///< a sampled label's stddev not finite and > 0, or a mean not finite
-  BadFeatureValue,   ///< a Data cell's feature is NaN or infinite
+  BadModel,          ///< a sampled label's stddev not finite and > 0, a mean not finite, a
+                     ///< bad mixture, or an unmeasured rate outside [0, 1)
+  BadFeatureValue,   ///< a Data cell's feature is infinite (NaN is "not measured")
   BadCellState,      ///< a state byte that is not Fixed, NoData or Data
   BadWeights,        ///< alpha, beta or beta_diag not finite
   BadSchedule,       ///< sweeps < 0, temperatures not finite and > 0, cooling <= 0
@@ -88,7 +91,8 @@ ProblemStatus validate(const Problem& problem, std::size_t labels_size);
 ProblemStatus validate(const Schedule& schedule);
 
 /// E_f(l) of eq. 4.4 for one feature vector f, written plainly (no alpha, with the label's
-/// bias); with a mixture (FeatureModel::components), -log sum_c w_c N_c(f) + bias.
+/// bias); with a mixture (FeatureModel::components), -log sum_c w_c N_c(f) + bias. A NaN
+/// feature (not measured) is left out: its factor of each Gaussian integrates to 1.
 inline double feature_energy(const FeatureModel& model, const float* f, Terrain label) {
   const auto l = static_cast<std::size_t>(label);
   const int nf = model.num_features;
@@ -96,20 +100,26 @@ inline double feature_energy(const FeatureModel& model, const float* f, Terrain 
     double e = 0.0;
     for (int k = 0; k < nf; ++k) {
       const auto kk = static_cast<std::size_t>(k);
+      if (std::isnan(f[k])) continue;
       const double sigma = stddev[kk];
       const double d = static_cast<double>(f[k]) - mean[kk];
       e += d * d / (2.0 * sigma * sigma) + std::log(std::sqrt(2.0 * std::numbers::pi) * sigma);
     }
     return e;
   };
+  double missing = 0.0;  // FeatureModel::unmeasured
+  for (int k = 0; k < nf; ++k) {
+    const double rate = model.unmeasured[l][static_cast<std::size_t>(k)];
+    if (rate > 0.0) missing -= std::isnan(f[k]) ? std::log(rate) : std::log1p(-rate);
+  }
   const int nc = model.components[l];
-  if (nc <= 1) return gaussian_energy(model.mean[l], model.stddev[l]) + model.bias[l];
+  if (nc <= 1) return gaussian_energy(model.mean[l], model.stddev[l]) + model.bias[l] + missing;
   double density = 0.0;
   for (int c = 0; c < nc; ++c) {
     const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
     density += static_cast<double>(m.weight) * std::exp(-gaussian_energy(m.mean, m.stddev));
   }
-  return -std::log(density) + model.bias[l];
+  return -std::log(density) + model.bias[l] + missing;
 }
 
 /// E_f,i(l) of eq. 4.4 written plainly (no alpha); 0 for NoData and Fixed cells.
@@ -158,24 +168,53 @@ struct UnaryCoefficients {
   std::array<std::array<std::array<float, kMaxFeatures>, kMaxComponents>, kNumSampled> inv_two_var{};
   /// sum_k log(sqrt(2 pi) sigma_lck) - log w_lc (+ bias_l for a single Gaussian)
   std::array<std::array<float, kMaxComponents>, kNumSampled> log_norm{};
+  /// log(sqrt(2 pi) sigma_lck) of one feature: taken back out of log_norm where the feature
+  /// is not measured (NaN), so a fully measured cell costs no extra rounding.
+  std::array<std::array<std::array<float, kMaxFeatures>, kMaxComponents>, kNumSampled> feature_log_norm{};
   std::array<float, kNumSampled> bias{};  ///< added after the mixture's log-sum-exp
+  /// -log(rate) / -log(1 - rate) of FeatureModel::unmeasured (0 where the rate is 0).
+  std::array<std::array<float, kMaxFeatures>, kNumSampled> missing_energy{};
+  std::array<std::array<float, kMaxFeatures>, kNumSampled> present_energy{};
+  bool missingness = false;  ///< any rate > 0
 };
 UnaryCoefficients unary_coefficients(const Problem& problem);
 
-/// alpha * E_f,i(l) of cell i for the sampled label index li, from the coefficients.
+/// alpha * E_f,i(l) of cell i for the sampled label index li, from the coefficients; a NaN
+/// feature (not measured) has no term.
 inline float unary_energy(const UnaryCoefficients& c, const float* features, int li) {
   const auto l = static_cast<std::size_t>(li);
-  auto component = [&c, features, l](std::size_t m) {
+  bool any_missing = false;
+  for (int k = 0; k < c.num_features; ++k) any_missing |= std::isnan(features[k]);
+  auto component = [&c, features, l, any_missing](std::size_t m) {
     float e = c.log_norm[l][m];
+    if (!any_missing) {  // the common case, a loop without branches
+      for (int k = 0; k < c.num_features; ++k) {
+        const auto kk = static_cast<std::size_t>(k);
+        const float d = features[k] - c.mean[l][m][kk];
+        e += d * d * c.inv_two_var[l][m][kk];
+      }
+      return e;
+    }
     for (int k = 0; k < c.num_features; ++k) {
       const auto kk = static_cast<std::size_t>(k);
+      if (std::isnan(features[k])) {
+        e -= c.feature_log_norm[l][m][kk];
+        continue;
+      }
       const float d = features[k] - c.mean[l][m][kk];
       e += d * d * c.inv_two_var[l][m][kk];
     }
     return e;
   };
+  float missing = 0.0F;
+  if (c.missingness) {
+    for (int k = 0; k < c.num_features; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      missing += std::isnan(features[k]) ? c.missing_energy[l][kk] : c.present_energy[l][kk];
+    }
+  }
   const int nc = c.components[l];
-  if (nc == 1) return c.alpha * component(0);
+  if (nc == 1) return c.alpha * (component(0) + missing);
   std::array<float, kMaxComponents> e{};
   int best = 0;
   for (int m = 0; m < nc; ++m) {
@@ -190,7 +229,7 @@ inline float unary_energy(const UnaryCoefficients& c, const float* features, int
     const float d = lowest - e[static_cast<std::size_t>(m)];
     if (m != best && d > -17.0F) sum += std::exp(d);
   }
-  return c.alpha * (lowest - (sum > 1.0F ? std::log(sum) : 0.0F) + c.bias[l]);
+  return c.alpha * (lowest - (sum > 1.0F ? std::log(sum) : 0.0F) + c.bias[l] + missing);
 }
 
 /// alpha * E_f for the kNumSampled labels of the cells of rows [row_begin, row_end), into

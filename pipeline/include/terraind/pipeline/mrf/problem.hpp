@@ -44,6 +44,12 @@ struct FeatureModel {
   /// Per-label offset added to E_f (a label prior, -log P(l) up to a constant; all 0: eq. 4.4
   /// as the thesis writes it). Index by Terrain code.
   std::array<float, kNumTerrain> bias{};
+  /// Optional: the fraction of a label's cells that do not measure feature k (a sparse
+  /// cell's shape features, ...), in [0, 1). Where it is > 0, E_f(l) gains -log(rate) for a
+  /// cell without the feature (NaN) and -log(1 - rate) for one with it: whether a feature is
+  /// measured is itself evidence (far terrain is sparse more often than near road). 0: no
+  /// term, an unmeasured feature is only marginalised out. Index [label][feature].
+  std::array<std::array<float, kMaxFeatures>, kNumTerrain> unmeasured{};
 };
 
 enum class CellState : std::uint8_t {

@@ -51,6 +51,11 @@ struct ClassifierConfig {
   /// those two features take the model's least informative value (neutral_value) and are not
   /// trained on; the height and intensity features are used as measured.
   int shape_min_points = 3;
+  /// An unmeasured feature (a shape feature below shape_min_points, a scan-line feature
+  /// without pairs) is left out of E_f (NaN in the problem: the model marginalised over it,
+  /// plus the model's unmeasured-rate term); false (default): it takes the least informative
+  /// value instead (neutral_value), which measured better on the data at hand.
+  bool marginalise_unmeasured = false;
   double ground_radius_m = 3.0;     ///< local ground: lowest point within this radius
   /// Ground seeds: cells whose lowest point lies within this of the local ground.
   double ground_seed_m = 0.1;
