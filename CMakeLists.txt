@@ -33,6 +33,9 @@ if(TERRAIND_SANITIZE)
     add_compile_options(-Wno-maybe-uninitialized)
   endif()
   add_link_options(-fsanitize=address,undefined)
+  # Tests that time real work against deadlines skip themselves (GTEST_SKIP) under the
+  # sanitizers' slowdown; everything else runs.
+  add_compile_definitions(TERRAIND_SANITIZED=1)
 endif()
 
 find_package(Threads REQUIRED)

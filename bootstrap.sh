@@ -5,7 +5,10 @@
 #                         pipeline; outputs in out/hdl32e-monterey/
 #   ./bootstrap.sh test   install what is missing, build, run the whole test suite (ctest)
 # Environment: BUILD_DIR (default build), JOBS (default: number of cores),
-#              TERRAIND_CTEST_ARGS (extra ctest arguments, e.g. "-L fuzz").
+#              TERRAIND_CTEST_ARGS (extra ctest arguments, e.g. "-L fuzz"),
+#              TERRAIND_CMAKE_ARGS (extra configure arguments; the sanitizer suite:
+#              BUILD_DIR=build-asan TERRAIND_CMAKE_ARGS="-DTERRAIND_SANITIZE=ON
+#              -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTERRAIND_BENCH=OFF" ./bootstrap.sh test).
 set -euo pipefail
 cd "$(dirname "$0")"
 
@@ -42,7 +45,8 @@ if ((${#missing[@]})); then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
+# shellcheck disable=SC2086
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release ${TERRAIND_CMAKE_ARGS:-}
 cmake --build "$BUILD_DIR" -j "$JOBS"
 
 DATA=../shared/data

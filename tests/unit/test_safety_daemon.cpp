@@ -272,6 +272,11 @@ TEST(SafetyDaemon, PlannerOverrunningTheDeadlineStops) {
 // never drives; the same daemon with a 1 s lidar timeout reports no stale data then. (Counted
 // from the end of planning, as before, the data was never stale while it flowed.)
 TEST(SafetyDaemon, LidarAgeCountsFromArrivalNotFromTheEndOfPlanning) {
+#ifdef TERRAIND_SANITIZED
+  // It needs the capture decoded and planned in step with its 1x playback; under ASan/UBSan
+  // the pipeline falls behind and fewer frames than the test needs are planned.
+  GTEST_SKIP() << "timing test: skipped in the sanitizer build";
+#endif
   for (const double timeout_s : {1.0, 0.05}) {
     t::TestEcu ecu;
     Daemon d("safety-age", ecu.port(),
