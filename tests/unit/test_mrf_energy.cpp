@@ -3,6 +3,7 @@
 // equal to the plain ones on random problems.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -246,15 +247,22 @@ void drop_features(std::mt19937& rng, Problem& p) {
   }
 }
 
+// A side x side problem with nf features: each label a mixture of 3 components, except
+// `single` with one Gaussian, and the label offsets `bias`.
+Problem mixture_problem(std::mt19937& rng, int side, int nf, Terrain single, const std::array<float, kNumTerrain>& bias) {
+  Problem p = random_problem(rng, side, side, nf);
+  add_mixtures(rng, p, 3);
+  p.model.components[static_cast<std::size_t>(single)] = 0;
+  p.model.bias = bias;
+  return p;
+}
+
 // E_f of a mixture label is -log sum_c w_c prod_k N(f_k; mu_ck, sigma_ck) + bias, computed
 // here from the density itself; the plain energy and the samplers' coefficients agree with it,
 // and a label without a mixture keeps eq. 4.4 exactly.
 TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
   std::mt19937 rng(5);
-  Problem p = random_problem(rng, 4, 4, 3);
-  add_mixtures(rng, p, 3);
-  p.model.components[static_cast<std::size_t>(Terrain::Street)] = 0;  // single Gaussian
-  p.model.bias = {0.0F, 0.25F, -0.5F, 1.0F};
+  const Problem p = mixture_problem(rng, 4, 3, Terrain::Street, {0.0F, 0.25F, -0.5F, 1.0F});
   ASSERT_EQ(validate(p, 16), ProblemStatus::Ok);
   expect_energies_are_the_density(p);
   // A broken mixture is refused.
@@ -274,10 +282,7 @@ TEST(MrfEnergy, MixtureFeatureEnergyIsMinusLogOfTheDensity) {
 // nothing has E_f = bias for every label. An infinite feature is still refused.
 TEST(MrfEnergy, UnmeasuredFeaturesAreMarginalisedOut) {
   std::mt19937 rng(23);
-  Problem p = random_problem(rng, 8, 8, 4);
-  add_mixtures(rng, p, 3);
-  p.model.components[static_cast<std::size_t>(Terrain::Rough)] = 1;  // single Gaussian
-  p.model.bias = {0.0F, 0.5F, -0.25F, 0.75F};
+  Problem p = mixture_problem(rng, 8, 4, Terrain::Rough, {0.0F, 0.5F, -0.25F, 0.75F});
   drop_features(rng, p);
   ASSERT_EQ(validate(p, 64), ProblemStatus::Ok);
   expect_energies_are_the_density(p);
