@@ -107,19 +107,25 @@ inline double feature_energy(const FeatureModel& model, const float* f, Terrain 
     }
     return e;
   };
-  double missing = 0.0;  // FeatureModel::unmeasured
+  const int nc = model.components[l];
+  double e = 0.0;
+  if (nc <= 1) {
+    e = gaussian_energy(model.mean[l], model.stddev[l]);
+  } else {
+    double density = 0.0;
+    for (int c = 0; c < nc; ++c) {
+      const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
+      density += static_cast<double>(m.weight) * std::exp(-gaussian_energy(m.mean, m.stddev));
+    }
+    e = -std::log(density);
+  }
+  e += model.bias[l];
+  // FeatureModel::unmeasured
   for (int k = 0; k < nf; ++k) {
     const double rate = model.unmeasured[l][static_cast<std::size_t>(k)];
-    if (rate > 0.0) missing -= std::isnan(f[k]) ? std::log(rate) : std::log1p(-rate);
+    if (rate > 0.0) e -= std::isnan(f[k]) ? std::log(rate) : std::log1p(-rate);
   }
-  const int nc = model.components[l];
-  if (nc <= 1) return gaussian_energy(model.mean[l], model.stddev[l]) + model.bias[l] + missing;
-  double density = 0.0;
-  for (int c = 0; c < nc; ++c) {
-    const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
-    density += static_cast<double>(m.weight) * std::exp(-gaussian_energy(m.mean, m.stddev));
-  }
-  return -std::log(density) + model.bias[l] + missing;
+  return e;
 }
 
 /// E_f,i(l) of eq. 4.4 written plainly (no alpha); 0 for NoData and Fixed cells.
