@@ -10,6 +10,7 @@
 #include <sys/socket.h>
 #include <time.h>
 
+#include <algorithm>
 #include <array>
 #include <boost/asio/io_context.hpp>
 #include <boost/asio/ip/address_v4.hpp>
@@ -76,6 +77,7 @@ struct Port {
   bool kernel_stamps = false;
   std::uint32_t last_ovfl = 0;    ///< SO_RXQ_OVFL is a running total per socket
   bool pending = false;           ///< `slot` holds a received datagram not yet handed out
+  std::int64_t taken_mono_ns = 0; ///< CLOCK_MONOTONIC when `slot` was received (reorder hold)
   Datagram slot;
   explicit Port(asio::io_context& io) : socket(io) {}
 };
@@ -212,6 +214,7 @@ struct UdpSource::Impl {
       d.src_port = ntohs(from.sin_port);
       d.dst_ip = dst_ip;
       d.dst_port = p.port;
+      p.taken_mono_ns = hold_ns > 0 ? clock_ns(CLOCK_MONOTONIC) : 0;
       p.pending = true;
       return Rx::Got;
     }
@@ -276,12 +279,13 @@ ReadStatus UdpSource::next(Datagram& out, std::int64_t timeout_ns) {
       if (best == nullptr || p.slot.arrival_ns < best->slot.arrival_ns) best = &p;
     }
     // A head alone may still have an earlier datagram on its way to the other socket: it
-    // leaves once its stamp is reorder_hold_ns old. The wait is bounded by the hold even if
-    // the realtime clock steps.
+    // leaves once its stamp is reorder_hold_ns old, and at the latest reorder_hold_ns after
+    // it was received (on the monotonic clock: a realtime clock stepped back cannot keep it).
     std::int64_t hold_left = 0;
     if (best != nullptr && heads < m.nports && m.hold_ns > 0) {
-      const std::int64_t age = clock_ns(stamp_clock) - best->slot.arrival_ns;
-      hold_left = age < 0 ? m.hold_ns : m.hold_ns - age;
+      const std::int64_t by_stamp = m.hold_ns - (clock_ns(stamp_clock) - best->slot.arrival_ns);
+      const std::int64_t by_receipt = best->taken_mono_ns + m.hold_ns - clock_ns(CLOCK_MONOTONIC);
+      hold_left = std::min(by_stamp, by_receipt);
     }
     if (best != nullptr && hold_left <= 0) {
       const Datagram& s = best->slot;
