@@ -197,6 +197,37 @@ TEST(TerrainFeatures, TrainingCountsTheCellsWithoutAFeature) {
   EXPECT_EQ(trainer.cells(terraind::Terrain::Street), 5);
 }
 
+// Marginalised, a scan without scan lines (here a lattice, no laser order: stride 0) lacks
+// the scan-line features for a reason of the scan: their unmeasured-rate terms are dropped
+// for it, while the shape features keep theirs.
+TEST(TerrainFeatures, AScanWithoutScanLinesDropsTheirUnmeasuredRates) {
+  std::vector<Point> pts;
+  for (int ix = 8; ix <= 12; ++ix) fill_cell(pts, ix, 12, 3, [](double, double) { return -1.7; });
+  tt::Model m = full_model();
+  m.num_features = 3;
+  m.gaussians.num_features = 3;
+  m.features[2] = tt::Feature::ScanlineRoughness;
+  for (std::size_t l = 1; l <= 3; ++l) {
+    m.gaussians.mean[l][2] = -5.0F + static_cast<float>(l);
+    m.gaussians.stddev[l][2] = 1.0F;
+    m.gaussians.unmeasured[l] = {0.1F * static_cast<float>(l), 0.1F * static_cast<float>(l), 0.2F};
+  }
+  auto cfg = small_config();
+  cfg.marginalise_unmeasured = true;
+  tt::TerrainClassifier c(cfg, m);
+  std::vector<std::uint8_t> labels(pts.size());
+  c.classify(pts, labels);
+  ASSERT_EQ(c.scanline_stride(), 0);
+  for (std::size_t l = 1; l <= 3; ++l) {
+    EXPECT_EQ(c.problem().model.unmeasured[l][0], m.gaussians.unmeasured[l][0]) << l;
+    EXPECT_EQ(c.problem().model.unmeasured[l][2], 0.0F) << l;
+  }
+  cfg.marginalise_unmeasured = false;  // neutral values: no rate terms at all
+  tt::TerrainClassifier imputed(cfg, m);
+  imputed.classify(pts, labels);
+  for (std::size_t l = 1; l <= 3; ++l) EXPECT_EQ(imputed.problem().model.unmeasured[l][0], 0.0F) << l;
+}
+
 TEST(TerrainFeatures, CellsSeenOnlyHighAboveTheGroundStandOut) {
   std::vector<Point> pts;
   for (int ix = 5; ix <= 15; ++ix) {

@@ -587,6 +587,17 @@ void TerrainClassifier::build_problem() {
     const float dy = static_cast<float>(static_cast<int>(c) / n) + 0.5F - half;
     return dx * dx + dy * dy < blind2;
   };
+  // Marginalised: a scan without scan lines (no stride) lacks those features for a reason of
+  // the scan, not of the cell, which says nothing about the label: no unmeasured-rate term.
+  if (config_.marginalise_unmeasured) {
+    for (int j = 0; j < k; ++j) {
+      const auto ju = static_cast<std::size_t>(j);
+      const bool scan_lacks = stride_ == 0 && is_scanline_feature(model_.features[ju]);
+      for (std::size_t l = 0; l < kNumTerrain; ++l) {
+        problem_.model.unmeasured[l][ju] = scan_lacks ? 0.0F : model_.gaussians.unmeasured[l][ju];
+      }
+    }
+  }
   int data = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     if (count_[c] >= config_.min_points) {

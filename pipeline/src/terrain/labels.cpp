@@ -186,6 +186,9 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
     for (int k = 0; k < model_.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
       const bool measured = classifier.feature_measured(static_cast<int>(c), model_.features[ku]);
+      if (classifier.scanline_stride() != 0 || !TerrainClassifier::is_scanline_feature(model_.features[ku])) {
+        ++eligible_[b][ku];
+      }
       const float value = measured ? f[static_cast<std::size_t>(model_.features[ku])]
                                    : std::numeric_limits<float>::quiet_NaN();
       if (components_ > 1) samples_[b].push_back(value);  // NaN: left out of the mixture's terms
@@ -215,9 +218,9 @@ Model Trainer::finish(float min_stddev) const {
       const double var = std::max(0.0, sum2_[lu][ku] / nn - mean * mean);
       m.gaussians.mean[lu][ku] = static_cast<float>(mean);
       m.gaussians.stddev[lu][ku] = std::max(min_stddev, static_cast<float>(std::sqrt(var)));
-      // The share of the label's cells without the feature; kept below 1 (a label never
-      // measuring a feature has already been refused above).
-      const double missing = 1.0 - nn / static_cast<double>(cells_[lu]);
+      // The share of the label's cells without the feature, of those that could have it; kept
+      // below 1 (a label never measuring a feature has already been refused above).
+      const double missing = 1.0 - nn / static_cast<double>(std::max(eligible_[lu][ku], n_[lu][ku]));
       m.gaussians.unmeasured[lu][ku] = static_cast<float>(std::clamp(missing, 0.0, 0.999));
     }
     if (components_ > 1) {

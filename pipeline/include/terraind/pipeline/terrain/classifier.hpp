@@ -194,6 +194,9 @@ class TerrainClassifier {
   static bool is_shape_feature(Feature f) {
     return f == Feature::Roughness || f == Feature::HeightDifference;
   }
+  static bool is_scanline_feature(Feature f) {
+    return f == Feature::ScanlineRoughness || f == Feature::AreaScanline;
+  }
   /// The value of model feature k that tells the labels apart least: the f minimising
   /// max_l E_l(f) - min_l E_l(f) of eq. 4.4 (used for unmeasured features).
   [[nodiscard]] float neutral_value(int k) const { return neutral_[static_cast<std::size_t>(k)]; }

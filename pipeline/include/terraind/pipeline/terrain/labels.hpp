@@ -52,6 +52,9 @@ class Trainer {
   double min_purity_;
   std::array<long, kNumTerrain> cells_{};
   std::array<std::array<long, mrf::kMaxFeatures>, kNumTerrain> n_{};
+  /// Cells that could have measured the feature (all, but for the scan-line features only
+  /// those of scans with scan lines): the denominator of FeatureModel::unmeasured.
+  std::array<std::array<long, mrf::kMaxFeatures>, kNumTerrain> eligible_{};
   std::array<std::array<double, mrf::kMaxFeatures>, kNumTerrain> sum_{}, sum2_{};
   std::vector<std::array<int, kNumTerrain>> votes_;
   int components_ = 1;
