@@ -34,6 +34,20 @@ std::string read_text(const std::filesystem::path& file, const char* what) {
   return ss.str();
 }
 
+// A list of one number per feature at `key`, each in [lo, hi], into out[0..n). Absent: false,
+// or a failure naming the key with `missing` where the key is required.
+bool read_per_feature(detail::MapReader& r, const std::string& key, double lo, double hi, std::size_t n,
+                      float* out, const char* missing = nullptr) {
+  std::vector<double> v;
+  if (!r.get(key, v, lo, hi)) {
+    if (missing != nullptr) r.fail(key, missing);
+    return false;
+  }
+  if (v.size() != n) r.fail(key, "expected one value per feature (" + std::to_string(n) + ")");
+  for (std::size_t k = 0; k < n; ++k) out[k] = static_cast<float>(v[k]);
+  return true;
+}
+
 // labels.<label>.mixture: a list of {weight, mean, stddev}, 2..kMaxComponents entries whose
 // weights sum to 1 (FeatureModel::components).
 void read_mixture(detail::MapReader& lr, std::size_t num_features, mrf::FeatureModel& g, std::size_t l) {
@@ -47,19 +61,12 @@ void read_mixture(detail::MapReader& lr, std::size_t num_features, mrf::FeatureM
   for (std::size_t c = 0; c < n; ++c) {
     detail::MapReader& cr = list[c];
     double w = 0.0;
-    std::vector<double> mean, sd;
     if (!cr.get("weight", w, 1e-9, 1.0)) cr.fail("weight", "missing (0 < weight <= 1)");
-    if (!cr.get("mean", mean, -1e9, 1e9)) cr.fail("mean", "missing");
-    if (!cr.get("stddev", sd, 1e-9, 1e9)) cr.fail("stddev", "missing (positive numbers)");
-    if (mean.size() != num_features) cr.fail("mean", "expected one value per feature (" + std::to_string(num_features) + ")");
-    if (sd.size() != num_features) cr.fail("stddev", "expected one value per feature (" + std::to_string(num_features) + ")");
-    cr.finish();
     auto& mc = g.mixture[l][c];
+    read_per_feature(cr, "mean", -1e9, 1e9, num_features, mc.mean.data(), "missing");
+    read_per_feature(cr, "stddev", 1e-9, 1e9, num_features, mc.stddev.data(), "missing (positive numbers)");
+    cr.finish();
     mc.weight = static_cast<float>(w);
-    for (std::size_t k = 0; k < num_features; ++k) {
-      mc.mean[k] = static_cast<float>(mean[k]);
-      mc.stddev[k] = static_cast<float>(sd[k]);
-    }
     weights += w;
   }
   if (std::abs(weights - 1.0) > 1e-3) lr.fail("mixture", "component weights sum to " + std::to_string(weights) + ", not 1");
@@ -103,28 +110,15 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
     for (int l = 1; l <= 3; ++l) {
       const std::string key = kLabelKeys[l];
       detail::MapReader lr = labels.sub(key);
-      std::vector<double> mean, sd;
-      if (!lr.get("mean", mean, -1e9, 1e9)) lr.fail("mean", "missing");
-      if (!lr.get("stddev", sd, 1e-9, 1e9)) lr.fail("stddev", "missing (positive numbers)");
-      if (mean.size() != names.size()) lr.fail("mean", "expected one value per feature (" + std::to_string(names.size()) + ")");
-      if (sd.size() != names.size()) lr.fail("stddev", "expected one value per feature (" + std::to_string(names.size()) + ")");
+      const auto lu = static_cast<std::size_t>(l);
+      read_per_feature(lr, "mean", -1e9, 1e9, names.size(), m.gaussians.mean[lu].data(), "missing");
+      read_per_feature(lr, "stddev", 1e-9, 1e9, names.size(), m.gaussians.stddev[lu].data(),
+                       "missing (positive numbers)");
       int cells = 0;
       lr.get("cells", cells, 0, 2000000000);
-      local.cells[static_cast<std::size_t>(l)] = cells;
-      for (std::size_t k = 0; k < names.size(); ++k) {
-        m.gaussians.mean[static_cast<std::size_t>(l)][k] = static_cast<float>(mean[k]);
-        m.gaussians.stddev[static_cast<std::size_t>(l)][k] = static_cast<float>(sd[k]);
-      }
-      read_mixture(lr, names.size(), m.gaussians, static_cast<std::size_t>(l));
-      std::vector<double> missing;
-      if (lr.get("unmeasured", missing, 0.0, 0.999999)) {
-        if (missing.size() != names.size()) {
-          lr.fail("unmeasured", "expected one value per feature (" + std::to_string(names.size()) + ")");
-        }
-        for (std::size_t k = 0; k < names.size(); ++k) {
-          m.gaussians.unmeasured[static_cast<std::size_t>(l)][k] = static_cast<float>(missing[k]);
-        }
-      }
+      local.cells[lu] = cells;
+      read_mixture(lr, names.size(), m.gaussians, lu);
+      read_per_feature(lr, "unmeasured", 0.0, 0.999999, names.size(), m.gaussians.unmeasured[lu].data());
       lr.finish();
     }
     labels.finish();
@@ -161,17 +155,11 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
   char buf[64];
   for (int l = 1; l <= 3; ++l) {
     const auto lu = static_cast<std::size_t>(l);
-    o << "  " << kLabelKeys[l] << ":\n    mean: [";
-    for (int k = 0; k < model.num_features; ++k) {
-      std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(model.gaussians.mean[lu][static_cast<std::size_t>(k)]));
-      o << (k > 0 ? ", " : "") << buf;
-    }
-    o << "]\n    stddev: [";
-    for (int k = 0; k < model.num_features; ++k) {
-      std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(model.gaussians.stddev[lu][static_cast<std::size_t>(k)]));
-      o << (k > 0 ? ", " : "") << buf;
-    }
-    o << "]\n    cells: " << info.cells[lu] << "\n";
+    o << "  " << kLabelKeys[l] << ":\n    mean: ";
+    write_floats(o, model.gaussians.mean[lu].data(), model.num_features);
+    o << "\n    stddev: ";
+    write_floats(o, model.gaussians.stddev[lu].data(), model.num_features);
+    o << "\n    cells: " << info.cells[lu] << "\n";
     const auto& missing = model.gaussians.unmeasured[lu];
     if (std::any_of(missing.begin(), missing.begin() + model.num_features, [](float r) { return r > 0.0F; })) {
       o << "    unmeasured: ";

@@ -95,10 +95,8 @@ void collect(int slot, std::uint8_t type, std::uint8_t value, UnitStatus& s) {
   }
 }
 
-}  // namespace
-
-std::uint16_t status_crc16(const std::uint8_t* data, std::size_t size) {
-  std::uint16_t crc = 0;
+/// The status CRC register (polynomial 0x8005, MSB first) carried on over `size` more bytes.
+std::uint16_t crc16_update(std::uint16_t crc, const std::uint8_t* data, std::size_t size) {
   for (std::size_t i = 0; i < size; ++i) {
     crc = static_cast<std::uint16_t>(crc ^ (data[i] << 8));
     for (int b = 0; b < 8; ++b) {
@@ -109,19 +107,16 @@ std::uint16_t status_crc16(const std::uint8_t* data, std::size_t size) {
   return crc;
 }
 
+}  // namespace
+
+std::uint16_t status_crc16(const std::uint8_t* data, std::size_t size) { return crc16_update(0, data, size); }
+
 std::uint16_t unit_calibration_crc(const std::uint8_t* stream, std::size_t size) {
   if (stream == nullptr || size < kStatusCalibrationBytes) return 0;
   // Same register as status_crc16, fed laser by laser (no concatenated copy needed).
   std::uint16_t crc = 0;
   for (std::size_t l = 0; l < 64; ++l) {
-    const std::uint8_t* p = stream + kHeaderBytes + l * kStatusBytesPerLaser + 1;
-    for (std::size_t i = 0; i < kLaserDataBytes - 1; ++i) {
-      crc = static_cast<std::uint16_t>(crc ^ (p[i] << 8));
-      for (int b = 0; b < 8; ++b) {
-        crc = (crc & 0x8000U) != 0 ? static_cast<std::uint16_t>((static_cast<unsigned>(crc) << 1U) ^ 0x8005U)
-                                   : static_cast<std::uint16_t>(crc << 1);
-      }
-    }
+    crc = crc16_update(crc, stream + kHeaderBytes + l * kStatusBytesPerLaser + 1, kLaserDataBytes - 1);
   }
   return crc;
 }

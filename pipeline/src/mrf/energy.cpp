@@ -19,8 +19,8 @@ const char* to_string(ProblemStatus status) {
       return "features.size() is not width * height * model.num_features";
     case ProblemStatus::BadLabelsSize: return "labels.size() is not width * height";
     case ProblemStatus::BadModel:
-      return "model: a sampled label has a mean that is not finite, a stddev that is not > 0, or a "
-             "mixture whose component count or weights are invalid";
+      return "model: a sampled label has a mean that is not finite, a stddev that is not > 0, a "
+             "mixture whose component count or weights are invalid, or an unmeasured rate outside [0, 1)";
     case ProblemStatus::BadFeatureValue: return "a Data cell has an infinite feature";
     case ProblemStatus::BadCellState: return "a cell state is not Fixed, NoData or Data";
     case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
@@ -43,15 +43,19 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
   if (!std::isfinite(p.alpha) || !std::isfinite(p.beta) || !std::isfinite(p.beta_diag)) {
     return ProblemStatus::BadWeights;
   }
-  for (const Terrain l : kSampledLabels) {
-    const auto li = static_cast<std::size_t>(l);
+  // Finite means, finite positive stddevs over the first nf features.
+  auto gaussian_ok = [nf](const auto& mean, const auto& stddev) {
     for (int k = 0; k < nf; ++k) {
       const auto kk = static_cast<std::size_t>(k);
-      const float s = p.model.stddev[li][kk];
-      if (!std::isfinite(p.model.mean[li][kk]) || !std::isfinite(s) || !(s > 0.0F)) {
-        return ProblemStatus::BadModel;
-      }
-      const float rate = p.model.unmeasured[li][kk];
+      if (!std::isfinite(mean[kk]) || !std::isfinite(stddev[kk]) || !(stddev[kk] > 0.0F)) return false;
+    }
+    return true;
+  };
+  for (const Terrain l : kSampledLabels) {
+    const auto li = static_cast<std::size_t>(l);
+    if (!gaussian_ok(p.model.mean[li], p.model.stddev[li])) return ProblemStatus::BadModel;
+    for (int k = 0; k < nf; ++k) {
+      const float rate = p.model.unmeasured[li][static_cast<std::size_t>(k)];
       if (!(rate >= 0.0F && rate < 1.0F)) return ProblemStatus::BadModel;
     }
     const int nc = p.model.components[li];
@@ -62,12 +66,7 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
       const MixtureComponent& mc = p.model.mixture[li][static_cast<std::size_t>(m)];
       if (!std::isfinite(mc.weight) || !(mc.weight > 0.0F)) return ProblemStatus::BadModel;
       weights += mc.weight;
-      for (int k = 0; k < nf; ++k) {
-        const auto kk = static_cast<std::size_t>(k);
-        if (!std::isfinite(mc.mean[kk]) || !std::isfinite(mc.stddev[kk]) || !(mc.stddev[kk] > 0.0F)) {
-          return ProblemStatus::BadModel;
-        }
-      }
+      if (!gaussian_ok(mc.mean, mc.stddev)) return ProblemStatus::BadModel;
     }
     if (std::abs(weights - 1.0) > 1e-3) return ProblemStatus::BadModel;
   }

@@ -114,9 +114,10 @@ std::array<mrf::MixtureComponent, mrf::kMaxComponents> fit_mixture(std::span<con
           e[c] = ec;
           best = std::min(best, ec);
         }
+        double* r = resp.data() + i * nc;
         double sum = 0.0;
-        for (std::size_t c = 0; c < nc; ++c) sum += std::exp(best - e[c]);
-        for (std::size_t c = 0; c < nc; ++c) resp[i * nc + c] = std::exp(best - e[c]) / sum;
+        for (std::size_t c = 0; c < nc; ++c) sum += r[c] = std::exp(best - e[c]);
+        for (std::size_t c = 0; c < nc; ++c) r[c] /= sum;
         loglik += -best + std::log(sum);
       }
       for (std::size_t c = 0; c < nc; ++c) {
@@ -220,7 +221,7 @@ Model Trainer::finish(float min_stddev) const {
       m.gaussians.stddev[lu][ku] = std::max(min_stddev, static_cast<float>(std::sqrt(var)));
       // The share of the label's cells without the feature, of those that could have it; kept
       // below 1 (a label never measuring a feature has already been refused above).
-      const double missing = 1.0 - nn / static_cast<double>(std::max(eligible_[lu][ku], n_[lu][ku]));
+      const double missing = 1.0 - nn / static_cast<double>(eligible_[lu][ku]);  // measured ones are eligible
       m.gaussians.unmeasured[lu][ku] = static_cast<float>(std::clamp(missing, 0.0, 0.999));
     }
     if (components_ > 1) {
