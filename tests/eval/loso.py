@@ -73,5 +73,7 @@ def main():
                  "--scan", f"{R}/000104.bin", "--labels", f"{R}/000104.label", "--half", ev_half, "--json", js] + sets)
             j = json.load(open(js)); res.append(j)
             summ([j], f"RELLIS train {tr_half} eval {ev_half}")
+        # both folds' counts summed, as the five KITTI folds are
+        summ(res, "RELLIS both folds")
 
 main()
