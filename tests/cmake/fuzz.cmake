@@ -6,7 +6,7 @@ if(TERRAIND_FUZZ)
   find_program(TERRAIND_CLANGXX NAMES clang++-14 clang++ REQUIRED)
   set(TERRAIND_FUZZ_DIR ${CMAKE_BINARY_DIR}/fuzz)
   set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml
-      fuzz_position)
+      fuzz_position fuzz_xbus)
   ExternalProject_Add(terraind_fuzz
     SOURCE_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz
     BINARY_DIR ${TERRAIND_FUZZ_DIR}
@@ -22,14 +22,17 @@ if(TERRAIND_FUZZ)
     set(seed_fuzz_calibration_xml ${TERRAIND_DATA_DIR}/velodyne/calibration)
     # NMEA / position packets: gpsd's receiver logs (each cut to 1 KiB by -max_len).
     set(seed_fuzz_position ${TERRAIND_DATA_DIR}/gnss-nmea)
+    # Xbus: the five MTi captures (output.bin, outputconfig.bin; cut to 4 KiB by -max_len).
+    set(seed_fuzz_xbus ${TERRAIND_DATA_DIR}/imu-xsens-mtdata2/1 ${TERRAIND_DATA_DIR}/imu-xsens-mtdata2/5)
     set(len_fuzz_velodyne_decoder 1400)
     set(len_fuzz_pcap_source 8192)
     set(len_fuzz_calibration_xml 65536)
     set(len_fuzz_position 1024)
+    set(len_fuzz_xbus 4096)
     add_test(NAME fuzz_corpus_dirs
       COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIND_FUZZ_DIR}/corpus_fuzz_velodyne_decoder
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_pcap_source ${TERRAIND_FUZZ_DIR}/corpus_fuzz_calibration_xml
-              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_position)
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_position ${TERRAIND_FUZZ_DIR}/corpus_fuzz_xbus)
     set_tests_properties(fuzz_corpus_dirs PROPERTIES LABELS fuzz FIXTURES_SETUP terraind_fuzz_corpus)
     foreach(t ${TERRAIND_FUZZ_TARGETS})
       add_test(NAME ${t}

@@ -25,13 +25,14 @@ add_library(fuzz_parsers STATIC
   ${TERRAIND_ROOT}/hal/src/velodyne/xml_reader.cpp
   ${TERRAIND_ROOT}/hal/src/pcap/pcap_source.cpp
   ${TERRAIND_ROOT}/hal/src/position/nmea.cpp
-  ${TERRAIND_ROOT}/hal/src/position/velodyne_position.cpp)
+  ${TERRAIND_ROOT}/hal/src/position/velodyne_position.cpp
+  ${TERRAIND_ROOT}/hal/src/imu/xbus.cpp)
 target_include_directories(fuzz_parsers PUBLIC
   ${TERRAIND_ROOT}/hal/include ${TERRAIND_ROOT}/pipeline/include)
 target_compile_options(fuzz_parsers PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_parsers PUBLIC PkgConfig::PCAP yaml-cpp)
 
-foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position)
+foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
