@@ -1,0 +1,253 @@
+// Serial ports: the termios back-end on a real pseudo-terminal (a tty with the kernel's line
+// discipline, as a USB-serial adapter has), carrying the real Xsens and GPS recordings of
+// ../shared/data, and the file replay back-end.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <stdlib.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cerrno>
+#include <cstdio>
+#include <chrono>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "terraind/hal/nmea.hpp"
+#include "terraind/hal/serial_port.hpp"
+#include "terraind/hal/xbus.hpp"
+#include "test_data.hpp"
+
+namespace hal = terraind::hal;
+namespace xbus = terraind::hal::xbus;
+
+namespace {
+
+std::vector<std::uint8_t> read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  EXPECT_TRUE(in.good()) << "cannot open " << p;
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+/// A pseudo-terminal pair: the test writes the device's side (master), the port under test
+/// opens the slave by its path.
+class Pty {
+ public:
+  Pty() {
+    master_ = ::posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
+    if (master_ < 0 || ::grantpt(master_) != 0 || ::unlockpt(master_) != 0) {
+      error_ = std::strerror(errno);
+      return;
+    }
+    const char* name = ::ptsname(master_);
+    if (name == nullptr) {
+      error_ = std::strerror(errno);
+      return;
+    }
+    slave_ = name;
+  }
+  ~Pty() { close(); }
+  void close() {
+    if (master_ >= 0) ::close(master_);
+    master_ = -1;
+  }
+  [[nodiscard]] bool ok() const { return !slave_.empty(); }
+  [[nodiscard]] const std::string& error() const { return error_; }
+  [[nodiscard]] const std::string& slave() const { return slave_; }
+  [[nodiscard]] int master() const { return master_; }
+  /// Writes everything (blocking while the line discipline's buffer is full).
+  void write_all(const std::uint8_t* p, std::size_t n) const {
+    while (n > 0) {
+      const ssize_t k = ::write(master_, p, n);
+      if (k < 0 && errno == EINTR) continue;
+      ASSERT_GT(k, 0) << std::strerror(errno);
+      p += k;
+      n -= static_cast<std::size_t>(k);
+    }
+  }
+
+ private:
+  int master_ = -1;
+  std::string slave_;
+  std::string error_;
+};
+
+#define REQUIRE_PTY(pty)                                                          \
+  do {                                                                            \
+    if (!(pty).ok()) GTEST_SKIP() << "no pseudo-terminals here: " << (pty).error(); \
+  } while (0)
+
+/// Writes `bytes` into the pty from a thread, in `chunk`-byte pieces a little apart (a
+/// device sends messages, not one burst), while the port reads them; returns what it read.
+std::vector<std::uint8_t> carry(Pty& pty, hal::SerialPort& port, const std::vector<std::uint8_t>& bytes,
+                                std::size_t chunk) {
+  std::thread device([&] {
+    for (std::size_t i = 0; i < bytes.size(); i += chunk) {
+      pty.write_all(bytes.data() + i, std::min(chunk, bytes.size() - i));
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  std::vector<std::uint8_t> got;
+  std::array<std::uint8_t, 256> buf{};
+  std::int64_t last = 0;
+  while (got.size() < bytes.size()) {
+    const hal::SerialRead r = port.read(buf, 2'000'000'000);
+    if (r.status != hal::ReadStatus::Ok) {
+      ADD_FAILURE() << "read stopped after " << got.size() << " of " << bytes.size() << " bytes: " << port.error();
+      break;
+    }
+    EXPECT_GE(r.arrival_ns, last);
+    last = r.arrival_ns;
+    got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(r.bytes));
+  }
+  device.join();
+  return got;
+}
+
+}  // namespace
+
+TEST(SerialPort, CarriesARealXsensCaptureThroughATtyUnchanged) {
+  // output.bin is binary: it holds CR (0x0D), XON/XOFF (0x11 / 0x13) and 0xFF bytes that a
+  // tty not in raw mode would translate, swallow or hold back waiting for a newline.
+  const auto bytes = read_file(terraind::test::data("imu-xsens-mtdata2/1/output.bin"));
+  ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x0D), bytes.end());
+  ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x11), bytes.end());
+  Pty pty;
+  REQUIRE_PTY(pty);
+  hal::TtySerialPort port({pty.slave(), 115200});
+  const auto got = carry(pty, port, bytes, 97);
+  EXPECT_EQ(got, bytes);
+  xbus::Framer framer;
+  std::size_t messages = 0;
+  for (std::size_t i = 0; i < got.size();) {
+    i += framer.write(got.data() + i, got.size() - i);
+    xbus::Message m;
+    while (framer.next(m)) {
+      xbus::MtData2 d;
+      EXPECT_EQ(xbus::parse_mtdata2(m.payload, d).status, xbus::Status::Ok);
+      ++messages;
+    }
+  }
+  EXPECT_EQ(messages, 100U);
+  EXPECT_EQ(framer.counters().bad_checksum, 0U);
+  const hal::SerialStats& s = port.stats();
+  EXPECT_EQ(s.bytes, bytes.size());
+  EXPECT_GT(s.reads, 1U);
+  EXPECT_EQ(s.errors, 0U);
+}
+
+TEST(SerialPort, CarriesAGpsLogSentenceForSentence) {
+  // A u-blox NEO-M8N: CR LF line ends, which a tty with ICRNL would turn into LF LF.
+  const auto bytes = read_file(terraind::test::data("gnss-nmea/neo-m8n.log"));
+  ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x0D), bytes.end());
+  auto count = [](const std::vector<std::uint8_t>& b) {
+    hal::nmea::LineAssembler lines;
+    hal::nmea::Counters c;
+    for (std::uint8_t x : b) {
+      if (lines.push(x)) {
+        hal::nmea::Sentence s;
+        c.count(hal::nmea::parse_sentence(lines.data(), lines.size(), s));
+      }
+    }
+    return c;
+  };
+  Pty pty;
+  REQUIRE_PTY(pty);
+  hal::TtySerialPort port({pty.slave(), 9600});
+  const auto got = carry(pty, port, bytes, 80);
+  EXPECT_EQ(got, bytes);
+  const hal::nmea::Counters direct = count(bytes), through = count(got);
+  EXPECT_GE(direct.ok, 10U);
+  EXPECT_GT(direct.ok + direct.unsupported, 50U);
+  EXPECT_EQ(through.ok, direct.ok);
+  EXPECT_EQ(through.unsupported, direct.unsupported);
+  EXPECT_EQ(through.bad_checksum, direct.bad_checksum);
+}
+
+TEST(SerialPort, WritesReachTheDeviceAndSilenceIsATimeout) {
+  Pty pty;
+  REQUIRE_PTY(pty);
+  hal::TtySerialPort port({pty.slave(), 921600});
+  // GoToConfig (MID 0x30), as a host sends it to an MTi.
+  std::array<std::uint8_t, 8> msg{};
+  const std::size_t n = xbus::encode(0x30, {}, msg);
+  ASSERT_EQ(n, 5U);
+  ASSERT_TRUE(port.write({msg.data(), n})) << port.error();
+  std::array<std::uint8_t, 16> back{};
+  pollfd p{pty.master(), POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 2000), 1);
+  ASSERT_EQ(::read(pty.master(), back.data(), back.size()), 5);
+  EXPECT_EQ(std::memcmp(back.data(), msg.data(), 5), 0);  // no output processing either
+
+  std::array<std::uint8_t, 16> buf{};
+  const auto t0 = std::chrono::steady_clock::now();
+  const hal::SerialRead r = port.read(buf, 30'000'000);
+  EXPECT_EQ(r.status, hal::ReadStatus::Timeout);
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(29));
+  EXPECT_EQ(port.read(buf, 0).status, hal::ReadStatus::Timeout);
+  EXPECT_EQ(port.stats().timeouts, 2U);
+
+  // The device's end goes away (a USB adapter unplugged): an error, not an endless timeout.
+  pty.close();
+  const hal::SerialRead gone = port.read(buf, 500'000'000);
+  EXPECT_EQ(gone.status, hal::ReadStatus::Error);
+  EXPECT_NE(port.error().find(pty.slave()), std::string::npos) << port.error();
+  EXPECT_EQ(port.stats().errors, 1U);
+}
+
+TEST(SerialPort, BadDevicesAndRatesAreRefusedByName) {
+  auto message = [](const hal::TtyConfig& c) {
+    try {
+      hal::TtySerialPort port(c);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(opened)");
+  };
+  std::string m = message({"/dev/terraind-no-such-tty", 115200});
+  EXPECT_NE(m.find("/dev/terraind-no-such-tty"), std::string::npos) << m;
+  EXPECT_NE(m.find("cannot open"), std::string::npos) << m;
+  // A plain file where the device should be (a configuration naming the wrong path).
+  const std::string file = testing::TempDir() + "terraind-serial-not-a-tty";
+  std::ofstream(file) << "not a tty\n";
+  m = message({file, 115200});
+  std::remove(file.c_str());
+  EXPECT_NE(m.find("not a terminal"), std::string::npos) << m;
+  Pty pty;
+  REQUIRE_PTY(pty);
+  m = message({pty.slave(), 12345});
+  EXPECT_NE(m.find("12345"), std::string::npos) << m;
+  EXPECT_NE(m.find("baud"), std::string::npos) << m;
+  unsigned speed = 0;
+  EXPECT_TRUE(hal::tty_speed(460800, speed));
+  EXPECT_FALSE(hal::tty_speed(0, speed));
+}
+
+TEST(SerialPort, FileReplayGivesTheRecordedBytesThenEnd) {
+  const auto path = terraind::test::data("imu-xsens-mtdata2/3/output.bin");
+  const auto bytes = read_file(path);
+  hal::FileSerialPort port(path.string(), 50);
+  std::vector<std::uint8_t> got;
+  std::array<std::uint8_t, 256> buf{};
+  for (;;) {
+    const hal::SerialRead r = port.read(buf, 0);
+    if (r.status != hal::ReadStatus::Ok) {
+      EXPECT_EQ(r.status, hal::ReadStatus::End);
+      break;
+    }
+    EXPECT_LE(r.bytes, 50U);
+    got.insert(got.end(), buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(r.bytes));
+  }
+  EXPECT_EQ(got, bytes);
+  EXPECT_EQ(port.stats().bytes, bytes.size());
+  EXPECT_TRUE(port.write(std::vector<std::uint8_t>{0xFA, 0xFF, 0x30, 0x00, 0xD1}));
+  EXPECT_EQ(port.written_bytes(), 5U);
+  EXPECT_THROW(hal::FileSerialPort("../shared/data/no-such-recording.bin"), std::runtime_error);
+}
