@@ -1,0 +1,89 @@
+// 2D ICP between two virtual scans (thesis 4.5, eq. 4.8-4.11): refines the EKF's guess of the
+// motion between two scans. Point to point, correspondences by nearest neighbour (a uniform
+// grid over the reference scan, built once per reference), the transform of each iteration
+// by the SVD of the correlation matrix, and a correspondence distance that shrinks as the
+// alignment converges.
+//
+// Point to point (the thesis' choice): on walls sampled at regular spacing the pairs can
+// slide along the walls, so the result may stall within about a sample spacing of the true
+// motion; real scans are not sampled on a lattice (tests: Egomotion.*).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace terraind::egomotion {
+
+/// A planar rigid transform: a point q maps to R(yaw) q + (x, y).
+struct Pose2d {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;
+};
+
+/// Composition a * b (apply b, then a).
+[[nodiscard]] Pose2d compose(const Pose2d& a, const Pose2d& b);
+[[nodiscard]] Pose2d inverse(const Pose2d& a);
+
+struct Icp2dConfig {
+  int max_iterations = 100;
+  /// Pairs further apart than this are not correspondences: first at start_correspondence_m,
+  /// then shrinking by `shrink` per iteration down to end_correspondence_m.
+  double start_correspondence_m = 3.0;
+  double end_correspondence_m = 0.5;
+  double shrink = 0.8;
+  /// Converged when an iteration moves less than this (and the distance has shrunk fully).
+  double converge_m = 1e-5;
+  double converge_rad = 1e-6;
+  /// Fewer correspondences than this: the result is not trusted (Status::TooFewMatches).
+  std::size_t min_matches = 30;
+  double grid_extent_m = 80.0;  ///< reference points beyond +- this are not indexed
+};
+
+enum class Icp2dStatus : std::uint8_t {
+  Converged,
+  MaxIterations,   ///< the estimate after the last iteration; usable, but check rms_m
+  TooFewMatches,   ///< fewer than min_matches correspondences: keep the guess
+  Degenerate,      ///< the points do not fix a rotation (all on one line or one spot)
+};
+
+struct Icp2dResult {
+  Pose2d pose;                 ///< maps current-scan points into the reference scan's frame
+  Icp2dStatus status = Icp2dStatus::TooFewMatches;
+  int iterations = 0;
+  std::size_t matches = 0;     ///< correspondences in the last iteration
+  double rms_m = 0.0;          ///< their root mean square distance (before the last step)
+};
+
+/// Holds a reference point set and aligns others to it. Storage is allocated once for up to
+/// `max_points` points per set; larger sets are cut there.
+class Icp2d {
+ public:
+  Icp2d(const Icp2dConfig& config, std::size_t max_points);
+
+  /// P in eq. 4.8: the previous scan's points.
+  void set_reference(std::span<const float> x_m, std::span<const float> y_m);
+  /// Finds (R, t) minimising eq. 4.8, sum |P_i - (R Q_j + t)|^2 over the nearest-neighbour
+  /// pairs, starting from `guess` (the EKF's prediction; identity without one).
+  [[nodiscard]] Icp2dResult align(std::span<const float> x_m, std::span<const float> y_m, const Pose2d& guess);
+
+  [[nodiscard]] std::size_t reference_size() const { return ref_x_.size(); }
+
+ private:
+  /// Nearest reference point to (x, y) within `radius`; -1 when none.
+  [[nodiscard]] std::int32_t nearest(double x, double y, double radius, double& d2) const;
+
+  Icp2dConfig config_;
+  std::size_t max_points_;
+  double cell_m_ = 0.0;
+  int cells_ = 0;
+  std::vector<float> ref_x_, ref_y_;
+  std::vector<std::uint32_t> cell_start_;  ///< cells + 1 offsets into cell_points_
+  std::vector<std::uint32_t> cell_points_;
+  std::vector<std::int32_t> point_cell_;
+  std::vector<double> pair_p_, pair_q_;    ///< matched pairs of an iteration (x, y interleaved)
+};
+
+}  // namespace terraind::egomotion

@@ -1,0 +1,153 @@
+// 2D point-to-point ICP (thesis 4.5, eq. 4.8-4.11).
+#include "terraind/pipeline/egomotion/icp2d.hpp"
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace terraind::egomotion {
+
+Pose2d compose(const Pose2d& a, const Pose2d& b) {
+  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
+  return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
+          std::remainder(a.yaw_rad + b.yaw_rad, 2.0 * M_PI)};
+}
+
+Pose2d inverse(const Pose2d& a) {
+  const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
+  return {-(c * a.x_m + s * a.y_m), -(-s * a.x_m + c * a.y_m), -a.yaw_rad};
+}
+
+Icp2d::Icp2d(const Icp2dConfig& config, std::size_t max_points)
+    : config_(config), max_points_(max_points) {
+  // Grid cells of the final correspondence distance: a query searches the block of cells
+  // within its current distance, 3x3 once the distance has shrunk.
+  cell_m_ = std::max(0.05, std::min(config.start_correspondence_m, config.end_correspondence_m));
+  cells_ = std::max(1, static_cast<int>(std::ceil(2.0 * config.grid_extent_m / cell_m_)));
+  ref_x_.reserve(max_points);
+  ref_y_.reserve(max_points);
+  cell_start_.assign(static_cast<std::size_t>(cells_) * static_cast<std::size_t>(cells_) + 1, 0);
+  cell_points_.assign(max_points, 0);
+  point_cell_.assign(max_points, -1);
+  pair_p_.assign(2 * max_points, 0.0);
+  pair_q_.assign(2 * max_points, 0.0);
+}
+
+void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m) {
+  const std::size_t n = std::min({x_m.size(), y_m.size(), max_points_});
+  ref_x_.assign(x_m.begin(), x_m.begin() + static_cast<std::ptrdiff_t>(n));
+  ref_y_.assign(y_m.begin(), y_m.begin() + static_cast<std::ptrdiff_t>(n));
+  // Counting sort of the points into the grid cells.
+  std::fill(cell_start_.begin(), cell_start_.end(), 0U);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int cx = static_cast<int>(std::floor((ref_x_[i] + config_.grid_extent_m) / cell_m_));
+    const int cy = static_cast<int>(std::floor((ref_y_[i] + config_.grid_extent_m) / cell_m_));
+    point_cell_[i] = (cx >= 0 && cx < cells_ && cy >= 0 && cy < cells_) ? cy * cells_ + cx : -1;
+    if (point_cell_[i] >= 0) ++cell_start_[static_cast<std::size_t>(point_cell_[i]) + 1];
+  }
+  for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
+  // cell_start_[c] is now the first slot of cell c; fill, then shift back.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (point_cell_[i] >= 0) cell_points_[cell_start_[static_cast<std::size_t>(point_cell_[i])]++] = static_cast<std::uint32_t>(i);
+  }
+  for (std::size_t c = cell_start_.size() - 1; c > 0; --c) cell_start_[c] = cell_start_[c - 1];
+  cell_start_[0] = 0;
+}
+
+std::int32_t Icp2d::nearest(double x, double y, double radius, double& d2) const {
+  const int cx = static_cast<int>(std::floor((x + config_.grid_extent_m) / cell_m_));
+  const int cy = static_cast<int>(std::floor((y + config_.grid_extent_m) / cell_m_));
+  const int ring = std::max(1, static_cast<int>(std::ceil(radius / cell_m_)));
+  std::int32_t best = -1;
+  double best_d2 = radius * radius;
+  for (int gy = std::max(0, cy - ring); gy <= std::min(cells_ - 1, cy + ring); ++gy) {
+    for (int gx = std::max(0, cx - ring); gx <= std::min(cells_ - 1, cx + ring); ++gx) {
+      const auto c = static_cast<std::size_t>(gy * cells_ + gx);
+      for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+        const std::uint32_t i = cell_points_[k];
+        const double dx = static_cast<double>(ref_x_[i]) - x, dy = static_cast<double>(ref_y_[i]) - y;
+        const double e = dx * dx + dy * dy;
+        if (e < best_d2) {
+          best_d2 = e;
+          best = static_cast<std::int32_t>(i);
+        }
+      }
+    }
+  }
+  d2 = best_d2;
+  return best;
+}
+
+Icp2dResult Icp2d::align(std::span<const float> x_m, std::span<const float> y_m, const Pose2d& guess) {
+  Icp2dResult res;
+  res.pose = guess;
+  const std::size_t n = std::min({x_m.size(), y_m.size(), max_points_});
+  double radius = config_.start_correspondence_m;
+  for (int it = 0; it < config_.max_iterations; ++it) {
+    res.iterations = it + 1;
+    const double c = std::cos(res.pose.yaw_rad), s = std::sin(res.pose.yaw_rad);
+    // Correspondences C of eq. 4.8: each current point Q_j, moved by the estimate, with its
+    // nearest reference point P_i within the current distance.
+    std::size_t m = 0;
+    double sse = 0.0;
+    Eigen::Vector2d p_mean = Eigen::Vector2d::Zero(), q_mean = Eigen::Vector2d::Zero();
+    for (std::size_t j = 0; j < n; ++j) {
+      const double qx = c * x_m[j] - s * y_m[j] + res.pose.x_m;
+      const double qy = s * x_m[j] + c * y_m[j] + res.pose.y_m;
+      double d2 = 0.0;
+      const std::int32_t i = nearest(qx, qy, radius, d2);
+      if (i < 0) continue;
+      pair_p_[2 * m] = ref_x_[static_cast<std::size_t>(i)];
+      pair_p_[2 * m + 1] = ref_y_[static_cast<std::size_t>(i)];
+      pair_q_[2 * m] = qx;
+      pair_q_[2 * m + 1] = qy;
+      p_mean += Eigen::Vector2d(pair_p_[2 * m], pair_p_[2 * m + 1]);
+      q_mean += Eigen::Vector2d(qx, qy);
+      sse += d2;
+      ++m;
+    }
+    res.matches = m;
+    res.rms_m = m > 0 ? std::sqrt(sse / static_cast<double>(m)) : 0.0;
+    if (m < std::max<std::size_t>(config_.min_matches, 3)) {
+      res.status = Icp2dStatus::TooFewMatches;
+      res.pose = guess;
+      return res;
+    }
+    // Eq. 4.10: the means; eq. 4.9: H = sum (P_i - P_mean)(Q_j - Q_mean)^T.
+    p_mean /= static_cast<double>(m);
+    q_mean /= static_cast<double>(m);
+    Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
+    for (std::size_t k = 0; k < m; ++k) {
+      const Eigen::Vector2d p(pair_p_[2 * k] - p_mean.x(), pair_p_[2 * k + 1] - p_mean.y());
+      const Eigen::Vector2d q(pair_q_[2 * k] - q_mean.x(), pair_q_[2 * k + 1] - q_mean.y());
+      h += p * q.transpose();
+    }
+    // Eq. 4.11: with H = U S V^T as built above, R = U V^T maximises trace(R^T H) (the
+    // thesis' R = V U^T is the same for H built as sum (Q - Q_mean)(P - P_mean)^T). A
+    // reflection (det -1) is turned into the nearest rotation.
+    const Eigen::JacobiSVD<Eigen::Matrix2d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Vector2d sv = svd.singularValues();
+    if (!(sv(0) > 1e-9) || sv(1) < 1e-9 * sv(0)) {
+      res.status = Icp2dStatus::Degenerate;
+      return res;
+    }
+    Eigen::Matrix2d d = Eigen::Matrix2d::Identity();
+    d(1, 1) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
+    const Eigen::Matrix2d r = svd.matrixU() * d * svd.matrixV().transpose();
+    const Eigen::Vector2d t = p_mean - r * q_mean;
+    const Pose2d step{t.x(), t.y(), std::atan2(r(1, 0), r(0, 0))};
+    res.pose = compose(step, res.pose);
+    const bool small = std::hypot(step.x_m, step.y_m) < config_.converge_m && std::abs(step.yaw_rad) < config_.converge_rad;
+    if (small && radius <= config_.end_correspondence_m) {
+      res.status = Icp2dStatus::Converged;
+      return res;
+    }
+    radius = std::max(config_.end_correspondence_m, radius * config_.shrink);
+  }
+  res.status = Icp2dStatus::MaxIterations;
+  return res;
+}
+
+}  // namespace terraind::egomotion
