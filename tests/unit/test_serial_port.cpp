@@ -30,12 +30,6 @@ namespace xbus = terraind::hal::xbus;
 
 namespace {
 
-std::vector<std::uint8_t> read_file(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  EXPECT_TRUE(in.good()) << "cannot open " << p;
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 /// A pseudo-terminal pair: the test writes the device's side (master), the port under test
 /// opens the slave by its path.
 class Pty {
@@ -116,7 +110,7 @@ std::vector<std::uint8_t> carry(Pty& pty, hal::SerialPort& port, const std::vect
 TEST(SerialPort, CarriesARealXsensCaptureThroughATtyUnchanged) {
   // output.bin is binary: it holds CR (0x0D), XON/XOFF (0x11 / 0x13) and 0xFF bytes that a
   // tty not in raw mode would translate, swallow or hold back waiting for a newline.
-  const auto bytes = read_file(terraind::test::data("imu-xsens-mtdata2/1/output.bin"));
+  const auto bytes = terraind::test::read_bytes(terraind::test::data("imu-xsens-mtdata2/1/output.bin"));
   ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x0D), bytes.end());
   ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x11), bytes.end());
   Pty pty;
@@ -145,7 +139,7 @@ TEST(SerialPort, CarriesARealXsensCaptureThroughATtyUnchanged) {
 
 TEST(SerialPort, CarriesAGpsLogSentenceForSentence) {
   // A u-blox NEO-M8N: CR LF line ends, which a tty with ICRNL would turn into LF LF.
-  const auto bytes = read_file(terraind::test::data("gnss-nmea/neo-m8n.log"));
+  const auto bytes = terraind::test::read_bytes(terraind::test::data("gnss-nmea/neo-m8n.log"));
   ASSERT_NE(std::find(bytes.begin(), bytes.end(), 0x0D), bytes.end());
   auto count = [](const std::vector<std::uint8_t>& b) {
     hal::nmea::LineAssembler lines;
@@ -232,7 +226,7 @@ TEST(SerialPort, BadDevicesAndRatesAreRefusedByName) {
 
 TEST(SerialPort, FileReplayGivesTheRecordedBytesThenEnd) {
   const auto path = terraind::test::data("imu-xsens-mtdata2/3/output.bin");
-  const auto bytes = read_file(path);
+  const auto bytes = terraind::test::read_bytes(path);
   hal::FileSerialPort port(path.string(), 50);
   std::vector<std::uint8_t> got;
   std::array<std::uint8_t, 256> buf{};

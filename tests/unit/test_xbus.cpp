@@ -26,12 +26,6 @@ namespace xbus = terraind::hal::xbus;
 
 namespace {
 
-std::vector<std::uint8_t> read_file(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  EXPECT_TRUE(in.good()) << "cannot open " << p;
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 std::vector<std::string> read_lines(const std::filesystem::path& p) {
   std::ifstream in(p);
   EXPECT_TRUE(in.good()) << "cannot open " << p;
@@ -210,7 +204,7 @@ TEST(Xbus, DecodesFiveRealCapturesAsTheReferenceDecoderDid) {
   for (int n = 1; n <= 5; ++n) {
     SCOPED_TRACE("capture " + std::to_string(n));
     xbus::Framer framer;
-    const auto frames = frames_of(read_file(capture(n) / "output.bin"), 4096, framer);
+    const auto frames = frames_of(terraind::test::read_bytes(capture(n) / "output.bin"), 4096, framer);
     const auto golden = read_golden(capture(n) / "output.golden");
     ASSERT_EQ(frames.size(), 100U);
     ASSERT_EQ(golden.size(), frames.size());
@@ -247,7 +241,7 @@ TEST(Xbus, ReencodedMessagesAreTheDeviceBytes) {
   for (int n = 1; n <= 5; ++n) {
     SCOPED_TRACE("capture " + std::to_string(n));
     xbus::Framer framer;
-    const auto frames = frames_of(read_file(capture(n) / "output.bin"), 1, framer);
+    const auto frames = frames_of(terraind::test::read_bytes(capture(n) / "output.bin"), 1, framer);
     const auto lines = read_lines(capture(n) / "messages.golden");
     ASSERT_EQ(frames.size(), lines.size());
     std::array<std::uint8_t, xbus::kMaxMessage> buf{};
@@ -263,7 +257,7 @@ TEST(Xbus, MessagesHoldOnlyWhatTheOutputConfigurationAsks) {
   for (int n = 1; n <= 5; ++n) {
     SCOPED_TRACE("capture " + std::to_string(n));
     xbus::OutputConfiguration cfg;
-    const auto bytes = read_file(capture(n) / "outputconfig.bin");
+    const auto bytes = terraind::test::read_bytes(capture(n) / "outputconfig.bin");
     ASSERT_EQ(xbus::parse_output_configuration(bytes, cfg).status, xbus::Status::Ok);
     const auto lines = read_lines(capture(n) / "outputconfig.golden");
     ASSERT_EQ(lines.size(), 2 * cfg.count);
@@ -275,7 +269,7 @@ TEST(Xbus, MessagesHoldOnlyWhatTheOutputConfigurationAsks) {
     }
     xbus::Framer framer;
     std::size_t pvt = 0;
-    for (const Frame& f : frames_of(read_file(capture(n) / "output.bin"), 333, framer)) {
+    for (const Frame& f : frames_of(terraind::test::read_bytes(capture(n) / "output.bin"), 333, framer)) {
       xbus::MtData2 m;
       ASSERT_EQ(xbus::parse_mtdata2(f.payload, m).status, xbus::Status::Ok);
       for (std::size_t i = 0; i < m.item_count; ++i) {
@@ -290,7 +284,7 @@ TEST(Xbus, MessagesHoldOnlyWhatTheOutputConfigurationAsks) {
     EXPECT_LE(pvt, 5U);
   }
   // 13 entries and a stray byte: not a whole number of pairs.
-  auto odd = read_file(capture(1) / "outputconfig.bin");
+  auto odd = terraind::test::read_bytes(capture(1) / "outputconfig.bin");
   odd.push_back(0);
   xbus::OutputConfiguration cfg;
   const xbus::ParseResult r = xbus::parse_output_configuration(odd, cfg);
@@ -299,7 +293,7 @@ TEST(Xbus, MessagesHoldOnlyWhatTheOutputConfigurationAsks) {
 }
 
 TEST(Xbus, FramerResynchronisesAfterCorruptionAndCountsEveryLoss) {
-  const auto clean = read_file(capture(1) / "output.bin");
+  const auto clean = terraind::test::read_bytes(capture(1) / "output.bin");
   xbus::Framer ref;
   const auto good = frames_of(clean, 4096, ref);
   ASSERT_EQ(good.size(), 100U);

@@ -24,6 +24,23 @@ std::int64_t monotonic_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
 }
 
+/// One read(2) into `out` (retried on EINTR), stamped right after it returns; a read that
+/// got bytes is counted. Returns what read(2) returned.
+ssize_t read_counted(int fd, std::span<std::uint8_t> out, SerialStats& stats, SerialRead& r) {
+  ssize_t got = 0;
+  do {
+    got = ::read(fd, out.data(), out.size());
+  } while (got < 0 && errno == EINTR);
+  r.arrival_ns = monotonic_ns();
+  if (got > 0) {
+    r.status = ReadStatus::Ok;
+    r.bytes = static_cast<std::size_t>(got);
+    ++stats.reads;
+    stats.bytes += r.bytes;
+  }
+  return got;
+}
+
 /// poll(2) takes milliseconds: round a positive wait up, so that a short one still waits.
 int poll_ms(std::int64_t timeout_ns) {
   if (timeout_ns <= 0) return 0;
@@ -112,18 +129,8 @@ SerialRead TtySerialPort::read(std::span<std::uint8_t> out, std::int64_t timeout
     ++stats_.timeouts;
     return r;
   }
-  ssize_t got = 0;
-  do {
-    got = ::read(fd_, out.data(), out.size());
-  } while (got < 0 && errno == EINTR);
-  r.arrival_ns = monotonic_ns();
-  if (got > 0) {
-    r.status = ReadStatus::Ok;
-    r.bytes = static_cast<std::size_t>(got);
-    ++stats_.reads;
-    stats_.bytes += r.bytes;
-    return r;
-  }
+  const ssize_t got = read_counted(fd_, out, stats_, r);
+  if (got > 0) return r;
   if (got < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
     ++stats_.timeouts;
     return r;
@@ -185,19 +192,10 @@ SerialRead FileSerialPort::read(std::span<std::uint8_t> out, std::int64_t timeou
   (void)timeout_ns;
   SerialRead r;
   if (out.empty()) return r;
-  ssize_t got = 0;
-  do {
-    got = ::read(fd_, out.data(), std::min(out.size(), chunk_));
-  } while (got < 0 && errno == EINTR);
-  r.arrival_ns = monotonic_ns();
-  if (got > 0) {
-    r.status = ReadStatus::Ok;
-    r.bytes = static_cast<std::size_t>(got);
-    ++stats_.reads;
-    stats_.bytes += r.bytes;
-  } else if (got == 0) {
+  const ssize_t got = read_counted(fd_, out.first(std::min(out.size(), chunk_)), stats_, r);
+  if (got == 0) {
     r.status = ReadStatus::End;
-  } else {
+  } else if (got < 0) {
     error_ = "serial replay '" + path_ + "': " + std::strerror(errno);
     ++stats_.errors;
     r.status = ReadStatus::Error;
