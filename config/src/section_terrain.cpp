@@ -1,6 +1,7 @@
 // grid:, features:, mrf:, model: sections.
 #include "reader.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/terrain/features.hpp"
 
 namespace terraind::config::detail {
 
@@ -61,16 +62,16 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("flat_ground_m", f.flat_ground_m, 0.0, 10.0);
     r.get("intensity_scale", f.intensity_scale, 1e-6, 1e6);
     if (r.get("set", f.set)) {
-      if (f.set.empty() || f.set.size() > 8) r.fail("set", "expected 1 to 8 feature names");
+      if (f.set.empty() || f.set.size() > static_cast<std::size_t>(mrf::kMaxFeatures)) {
+        r.fail("set", "expected 1 to " + std::to_string(mrf::kMaxFeatures) + " feature names");
+      }
       for (const auto& name : f.set) {
-        if (name != "roughness" && name != "height_difference" && name != "ground_height" &&
-            name != "intensity" && name != "top_height" && name != "local_relief" &&
-            name != "area_intensity" && name != "area_relief" && name != "scanline_roughness" &&
-            name != "area_scanline" && name != "area_top") {
-          r.fail("set", "unknown feature '" + name +
-                            "' (expected roughness, height_difference, ground_height, intensity, "
-                            "top_height, local_relief, area_intensity, area_relief, scanline_roughness, "
-                            "area_scanline, area_top)");
+        if (!terrain::feature_from_name(name)) {
+          std::string known;
+          for (int k = 0; k < terrain::kNumFeatureKinds; ++k) {
+            known += (k > 0 ? ", " : "") + std::string(terrain::feature_name(static_cast<terrain::Feature>(k)));
+          }
+          r.fail("set", "unknown feature '" + name + "' (expected " + known + ")");
         }
       }
     }

@@ -87,6 +87,10 @@ const std::vector<BadCase>& bad_cases() {
       {"set_empty_component", "", {"lidar..port=1"}, {"empty component"}},
       {"set_into_scalar", "lidar:\n  port: 2368\n", {"lidar.port.x=1"},
        {"key 'lidar.port' is not a mapping"}},
+      {"unknown_feature", "features:\n  set: [roughness, slope]\n", {},
+       {"bad.yaml:2", "key 'features.set'", "unknown feature 'slope'", "area_top"}},
+      {"too_many_features", "", {"features.set=[roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness]"},
+       {"key 'features.set'", "expected 1 to 8 feature names"}},
   };
   return cases;
 }
