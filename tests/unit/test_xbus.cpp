@@ -412,3 +412,28 @@ TEST(Xbus, FixedPointFormatsAndMalformedItems) {
   EXPECT_EQ(r.status, xbus::Status::Malformed);
   EXPECT_EQ(r.bad_xdi, 0x7020);
 }
+
+TEST(Xbus, RotationMatrixIsSentColumnByColumn) {
+  // Capture 5 holds the orientation twice per message, as a quaternion and as a rotation
+  // matrix: the matrix built from the quaternion equals a..i read column by column.
+  xbus::Framer framer;
+  std::size_t both = 0;
+  for (const Frame& f : frames_of(terraind::test::read_bytes(capture(5) / "output.bin"), 4096, framer)) {
+    xbus::MtData2 m;
+    ASSERT_EQ(xbus::parse_mtdata2(f.payload, m).status, xbus::Status::Ok);
+    if (!m.quaternion.present || !m.rotation_matrix.present) continue;
+    const auto& q = m.quaternion.v;
+    const double r[3][3] = {
+        {1 - 2 * (q[2] * q[2] + q[3] * q[3]), 2 * (q[1] * q[2] - q[0] * q[3]), 2 * (q[1] * q[3] + q[0] * q[2])},
+        {2 * (q[1] * q[2] + q[0] * q[3]), 1 - 2 * (q[1] * q[1] + q[3] * q[3]), 2 * (q[2] * q[3] - q[0] * q[1])},
+        {2 * (q[1] * q[3] - q[0] * q[2]), 2 * (q[2] * q[3] + q[0] * q[1]), 1 - 2 * (q[1] * q[1] + q[2] * q[2])}};
+    for (int row = 0; row < 3; ++row) {
+      for (int col = 0; col < 3; ++col) {
+        EXPECT_NEAR(m.rotation_matrix.v[static_cast<std::size_t>(3 * col + row)], r[row][col], 1e-5)
+            << "row " << row << " col " << col;
+      }
+    }
+    ++both;
+  }
+  EXPECT_GT(both, 50U);
+}

@@ -217,7 +217,7 @@ struct MtData2 {
 
   Values<1> temperature;        ///< deg C
   Values<4> quaternion;         ///< q0 (w), q1, q2, q3
-  Values<9> rotation_matrix;    ///< a b c d e f g h i, column-major as Xsens sends it
+  Values<9> rotation_matrix;    ///< a b c d e f g h i: the matrix column by column (test Xbus.RotationMatrixIsSentColumnByColumn)
   Values<3> euler_angles;       ///< roll, pitch, yaw (deg)
   Values<3> delta_v;            ///< m/s per sample
   Values<3> acceleration;       ///< m/s^2, calibrated
