@@ -22,7 +22,6 @@ namespace ego = terraind::egomotion;
 namespace {
 
 struct PairError {
-  std::string where;
   double truth_m = 0.0, dt_m = 0.0, dyaw_deg = 0.0;
   ego::Icp2dStatus status{};
 };
@@ -35,28 +34,30 @@ ego::Pose2d truth(const std::vector<Eigen::Matrix4d>& poses, std::size_t i) {
 
 std::vector<PairError> register_sequences(bool with_guess) {
   std::vector<PairError> out;
-  ego::VirtualScanBuilder vs_prev({}, 200000), vs_cur({}, 200000);
+  ego::VirtualScanBuilder builder({}, 200000);
   ego::Icp2d icp({}, 4096);
   for (const char* seq : {"00", "01", "03", "04", "10"}) {
     const auto dir = terraind::test::data("semantickitti/sequences/" + std::string(seq));
     const auto poses = terraind::test::lidar_poses(dir);
+    auto virtual_scan = [&](std::size_t i) -> const ego::VirtualScan& {
+      char name[16];
+      std::snprintf(name, sizeof name, "%06zu.bin", i);
+      return builder.build(terraind::files::read_kitti_scan(dir / "velodyne" / name));
+    };
+    // Each scan is built once: the reference (icp keeps its own copy of the points), then
+    // the current scan, which becomes the next pair's reference.
+    const ego::VirtualScan& first = virtual_scan(0);
+    icp.set_reference(first.xs(), first.ys());
     ego::Pose2d last{};
     for (std::size_t i = 0; i + 1 < 10; ++i) {
-      char a[16], b[16];
-      std::snprintf(a, sizeof a, "%06zu.bin", i);
-      std::snprintf(b, sizeof b, "%06zu.bin", i + 1);
-      const auto p = terraind::files::read_kitti_scan(dir / "velodyne" / a);
-      const auto q = terraind::files::read_kitti_scan(dir / "velodyne" / b);
-      const auto& vp = vs_prev.build(p);
-      icp.set_reference(vp.xs(), vp.ys());
-      const auto& vq = vs_cur.build(q);
+      const ego::VirtualScan& vq = virtual_scan(i + 1);
       // The previous pair's motion as the guess (constant velocity: what the EKF would
       // predict without IMU), identity for a sequence's first pair.
       const ego::Icp2dResult r = icp.align(vq.xs(), vq.ys(), with_guess && i > 0 ? last : ego::Pose2d{});
+      icp.set_reference(vq.xs(), vq.ys());
       last = r.pose;
       const ego::Pose2d t = truth(poses, i);
       PairError e;
-      e.where = std::string(seq) + "/" + std::to_string(i);
       e.truth_m = std::hypot(t.x_m, t.y_m);
       e.dt_m = std::hypot(r.pose.x_m - t.x_m, r.pose.y_m - t.y_m);
       e.dyaw_deg = std::abs(std::remainder(r.pose.yaw_rad - t.yaw_rad, 2 * M_PI)) * 180.0 / M_PI;

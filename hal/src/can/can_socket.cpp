@@ -13,16 +13,11 @@
 #include <ctime>
 
 #include "terraind/hal/can_bus.hpp"
+#include "../clock.hpp"
 
 namespace terraind::hal {
 
 namespace {
-
-std::int64_t clock_ns(clockid_t id) {
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 void put_u32(std::uint8_t* p, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) p[i] = static_cast<std::uint8_t>(v >> (8 * i));

@@ -1,6 +1,7 @@
 // Xsens Xbus framing and the MTData2 / output-configuration payloads (MT Low Level
 // Communication Protocol). Everything big endian.
 #include "terraind/hal/xbus.hpp"
+#include "../byte_order.hpp"
 
 #include <algorithm>
 #include <bit>
@@ -9,18 +10,9 @@
 namespace terraind::hal::xbus {
 namespace {
 
-[[nodiscard]] std::uint16_t be16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>((static_cast<unsigned>(p[0]) << 8) | p[1]);
-}
-
-[[nodiscard]] std::uint32_t be32(const std::uint8_t* p) {
-  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
-         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
-}
-
-[[nodiscard]] std::uint64_t be64(const std::uint8_t* p) {
-  return (static_cast<std::uint64_t>(be32(p)) << 32) | be32(p + 4);
-}
+using bytes::be16;
+using bytes::be32;
+using bytes::be64;
 
 [[nodiscard]] std::int32_t be32s(const std::uint8_t* p) { return std::bit_cast<std::int32_t>(be32(p)); }
 
@@ -226,6 +218,11 @@ const char* frame_name(Frame f) {
 
 // --- framing --------------------------------------------------------------------------------
 
+void Framer::release() {
+  begin_ += consumed_;
+  consumed_ = 0;
+}
+
 void Framer::compact() {
   if (begin_ == 0) return;
   std::memmove(buf_.data(), buf_.data() + begin_, end_ - begin_);
@@ -234,10 +231,7 @@ void Framer::compact() {
 }
 
 std::size_t Framer::write(const std::uint8_t* data, std::size_t size) {
-  if (consumed_ > 0) {
-    begin_ += consumed_;
-    consumed_ = 0;
-  }
+  release();
   if (end_ + size > buf_.size()) compact();
   const std::size_t n = std::min(size, buf_.size() - end_);
   if (n > 0) std::memcpy(buf_.data() + end_, data, n);
@@ -246,10 +240,7 @@ std::size_t Framer::write(const std::uint8_t* data, std::size_t size) {
 }
 
 bool Framer::next(Message& out) {
-  if (consumed_ > 0) {
-    begin_ += consumed_;
-    consumed_ = 0;
-  }
+  release();
   for (;;) {
     // Find PRE BID; a lone preamble at the end waits for its next byte.
     while (begin_ < end_ && !(buf_[begin_] == kPreamble && (begin_ + 1 == end_ || buf_[begin_ + 1] == kBusMaster))) {

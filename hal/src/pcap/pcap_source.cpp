@@ -1,6 +1,7 @@
 // pcap / pcapng replay with libpcap. libpcap only reads records; every header above the
 // link layer is parsed here by hand, each length checked against the captured bytes.
 #include "terraind/hal/pcap_source.hpp"
+#include "../byte_order.hpp"
 
 #include <pcap/pcap.h>
 
@@ -11,13 +12,8 @@ namespace terraind::hal {
 
 namespace {
 
-inline std::uint16_t be16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
-}
-inline std::uint32_t be32(const std::uint8_t* p) {
-  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
-         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
-}
+using bytes::be16;
+using bytes::be32;
 
 constexpr std::uint16_t kEtherIpv4 = 0x0800;
 constexpr std::uint16_t kEtherVlan = 0x8100;

@@ -1,5 +1,6 @@
 // Velodyne position packet parser (see velodyne_position.hpp for the layout).
 #include "terraind/hal/velodyne_position.hpp"
+#include "../byte_order.hpp"
 
 namespace terraind::hal {
 namespace {
@@ -8,10 +9,7 @@ constexpr std::size_t kTimestampOffset = 198;
 constexpr std::size_t kPpsOffset = 202;
 constexpr std::size_t kNmeaOffset = 206;
 
-[[nodiscard]] std::uint32_t le32(const std::uint8_t* p) {
-  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8U) |
-         (static_cast<std::uint32_t>(p[2]) << 16U) | (static_cast<std::uint32_t>(p[3]) << 24U);
-}
+using bytes::le32;
 
 }  // namespace
 

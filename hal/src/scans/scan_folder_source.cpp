@@ -1,5 +1,6 @@
 // KITTI-layout scan folders (see scan_folder_source.hpp).
 #include "terraind/hal/scan_folder_source.hpp"
+#include "../byte_order.hpp"
 
 #include <algorithm>
 #include <array>
@@ -24,12 +25,7 @@ constexpr std::size_t kPointBytes = 16;  // 4 x float32
 /// Points converted per read(2)-sized chunk: 64 KiB on the stack, no heap.
 constexpr std::size_t kChunkPoints = 4096;
 
-[[nodiscard]] float le_float(const std::uint8_t* p) {
-  const std::uint32_t u = static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8U) |
-                          (static_cast<std::uint32_t>(p[2]) << 16U) |
-                          (static_cast<std::uint32_t>(p[3]) << 24U);
-  return std::bit_cast<float>(u);
-}
+using bytes::le_float;
 
 /// times.txt: one time in seconds per line ("1.037359e-01"); line k is scan number k.
 std::vector<double> read_times(const fs::path& file) {

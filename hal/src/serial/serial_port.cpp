@@ -1,28 +1,21 @@
 // termios serial port and the file replay port (serial_port.hpp).
 #include "terraind/hal/serial_port.hpp"
+#include "../clock.hpp"
 
 #include <fcntl.h>
 #include <linux/serial.h>
 #include <poll.h>
 #include <sys/ioctl.h>
-#include <sys/stat.h>
 #include <termios.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <ctime>
 #include <stdexcept>
 
 namespace terraind::hal {
 namespace {
-
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000LL + ts.tv_nsec;
-}
 
 /// One read(2) into `out` (retried on EINTR), stamped right after it returns; a read that
 /// got bytes is counted. Returns what read(2) returned.
@@ -31,7 +24,7 @@ ssize_t read_counted(int fd, std::span<std::uint8_t> out, SerialStats& stats, Se
   do {
     got = ::read(fd, out.data(), out.size());
   } while (got < 0 && errno == EINTR);
-  r.arrival_ns = monotonic_ns();
+  r.arrival_ns = clock_ns(CLOCK_MONOTONIC);
   if (got > 0) {
     r.status = ReadStatus::Ok;
     r.bytes = static_cast<std::size_t>(got);

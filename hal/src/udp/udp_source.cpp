@@ -1,5 +1,6 @@
 // Live UDP source: Boost.Asio sockets, recvmsg(2) for stamps and metadata, ppoll(2) waits.
 #include "terraind/hal/udp_source.hpp"
+#include "../clock.hpp"
 
 // GCC 12's -Wnull-dereference fires inside Asio's scheduler (thread_info bookkeeping that
 // is only reached with a thread context); the warning is about Boost's code, not this file.
@@ -25,14 +26,6 @@ namespace {
 
 namespace asio = boost::asio;
 using asio::ip::udp;
-
-constexpr std::int64_t kNsPerS = 1'000'000'000LL;
-
-[[nodiscard]] std::int64_t clock_ns(clockid_t id) {
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-}
 
 [[nodiscard]] timespec to_timespec(std::int64_t ns) {
   timespec ts{};

@@ -3,6 +3,7 @@
 //   then 6 bytes: GPS time u32le (us past the hour) + 2 factory/status bytes.
 // Every value is read byte by byte in little-endian order; nothing is cast over the buffer.
 #include "terraind/hal/velodyne/decoder.hpp"
+#include "../byte_order.hpp"
 
 #include <algorithm>
 #include <array>
@@ -13,13 +14,8 @@ namespace terraind::hal::velodyne {
 
 namespace {
 
-inline std::uint16_t le16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
-inline std::uint32_t le32(const std::uint8_t* p) {
-  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
-         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
-}
+using bytes::le16;
+using bytes::le32;
 
 constexpr std::uint32_t kUsPerHour = 3'600'000'000U;
 constexpr std::int64_t kHalfHourUs = 1'800'000'000LL;

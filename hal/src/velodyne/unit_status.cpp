@@ -1,6 +1,7 @@
 // HDL-64E S2/S3 status cycle (see unit_status.hpp and docs/ingestion.md, "Status cycle").
 // Every multi-byte value is assembled byte by byte, low byte first, as the manual lists them.
 #include "terraind/hal/velodyne/unit_status.hpp"
+#include "../byte_order.hpp"
 
 #include <numbers>
 
@@ -22,10 +23,8 @@ constexpr std::size_t kHeaderBytes = 7;      // cycle 1: "UNIT#", upper and lowe
 constexpr std::size_t kLaserDataBytes = 21;  // three cycles of corrections per laser
 constexpr std::size_t kTailOffset = kStatusCalibrationBytes - 28;  // cycles 257..260
 
-inline std::uint16_t u16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
-inline std::int16_t s16(const std::uint8_t* p) { return static_cast<std::int16_t>(u16(p)); }
+using bytes::le16;
+inline std::int16_t s16(const std::uint8_t* p) { return static_cast<std::int16_t>(le16(p)); }
 
 /// Place of a calibration-stream byte inside its 7-byte cycle, from its status type alone
 /// (manual table "Status Value Types"); -1 for a type that carries no stream byte.
@@ -151,16 +150,16 @@ UnitCalibration decode_unit_calibration(const std::uint8_t* st, std::size_t size
   u.calibration_second = t[5];
   u.humidity_pct = t[6];
   u.motor_rpm = s16(t + 7);
-  u.fov_start_cdeg = u16(t + 9);
-  u.fov_end_cdeg = u16(t + 11);
-  u.real_life_hours = u16(t + 13);
+  u.fov_start_cdeg = le16(t + 9);
+  u.fov_end_cdeg = le16(t + 11);
+  u.real_life_hours = le16(t + 13);
   for (std::size_t i = 0; i < 4; ++i) {
     u.ip_source[i] = t[15 + i];
     u.ip_destination[i] = t[19 + i];
   }
   u.multiple_return_status = t[23];
   u.power_level_status = t[25];
-  u.crc_stored = u16(t + 26);
+  u.crc_stored = le16(t + 26);
   u.crc_computed = unit_calibration_crc(st, size);
   // S2 units store the stream length (1820) where the S3 stores its CRC.
   u.crc_ok = u.crc_stored == u.crc_computed || u.crc_stored == kStatusCalibrationBytes;

@@ -31,8 +31,8 @@ Icp2d::Icp2d(const Icp2dConfig& config, std::size_t max_points)
   cell_start_.assign(static_cast<std::size_t>(cells_) * static_cast<std::size_t>(cells_) + 1, 0);
   cell_points_.assign(max_points, 0);
   point_cell_.assign(max_points, -1);
-  pair_p_.assign(2 * max_points, 0.0);
-  pair_q_.assign(2 * max_points, 0.0);
+  pair_p_.assign(max_points, Eigen::Vector2d::Zero());
+  pair_q_.assign(max_points, Eigen::Vector2d::Zero());
 }
 
 void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m) {
@@ -94,17 +94,14 @@ Icp2dResult Icp2d::align(std::span<const float> x_m, std::span<const float> y_m,
     double sse = 0.0;
     Eigen::Vector2d p_mean = Eigen::Vector2d::Zero(), q_mean = Eigen::Vector2d::Zero();
     for (std::size_t j = 0; j < n; ++j) {
-      const double qx = c * x_m[j] - s * y_m[j] + res.pose.x_m;
-      const double qy = s * x_m[j] + c * y_m[j] + res.pose.y_m;
+      const Eigen::Vector2d q(c * x_m[j] - s * y_m[j] + res.pose.x_m, s * x_m[j] + c * y_m[j] + res.pose.y_m);
       double d2 = 0.0;
-      const std::int32_t i = nearest(qx, qy, radius, d2);
+      const std::int32_t i = nearest(q.x(), q.y(), radius, d2);
       if (i < 0) continue;
-      pair_p_[2 * m] = ref_x_[static_cast<std::size_t>(i)];
-      pair_p_[2 * m + 1] = ref_y_[static_cast<std::size_t>(i)];
-      pair_q_[2 * m] = qx;
-      pair_q_[2 * m + 1] = qy;
-      p_mean += Eigen::Vector2d(pair_p_[2 * m], pair_p_[2 * m + 1]);
-      q_mean += Eigen::Vector2d(qx, qy);
+      pair_p_[m] = {ref_x_[static_cast<std::size_t>(i)], ref_y_[static_cast<std::size_t>(i)]};
+      pair_q_[m] = q;
+      p_mean += pair_p_[m];
+      q_mean += q;
       sse += d2;
       ++m;
     }
@@ -119,11 +116,7 @@ Icp2dResult Icp2d::align(std::span<const float> x_m, std::span<const float> y_m,
     p_mean /= static_cast<double>(m);
     q_mean /= static_cast<double>(m);
     Eigen::Matrix2d h = Eigen::Matrix2d::Zero();
-    for (std::size_t k = 0; k < m; ++k) {
-      const Eigen::Vector2d p(pair_p_[2 * k] - p_mean.x(), pair_p_[2 * k + 1] - p_mean.y());
-      const Eigen::Vector2d q(pair_q_[2 * k] - q_mean.x(), pair_q_[2 * k + 1] - q_mean.y());
-      h += p * q.transpose();
-    }
+    for (std::size_t k = 0; k < m; ++k) h += (pair_p_[k] - p_mean) * (pair_q_[k] - q_mean).transpose();
     // Eq. 4.11: with H = U S V^T as built above, R = U V^T maximises trace(R^T H) (the
     // thesis' R = V U^T is the same for H built as sum (Q - Q_mean)(P - P_mean)^T). A
     // reflection (det -1) is turned into the nearest rotation.

@@ -55,8 +55,6 @@ VirtualScanBuilder::VirtualScanBuilder(const VirtualScanConfig& config, std::siz
   ray_offset_.assign(rays + 1, 0);
   members_.assign(max_points, 0);
   scan_.range_m.assign(rays, 0.0F);
-  scan_.x_m.assign(rays, 0.0F);
-  scan_.y_m.assign(rays, 0.0F);
   scan_.ground_z_m.assign(rays, 0.0F);
   scan_.points_x_m.assign(rays, 0.0F);
   scan_.points_y_m.assign(rays, 0.0F);
@@ -115,16 +113,19 @@ const VirtualScan& VirtualScanBuilder::build(std::span<const Point> points) {
   }
 
   // 3. Per bearing the nearest cell holding a reading in the height band above its ground.
+  // Readings outside the band are done with: their cell is cleared, so that from here on
+  // point_cell_ >= 0 means "in the band". (Ray and bin kept per point: integer division in
+  // these passes costs more than the rest.)
   std::fill(best_bin_.begin(), best_bin_.end(), bins_);
   const auto lo = static_cast<float>(config_.min_height_m), hi = static_cast<float>(config_.max_height_m);
-  auto in_band = [&](std::size_t i, int c) {
-    const float h = points[i].z_m - cell_ground_z_[static_cast<std::size_t>(c)];
-    return h >= lo && h <= hi;
-  };
-  // (ray and bin kept per point: integer division in these passes costs more than the rest)
   for (std::size_t i = 0; i < n; ++i) {
     const int c = point_cell_[i];
-    if (c < 0 || !in_band(i, c)) continue;
+    if (c < 0) continue;
+    const float h = points[i].z_m - cell_ground_z_[static_cast<std::size_t>(c)];
+    if (!(h >= lo && h <= hi)) {
+      point_cell_[i] = -1;
+      continue;
+    }
     const int ray = point_ray_[i];
     auto& b = best_bin_[static_cast<std::size_t>(ray)];
     b = std::min(b, c - ray * bins_);
@@ -136,7 +137,7 @@ const VirtualScan& VirtualScanBuilder::build(std::span<const Point> points) {
     const int c = point_cell_[i];
     if (c < 0) return false;
     const int ray = point_ray_[i];
-    return c - ray * bins_ == best_bin_[static_cast<std::size_t>(ray)] && in_band(i, c);
+    return c - ray * bins_ == best_bin_[static_cast<std::size_t>(ray)];
   };
   for (std::size_t i = 0; i < n; ++i) {
     if (member(i)) ++ray_count_[point_ray_[i]];
@@ -166,8 +167,6 @@ const VirtualScan& VirtualScanBuilder::build(std::span<const Point> points) {
                      [&](std::uint32_t u, std::uint32_t v) { return range_of(u) < range_of(v); });
     const Point& p = points[*mid];
     scan_.range_m[r] = std::sqrt(range_of(*mid));
-    scan_.x_m[r] = p.x_m;
-    scan_.y_m[r] = p.y_m;
     scan_.ground_z_m[r] = cell_ground_z_[static_cast<std::size_t>(static_cast<int>(r) * bins_ + best_bin_[r])];
     scan_.points_x_m[scan_.valid] = p.x_m;
     scan_.points_y_m[scan_.valid] = p.y_m;

@@ -68,6 +68,7 @@ class Framer {
   [[nodiscard]] std::size_t pending() const { return end_ - begin_; }
 
  private:
+  void release();  ///< drops the message handed out last
   void compact();
   std::array<std::uint8_t, 2 * kMaxMessage> buf_{};
   std::size_t begin_ = 0;

@@ -9,6 +9,8 @@
 // motion; real scans are not sampled on a lattice (tests: Egomotion.*).
 #pragma once
 
+#include <Eigen/Core>
+
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -83,7 +85,7 @@ class Icp2d {
   std::vector<std::uint32_t> cell_start_;  ///< cells + 1 offsets into cell_points_
   std::vector<std::uint32_t> cell_points_;
   std::vector<std::int32_t> point_cell_;
-  std::vector<double> pair_p_, pair_q_;    ///< matched pairs of an iteration (x, y interleaved)
+  std::vector<Eigen::Vector2d> pair_p_, pair_q_;  ///< the matched pairs of an iteration
 };
 
 }  // namespace terraind::egomotion

@@ -32,10 +32,10 @@ struct VirtualScanConfig {
 /// One entry per bearing. `range_m` 0 where the bearing holds no mid-height reading.
 struct VirtualScan {
   std::vector<float> range_m;       ///< per ray: the median range of the nearest cell's in-band readings
-  std::vector<float> x_m, y_m;      ///< per ray: that median reading itself (sensor frame, levelled)
   std::vector<float> ground_z_m;    ///< per ray: the ground height under the entry
   std::size_t valid = 0;            ///< rays with an entry
-  /// The entries' readings packed, in ray order: the first `valid` of each (what ICP takes).
+  /// The entries' median readings themselves (sensor frame, levelled), packed in ray order:
+  /// the first `valid` of each (what ICP takes).
   std::vector<float> points_x_m, points_y_m;
   [[nodiscard]] std::span<const float> xs() const { return {points_x_m.data(), valid}; }
   [[nodiscard]] std::span<const float> ys() const { return {points_y_m.data(), valid}; }
@@ -65,7 +65,7 @@ class VirtualScanBuilder {
   std::size_t dropped_ = 0;
   std::vector<float> cell_min_z_;     ///< rays x bins: lowest reading, +inf when empty
   std::vector<float> cell_ground_z_;  ///< rays x bins: the ground model
-  std::vector<std::int32_t> point_cell_;  ///< per point: its cell, -1 outside the grid
+  std::vector<std::int32_t> point_cell_;  ///< per point: its cell, -1 outside the grid (or the band)
   std::vector<std::uint16_t> point_ray_;  ///< per point: its ray (where point_cell_ >= 0)
   std::vector<std::int32_t> best_bin_;    ///< per ray: nearest bin with an in-band reading
   std::vector<std::uint32_t> ray_count_, ray_offset_;
