@@ -64,6 +64,20 @@ Problem mixture_problem(bool with_fixed) {
   return p;
 }
 
+// The same with labels carried over from an earlier scan (Problem::carried, thesis 4.5) on
+// three of the four NoData cells, one on a Data cell (which must have no effect) and none on
+// the fourth NoData cell.
+Problem carried_problem(bool with_fixed) {
+  Problem p = small_problem(with_fixed);
+  p.carried.assign(9, Terrain::Unknown);
+  p.carried[0] = Terrain::Obstacle;
+  p.carried[4] = Terrain::Street;
+  p.carried[6] = Terrain::Rough;
+  p.carried[1] = Terrain::Obstacle;  // a Data cell: its features decide, not the memory
+  p.carry_weight = 0.9F;
+  return p;
+}
+
 // Enumerates the labellings of the sampled cells. index = sum_i li * 3^(rank of cell i).
 struct Enumeration {
   std::vector<int> sampled;  // cell indices
@@ -101,6 +115,7 @@ std::vector<double> exact(const Problem& p, const Enumeration& e, double t, doub
   std::vector<double> prob(e.states);
   Problem no_unary = p;
   no_unary.alpha = 0.0F;
+  no_unary.carried.clear();
   double z = 0.0;
   for (std::size_t s = 0; s < e.states; ++s) {
     labels_of(e, s, labels);
@@ -163,8 +178,11 @@ Run run_chain(Sampler& sampler, const Problem& p, const Enumeration& e, double t
   return r;
 }
 
-void check_sampler(Sampler& sampler, bool with_fixed, double t, int samples, bool mixture = false) {
-  const Problem p = mixture ? mixture_problem(with_fixed) : small_problem(with_fixed);
+void check_sampler(Sampler& sampler, bool with_fixed, double t, int samples, bool mixture = false,
+                   Problem (*make)(bool) = nullptr) {
+  const Problem p = make != nullptr ? make(with_fixed)
+                    : mixture       ? mixture_problem(with_fixed)
+                                    : small_problem(with_fixed);
   const Enumeration e = enumerate(p);
   const std::vector<double> target = exact(p, e, t, 1.0);
   const std::vector<double> double_counted = exact(p, e, t, 2.0);
@@ -252,6 +270,49 @@ TEST(MrfBruteForce, ProductionSamplesGibbsDistributionWithMixtures) {
 TEST(MrfBruteForce, BasicWithFixedCellAndHotter) {
   BasicSampler s;
   check_sampler(s, true, 2.0, kSamples);
+}
+
+// The carry-over term: every exact sampler follows it, and it matters (the distribution
+// without it lies far outside the bound).
+TEST(MrfBruteForce, BasicSamplesGibbsDistributionWithCarriedLabels) {
+  BasicSampler s;
+  check_sampler(s, false, 1.0, kSamples, false, carried_problem);
+}
+
+TEST(MrfBruteForce, FeatureSamplesGibbsDistributionWithCarriedLabels) {
+  FeatureSampler s;
+  check_sampler(s, true, 1.0, kSamples, false, carried_problem);
+}
+
+TEST(MrfBruteForce, ProductionSamplesGibbsDistributionWithCarriedLabels) {
+  SamplerConfig c;
+  c.threads = 1;
+  ProductionSampler s(c);
+  check_sampler(s, false, 1.0, kSamples, false, carried_problem);
+}
+
+TEST(MrfBruteForce, CarriedLabelsChangeTheDistributionOnlyThroughNoDataCells) {
+  const Problem with = carried_problem(false);
+  Problem without = small_problem(false);
+  const Enumeration e = enumerate(with);
+  const double tv = total_variation(exact(with, e, 1.0, 1.0), exact(without, e, 1.0, 1.0));
+  EXPECT_GT(tv, 2.0 * 1.3 * iid_total_variation(exact(with, e, 1.0, 1.0), kSamples));
+  // A carried label on a Data cell alone changes nothing.
+  without.carried.assign(9, Terrain::Unknown);
+  without.carried[1] = Terrain::Obstacle;
+  without.carry_weight = 5.0F;
+  std::vector<Terrain> labels(9, Terrain::Street);
+  EXPECT_DOUBLE_EQ(total_energy(without, labels), total_energy(small_problem(false), labels));
+  // Bad carried input is refused.
+  Problem bad = carried_problem(false);
+  bad.carried.resize(8);
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadCarried);
+  bad = carried_problem(false);
+  bad.carry_weight = -1.0F;
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadCarried);
+  bad = carried_problem(false);
+  bad.carried[3] = static_cast<Terrain>(7);
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadCarried);
 }
 
 }  // namespace

@@ -96,8 +96,14 @@ TEST(MrfEnergy, TotalEnergyByHand) {
 // pairs once, exactly as the total energy does.
 TEST(MrfEnergy, SiteEnergyIsConditionalOfTotalEnergy) {
   std::mt19937 rng(7);
-  for (const auto& [w, h] : {std::pair{1, 1}, {1, 6}, {7, 1}, {5, 4}, {9, 8}}) {
-    const Problem p = random_problem(rng, w, h, 2);
+  for (const auto& [w, h, carry] : {std::tuple{1, 1, false}, {1, 6, false}, {7, 1, false}, {5, 4, false},
+                                    {9, 8, false}, {9, 8, true}, {1, 6, true}}) {
+    Problem p = random_problem(rng, w, h, 2);
+    if (carry) {  // labels carried over (thesis 4.5) on every cell, Unknown on some
+      p.carried.resize(p.state.size());
+      for (std::size_t i = 0; i < p.carried.size(); ++i) p.carried[i] = static_cast<Terrain>(i % 4);
+      p.carry_weight = 0.7F;
+    }
     std::vector<Terrain> labels = random_labels(rng, p);
     for (int iy = 0; iy < h; ++iy) {
       for (int ix = 0; ix < w; ++ix) {
@@ -162,6 +168,33 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
                                  {40, 33, 2}, {64, 64, 4}, {1, 37, 1}, {37, 2, 8}}) {
     const Problem p = random_problem(rng, w, h, nf);
     expect_same_conditionals(samplers, p, random_labels(rng, p));
+  }
+}
+
+// The same with carried labels (Problem::carried) on a random share of the cells.
+TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithCarriedLabels) {
+  std::mt19937 rng(12);
+  const auto samplers = all_variants();
+  std::uniform_int_distribution<int> code(0, 3);
+  for (const auto& [w, h, nf] : {std::tuple{1, 1, 1}, {3, 3, 2}, {17, 9, 3}, {40, 33, 2}, {64, 64, 4}}) {
+    Problem p = random_problem(rng, w, h, nf);
+    p.carried.resize(p.state.size());
+    for (Terrain& t : p.carried) t = static_cast<Terrain>(code(rng));
+    p.carry_weight = 1.3F;
+    expect_same_conditionals(samplers, p, random_labels(rng, p));
+    // ... and the term is there: a NoData cell's conditional differs by carry_weight between
+    // its carried label and another one, beyond the neighbourhood term.
+    const std::vector<Terrain> labels = random_labels(rng, p);
+    for (int i = 0; i < w * h; ++i) {
+      const auto iu = static_cast<std::size_t>(i);
+      if (p.state[iu] != CellState::NoData || sampled_index(p.carried[iu]) < 0) continue;
+      const Terrain other = p.carried[iu] == Terrain::Street ? Terrain::Rough : Terrain::Street;
+      const int ix = i % w, iy = i / w;
+      EXPECT_NEAR((site_energy(p, labels, ix, iy, other) - neighbour_energy(p, labels, ix, iy, other)) -
+                      (site_energy(p, labels, ix, iy, p.carried[iu]) -
+                       neighbour_energy(p, labels, ix, iy, p.carried[iu])),
+                  1.3, 1e-6);
+    }
   }
 }
 

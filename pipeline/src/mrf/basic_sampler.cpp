@@ -23,8 +23,9 @@ SampleStats BasicSampler::run(const Problem& problem, std::span<Terrain> labels,
     const CellState state = problem.state[static_cast<std::size_t>(i)];
     float unary3[kNumSampled];
     for (int li = 0; li < kNumSampled; ++li) {
-      unary3[li] = static_cast<float>(
-          problem.alpha * feature_energy(problem, i, kSampledLabels[static_cast<std::size_t>(li)]));
+      const Terrain t = kSampledLabels[static_cast<std::size_t>(li)];
+      unary3[li] = static_cast<float>(problem.alpha * feature_energy(problem, i, t) +
+                                      carried_energy(problem, i, t));
     }
     Terrain& l = labels[static_cast<std::size_t>(i)];
     l = detail::start_label(state, l, schedule.warm_start, unary3, seed, i);

@@ -24,6 +24,8 @@ const char* to_string(ProblemStatus status) {
     case ProblemStatus::BadFeatureValue: return "a Data cell has an infinite feature";
     case ProblemStatus::BadCellState: return "a cell state is not Fixed, NoData or Data";
     case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
+    case ProblemStatus::BadCarried:
+      return "carried labels not one valid code per cell, or carry weight not finite and >= 0";
     case ProblemStatus::BadSchedule:
       return "schedule: sweeps < 0, or t_start, t_end, cooling not finite and > 0";
   }
@@ -42,6 +44,14 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
   if (labels_size != cells) return ProblemStatus::BadLabelsSize;
   if (!std::isfinite(p.alpha) || !std::isfinite(p.beta) || !std::isfinite(p.beta_diag)) {
     return ProblemStatus::BadWeights;
+  }
+  if (!p.carried.empty()) {
+    if (p.carried.size() != cells || !std::isfinite(p.carry_weight) || p.carry_weight < 0.0F) {
+      return ProblemStatus::BadCarried;
+    }
+    for (const Terrain t : p.carried) {
+      if (static_cast<unsigned>(t) >= kNumTerrain) return ProblemStatus::BadCarried;
+    }
   }
   // Finite means, finite positive stddevs over the first nf features.
   auto gaussian_ok = [nf](const auto& mean, const auto& stddev) {
@@ -114,6 +124,7 @@ double total_energy(const Problem& p, std::span<const Terrain> labels) {
         e += (labels[j] == li) ? -w : w;
       }
       if (si == CellState::Data) e += p.alpha * feature_energy(p, i, li);
+      if (si == CellState::NoData) e += carried_energy(p, i, li);
     }
   }
   return e;
@@ -172,7 +183,9 @@ void unary_table(const Problem& p, const UnaryCoefficients& c, int row_begin, in
   for (int i = row_begin * p.width; i < row_end * p.width; ++i) {
     float* u = out.data() + static_cast<std::ptrdiff_t>(i) * kNumSampled;
     if (p.state[static_cast<std::size_t>(i)] != CellState::Data) {
-      for (int li = 0; li < kNumSampled; ++li) u[li] = 0.0F;
+      for (int li = 0; li < kNumSampled; ++li) {
+        u[li] = static_cast<float>(carried_energy(p, i, kSampledLabels[static_cast<std::size_t>(li)]));
+      }
       continue;
     }
     const float* f = p.features.data() + static_cast<std::ptrdiff_t>(i) * nf;

@@ -192,6 +192,11 @@ struct ProductionSampler::Impl {
           for (int li = 0; li < kNumSampled; ++li) {
             u3[li] = std::min(unary_energy(c, features + ix * nf, li), 1e30F);  // as unary_table()
           }
+        } else if (!p.carried.empty()) {
+          for (int li = 0; li < kNumSampled; ++li) {
+            u3[li] = static_cast<float>(
+                carried_energy(p, iy * width + ix, kSampledLabels[static_cast<std::size_t>(li)]));
+          }
         }
         for (int li = 0; li < kNumSampled; ++li) u[px][li][xp] = u3[li];
         act[px][xp] = ~0U;

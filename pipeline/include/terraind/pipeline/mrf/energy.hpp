@@ -12,6 +12,14 @@
 //                 (NaN) has no term: the density of the measured ones, which is the
 //                 Gaussian (or mixture) marginalised over the missing feature.
 //
+// plus, for a NoData cell holding a label c_i carried over from earlier scans (Problem::carried,
+// thesis 4.5), the carry-over term
+//
+//   E_c,i(l)    = gamma if l != c_i, 0 if l == c_i       (gamma = Problem::carry_weight)
+//
+// so a cell the lidar does not see this scan keeps what was seen there before unless its
+// neighbours outweigh it.
+//
 // Neighbours outside the grid do not exist (no term). Fixed cells keep the label Unknown, are
 // never sampled, and as neighbours are "different" from every sampled label (+w_ij for all l),
 // so they add the same constant to every label's energy and change no conditional.
@@ -20,7 +28,7 @@
 // conditional uses each of its neighbours once. The energy of a whole labelling,
 //
 //   E(x) = sum_{unordered pairs {i,j}, both not Fixed} w_ij * delta(x_i, x_j)
-//          + sum_{Data cells i} alpha * E_f,i(x_i),
+//          + sum_{Data cells i} alpha * E_f,i(x_i) + sum_{NoData cells i} E_c,i(x_i),
 //
 // counts each pair once. The conditional of exp(-E(x)/T) at site i contains each of i's pairs
 // once, so E(x_i = a) - E(x_i = b) = E_i(a) - E_i(b): sequential Gibbs with the site energy
@@ -84,6 +92,8 @@ enum class ProblemStatus : std::uint8_t {
   BadCellState,      ///< a state byte that is not Fixed, NoData or Data
   BadWeights,        ///< alpha, beta or beta_diag not finite
   BadSchedule,       ///< sweeps < 0, temperatures not finite and > 0, cooling <= 0
+  BadCarried,        ///< carried not empty and not width * height codes 0-3, or carry_weight
+                     ///< not finite and >= 0
 };
 const char* to_string(ProblemStatus status);
 
@@ -136,6 +146,16 @@ inline double feature_energy(const Problem& problem, int cell, Terrain label) {
                         label);
 }
 
+/// E_c,i(l), the carry-over term (top of this file); 0 for Data and Fixed cells.
+inline double carried_energy(const Problem& problem, int cell, Terrain label) {
+  if (problem.carried.empty()) return 0.0;
+  const auto c = static_cast<std::size_t>(cell);
+  if (problem.state[c] != CellState::NoData) return 0.0;
+  const Terrain k = problem.carried[c];
+  if (sampled_index(k) < 0) return 0.0;
+  return k == label ? 0.0 : static_cast<double>(problem.carry_weight);
+}
+
 /// The neighbourhood term of eq. 4.3 at (ix, iy) for label l, each neighbour once.
 inline double neighbour_energy(const Problem& problem, std::span<const Terrain> labels, int ix,
                                int iy, Terrain label) {
@@ -151,11 +171,13 @@ inline double neighbour_energy(const Problem& problem, std::span<const Terrain> 
   return e;
 }
 
-/// The site energy E_i(l) of eq. 4.5 written plainly (the feature term recomputed).
+/// The site energy E_i(l) of eq. 4.5 written plainly (the feature term recomputed), with the
+/// carry-over term.
 inline double site_energy(const Problem& problem, std::span<const Terrain> labels, int ix, int iy,
                           Terrain label) {
+  const int cell = iy * problem.width + ix;
   return neighbour_energy(problem, labels, ix, iy, label) +
-         problem.alpha * feature_energy(problem, iy * problem.width + ix, label);
+         problem.alpha * feature_energy(problem, cell, label) + carried_energy(problem, cell, label);
 }
 
 /// Energy of a whole labelling, each neighbour pair counted once (see the top of this file).
@@ -239,16 +261,17 @@ inline float unary_energy(const UnaryCoefficients& c, const float* features, int
 }
 
 /// alpha * E_f for the kNumSampled labels of the cells of rows [row_begin, row_end), into
-/// out[cell * kNumSampled + li]; 0 for NoData and Fixed cells.
+/// out[cell * kNumSampled + li]; E_c for NoData cells (0 without a carried label), 0 for Fixed
+/// cells.
 void unary_table(const Problem& problem, const UnaryCoefficients& c, int row_begin, int row_end,
                  std::span<float> out);
 
-/// Initial label of a sampled cell when there is no valid previous label: a Data cell takes
-/// the label of least feature energy (ties to the first of kSampledLabels); a NoData cell one
-/// drawn uniformly by a hash of (seed, cell), so that every sampler, thread count and start
-/// order gives the same initial labelling.
+/// Initial label of a sampled cell when there is no valid previous label: a Data cell, or a
+/// NoData cell with a carried label, takes the label of least unary energy (ties to the first
+/// of kSampledLabels); any other NoData cell one drawn uniformly by a hash of (seed, cell), so
+/// that every sampler, thread count and start order gives the same initial labelling.
 inline Terrain initial_label(CellState state, const float* unary3, std::uint64_t seed, int cell) {
-  if (state == CellState::Data) {
+  if (state == CellState::Data || unary3[0] != unary3[1] || unary3[1] != unary3[2]) {
     int best = 0;
     for (int li = 1; li < kNumSampled; ++li) {
       if (unary3[li] < unary3[best]) best = li;

@@ -68,6 +68,12 @@ struct Problem {
   float beta_diag = 0.8F / 1.41421356F;  ///< weight of a diagonal neighbour (by distance)
   std::vector<CellState> state;   ///< width * height
   std::vector<float> features;    ///< (iy * width + ix) * model.num_features + k
+  /// Labels carried over from earlier scans with egomotion (thesis 4.5): empty (none), or
+  /// width * height codes. A NoData cell whose code is a sampled label c has the extra unary
+  /// E_c(l) = carry_weight for l != c, 0 for l == c (energy.hpp); other codes, and Data and
+  /// Fixed cells, have none.
+  std::vector<Terrain> carried;
+  float carry_weight = 0.0F;
 };
 
 /// Annealing schedule (thesis 2.9 / 4.4.1): T_s = max(t_end, t_start * cooling^s) for sweep s.
