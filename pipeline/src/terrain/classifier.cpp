@@ -191,6 +191,7 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   problem_.beta = config.beta;
   problem_.beta_diag = config.beta / std::sqrt(2.0F);
   problem_.state.assign(cells, mrf::CellState::Fixed);
+  problem_.carried.reserve(cells);
   problem_.features.assign(cells * static_cast<std::size_t>(model.num_features), 0.0F);
   energy_.assign(cells * 3, 0.0F);
   grid_ = LabelGrid(config.geometry);
@@ -598,6 +599,7 @@ void TerrainClassifier::build_problem() {
       }
     }
   }
+  const bool carry = !problem_.carried.empty();
   int data = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     if (count_[c] >= config_.min_points) {
@@ -611,7 +613,8 @@ void TerrainClassifier::build_problem() {
             : config_.marginalise_unmeasured ? kNaN
                                              : neutral_[static_cast<std::size_t>(j)];
       }
-    } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c))) {
+    } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c)) ||
+               (carry && problem_.carried[c] != Terrain::Unknown)) {
       problem_.state[c] = mrf::CellState::NoData;
     } else {
       problem_.state[c] = mrf::CellState::Fixed;
@@ -715,11 +718,26 @@ void TerrainClassifier::on_sampler_threads(const std::function<void(int)>& fn) {
   sampler_->on_worker_threads(fn);
 }
 
+void TerrainClassifier::set_carried(std::span<const Terrain> carried, float weight) {
+  if (carried.size() != static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_)) {
+    throw std::invalid_argument("carried labels: " + std::to_string(carried.size()) +
+                                " codes for a grid of " + std::to_string(n_ * n_) + " cells");
+  }
+  if (!std::isfinite(weight) || weight < 0.0F) {
+    throw std::invalid_argument("carried labels: the weight must be finite and >= 0");
+  }
+  problem_.carried.assign(carried.begin(), carried.end());  // capacity reserved: no allocation
+  problem_.carry_weight = weight;
+  carry_pending_ = true;
+}
+
 const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
                                              std::span<std::uint8_t> point_labels) {
   if (point_labels.size() != points.size()) {
     throw std::invalid_argument("point_labels must hold one byte per input point");
   }
+  if (!carry_pending_) problem_.carried.clear();  // set_carried() holds for one scan
+  carry_pending_ = false;
   const double cpu0 = cpu_now_ms();
   const auto t0 = std::chrono::steady_clock::now();
   auto t = t0;
@@ -747,6 +765,10 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   }
   for (std::size_t c = 0; c < cells; ++c) {
     if (problem_.state[c] != mrf::CellState::NoData) continue;
+    if (!problem_.carried.empty() && problem_.carried[c] != Terrain::Unknown) {
+      grid_.labels[c] = problem_.carried[c];  // what was seen here before
+      continue;
+    }
     int votes[kNumTerrain] = {0, 0, 0, 0};
     const int cx = static_cast<int>(c) % n_, cy = static_cast<int>(c) / n_;
     for (int y = std::max(0, cy - 1); y <= std::min(n_ - 1, cy + 1); ++y) {

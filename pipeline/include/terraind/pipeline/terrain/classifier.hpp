@@ -161,6 +161,14 @@ class TerrainClassifier {
   /// be points.size(); points beyond max_points get Unknown).
   const ScanStats& classify(std::span<const Point> points, std::span<std::uint8_t> point_labels);
 
+  /// Labels carried over from earlier scans for the next classify() only (thesis 4.5;
+  /// egomotion::LabelMemory::carried, one code per cell of this grid, Unknown: none) and the
+  /// weight of the carry-over term (mrf::Problem::carry_weight). A cell without data in that
+  /// scan that carries a label is sampled with the term, also beyond the fill radius and in
+  /// the blind zone, and starts from its carried label. Throws std::invalid_argument for a
+  /// wrong size or a weight that is not finite and >= 0.
+  void set_carried(std::span<const Terrain> carried, float weight);
+
   [[nodiscard]] const LabelGrid& grid() const { return grid_; }
   [[nodiscard]] const ScanStats& stats() const { return stats_; }
   /// fn(index) once on each worker thread of the sampler (mrf::Sampler::on_worker_threads).
@@ -260,6 +268,7 @@ class TerrainClassifier {
   LabelGrid grid_;
   ScanStats stats_;
   std::uint64_t self_filtered_total_ = 0;
+  bool carry_pending_ = false;  // set_carried() since the last classify()
 };
 
 }  // namespace terraind::terrain

@@ -1,0 +1,87 @@
+// Scan-to-scan egomotion by ICP on virtual scans (thesis 4.5).
+#include "terraind/pipeline/egomotion/scan_matcher.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace terraind::egomotion {
+
+const char* to_string(MotionStatus s) {
+  switch (s) {
+    case MotionStatus::First: return "first";
+    case MotionStatus::Ok: return "ok";
+    case MotionStatus::Lost: return "lost";
+  }
+  return "?";
+}
+
+ScanMatcher::ScanMatcher(const ScanMatcherConfig& config, std::size_t max_points)
+    : config_(config),
+      max_points_(max_points),
+      builder_(config.virtual_scan, max_points),
+      // a virtual scan holds at most one entry per ray
+      icp_(config.icp, static_cast<std::size_t>(std::max(config.virtual_scan.rays, 1))) {
+  const double r = config.mount_roll_deg * std::numbers::pi / 180.0;
+  const double p = config.mount_pitch_deg * std::numbers::pi / 180.0;
+  level_ = r != 0.0 || p != 0.0;
+  if (level_) {
+    // R = Ry(pitch) * Rx(roll), as the classifier levels its grid.
+    const double cr = std::cos(r), sr = std::sin(r), cp = std::cos(p), sp = std::sin(p);
+    const double m[9] = {cp, sp * sr, sp * cr, 0.0, cr, -sr, -sp, cp * sr, cp * cr};
+    for (int i = 0; i < 9; ++i) rot_[i] = static_cast<float>(m[i]);
+    levelled_.resize(max_points);
+  }
+}
+
+void ScanMatcher::reset() {
+  have_reference_ = false;
+  have_velocity_ = false;
+  last_ = MotionEstimate{};
+}
+
+const MotionEstimate& ScanMatcher::match(std::span<const Point> points) {
+  std::span<const Point> in = points;
+  if (level_) {
+    const std::size_t n = std::min(points.size(), max_points_);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point& q = points[i];
+      Point& o = levelled_[i];
+      o = q;
+      o.x_m = rot_[0] * q.x_m + rot_[1] * q.y_m + rot_[2] * q.z_m;
+      o.y_m = rot_[3] * q.x_m + rot_[4] * q.y_m + rot_[5] * q.z_m;
+      o.z_m = rot_[6] * q.x_m + rot_[7] * q.y_m + rot_[8] * q.z_m;
+    }
+    in = std::span<const Point>(levelled_.data(), n);
+  }
+  const VirtualScan& vs = builder_.build(in);
+  last_ = MotionEstimate{};
+  last_.scan_points = vs.valid;
+  if (!have_reference_) {
+    last_.status = MotionStatus::First;
+  } else {
+    last_.icp = icp_.align(vs.xs(), vs.ys(), have_velocity_ ? velocity_ : Pose2d{});
+    const Pose2d& m = last_.icp.pose;
+    const bool registered = last_.icp.status == Icp2dStatus::Converged ||
+                            last_.icp.status == Icp2dStatus::MaxIterations;
+    const bool believable = std::hypot(m.x_m, m.y_m) <= config_.max_step_m &&
+                            std::abs(m.yaw_rad) <= config_.max_step_deg * std::numbers::pi / 180.0 &&
+                            last_.icp.rms_m <= config_.max_rms_m;
+    if (registered && believable) {
+      last_.status = MotionStatus::Ok;
+      last_.previous_from_current = m;
+      velocity_ = m;
+      have_velocity_ = true;
+      ++matched_;
+    } else {
+      last_.status = MotionStatus::Lost;
+      have_velocity_ = false;
+      ++lost_;
+    }
+  }
+  icp_.set_reference(vs.xs(), vs.ys());
+  have_reference_ = true;
+  return last_;
+}
+
+}  // namespace terraind::egomotion

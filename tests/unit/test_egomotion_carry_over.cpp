@@ -1,0 +1,304 @@
+// Classification carried over time with egomotion (thesis 4.5, Figure 4.9): the label memory
+// moves with the vehicle, the classifier samples remembered cells that the new scan does not
+// see, and on the real SemanticKITTI sequences the carried cells (the blind zone round the
+// car, gaps behind obstacles) agree with the labelled points seen there before, when the
+// memory is moved by the ICP egomotion as well as by the ground-truth poses, and clearly
+// better than a memory left where it was.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "terrain_test_util.hpp"
+#include "terraind/config/config.hpp"
+#include "terraind/config/label_map.hpp"
+#include "terraind/config/model_file.hpp"
+#include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/terrain_setup.hpp"
+#include "terraind/pipeline/egomotion/label_memory.hpp"
+#include "terraind/pipeline/egomotion/scan_matcher.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
+#include "test_data.hpp"
+#include "tools/road_follow.hpp"
+
+namespace ego = terraind::egomotion;
+namespace tt = terraind::terrain;
+using terraind::GridGeometry;
+using terraind::Terrain;
+using terraind::mrf::CellState;
+
+namespace {
+
+int cell_at(const GridGeometry& g, double x, double y) {
+  int ix = 0, iy = 0;
+  if (!g.cell_of(x, y, ix, iy)) return -1;
+  return iy * g.cells + ix;
+}
+
+}  // namespace
+
+TEST(LabelMemory, MovesWithTheVehicleAgesAndForgets) {
+  const GridGeometry g = GridGeometry::from_size(20.0, 0.5);  // 40 x 40 cells
+  ego::LabelMemory mem(g, {.max_age_scans = 3});
+  std::vector<Terrain> labels(static_cast<std::size_t>(g.num_cells()), Terrain::Street);
+  std::vector<CellState> state(labels.size(), CellState::Fixed);
+  const int wall = cell_at(g, 5.1, 2.1);
+  labels[static_cast<std::size_t>(wall)] = Terrain::Obstacle;
+  state[static_cast<std::size_t>(wall)] = CellState::Data;
+  mem.record(labels, state);
+  EXPECT_EQ(mem.carried_cells(), 1);  // only what the scan saw
+
+  // The vehicle drives 1 m forward: the wall is 1 m closer.
+  mem.advance({1.0, 0.0, 0.0});
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(cell_at(g, 4.1, 2.1))], Terrain::Obstacle);
+  EXPECT_EQ(mem.age()[static_cast<std::size_t>(cell_at(g, 4.1, 2.1))], 1);
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(wall)], Terrain::Unknown);
+  EXPECT_EQ(mem.carried_cells(), 1);
+
+  // It turns left by 90 deg on the spot: what was ahead-left is now behind-left... the point
+  // (4.1, 2.1) of the old frame lies at R(-90) (4.1, 2.1) = (2.1, -4.1) in the new one.
+  mem.advance({0.0, 0.0, M_PI / 2});
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(cell_at(g, 2.1, -4.1))], Terrain::Obstacle);
+  EXPECT_EQ(mem.carried_cells(), 1);
+
+  // Seen again as Street: the observation wins. Unseen cells keep what they carry.
+  std::fill(state.begin(), state.end(), CellState::Fixed);
+  std::fill(labels.begin(), labels.end(), Terrain::Street);
+  const int road = cell_at(g, -3.0, -3.0);
+  state[static_cast<std::size_t>(road)] = CellState::Data;
+  mem.record(labels, state);
+  EXPECT_EQ(mem.carried_cells(), 2);
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(road)], Terrain::Street);
+  EXPECT_EQ(mem.age()[static_cast<std::size_t>(road)], 0);
+
+  // Aged past max_age_scans (3): the wall (age 2) survives one more scan, then goes.
+  mem.advance({});
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(cell_at(g, 2.1, -4.1))], Terrain::Obstacle);
+  mem.advance({});
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(cell_at(g, 2.1, -4.1))], Terrain::Unknown);
+  EXPECT_EQ(mem.carried()[static_cast<std::size_t>(road)], Terrain::Street);  // age 2
+  mem.advance({});
+  mem.advance({});
+  EXPECT_EQ(mem.carried_cells(), 0);
+
+  // Moved out of the grid: gone.
+  mem.record(labels, state);
+  mem.advance({30.0, 0.0, 0.0});
+  EXPECT_EQ(mem.carried_cells(), 0);
+  mem.record(labels, state);
+  mem.reset();
+  EXPECT_EQ(mem.carried_cells(), 0);
+  EXPECT_THROW(ego::LabelMemory(g, {.max_age_scans = 0}), std::invalid_argument);
+}
+
+// A flat road in a ring 4-9 m round the sensor, nothing nearer (the blind zone) and nothing
+// beyond: a carried Obstacle in the blind zone stays, carried Street far out is sampled
+// there, and without carried labels both stay Unknown. set_carried() holds for one scan.
+TEST(LabelMemory, ClassifierSamplesCarriedCellsWithoutData) {
+  std::vector<terraind::Point> pts;
+  for (double r = 4.0; r <= 9.0; r += 0.1) {
+    for (double a = 0.0; a < 2 * M_PI; a += 0.01) terraind::test::add_point(pts, r * std::cos(a), r * std::sin(a), -1.7);
+  }
+  tt::ClassifierConfig cfg;
+  cfg.geometry = GridGeometry::from_size(30.0, 0.5);
+  cfg.blind_radius_m = 3.5;
+  cfg.fill_radius_m = 1.0;
+  cfg.threads = 1;
+  const tt::Model model =
+      terraind::test::one_feature_model(tt::Feature::HeightDifference, -3.9F, 0.3F, -2.0F, 0.5F, 0.0F, 0.6F);
+  tt::TerrainClassifier c(cfg, model);
+  std::vector<std::uint8_t> out(pts.size());
+  const GridGeometry& g = cfg.geometry;
+  const auto near = static_cast<std::size_t>(cell_at(g, 1.2, 0.3));   // blind zone
+  const auto far = static_cast<std::size_t>(cell_at(g, 13.0, 0.3));   // beyond the fill radius
+  c.classify(pts, out);
+  EXPECT_EQ(c.grid().labels[near], Terrain::Unknown);
+  EXPECT_EQ(c.grid().labels[far], Terrain::Unknown);
+  EXPECT_EQ(c.grid().labels[static_cast<std::size_t>(cell_at(g, 6.0, 0.3))], Terrain::Street);
+
+  std::vector<Terrain> carried(static_cast<std::size_t>(g.num_cells()), Terrain::Unknown);
+  carried[near] = Terrain::Obstacle;
+  carried[far] = Terrain::Street;
+  const auto seen = static_cast<std::size_t>(cell_at(g, 6.0, 0.3));
+  carried[seen] = Terrain::Obstacle;  // a cell this scan sees: its data decide
+  c.set_carried(carried, 2.0F);
+  c.classify(pts, out);
+  EXPECT_EQ(c.grid().labels[near], Terrain::Obstacle);
+  EXPECT_EQ(c.grid().labels[far], Terrain::Street);
+  EXPECT_EQ(c.grid().labels[seen], Terrain::Street);
+  EXPECT_EQ(c.problem().state[near], CellState::NoData);
+
+  c.classify(pts, out);  // no set_carried: nothing carried
+  EXPECT_EQ(c.grid().labels[near], Terrain::Unknown);
+  EXPECT_EQ(c.grid().labels[far], Terrain::Unknown);
+
+  EXPECT_THROW(c.set_carried(std::vector<Terrain>(5, Terrain::Street), 1.0F), std::invalid_argument);
+  EXPECT_THROW(c.set_carried(carried, -1.0F), std::invalid_argument);
+}
+
+namespace {
+
+// Icp / Truth / Standstill: the memory moved by the ICP egomotion, by the ground-truth poses,
+// or not at all; NotCarried: moved by the poses (to pick the same cells) but not given to the
+// classifier, which then fills those cells from their neighbours or leaves them Unknown.
+enum class Motion { Icp, Truth, Standstill, NotCarried };
+
+struct Agreement {
+  long carried = 0;   // cells without data this scan that carry a label and hold old labelled points
+  long agree = 0;     // ... whose output label is their truth (scorer's rule)
+  long obstacle_truth = 0, obstacle_found = 0;  // ... of them with Obstacle truth
+  long blind = 0;     // output cells in the blind zone with a sampled label
+  long data = 0, data_agree = 0;  // cells with data, truth from this scan's own points (the scorer's cells)
+  long icp_lost = 0;
+  [[nodiscard]] double rate() const { return carried > 0 ? static_cast<double>(agree) / static_cast<double>(carried) : 0.0; }
+};
+
+// Classifies the ten scans of a sequence in order with the label memory moved by `motion`;
+// for each scan from the second on, the truth of every cell is the majority class of the
+// labelled points of the up to five scans before it (moved into this scan's frame by the
+// ground-truth poses), as in the scorer (an Obstacle output is right where any Obstacle point
+// lies).
+Agreement run_sequence(const std::string& seq, Motion motion) {
+  namespace t = terraind::test;
+  const auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
+  tt::TerrainClassifier c(terraind::setup::classifier_config(cfg),
+                          terraind::config::load_model_file(t::source_dir() / "config/models/hdl64e-semantickitti.yaml"));
+  const tt::LabelMap map = terraind::config::load_label_map(t::source_dir() / "config/labels/semantickitti.yaml");
+  const GridGeometry g = c.config().geometry;
+  const auto dir = t::data("semantickitti/sequences/" + seq);
+  const auto poses = t::lidar_poses(dir);
+  ego::ScanMatcher matcher({}, 200000);
+  ego::LabelMemory mem(g, {.max_age_scans = 5});
+  std::vector<std::vector<terraind::Point>> scans;
+  std::vector<std::vector<std::uint16_t>> classes;
+  Agreement a;
+  for (std::size_t k = 0; k < 10; ++k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06zu", k);
+    scans.push_back(terraind::files::read_kitti_scan(dir / "velodyne" / (std::string(name) + ".bin")));
+    classes.push_back(terraind::files::read_label_classes(dir / "labels" / (std::string(name) + ".label")));
+    const ego::MotionEstimate& m = matcher.match(scans.back());
+    if (k > 0) {
+      ego::Pose2d step{};
+      if (motion == Motion::Icp) {
+        if (m.status != ego::MotionStatus::Ok) ++a.icp_lost;
+        step = m.previous_from_current;
+      } else if (motion == Motion::Truth || motion == Motion::NotCarried) {
+        const Eigen::Matrix4d rel = poses[k - 1].inverse() * poses[k];
+        step = {rel(0, 3), rel(1, 3), std::atan2(rel(1, 0), rel(0, 0))};
+      }
+      if (motion == Motion::Icp && m.status != ego::MotionStatus::Ok) {
+        mem.reset();
+      } else {
+        mem.advance(step);
+      }
+    }
+    if (motion != Motion::NotCarried) c.set_carried(mem.carried(), 2.0F);
+    std::vector<std::uint8_t> out(scans.back().size());
+    c.classify(scans.back(), out);
+    if (k > 0) {
+      // the cells the scorer scores: this scan's own labelled points
+      std::vector<std::array<int, 4>> own(static_cast<std::size_t>(g.num_cells()), {0, 0, 0, 0});
+      for (std::size_t i = 0; i < scans[k].size(); ++i) {
+        const int code = map.of(classes[k][i]);
+        const int cell = c.point_cells()[i];
+        if (code > 0 && cell >= 0) ++own[static_cast<std::size_t>(cell)][static_cast<std::size_t>(code)];
+      }
+      for (std::size_t cell = 0; cell < own.size(); ++cell) {
+        const auto& v = own[cell];
+        if (v[1] + v[2] + v[3] == 0) continue;
+        int maj = 1;
+        for (int l = 2; l <= 3; ++l) if (v[static_cast<std::size_t>(l)] > v[static_cast<std::size_t>(maj)]) maj = l;
+        const Terrain got = c.grid().labels[cell];
+        ++a.data;
+        a.data_agree += ((got == Terrain::Obstacle && v[3] > 0) || static_cast<int>(got) == maj) ? 1 : 0;
+      }
+      // truth votes per cell from the earlier scans' labelled points
+      std::vector<std::array<int, 4>> votes(static_cast<std::size_t>(g.num_cells()), {0, 0, 0, 0});
+      const Eigen::Matrix4d inv = poses[k].inverse();
+      for (std::size_t j = (k >= 5 ? k - 5 : 0); j < k; ++j) {
+        const Eigen::Matrix4d to_k = inv * poses[j];
+        for (std::size_t i = 0; i < scans[j].size(); ++i) {
+          const int code = map.of(classes[j][i]);
+          if (code <= 0) continue;
+          const auto& p = scans[j][i];
+          const Eigen::Vector4d q = to_k * Eigen::Vector4d(p.x_m, p.y_m, p.z_m, 1.0);
+          const int cell = cell_at(g, q.x(), q.y());
+          if (cell >= 0) ++votes[static_cast<std::size_t>(cell)][static_cast<std::size_t>(code)];
+        }
+      }
+      for (std::size_t cell = 0; cell < votes.size(); ++cell) {
+        const double x = g.center_m(static_cast<int>(cell) % g.cells), y = g.center_m(static_cast<int>(cell) / g.cells);
+        const Terrain got = c.grid().labels[cell];
+        if (std::hypot(x, y) < 3.5 && got != Terrain::Unknown) ++a.blind;
+        if (c.problem().state[cell] == CellState::Data || mem.carried()[cell] == Terrain::Unknown) continue;
+        const auto& v = votes[cell];
+        if (v[1] + v[2] + v[3] == 0) continue;
+        int maj = 1;
+        for (int l = 2; l <= 3; ++l) if (v[static_cast<std::size_t>(l)] > v[static_cast<std::size_t>(maj)]) maj = l;
+        ++a.carried;
+        const bool ok = (got == Terrain::Obstacle && v[3] > 0) || static_cast<int>(got) == maj;
+        a.agree += ok ? 1 : 0;
+        if (maj == 3) {
+          ++a.obstacle_truth;
+          a.obstacle_found += got == Terrain::Obstacle ? 1 : 0;
+        }
+      }
+    }
+    // what this scan saw (the memory keeps its own copy)
+    mem.record(c.grid().labels, c.problem().state);
+  }
+  return a;
+}
+
+}  // namespace
+
+TEST(LabelMemory, CarriedCellsAgreeWithWhatWasSeenThereOnFiveSequences) {
+  Agreement icp, truth, still, none;
+  for (const char* seq : {"00", "01", "03", "04", "10"}) {
+    const Agreement i = run_sequence(seq, Motion::Icp);
+    const Agreement t = run_sequence(seq, Motion::Truth);
+    const Agreement s = run_sequence(seq, Motion::Standstill);
+    const Agreement n = run_sequence(seq, Motion::NotCarried);
+    std::printf("[ seq %s ] carried cells with old labels: ICP %ld agree %.3f (Obstacle %ld/%ld), "
+                "poses %ld agree %.3f, standstill %ld agree %.3f, not carried %.3f; blind-zone cells "
+                "labelled %ld (not carried %ld); ICP lost %ld\n",
+                seq, i.carried, i.rate(), i.obstacle_found, i.obstacle_truth, t.carried, t.rate(),
+                s.carried, s.rate(), n.rate(), i.blind, n.blind, i.icp_lost);
+    for (const auto& [sum, one] : {std::pair{&icp, &i}, std::pair{&truth, &t}, std::pair{&still, &s},
+                                   std::pair{&none, &n}}) {
+      sum->carried += one->carried;
+      sum->agree += one->agree;
+      sum->obstacle_truth += one->obstacle_truth;
+      sum->obstacle_found += one->obstacle_found;
+      sum->blind += one->blind;
+      sum->icp_lost += one->icp_lost;
+      sum->data += one->data;
+      sum->data_agree += one->data_agree;
+    }
+  }
+  std::printf("[ all ] ICP %ld cells agree %.4f (Obstacle %ld/%ld), poses %ld agree %.4f, standstill %ld "
+              "agree %.4f, not carried %ld agree %.4f (Obstacle %ld/%ld)\n",
+              icp.carried, icp.rate(), icp.obstacle_found, icp.obstacle_truth, truth.carried, truth.rate(),
+              still.carried, still.rate(), none.carried, none.rate(), none.obstacle_found, none.obstacle_truth);
+  auto data_rate = [](const Agreement& x) { return static_cast<double>(x.data_agree) / static_cast<double>(x.data); };
+  std::printf("[ all ] cells with data (the scorer's): agree %.4f carried by ICP, %.4f not carried (%ld cells)\n",
+              data_rate(icp), data_rate(none), icp.data);
+  // Measured: ICP 0.869 (Obstacle 0.858), poses 0.870, standstill 0.787, not carried 0.798
+  // (Obstacle 0.650) over 87,348 carried cells.
+  EXPECT_EQ(icp.icp_lost, 0);
+  EXPECT_GT(icp.carried, 50000);
+  EXPECT_GT(icp.rate(), 0.85);
+  EXPECT_GT(icp.rate(), truth.rate() - 0.01);  // ICP moves the memory as well as the poses do
+  EXPECT_GT(icp.rate(), still.rate() + 0.05);  // ... and far better than not moving it
+  EXPECT_GT(icp.rate(), none.rate() + 0.05);   // carrying beats filling from the neighbours
+  EXPECT_GT(static_cast<double>(icp.obstacle_found) / static_cast<double>(icp.obstacle_truth),
+            static_cast<double>(none.obstacle_found) / static_cast<double>(none.obstacle_truth) + 0.1);
+  // The cells the scan sees are hardly touched by the carried ones beside them.
+  EXPECT_NEAR(data_rate(icp), data_rate(none), 0.005);
+}
