@@ -55,6 +55,15 @@ mrf:
   blind_radius_m: 3.5
   seed: 1
 
+# Egomotion (thesis 4.5): each scan registered against the previous one by 2D ICP on virtual
+# scans; the classification of cells a scan does not see (the blind zone round the vehicle,
+# gaps behind obstacles) is carried over from the last five scans (docs/egomotion.md).
+egomotion:
+  source: icp
+  carry_over: true
+  carry_weight: 2.0
+  carry_max_age_scans: 5
+
 pipeline:
   deadline_ms: 67
 

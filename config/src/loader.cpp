@@ -98,6 +98,7 @@ Config parse(YAML::Node root, const Context& ctx, const std::vector<std::string>
   detail::parse_terrain(r, c);
   detail::parse_vehicle(r, c);
   detail::parse_daemon(r, c);
+  detail::parse_egomotion(r, c);
   r.finish();
   detail::validate(ctx, c);
   return c;

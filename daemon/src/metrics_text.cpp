@@ -78,6 +78,15 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           "Scans whose mean intensity lies outside the feature model's intensity range "
           "(features.intensity_scale or the model does not fit the sensor).",
           m.scans_intensity_mismatch.get());
+  counter(o, "terraind_egomotion_matched_total",
+          "Scans registered to the previous one by ICP (egomotion.source icp).",
+          m.egomotion_matched.get());
+  counter(o, "terraind_egomotion_lost_total",
+          "Scans whose motion was not found or not believed; the carried-over grid was forgotten.",
+          m.egomotion_lost.get());
+  o << "# HELP terraind_carried_cells Cells of the last grid holding a label carried over from earlier scans.\n"
+       "# TYPE terraind_carried_cells gauge\n"
+       "terraind_carried_cells " << m.carried_cells.get() << '\n';
   counter(o, "terraind_points_self_filtered_total",
           "Points left out as the vehicle's own returns (lidar.self_filter).",
           m.points_self_filtered.get());
@@ -125,6 +134,9 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"points_truncated\": " << m.points_truncated.get()
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
     << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
+    << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
+    << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
+    << ",\n  \"carried_cells\": " << m.carried_cells.get()
     << ",\n  \"grids_published\": " << m.grids_published.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";

@@ -152,6 +152,18 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     }
     const TerrainScanCounts counts = stages_.terrain->last_counts();
     m_.points_self_filtered.add(counts.self_filtered);
+    if (counts.egomotion == 3) {
+      // Said on the first loss and every 100th after it; counted every time.
+      if (m_.egomotion_lost.get() % 100 == 0) {
+        log_.log(LogLevel::Warn, "scan %llu: egomotion lost (registration failed or implausible): "
+                 "the carried-over classification is forgotten",
+                 static_cast<unsigned long long>(scan.index));
+      }
+      m_.egomotion_lost.add();
+    } else if (counts.egomotion == 2) {
+      m_.egomotion_matched.add();
+    }
+    m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));
     m_.points_truncated.add(counts.dropped);
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.

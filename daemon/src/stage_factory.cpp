@@ -95,24 +95,56 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
 };
 
 /// Terrain classifier (pipeline/terrain): grid, features, MRF, per-point labels.
+/// With egomotion.source icp, each scan is registered against the previous one first and the
+/// label memory moved by that motion; the classifier samples the remembered cells the scan
+/// does not see (thesis 4.5). A motion that is lost forgets the memory.
 class TerrainAdapter final : public TerrainStage {
  public:
-  TerrainAdapter(const terrain::ClassifierConfig& k, const terrain::Model& m) : c_(k, m) {}
+  TerrainAdapter(const terrain::ClassifierConfig& k, const terrain::Model& m, const config::Config& c)
+      : c_(k, m) {
+    if (c.egomotion.source == "icp") {
+      matcher_ = std::make_unique<egomotion::ScanMatcher>(setup::scan_matcher_config(c), k.max_points);
+      if (c.egomotion.carry_over) {
+        memory_ = std::make_unique<egomotion::LabelMemory>(k.geometry, setup::label_memory_config(c));
+        carry_weight_ = static_cast<float>(c.egomotion.carry_weight);
+      }
+    }
+  }
   void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) override {
-    (void)c_.classify(std::span<const Point>(scan.points, scan.count),
-                      std::span<std::uint8_t>(point_labels, scan.count));
+    const std::span<const Point> points(scan.points, scan.count);
+    if (matcher_) {
+      const egomotion::MotionEstimate& m = matcher_->match(points);
+      motion_ = m.status;
+      if (memory_) {
+        if (m.status == egomotion::MotionStatus::Ok) {
+          memory_->advance(m.previous_from_current);
+        } else {
+          memory_->reset();
+        }
+        c_.set_carried(memory_->carried(), carry_weight_);
+      }
+    }
+    (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count));
+    if (memory_) memory_->record(c_.grid().labels, c_.problem().state);
     // Same geometry, same size: a copy, no allocation.
     std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), grid.labels.begin());
   }
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
   [[nodiscard]] TerrainScanCounts last_counts() const override {
     const terrain::ScanStats& s = c_.stats();
-    return {s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
+    TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
+    if (matcher_) t.egomotion = static_cast<std::uint8_t>(1 + static_cast<int>(motion_));
+    if (memory_) t.carried_cells = memory_->carried_cells();
+    return t;
   }
   void on_worker_threads(const std::function<void(int)>& fn) override { c_.on_sampler_threads(fn); }
 
  private:
   terrain::TerrainClassifier c_;
+  std::unique_ptr<egomotion::ScanMatcher> matcher_;
+  std::unique_ptr<egomotion::LabelMemory> memory_;
+  float carry_weight_ = 0.0F;
+  egomotion::MotionStatus motion_ = egomotion::MotionStatus::First;
 };
 
 /// Spline-template planner (pipeline/planner, thesis 4.7).
@@ -275,8 +307,12 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     terrain::ClassifierConfig k = setup::classifier_config(c);
     k.seed = opt.seed;
     const terrain::Model m = config::load_model_file(c.model.path);
-    s.terrain = std::make_unique<TerrainAdapter>(k, m);
-    s.present.push_back("classify (model " + c.model.path.filename().string() + ")");
+    s.terrain = std::make_unique<TerrainAdapter>(k, m, c);
+    s.present.push_back("classify (model " + c.model.path.filename().string() +
+                        (c.egomotion.source == "icp"
+                             ? std::string(c.egomotion.carry_over ? ", egomotion icp, carry-over" : ", egomotion icp")
+                             : std::string()) +
+                        ")");
   }
   // plan (needs a grid to plan on)
   if (s.terrain) {

@@ -63,4 +63,22 @@ terrain::Model feature_set(const config::Config& c) {
   return m;
 }
 
+egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c) {
+  egomotion::ScanMatcherConfig m;
+  m.mount_roll_deg = c.lidar.mount.roll_deg;
+  m.mount_pitch_deg = c.lidar.mount.pitch_deg;
+  m.virtual_scan.sensor_height_m = c.lidar.mount.z_m;
+  m.virtual_scan.min_height_m = c.egomotion.band_min_m;
+  m.virtual_scan.max_height_m = c.egomotion.band_max_m;
+  m.virtual_scan.max_range_m = c.egomotion.max_range_m;
+  m.max_step_m = c.egomotion.max_step_m;
+  m.max_step_deg = c.egomotion.max_step_deg;
+  m.max_rms_m = c.egomotion.max_rms_m;
+  return m;
+}
+
+egomotion::LabelMemoryConfig label_memory_config(const config::Config& c) {
+  return {.max_age_scans = c.egomotion.carry_max_age_scans};
+}
+
 }  // namespace terraind::setup

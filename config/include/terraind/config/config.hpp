@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "terraind/config/daemon_section.hpp"
+#include "terraind/config/egomotion_section.hpp"
 #include "terraind/config/lidar_section.hpp"
 #include "terraind/config/terrain_section.hpp"
 #include "terraind/config/vehicle_section.hpp"
@@ -26,6 +27,7 @@ struct Config {
   GridConfig grid;                   ///< grid: size and resolution (thesis 4.3.1)
   FeaturesConfig features;           ///< features: per-cell feature extraction (4.3.2)
   MrfConfig mrf;                     ///< mrf: energy weights and sampler schedule (4.3.4, 4.4.1)
+  EgomotionConfig egomotion;         ///< egomotion: motion between scans, carry-over (4.5)
   ModelConfig model;                 ///< model: the trained feature model file
   PlannerConfig planner;             ///< planner: robot geometry, templates, goal (4.7)
   CanConfig can;                     ///< can: vehicle bus back-end and frame ids

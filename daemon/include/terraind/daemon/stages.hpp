@@ -38,6 +38,9 @@ struct TerrainScanCounts {
   std::size_t dropped = 0;          ///< points beyond the classifier's buffers (Unknown)
   bool intensity_mismatch = false;  ///< mean intensity outside the model's intensity range
   float mean_intensity = 0.0F;      ///< after features.intensity_scale
+  /// egomotion.source icp: 0 off, 1 first scan (no motion), 2 registered, 3 lost.
+  std::uint8_t egomotion = 0;
+  int carried_cells = 0;            ///< cells carrying a label from earlier scans
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).

@@ -2,12 +2,19 @@
 #pragma once
 
 #include "terraind/config/config.hpp"
+#include "terraind/pipeline/egomotion/label_memory.hpp"
+#include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 
 namespace terraind::setup {
 
 /// The classifier's plain configuration from the validated configuration.
 terrain::ClassifierConfig classifier_config(const config::Config& c);
+
+/// The scan matcher of egomotion.source icp (levelled with lidar.mount roll and pitch, its
+/// ground model starting lidar.mount.z_m below the sensor).
+egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c);
+egomotion::LabelMemoryConfig label_memory_config(const config::Config& c);
 
 /// The feature set of features.set (for training); throws config::ConfigError on an
 /// unknown name.

@@ -167,6 +167,9 @@ struct PipelineMetrics {
   Counter points_truncated;     ///< points beyond the per-scan buffers (scan cut there)
   Counter points_self_filtered; ///< points inside lidar.self_filter (the vehicle itself)
   Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
+  Counter egomotion_matched;    ///< scans registered to the previous one (egomotion.source icp)
+  Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
+  Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
   Counter grids_published;      ///< grids handed to telemetry
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now
