@@ -13,6 +13,7 @@ void parse_egomotion(MapReader& root, Config& c) {
   r.get("max_step_m", e.max_step_m, 0.01, 100.0);
   r.get("max_step_deg", e.max_step_deg, 0.01, 180.0);
   r.get("max_rms_m", e.max_rms_m, 0.01, 10.0);
+  r.get("min_match_fraction", e.min_match_fraction, 0.0, 1.0);
   r.get("band_min_m", e.band_min_m, 0.0, 10.0);
   r.get("band_max_m", e.band_max_m, 0.0, 10.0);
   r.get("max_range_m", e.max_range_m, 5.0, 200.0);

@@ -74,6 +74,7 @@ egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c) {
   m.max_step_m = c.egomotion.max_step_m;
   m.max_step_deg = c.egomotion.max_step_deg;
   m.max_rms_m = c.egomotion.max_rms_m;
+  m.min_match_fraction = c.egomotion.min_match_fraction;
   return m;
 }
 

@@ -1,7 +1,11 @@
 // BM_Pipeline_<Input>: the whole per-scan pipeline of the daemon (the Perception object that
 // `terraind run` and `terraind replay` use), decoded points to drive command.
 //   BM_Pipeline_KittiHdl64e       SemanticKITTI sequence 00 scans (HDL-64E, about 124,000 points),
-//                                 replayed as points: classify -> plan -> command.
+//                                 replayed as points: egomotion -> classify -> plan -> command
+//                                 (the example configuration: ICP egomotion and carry-over on;
+//                                 one scan in ten, the jump from scan 9 back to 0, is lost).
+//   BM_Pipeline_KittiHdl64eNoEgomotion  the same with egomotion.source none (what the
+//                                 egomotion costs, as a ratio in the same run).
 //   BM_Pipeline_Hdl32eRevolution  the real HDL-32E capture hdl32e-monterey.pcap, datagram by
 //                                 datagram: decode -> assemble -> classify -> plan -> command;
 //                                 one iteration is the whole capture (17 full revolutions).
@@ -66,9 +70,9 @@ struct Rig {
   std::unique_ptr<TripleBuffer<daemon::GridSnapshot>> grids;
   std::unique_ptr<daemon::Perception> perception;
 
-  Rig(const char* example, const fs::path& model) {
-    cfg = config::load_file(test::source_dir() / "config/examples" / example,
-                            {"model.path=" + model.string()});
+  Rig(const char* example, const fs::path& model, std::vector<std::string> overrides = {}) {
+    overrides.push_back("model.path=" + model.string());
+    cfg = config::load_file(test::source_dir() / "config/examples" / example, overrides);
     daemon::StageOptions so;
     so.replay = true;  // command frames to a can-utils log file
     so.command_log = scratch() / "commands.log";
@@ -100,13 +104,13 @@ struct Rig {
   }
 };
 
-void BM_Pipeline_KittiHdl64e(benchmark::State& state) {
+void kitti_pipeline(benchmark::State& state, const std::vector<std::string>& overrides) {
   const fs::path model = model_file();
   if (model.empty()) {
     state.SkipWithError("no feature model (training failed)");
     return;
   }
-  Rig rig("hdl64e-kitti.yaml", model);
+  Rig rig("hdl64e-kitti.yaml", model, overrides);
   std::vector<std::vector<Point>> scans;
   const fs::path dir = test::data("semantickitti/sequences/00/velodyne");
   for (int i = 0; i < 10; ++i) {
@@ -129,8 +133,17 @@ void BM_Pipeline_KittiHdl64e(benchmark::State& state) {
   }
   rig.report(state);
   state.counters["points"] = static_cast<double>(scans[0].size());
+  state.counters["egomotion_matched"] = static_cast<double>(rig.metrics.egomotion_matched.get());
+  state.counters["egomotion_lost"] = static_cast<double>(rig.metrics.egomotion_lost.get());
 }
+
+void BM_Pipeline_KittiHdl64e(benchmark::State& state) { kitti_pipeline(state, {}); }
 BENCHMARK(BM_Pipeline_KittiHdl64e)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+void BM_Pipeline_KittiHdl64eNoEgomotion(benchmark::State& state) {
+  kitti_pipeline(state, {"egomotion.source=none"});
+}
+BENCHMARK(BM_Pipeline_KittiHdl64eNoEgomotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
   const fs::path model = model_file();

@@ -91,6 +91,14 @@ const std::vector<BadCase>& bad_cases() {
        {"bad.yaml:2", "key 'features.set'", "unknown feature 'slope'", "area_top"}},
       {"too_many_features", "", {"features.set=[roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness]"},
        {"key 'features.set'", "expected 1 to 8 feature names"}},
+      {"bad_egomotion_source", "egomotion:\n  source: gps\n", {},
+       {"bad.yaml:2", "key 'egomotion.source'", "unknown value 'gps'", "none, icp"}},
+      {"egomotion_band_inverted", "egomotion:\n  band_min_m: 1.5\n  band_max_m: 1.0\n", {},
+       {"bad.yaml:3", "key 'egomotion.band_max_m'", "must exceed band_min_m"}},
+      {"egomotion_unknown_key", "egomotion:\n  carry_age: 3\n", {},
+       {"bad.yaml:2", "unknown key 'egomotion.carry_age'"}},
+      {"set_egomotion_age_out_of_range", "", {"egomotion.carry_max_age_scans=0"},
+       {"(--set)", "key 'egomotion.carry_max_age_scans'", "out of range [1, 250]"}},
   };
   return cases;
 }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "daemon_test_util.hpp"
+#include "terraind/daemon/grid_files.hpp"
 
 namespace t = terraind::test;
 namespace fs = std::filesystem;
@@ -115,6 +116,55 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
   // Stamped with the folder's clock (times.txt of KITTI odometry starts at 0 s).
   EXPECT_EQ(a.at("commands.log").rfind("(0000000000.000000) can0 100#", 0), 0U)
       << a.at("commands.log").substr(0, 80);
+}
+
+// With egomotion (the example configuration: ICP on virtual scans, carry-over), the replayed
+// grids hold the classification of the blind zone round the car from the scans before; with
+// egomotion.source none that zone stays Unknown. Every scan after the first is registered.
+TEST(DaemonReplay, EgomotionCarriesTheGridIntoTheBlindZone) {
+  const t::TempDir tmp("replay-ego");
+  const auto& dir = tmp.path();
+  const auto model = t::source_dir() / "config/models/hdl64e-semantickitti.yaml";
+  const auto scans = t::data("semantickitti/sequences/00/velodyne");
+  for (const char* source : {"icp", "none"}) {
+    const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
+                            (t::source_dir() / "config/examples/hdl64e-kitti.yaml").string() +
+                            " --scans " + scans.string() + " --set model.path=" + model.string() +
+                            " --set egomotion.source=" + source + " --out " + (dir / source).string() +
+                            " > " + (dir / source).string() + ".log 2>&1";
+    ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir.string() + "/" + source + ".log");
+  }
+  auto blind_labelled = [&](const char* source, int scan) {
+    char n[16];
+    std::snprintf(n, sizeof n, "%06d", scan);
+    const terraind::LabelGrid g = terraind::files::read_grid_files(dir / source / "grids" / n);
+    int labelled = 0;
+    for (int iy = 0; iy < g.geometry.cells; ++iy) {
+      for (int ix = 0; ix < g.geometry.cells; ++ix) {
+        const double x = g.geometry.center_m(ix), y = g.geometry.center_m(iy);
+        if (std::hypot(x, y) < 3.0 && g.at(ix, iy) != terraind::Terrain::Unknown) ++labelled;
+      }
+    }
+    return labelled;
+  };
+  // The blind zone inside 3 m holds about 108 cells.
+  EXPECT_EQ(blind_labelled("icp", 0), blind_labelled("none", 0));  // nothing to carry yet
+  for (int k = 1; k < 10; ++k) {
+    std::printf("scan %d: blind-zone cells labelled %d with egomotion, %d without\n", k,
+                blind_labelled("icp", k), blind_labelled("none", k));
+  }
+  // The car drives about 0.7 m per scan: the zone ahead of it was seen from further back and
+  // fills scan by scan (measured 3, 11, 22, 34, 44, 55, 64, 75 cells in scans 2-9; the zone
+  // beside and behind the car was never seen), while without egomotion it stays empty.
+  for (int k = 5; k < 10; ++k) {
+    EXPECT_GT(blind_labelled("icp", k), 25) << "scan " << k;
+    EXPECT_LT(blind_labelled("none", k), 10) << "scan " << k;
+  }
+  EXPECT_GT(blind_labelled("icp", 9), 60);
+  const std::string mj = slurp(dir / "icp" / "metrics.json");
+  EXPECT_NE(mj.find("\"egomotion_matched\": 9"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"egomotion_lost\": 0"), std::string::npos);
+  EXPECT_NE(slurp(dir / "none" / "metrics.json").find("\"egomotion_matched\": 0"), std::string::npos);
 }
 
 TEST(DaemonReplay, BadArgumentsNameTheProblem) {

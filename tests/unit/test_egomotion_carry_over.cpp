@@ -302,3 +302,63 @@ TEST(LabelMemory, CarriedCellsAgreeWithWhatWasSeenThereOnFiveSequences) {
   // The cells the scan sees are hardly touched by the carried ones beside them.
   EXPECT_NEAR(data_rate(icp), data_rate(none), 0.005);
 }
+
+// The scan matcher on real scans: consecutive scans register (Ok, about the ground-truth
+// motion); a jump to a scan 6 m back (what replaying a sequence from its start again looks
+// like) is refused (Lost), and the scan after it registers again. A tilted mount is levelled
+// first: the same scans turned by the mount's pitch and roll give the same motion.
+TEST(ScanMatcher, RegistersConsecutiveScansAndRefusesAJump) {
+  namespace t = terraind::test;
+  const auto dir = t::data("semantickitti/sequences/00");
+  const auto poses = t::lidar_poses(dir);
+  auto scan = [&](int k) {
+    char name[32];
+    std::snprintf(name, sizeof name, "velodyne/%06d.bin", k);
+    return terraind::files::read_kitti_scan(dir / name);
+  };
+  ego::ScanMatcher m({}, 200000);
+  EXPECT_EQ(m.match(scan(5)).status, ego::MotionStatus::First);
+  const ego::MotionEstimate& a = m.match(scan(6));
+  ASSERT_EQ(a.status, ego::MotionStatus::Ok) << ego::to_string(a.status);
+  const Eigen::Matrix4d rel = poses[5].inverse() * poses[6];
+  EXPECT_NEAR(a.previous_from_current.x_m, rel(0, 3), 0.05);
+  EXPECT_NEAR(a.previous_from_current.y_m, rel(1, 3), 0.05);
+  EXPECT_EQ(m.match(scan(7)).status, ego::MotionStatus::Ok);
+  const ego::MotionEstimate& jump = m.match(scan(0));  // 7 scans, about 5 m, back
+  EXPECT_EQ(jump.status, ego::MotionStatus::Lost)
+      << jump.icp.matches << " matches of " << jump.scan_points << ", x " << jump.icp.pose.x_m;
+  EXPECT_EQ(m.match(scan(1)).status, ego::MotionStatus::Ok);
+  EXPECT_EQ(m.matched(), 3U);
+  EXPECT_EQ(m.lost(), 1U);
+  m.reset();
+  EXPECT_EQ(m.match(scan(2)).status, ego::MotionStatus::First);
+
+  // Mounted 4 deg pitched down and 2 deg rolled: points in the sensor's own axes.
+  ego::ScanMatcherConfig tilted;
+  tilted.mount_pitch_deg = 4.0;
+  tilted.mount_roll_deg = 2.0;
+  ego::ScanMatcher mt(tilted, 200000);
+  const double p = 4.0 * M_PI / 180.0, r = 2.0 * M_PI / 180.0;
+  // levelled = Ry(pitch) Rx(roll) * sensor, so sensor = (Ry Rx)^T * levelled
+  const Eigen::Matrix3d level = (Eigen::AngleAxisd(p, Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(r, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  auto tilt = [&](std::vector<terraind::Point> pts) {
+    for (auto& q : pts) {
+      const Eigen::Vector3d v = level.transpose() * Eigen::Vector3d(q.x_m, q.y_m, q.z_m);
+      q.x_m = static_cast<float>(v.x());
+      q.y_m = static_cast<float>(v.y());
+      q.z_m = static_cast<float>(v.z());
+    }
+    return pts;
+  };
+  (void)mt.match(tilt(scan(5)));
+  const ego::MotionEstimate& b = mt.match(tilt(scan(6)));
+  ASSERT_EQ(b.status, ego::MotionStatus::Ok);
+  EXPECT_NEAR(b.previous_from_current.x_m, rel(0, 3), 0.05);
+  EXPECT_NEAR(b.previous_from_current.y_m, rel(1, 3), 0.05);
+  // Without levelling the tilted scans' ground is a slope: the virtual scan changes.
+  ego::ScanMatcher untilted({}, 200000);
+  (void)untilted.match(tilt(scan(5)));
+  const ego::MotionEstimate& c = untilted.match(tilt(scan(6)));
+  EXPECT_NE(c.scan_points, b.scan_points);
+}

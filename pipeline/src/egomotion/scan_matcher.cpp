@@ -60,13 +60,16 @@ const MotionEstimate& ScanMatcher::match(std::span<const Point> points) {
   if (!have_reference_) {
     last_.status = MotionStatus::First;
   } else {
+    const std::size_t smaller = std::min(vs.valid, icp_.reference_size());
     last_.icp = icp_.align(vs.xs(), vs.ys(), have_velocity_ ? velocity_ : Pose2d{});
     const Pose2d& m = last_.icp.pose;
     const bool registered = last_.icp.status == Icp2dStatus::Converged ||
                             last_.icp.status == Icp2dStatus::MaxIterations;
     const bool believable = std::hypot(m.x_m, m.y_m) <= config_.max_step_m &&
                             std::abs(m.yaw_rad) <= config_.max_step_deg * std::numbers::pi / 180.0 &&
-                            last_.icp.rms_m <= config_.max_rms_m;
+                            last_.icp.rms_m <= config_.max_rms_m &&
+                            static_cast<double>(last_.icp.matches) >=
+                                config_.min_match_fraction * static_cast<double>(smaller);
     if (registered && believable) {
       last_.status = MotionStatus::Ok;
       last_.previous_from_current = m;

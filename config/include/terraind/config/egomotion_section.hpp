@@ -17,6 +17,7 @@ struct EgomotionConfig {
   double max_step_m = 5.0;
   double max_step_deg = 20.0;
   double max_rms_m = 0.3;
+  double min_match_fraction = 0.5;
   /// The virtual scan's target band above the local ground (thesis: 0.5-2.0 m).
   double band_min_m = 0.5;
   double band_max_m = 2.0;

@@ -26,8 +26,12 @@ struct ScanMatcherConfig {
   /// not move 5 m or turn 20 deg in one revolution): the motion is lost.
   double max_step_m = 5.0;
   double max_step_deg = 20.0;
-  /// ... nor one whose matched pairs lie further apart than this (RMS) after the last step.
+  /// ... nor one whose matched pairs lie further apart than this (RMS) after the last step,
   double max_rms_m = 0.3;
+  /// ... nor one that matches fewer than this share of the smaller of the two virtual scans
+  /// (consecutive SemanticKITTI and HDL-32E scans: 0.80-0.97; a registration locked onto the
+  /// wrong place, as after a jump of 7 m, 0.27).
+  double min_match_fraction = 0.5;
 };
 
 enum class MotionStatus : std::uint8_t {
