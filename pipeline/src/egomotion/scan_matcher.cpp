@@ -1,6 +1,8 @@
 // Scan-to-scan egomotion by ICP on virtual scans (thesis 4.5).
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 
+#include "terraind/pipeline/levelling.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -22,14 +24,9 @@ ScanMatcher::ScanMatcher(const ScanMatcherConfig& config, std::size_t max_points
       builder_(config.virtual_scan, max_points),
       // a virtual scan holds at most one entry per ray
       icp_(config.icp, static_cast<std::size_t>(std::max(config.virtual_scan.rays, 1))) {
-  const double r = config.mount_roll_deg * std::numbers::pi / 180.0;
-  const double p = config.mount_pitch_deg * std::numbers::pi / 180.0;
-  level_ = r != 0.0 || p != 0.0;
+  level_ = config.mount_roll_deg != 0.0 || config.mount_pitch_deg != 0.0;
   if (level_) {
-    // R = Ry(pitch) * Rx(roll), as the classifier levels its grid.
-    const double cr = std::cos(r), sr = std::sin(r), cp = std::cos(p), sp = std::sin(p);
-    const double m[9] = {cp, sp * sr, sp * cr, 0.0, cr, -sr, -sp, cp * sr, cp * cr};
-    for (int i = 0; i < 9; ++i) rot_[i] = static_cast<float>(m[i]);
+    rot_ = levelling_rotation(config.mount_roll_deg, config.mount_pitch_deg);  // as the classifier
     levelled_.resize(max_points);
   }
 }

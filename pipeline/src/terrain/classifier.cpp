@@ -2,7 +2,6 @@
 
 #include <time.h>
 
-#include <numbers>
 
 #include <algorithm>
 #include <chrono>
@@ -10,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "terraind/pipeline/levelling.hpp"
 #include "terraind/pipeline/mrf/sampler.hpp"
 
 namespace terraind::terrain {
@@ -148,13 +148,8 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
     }
     neutral_[ku] = best;
   }
-  const double r = config.mount_roll_deg * std::numbers::pi / 180.0;
-  const double p = config.mount_pitch_deg * std::numbers::pi / 180.0;
-  // R = Ry(pitch) * Rx(roll): sensor axes to the levelled frame (yaw kept: the grid keeps the
-  // sensor's own x and y).
-  const double cr = std::cos(r), sr = std::sin(r), cp = std::cos(p), sp = std::sin(p);
-  const double m[9] = {cp, sp * sr, sp * cr, 0.0, cr, -sr, -sp, cp * sr, cp * cr};
-  for (int i = 0; i < 9; ++i) rot_[static_cast<std::size_t>(i)] = static_cast<float>(m[i]);
+  // sensor axes to the levelled frame (yaw kept: the grid keeps the sensor's own x and y)
+  rot_ = levelling_rotation(config.mount_roll_deg, config.mount_pitch_deg);
 
   const auto cells = static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_);
   point_cell_.assign(config.max_points, -1);

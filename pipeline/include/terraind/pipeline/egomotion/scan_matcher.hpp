@@ -4,6 +4,7 @@
 // it returns moves the label memory (label_memory.hpp) into the new scan's grid.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -70,7 +71,7 @@ class ScanMatcher {
   ScanMatcherConfig config_;
   std::size_t max_points_;
   bool level_ = false;
-  float rot_[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  std::array<float, 9> rot_{1, 0, 0, 0, 1, 0, 0, 0, 1};
   std::vector<Point> levelled_;
   VirtualScanBuilder builder_;
   Icp2d icp_;
