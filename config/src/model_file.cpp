@@ -124,42 +124,6 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
     labels.finish();
   }
   {
-    // perceptron: the learned features' network (cell_mlp.hpp)
-    detail::MapReader pr = r.sub("perceptron");
-    std::vector<std::string> inputs;
-    if (pr.get("inputs", inputs)) {
-      auto& mlp = m.mlp;
-      if (inputs.empty() || inputs.size() > static_cast<std::size_t>(terrain::kMaxMlpInputs)) {
-        pr.fail("inputs", "expected 1 to " + std::to_string(terrain::kMaxMlpInputs) + " feature names");
-      }
-      for (std::size_t k = 0; k < inputs.size(); ++k) {
-        const auto f = terrain::feature_from_name(inputs[k]);
-        if (!f) pr.fail("inputs", "unknown feature '" + inputs[k] + "'");
-        if (terrain::is_learned_feature(*f)) pr.fail("inputs", "'" + inputs[k] + "' is itself learned");
-        mlp.inputs[k] = *f;
-      }
-      mlp.num_inputs = static_cast<int>(inputs.size());
-      if (!pr.get("hidden", mlp.hidden, 1, terrain::kMaxMlpHidden)) pr.fail("hidden", "missing");
-      const auto d = inputs.size(), h = static_cast<std::size_t>(mlp.hidden);
-      auto list = [&pr](const char* key, std::size_t n, std::vector<float>& out, double lo) {
-        std::vector<double> v;
-        if (!pr.get(key, v, lo, 1e9)) pr.fail(key, "missing");
-        if (v.size() != n) pr.fail(key, "expected " + std::to_string(n) + " numbers");
-        out.assign(v.begin(), v.end());
-      };
-      list("mean", d, mlp.mean, -1e9);
-      list("sd", d, mlp.sd, 1e-9);
-      list("w1", h * d, mlp.w1, -1e9);
-      list("b1", h, mlp.b1, -1e9);
-      list("w2", 3 * h, mlp.w2, -1e9);
-      list("b2", 3, mlp.b2, -1e9);
-    }
-    pr.finish();
-    bool learned = false;
-    for (int k = 0; k < m.num_features; ++k) learned |= terrain::is_learned_feature(m.features[static_cast<std::size_t>(k)]);
-    if (learned && m.mlp.empty()) r.fail("features", "learned features (mlp_*) need a perceptron section");
-  }
-  {
     detail::MapReader t = r.sub("training");
     int scans = 0;
     t.get("scans", scans, 0, 100000000);
@@ -214,27 +178,6 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
         o << "\n";
       }
     }
-  }
-  if (!model.mlp.empty()) {
-    const auto& mlp = model.mlp;
-    o << "# the learned features' perceptron (docs/terrain.md, \"Learned features\"): logits =\n"
-         "# w2 relu(w1 (x - mean) / sd + b1) + b2 for Street, Rough, Obstacle; w1 hidden x inputs\n"
-         "perceptron:\n  inputs: [";
-    for (int k = 0; k < mlp.num_inputs; ++k) {
-      o << (k > 0 ? ", " : "") << terrain::feature_name(mlp.inputs[static_cast<std::size_t>(k)]);
-    }
-    o << "]\n  hidden: " << mlp.hidden;
-    auto list = [&o](const char* key, const std::vector<float>& v) {
-      o << "\n  " << key << ": ";
-      write_floats(o, v.data(), static_cast<int>(v.size()));
-    };
-    list("mean", mlp.mean);
-    list("sd", mlp.sd);
-    list("w1", mlp.w1);
-    list("b1", mlp.b1);
-    list("w2", mlp.w2);
-    list("b2", mlp.b2);
-    o << "\n";
   }
   o << "training:\n  scans: " << info.scans << "\n";
   if (!info.label_map.empty()) o << "  label_map: " << info.label_map << "\n";

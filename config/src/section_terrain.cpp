@@ -77,24 +77,6 @@ void parse_terrain(MapReader& root, Config& c) {
     }
     r.get("train_min_purity", f.train_min_purity, 0.0, 1.0);
     r.get("train_components", f.train_components, 1, mrf::kMaxComponents);
-    if (r.get("mlp_inputs", f.mlp_inputs)) {
-      if (f.mlp_inputs.empty() || f.mlp_inputs.size() > static_cast<std::size_t>(terrain::kMaxMlpInputs)) {
-        r.fail("mlp_inputs", "expected 1 to " + std::to_string(terrain::kMaxMlpInputs) + " feature names");
-      }
-      for (const auto& name : f.mlp_inputs) {
-        const auto kind = terrain::feature_from_name(name);
-        if (!kind) r.fail("mlp_inputs", "unknown feature '" + name + "'");
-        if (terrain::is_learned_feature(*kind)) r.fail("mlp_inputs", "'" + name + "' is itself learned");
-      }
-    }
-    r.get("mlp_hidden", f.mlp_hidden, 1, terrain::kMaxMlpHidden);
-    r.get("mlp_epochs", f.mlp_epochs, 1, 1000);
-    bool learned = false;
-    for (const auto& name : f.set) {
-      const auto kind = terrain::feature_from_name(name);
-      learned |= kind && terrain::is_learned_feature(*kind);
-    }
-    if (learned && f.mlp_inputs.empty()) r.fail("set", "learned features (mlp_*) need features.mlp_inputs");
     int max_points = static_cast<int>(f.max_points);
     r.get("max_points", max_points, 1000, 10000000);
     f.max_points = static_cast<std::size_t>(max_points);

@@ -58,46 +58,7 @@ int train(int argc, char** argv) {
   const terrain::LabelMap map = config::load_label_map(args.get("label-map"));
   const auto scans = detail::labelled_scans(args, "train");
   const std::string half = detail::check_half(args, "train");
-  terrain::Model features = setup::feature_set(cfg);
-  bool learned = false;
-  for (int k = 0; k < features.num_features; ++k) learned |= terrain::is_learned_feature(features.features[static_cast<std::size_t>(k)]);
-  if (learned) {
-    // First pass: the perceptron behind the learned features, on the same cells and labels
-    // (docs/terrain.md, "Learned features"); the Gaussians are fitted in the second pass,
-    // on the features it then gives.
-    std::vector<terrain::Feature> inputs;
-    for (const auto& name : cfg.features.mlp_inputs) inputs.push_back(*terrain::feature_from_name(name));
-    if (inputs.empty()) throw config::ConfigError("features.mlp_inputs: needed for learned features");
-    terrain::Model plain;  // every feature kind is computed whatever the model uses
-    plain.num_features = 1;
-    plain.features[0] = inputs[0];
-    plain.gaussians.num_features = 1;
-    for (auto& row : plain.gaussians.stddev) row.fill(1.0F);
-    terrain::TerrainClassifier first(setup::classifier_config(cfg), plain);
-    terrain::MlpTrainingConfig mc;
-    mc.hidden = cfg.features.mlp_hidden;
-    mc.epochs = cfg.features.mlp_epochs;
-    terrain::MlpTrainer mlp(inputs, mc, cfg.features.train_min_purity);
-    std::vector<std::array<int, kNumTerrain>> votes;
-    std::vector<std::uint8_t> labels;
-    for (const auto& s : scans) {
-      const auto pts = files::read_kitti_scan(s.scan);
-      auto cls = files::read_label_classes(s.labels);
-      if (cls.size() != pts.size()) {
-        throw std::runtime_error(s.labels.string() + ": " + std::to_string(cls.size()) + " labels for " +
-                                 std::to_string(pts.size()) + " points in " + s.scan.string());
-      }
-      detail::keep_half(half, pts, cls, map, "train");
-      first.compute_features(pts);
-      terrain::training_labels(first, cls, map, cfg.features.train_min_purity, votes, labels);
-      for (std::size_t c = 0; c < labels.size(); ++c) {
-        if (labels[c] != 0) mlp.add(first.all_features(static_cast<int>(c)), labels[c]);
-      }
-    }
-    features.mlp = mlp.finish();
-    std::cout << "perceptron: " << mlp.size() << " cells, " << inputs.size() << " inputs, "
-              << mc.hidden << " hidden units, " << mc.epochs << " epochs\n";
-  }
+  const terrain::Model features = setup::feature_set(cfg);
   terrain::TerrainClassifier classifier(setup::classifier_config(cfg), features);
   terrain::Trainer trainer(features, cfg.features.train_min_purity, cfg.features.train_components);
   std::ofstream dump;

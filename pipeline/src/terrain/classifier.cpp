@@ -66,8 +66,6 @@ std::string_view feature_name(Feature f) {
     case Feature::ScanlineRoughness: return "scanline_roughness";
     case Feature::AreaScanline: return "area_scanline";
     case Feature::AreaTop: return "area_top";
-    case Feature::MlpStreetRough: return "mlp_street_rough";
-    case Feature::MlpObstacle: return "mlp_obstacle";
   }
   return "?";
 }
@@ -94,12 +92,6 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
       }
     }
   }
-  bool learned = false;
-  for (int k = 0; k < model.num_features; ++k) learned |= is_learned_feature(model.features[static_cast<std::size_t>(k)]);
-  if (learned && model.mlp.empty()) {
-    throw std::invalid_argument("the model uses learned features (mlp_*) but holds no perceptron");
-  }
-  if (!model.mlp.empty()) model.mlp.validate();
   if (config.min_points < 1) throw std::invalid_argument("min_points must be at least 1");
   if (config.self_filter.enabled) {
     const auto& b = config.self_filter;
@@ -367,10 +359,6 @@ void TerrainClassifier::features() {
       }
     }
     f[static_cast<int>(Feature::AreaTop)] = std::log(kGroundEps + std::max(0.0F, top - gz));
-    if (!model_.mlp.empty()) {  // the learned features, from the ones above
-      model_.mlp.features(std::span<const float>(f, static_cast<std::size_t>(kNumFeatureKinds)),
-                          f[static_cast<int>(Feature::MlpStreetRough)], f[static_cast<int>(Feature::MlpObstacle)]);
-    }
   }
 }
 

@@ -159,40 +159,29 @@ std::array<mrf::MixtureComponent, mrf::kMaxComponents> fit_mixture(std::span<con
   return best_fit;
 }
 
-void training_labels(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
-                     const LabelMap& map, double min_purity, std::vector<std::array<int, kNumTerrain>>& votes,
-                     std::vector<std::uint8_t>& labels) {
+void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
+                       const LabelMap& map) {
   const auto cells = static_cast<std::size_t>(classifier.grid().geometry.num_cells());
-  votes.assign(cells, {0, 0, 0, 0});
-  labels.assign(cells, 0);
+  votes_.assign(cells, {0, 0, 0, 0});
   const auto pc = classifier.point_cells();
   const std::size_t n = std::min(pc.size(), classes.size());
   for (std::size_t i = 0; i < n; ++i) {
     if (pc[i] < 0) continue;
     const int t = map.of(classes[i]);
     if (t <= 0) continue;
-    ++votes[static_cast<std::size_t>(pc[i])][static_cast<std::size_t>(t)];
+    ++votes_[static_cast<std::size_t>(pc[i])][static_cast<std::size_t>(t)];
   }
   for (std::size_t c = 0; c < cells; ++c) {
     if (!classifier.has_features(static_cast<int>(c))) continue;
-    const auto& v = votes[c];
+    const auto& v = votes_[c];
     const int total = v[1] + v[2] + v[3];
     if (total == 0) continue;
     int best = 1;
     for (int l = 2; l <= 3; ++l) {
       if (v[static_cast<std::size_t>(l)] > v[static_cast<std::size_t>(best)]) best = l;
     }
-    if (static_cast<double>(v[static_cast<std::size_t>(best)]) < min_purity * total) continue;
-    labels[c] = static_cast<std::uint8_t>(best);
-  }
-}
-
-void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
-                       const LabelMap& map) {
-  training_labels(classifier, classes, map, min_purity_, votes_, labels_);
-  for (std::size_t c = 0; c < labels_.size(); ++c) {
-    if (labels_[c] == 0) continue;
-    const auto b = static_cast<std::size_t>(labels_[c]);
+    if (static_cast<double>(v[static_cast<std::size_t>(best)]) < min_purity_ * total) continue;
+    const auto b = static_cast<std::size_t>(best);
     const auto f = classifier.all_features(static_cast<int>(c));
     ++cells_[b];
     for (int k = 0; k < model_.num_features; ++k) {

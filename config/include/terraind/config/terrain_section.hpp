@@ -63,11 +63,6 @@ struct FeaturesConfig {
   /// Gaussians per label `terraind train` fits (1: the single Gaussian of eq. 4.4; 2-4: a
   /// mixture, FeatureModel::components).
   int train_components = 1;
-  /// terraind train, when `set` holds learned features (mlp_*): the perceptron's input
-  /// features, hidden units and training epochs (docs/terrain.md, "Learned features").
-  std::vector<std::string> mlp_inputs;
-  int mlp_hidden = 32;
-  int mlp_epochs = 15;
   std::size_t max_points = 1U << 19;  ///< points per scan the classifier's buffers hold
 };
 

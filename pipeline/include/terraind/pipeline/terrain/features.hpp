@@ -7,10 +7,55 @@
 #include <string_view>
 
 #include "terraind/pipeline/mrf/problem.hpp"
-#include "terraind/pipeline/terrain/cell_mlp.hpp"
-#include "terraind/pipeline/terrain/feature_kind.hpp"
 
 namespace terraind::terrain {
+
+/// The laser-based features a cell can have. The model file names the ones it uses, in
+/// order; camera features (thesis 4.3.2 H, FH, C) would join this list.
+enum class Feature : std::uint8_t {
+  /// Local height disturbance [NDPP09]: the mean absolute deviation (m) of the cell's point
+  /// heights from the least-squares plane through them (slopes ridge-regularised, so a cell
+  /// crossed by a single scan ring still gets a plane). Used as log(0.005 m + value).
+  Roughness = 0,
+  /// Highest minus lowest point of the cell (m), thesis 4.3.2 after [HOJ06]. log(0.02 m + value).
+  HeightDifference = 1,
+  /// Height of the cell's lowest point above the cell's ground elevation (m; the ground
+  /// surface grown from the lowest points, TerrainClassifier docs). Large for cells seen only
+  /// at tree-crown or wall height. log(0.05 m + value).
+  GroundHeight = 2,
+  /// Mean lidar intensity of the cell's points, in the sensor's own units (asphalt and grass
+  /// reflect differently).
+  Intensity = 3,
+  /// Height of the cell's highest point above the local ground (m). log(0.05 m + value).
+  TopHeight = 4,
+  /// Height of the cell's lowest point above the lowest point within ground_radius_m (m):
+  /// the local relief (verges and fields lie above the road, ditches below).
+  /// log(0.05 m + value).
+  LocalRelief = 5,
+  /// Mean intensity of all points of the 5x5 cells around the cell (2.5 m): the surface
+  /// material of the area, steadier than one cell's few returns.
+  AreaIntensity = 6,
+  /// Standard deviation of the lowest points of the 5x5 cells around the cell (m): how
+  /// uneven the area's surface is (fields undulate, roads do not). log(0.01 m + value).
+  AreaRelief = 7,
+  /// Height disturbance along the scan lines (m): the mean over the cell's points of
+  /// |z_i - (z_prev + z_next) / 2|, prev / next the same laser's neighbouring returns (the
+  /// point order's ring stride, found per scan). Grass and gravel ripple along a ring, asphalt
+  /// and paving do not; unlike the plane fit it does not mix rings, so the lasers' small
+  /// elevation offsets do not swamp it. Measured where the cell holds at least 2 such points.
+  /// log(0.0005 m + value).
+  ScanlineRoughness = 8,
+  /// The same over the 5x5 cells around the cell (measured from 3 points). log(0.0005 m + value).
+  AreaScanline = 9,
+  /// Highest point of the 3x3 cells around the cell above the cell's ground elevation (m): a
+  /// canopy, a hedge or a wall next to the cell (the floor under trees and beside hedges is
+  /// labelled with them). log(0.05 m + value).
+  AreaTop = 10,
+};
+inline constexpr int kNumFeatureKinds = 11;
+
+std::string_view feature_name(Feature f);
+std::optional<Feature> feature_from_name(std::string_view name);
 
 /// A trained model: which features, in which order, and their per-label Gaussians
 /// (gaussians.mean/stddev[label][k] belongs to features[k]).
@@ -18,9 +63,6 @@ struct Model {
   int num_features = 2;
   std::array<Feature, mrf::kMaxFeatures> features{Feature::Roughness, Feature::HeightDifference};
   mrf::FeatureModel gaussians;
-  /// The perceptron behind the learned features (MlpStreetRough, MlpObstacle); empty when the
-  /// model uses none.
-  CellMlp mlp;
 };
 
 }  // namespace terraind::terrain

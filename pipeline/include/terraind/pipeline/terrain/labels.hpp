@@ -33,14 +33,6 @@ struct LabelMap {
 /// vote), the same rule the cell-wise evaluation uses for the truth. A cell whose majority
 /// label holds less than `min_purity` of its labelled points is left out (mixed cells blur
 /// the Gaussians).
-/// The training label of every cell after classifier.compute_features(points): the most
-/// frequent terrain code among its labelled points (ties to the lower code) where the cell has
-/// features and that code holds at least min_purity of its labelled points; 0 elsewhere.
-/// `votes` is scratch (resized to the grid).
-void training_labels(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
-                     const LabelMap& map, double min_purity, std::vector<std::array<int, kNumTerrain>>& votes,
-                     std::vector<std::uint8_t>& labels);
-
 class Trainer {
  public:
   /// components > 1: each label's density is also fitted as a mixture of that many diagonal
@@ -65,7 +57,6 @@ class Trainer {
   std::array<std::array<long, mrf::kMaxFeatures>, kNumTerrain> eligible_{};
   std::array<std::array<double, mrf::kMaxFeatures>, kNumTerrain> sum_{}, sum2_{};
   std::vector<std::array<int, kNumTerrain>> votes_;
-  std::vector<std::uint8_t> labels_;
   int components_ = 1;
   /// With components_ > 1: every training cell's features per label (num_features floats,
   /// NaN where the cell does not measure the feature).
