@@ -3,12 +3,16 @@
 // with the reason; the pipeline runs without it and says so.
 #include "terraind/daemon/stage_factory.hpp"
 
+#include <pthread.h>
+
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <memory>
 #include <span>
 #include <stdexcept>
+#include <thread>
 
 #include "terraind/config/model_file.hpp"
 #include "terraind/daemon/perception.hpp"
@@ -22,6 +26,7 @@
 #include "terraind/pipeline/planner/planner.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
 #include "terraind/pipeline/vehicle/safety.hpp"
+#include "terraind/pipeline/worker_pool.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 
 namespace terraind::daemon {
@@ -95,36 +100,107 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
 };
 
 /// Terrain classifier (pipeline/terrain): grid, features, MRF, per-point labels.
-/// With egomotion.source icp, each scan is registered against the previous one first and the
-/// label memory moved by that motion; the classifier samples the remembered cells the scan
-/// does not see (thesis 4.5). A motion that is lost forgets the memory.
+/// The scan matcher on a thread of its own, started once: it registers a scan while the
+/// perception thread bins the same points and computes their features (both only read them),
+/// so the egomotion adds to the scan's latency only what outlasts that. Posting and waiting are
+/// one atomic word each (no lock, no allocation).
+class EgomotionWorker {
+ public:
+  EgomotionWorker(const egomotion::ScanMatcherConfig& c, std::size_t max_points)
+      : matcher_(c, max_points), thread_([this] { loop(); }) {}
+  ~EgomotionWorker() {
+    stop_.store(true, std::memory_order_relaxed);
+    request_.value.fetch_add(1, std::memory_order_release);
+    request_.notify();
+    thread_.join();
+  }
+  EgomotionWorker(const EgomotionWorker&) = delete;
+  EgomotionWorker& operator=(const EgomotionWorker&) = delete;
+
+  /// Starts registering `points` (valid until wait() returns).
+  void post(std::span<const Point> points) {
+    points_ = points;
+    fn_ = nullptr;
+    request_.value.fetch_add(1, std::memory_order_release);
+    request_.notify();
+  }
+  /// The registration of the last post().
+  const egomotion::MotionEstimate& wait() {
+    const std::uint64_t want = request_.value.load(std::memory_order_relaxed);
+    done_.wait_until([want](std::uint64_t v) { return v == want; });
+    return matcher_.last();
+  }
+  /// fn(index) on the worker's thread (thread settings at start-up); returns when done.
+  void on_thread(const std::function<void(int)>& fn, int index) {
+    fn_ = &fn;
+    index_ = index;
+    request_.value.fetch_add(1, std::memory_order_release);
+    request_.notify();
+    (void)wait();
+  }
+
+ private:
+  void loop() {
+    std::uint64_t seen = 0;
+    for (;;) {
+      request_.wait_until([seen](std::uint64_t v) { return v != seen; });
+      seen = request_.value.load(std::memory_order_acquire);
+      if (stop_.load(std::memory_order_relaxed)) return;
+      if (fn_ != nullptr) {
+        (*fn_)(index_);
+        ::pthread_setname_np(::pthread_self(), "terraind-ego");  // its own name in ps / top
+      } else {
+        (void)matcher_.match(points_);
+      }
+      done_.value.store(seen, std::memory_order_release);
+      done_.notify();
+    }
+  }
+
+  egomotion::ScanMatcher matcher_;
+  std::span<const Point> points_;
+  const std::function<void(int)>* fn_ = nullptr;
+  int index_ = 0;
+  std::atomic<bool> stop_{false};
+  WaitWord<std::uint64_t> request_, done_;
+  std::thread thread_;  // last: starts once everything above exists
+};
+
+/// With egomotion.source icp, each scan is registered against the previous one (beside the
+/// binning, EgomotionWorker) and the label memory moved by that motion before the MRF is
+/// built; the classifier samples the remembered cells the scan does not see (thesis 4.5). A
+/// motion that is lost forgets the memory.
 class TerrainAdapter final : public TerrainStage {
  public:
   TerrainAdapter(const terrain::ClassifierConfig& k, const terrain::Model& m, const config::Config& c)
       : c_(k, m) {
     if (c.egomotion.source == "icp") {
-      matcher_ = std::make_unique<egomotion::ScanMatcher>(setup::scan_matcher_config(c), k.max_points);
+      matcher_ = std::make_unique<EgomotionWorker>(setup::scan_matcher_config(c), k.max_points);
       if (c.egomotion.carry_over) {
         memory_ = std::make_unique<egomotion::LabelMemory>(k.geometry, setup::label_memory_config(c));
         carry_weight_ = static_cast<float>(c.egomotion.carry_weight);
       }
-    }
-  }
-  void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) override {
-    const std::span<const Point> points(scan.points, scan.count);
-    if (matcher_) {
-      const egomotion::MotionEstimate& m = matcher_->match(points);
-      motion_ = m.status;
-      if (memory_) {
-        if (m.status == egomotion::MotionStatus::Ok) {
-          memory_->advance(m.previous_from_current);
+      before_problem_ = [this] {
+        waited_ = true;
+        const egomotion::MotionEstimate& e = matcher_->wait();
+        motion_ = e.status;
+        if (!memory_) return;
+        if (e.status == egomotion::MotionStatus::Ok) {
+          memory_->advance(e.previous_from_current);
         } else {
           memory_->reset();
         }
         c_.set_carried(memory_->carried(), carry_weight_);
-      }
+      };
     }
-    (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count));
+  }
+  void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) override {
+    const std::span<const Point> points(scan.points, scan.count);
+    waited_ = false;
+    if (matcher_) matcher_->post(points);
+    (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
+                      matcher_ ? &before_problem_ : nullptr);
+    if (matcher_ && !waited_) (void)matcher_->wait();  // never leave it reading a stale scan
     if (memory_) memory_->record(c_.grid().labels, c_.problem().state);
     // Same geometry, same size: a copy, no allocation.
     std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), grid.labels.begin());
@@ -137,11 +213,16 @@ class TerrainAdapter final : public TerrainStage {
     if (memory_) t.carried_cells = memory_->carried_cells();
     return t;
   }
-  void on_worker_threads(const std::function<void(int)>& fn) override { c_.on_sampler_threads(fn); }
+  void on_worker_threads(const std::function<void(int)>& fn) override {
+    c_.on_sampler_threads(fn);
+    if (matcher_) matcher_->on_thread(fn, c_.config().threads + 1);  // after the sampler's
+  }
 
  private:
   terrain::TerrainClassifier c_;
-  std::unique_ptr<egomotion::ScanMatcher> matcher_;
+  std::unique_ptr<EgomotionWorker> matcher_;
+  std::function<void()> before_problem_;  // built once: calling it allocates nothing
+  bool waited_ = false;
   std::unique_ptr<egomotion::LabelMemory> memory_;
   float carry_weight_ = 0.0F;
   egomotion::MotionStatus motion_ = egomotion::MotionStatus::First;

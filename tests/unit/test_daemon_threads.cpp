@@ -59,6 +59,9 @@ TEST(DaemonThreads, SamplerWorkersTakeThePerceptionThreadsCpuSet) {
   EXPECT_EQ(threads.find("terraind-perc")->second, "0");
   ASSERT_EQ(threads.count("terraind-mrf"), 1U) << "one sampler worker for mrf.threads 2";
   EXPECT_EQ(threads.find("terraind-mrf")->second, "0");
+  // The egomotion thread (egomotion.source icp in the example configuration) likewise.
+  ASSERT_EQ(threads.count("terraind-ego"), 1U);
+  EXPECT_EQ(threads.find("terraind-ego")->second, "0");
   // The rx thread has no CPU set of its own here: it keeps every CPU.
   ASSERT_EQ(threads.count("terraind-rx"), 1U);
   EXPECT_EQ(threads.find("terraind-rx")->second, all_cpus);

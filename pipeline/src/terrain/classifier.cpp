@@ -727,12 +727,11 @@ void TerrainClassifier::set_carried(std::span<const Terrain> carried, float weig
 }
 
 const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
-                                             std::span<std::uint8_t> point_labels) {
+                                             std::span<std::uint8_t> point_labels,
+                                             const std::function<void()>* before_problem) {
   if (point_labels.size() != points.size()) {
     throw std::invalid_argument("point_labels must hold one byte per input point");
   }
-  if (!carry_pending_) problem_.carried.clear();  // set_carried() holds for one scan
-  carry_pending_ = false;
   const double cpu0 = cpu_now_ms();
   const auto t0 = std::chrono::steady_clock::now();
   auto t = t0;
@@ -746,6 +745,9 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   lap(stats_.times.bin_ms);
   features();
   lap(stats_.times.features_ms);
+  if (before_problem != nullptr && *before_problem) (*before_problem)();
+  if (!carry_pending_) problem_.carried.clear();  // set_carried() holds for one scan
+  carry_pending_ = false;
   build_problem();
   feature_energies(problem_, energy_);
   // Start: Data cells at their cheapest label, others at the most frequent label of their

@@ -158,8 +158,11 @@ class TerrainClassifier {
   void compute_features(std::span<const Point> points);
 
   /// Classifies one scan. `point_labels` receives one code per input point (its size must
-  /// be points.size(); points beyond max_points get Unknown).
-  const ScanStats& classify(std::span<const Point> points, std::span<std::uint8_t> point_labels);
+  /// be points.size(); points beyond max_points get Unknown). `before_problem`, when given,
+  /// is called once the features are computed and before the MRF problem is built: the place
+  /// to wait for work done beside the binning (the egomotion) and to set_carried().
+  const ScanStats& classify(std::span<const Point> points, std::span<std::uint8_t> point_labels,
+                            const std::function<void()>* before_problem = nullptr);
 
   /// Labels carried over from earlier scans for the next classify() only (thesis 4.5;
   /// egomotion::LabelMemory::carried, one code per cell of this grid, Unknown: none) and the
