@@ -155,9 +155,9 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     if (counts.egomotion == 3) {
       // Said on the first loss and every 100th after it; counted every time.
       if (m_.egomotion_lost.get() % 100 == 0) {
-        log_.log(LogLevel::Warn, "scan %llu: egomotion lost (registration failed or implausible): "
+        log_.log(LogLevel::Warn, "scan %llu%s: egomotion lost (registration failed or implausible): "
                  "the carried-over classification is forgotten",
-                 static_cast<unsigned long long>(scan.index));
+                 static_cast<unsigned long long>(scan.index), scan.partial ? " (a partial revolution)" : "");
       }
       m_.egomotion_lost.add();
     } else if (counts.egomotion == 2) {
