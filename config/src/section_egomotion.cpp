@@ -10,6 +10,7 @@ void parse_egomotion(MapReader& root, Config& c) {
   r.get("carry_over", e.carry_over);
   r.get("carry_weight", e.carry_weight, 0.0, 100.0);
   r.get("carry_max_age_scans", e.carry_max_age_scans, 1, 250);
+  r.get("max_gap_s", e.max_gap_s, 0.01, 60.0);
   r.get("max_step_m", e.max_step_m, 0.01, 100.0);
   r.get("max_step_deg", e.max_step_deg, 0.01, 180.0);
   r.get("max_rms_m", e.max_rms_m, 0.01, 10.0);

@@ -117,9 +117,11 @@ class EgomotionWorker {
   EgomotionWorker(const EgomotionWorker&) = delete;
   EgomotionWorker& operator=(const EgomotionWorker&) = delete;
 
-  /// Starts registering `points` (valid until wait() returns).
-  void post(std::span<const Point> points) {
+  /// Starts registering `points` (valid until wait() returns); `fresh`: forget the previous
+  /// scan first (this one is a First).
+  void post(std::span<const Point> points, bool fresh) {
     points_ = points;
+    fresh_ = fresh;
     fn_ = nullptr;
     request_.value.fetch_add(1, std::memory_order_release);
     request_.notify();
@@ -150,6 +152,7 @@ class EgomotionWorker {
         (*fn_)(index_);
         ::pthread_setname_np(::pthread_self(), "terraind-ego");  // its own name in ps / top
       } else {
+        if (fresh_) matcher_.reset();
         (void)matcher_.match(points_);
       }
       done_.value.store(seen, std::memory_order_release);
@@ -159,6 +162,7 @@ class EgomotionWorker {
 
   egomotion::ScanMatcher matcher_;
   std::span<const Point> points_;
+  bool fresh_ = false;
   const std::function<void(int)>* fn_ = nullptr;
   int index_ = 0;
   std::atomic<bool> stop_{false};
@@ -176,6 +180,7 @@ class TerrainAdapter final : public TerrainStage {
       : c_(k, m) {
     if (c.egomotion.source == "icp") {
       matcher_ = std::make_unique<EgomotionWorker>(setup::scan_matcher_config(c), k.max_points);
+      max_gap_ns_ = static_cast<std::int64_t>(c.egomotion.max_gap_s * 1e9);
       if (c.egomotion.carry_over) {
         memory_ = std::make_unique<egomotion::LabelMemory>(k.geometry, setup::label_memory_config(c));
         carry_weight_ = static_cast<float>(c.egomotion.carry_weight);
@@ -197,7 +202,14 @@ class TerrainAdapter final : public TerrainStage {
   void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) override {
     const std::span<const Point> points(scan.points, scan.count);
     waited_ = false;
-    if (matcher_) matcher_->post(points);
+    if (matcher_) {
+      // A gap in the scans (the sensor or the replay paused, the clock went back): what the
+      // memory holds may no longer be where it was; start afresh instead of registering.
+      const bool gap = have_stamp_ && (scan.stamp_ns < last_stamp_ns_ || scan.stamp_ns - last_stamp_ns_ > max_gap_ns_);
+      last_stamp_ns_ = scan.stamp_ns;
+      have_stamp_ = true;
+      matcher_->post(points, gap);
+    }
     (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
                       matcher_ ? &before_problem_ : nullptr);
     if (matcher_ && !waited_) (void)matcher_->wait();  // never leave it reading a stale scan
@@ -223,6 +235,8 @@ class TerrainAdapter final : public TerrainStage {
   std::unique_ptr<EgomotionWorker> matcher_;
   std::function<void()> before_problem_;  // built once: calling it allocates nothing
   bool waited_ = false;
+  std::int64_t max_gap_ns_ = 0, last_stamp_ns_ = 0;
+  bool have_stamp_ = false;
   std::unique_ptr<egomotion::LabelMemory> memory_;
   float carry_weight_ = 0.0F;
   egomotion::MotionStatus motion_ = egomotion::MotionStatus::First;

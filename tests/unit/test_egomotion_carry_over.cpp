@@ -8,9 +8,12 @@
 
 #include <Eigen/Dense>
 
+#include <unistd.h>
+
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -19,6 +22,8 @@
 #include "terraind/config/label_map.hpp"
 #include "terraind/config/model_file.hpp"
 #include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/stage_factory.hpp"
+#include "terraind/daemon/stages.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
 #include "terraind/pipeline/egomotion/label_memory.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
@@ -361,4 +366,45 @@ TEST(ScanMatcher, RegistersConsecutiveScansAndRefusesAJump) {
   (void)untilted.match(tilt(scan(5)));
   const ego::MotionEstimate& c = untilted.match(tilt(scan(6)));
   EXPECT_NE(c.scan_points, b.scan_points);
+}
+
+// The terrain stage as the daemon runs it (egomotion on its own thread): scans 0.1 s apart
+// register; a gap of more than egomotion.max_gap_s, or a stamp that goes back, starts afresh
+// (a First: nothing registered across it, the memory forgotten and rebuilt from that scan).
+TEST(ScanMatcher, TheDaemonsTerrainStageStartsAfreshAfterAGap) {
+  namespace t = terraind::test;
+  auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml",
+                                         {"can.backend=log"});
+  terraind::daemon::StageOptions so;
+  so.replay = true;
+  so.command_log = std::filesystem::temp_directory_path() / ("terraind-gap-" + std::to_string(::getpid()) + ".log");
+  terraind::daemon::Stages stages = terraind::daemon::make_stages(cfg, so);
+  ASSERT_TRUE(stages.terrain);
+  const auto dir = t::data("semantickitti/sequences/00/velodyne");
+  terraind::LabelGrid grid(stages.terrain->geometry());
+  std::vector<std::uint8_t> labels(200000);
+  std::vector<std::vector<terraind::Point>> scans;
+  for (int k = 0; k < 6; ++k) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%06d.bin", k);
+    scans.push_back(terraind::files::read_kitti_scan(dir / name));
+  }
+  auto run = [&](int k, double t_s) {
+    const auto& pts = scans[static_cast<std::size_t>(k)];
+    terraind::daemon::ScanView v{pts.data(), pts.size(), static_cast<std::uint64_t>(k),
+                                 static_cast<std::int64_t>(t_s * 1e9), false};
+    stages.terrain->classify(v, grid, labels.data());
+    return stages.terrain->last_counts();
+  };
+  EXPECT_EQ(run(0, 0.0).egomotion, 1);   // first
+  EXPECT_EQ(run(1, 0.1).egomotion, 2);   // registered
+  const int before = run(2, 0.2).carried_cells;  // seen in scans 0-2
+  const auto gap = run(3, 1.2);                   // 1 s gap: afresh
+  EXPECT_EQ(gap.egomotion, 1);
+  // only what scan 3 itself saw (measured: 4,348 cells against 6,078 for scans 0-2)
+  std::printf("carried cells: %d after scans 0-2, %d after the gap\n", before, gap.carried_cells);
+  EXPECT_LT(gap.carried_cells, before - 1000) << gap.carried_cells << " vs " << before;
+  EXPECT_EQ(run(4, 1.3).egomotion, 2);
+  EXPECT_EQ(run(5, 0.5).egomotion, 1);   // the clock went back
+  std::filesystem::remove(so.command_log);
 }

@@ -13,6 +13,9 @@ struct EgomotionConfig {
   bool carry_over = true;
   double carry_weight = 2.0;      ///< the carry-over term's weight (mrf::Problem::carry_weight)
   int carry_max_age_scans = 5;    ///< a cell not seen for longer is forgotten
+  /// Scans further apart than this (or a clock that went back) start afresh: no registration
+  /// across the gap, the memory forgotten.
+  double max_gap_s = 0.5;
   /// Registered motions beyond these between two scans are refused (memory forgotten).
   double max_step_m = 5.0;
   double max_step_deg = 20.0;
