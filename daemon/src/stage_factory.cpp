@@ -99,7 +99,6 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
   std::int64_t scan_stamp_ns_ = 0;
 };
 
-/// Terrain classifier (pipeline/terrain): grid, features, MRF, per-point labels.
 /// The scan matcher on a thread of its own, started once: it registers a scan while the
 /// perception thread bins the same points and computes their features (both only read them),
 /// so the egomotion adds to the scan's latency only what outlasts that. Posting and waiting are
@@ -170,6 +169,7 @@ class EgomotionWorker {
   std::thread thread_;  // last: starts once everything above exists
 };
 
+/// Terrain classifier (pipeline/terrain): grid, features, MRF, per-point labels.
 /// With egomotion.source icp, each scan is registered against the previous one (beside the
 /// binning, EgomotionWorker) and the label memory moved by that motion before the MRF is
 /// built; the classifier samples the remembered cells the scan does not see (thesis 4.5). A
