@@ -152,7 +152,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     }
     const TerrainScanCounts counts = stages_.terrain->last_counts();
     m_.points_self_filtered.add(counts.self_filtered);
-    if (counts.egomotion == 3) {
+    if (counts.egomotion == egomotion::MotionStatus::Lost) {
       // Said on the first loss and every 100th after it; counted every time.
       if (m_.egomotion_lost.get() % 100 == 0) {
         log_.log(LogLevel::Warn, "scan %llu%s: egomotion lost (registration failed or implausible): "
@@ -160,7 +160,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                  static_cast<unsigned long long>(scan.index), scan.partial ? " (a partial revolution)" : "");
       }
       m_.egomotion_lost.add();
-    } else if (counts.egomotion == 2) {
+    } else if (counts.egomotion == egomotion::MotionStatus::Ok) {
       m_.egomotion_matched.add();
     }
     m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));

@@ -117,20 +117,24 @@ class EgomotionWorker {
   EgomotionWorker& operator=(const EgomotionWorker&) = delete;
 
   /// Starts registering `points` (valid until wait() returns); `fresh`: forget the previous
-  /// scan first (this one is a First).
+  /// scan first (this one is a First). A job still running is finished first, so the worker
+  /// never reads a scan that has been replaced.
   void post(std::span<const Point> points, bool fresh) {
+    (void)wait();
     points_ = points;
     fresh_ = fresh;
     fn_ = nullptr;
     request_.value.fetch_add(1, std::memory_order_release);
     request_.notify();
   }
-  /// The registration of the last post().
+  /// The registration of the last post() (at once when it is done already).
   const egomotion::MotionEstimate& wait() {
     const std::uint64_t want = request_.value.load(std::memory_order_relaxed);
     done_.wait_until([want](std::uint64_t v) { return v == want; });
     return matcher_.last();
   }
+  /// The last registration; only after wait().
+  [[nodiscard]] const egomotion::MotionEstimate& last() const { return matcher_.last(); }
   /// fn(index) on the worker's thread (thread settings at start-up); returns when done.
   void on_thread(const std::function<void(int)>& fn, int index) {
     fn_ = &fn;
@@ -186,9 +190,7 @@ class TerrainAdapter final : public TerrainStage {
         carry_weight_ = static_cast<float>(c.egomotion.carry_weight);
       }
       before_problem_ = [this] {
-        waited_ = true;
         const egomotion::MotionEstimate& e = matcher_->wait();
-        motion_ = e.status;
         if (!memory_) return;
         if (e.status == egomotion::MotionStatus::Ok) {
           memory_->advance(e.previous_from_current);
@@ -201,7 +203,6 @@ class TerrainAdapter final : public TerrainStage {
   }
   void classify(const ScanView& scan, LabelGrid& grid, std::uint8_t* point_labels) override {
     const std::span<const Point> points(scan.points, scan.count);
-    waited_ = false;
     if (matcher_) {
       // A gap in the scans (the sensor or the replay paused, the clock went back): what the
       // memory holds may no longer be where it was; start afresh instead of registering.
@@ -212,7 +213,6 @@ class TerrainAdapter final : public TerrainStage {
     }
     (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
                       matcher_ ? &before_problem_ : nullptr);
-    if (matcher_ && !waited_) (void)matcher_->wait();  // never leave it reading a stale scan
     if (memory_) memory_->record(c_.grid().labels, c_.problem().state);
     // Same geometry, same size: a copy, no allocation.
     std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), grid.labels.begin());
@@ -221,7 +221,7 @@ class TerrainAdapter final : public TerrainStage {
   [[nodiscard]] TerrainScanCounts last_counts() const override {
     const terrain::ScanStats& s = c_.stats();
     TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
-    if (matcher_) t.egomotion = static_cast<std::uint8_t>(1 + static_cast<int>(motion_));
+    if (matcher_) t.egomotion = matcher_->last().status;
     if (memory_) t.carried_cells = memory_->carried_cells();
     return t;
   }
@@ -234,12 +234,10 @@ class TerrainAdapter final : public TerrainStage {
   terrain::TerrainClassifier c_;
   std::unique_ptr<EgomotionWorker> matcher_;
   std::function<void()> before_problem_;  // built once: calling it allocates nothing
-  bool waited_ = false;
   std::int64_t max_gap_ns_ = 0, last_stamp_ns_ = 0;
   bool have_stamp_ = false;
   std::unique_ptr<egomotion::LabelMemory> memory_;
   float carry_weight_ = 0.0F;
-  egomotion::MotionStatus motion_ = egomotion::MotionStatus::First;
 };
 
 /// Spline-template planner (pipeline/planner, thesis 4.7).

@@ -396,15 +396,15 @@ TEST(ScanMatcher, TheDaemonsTerrainStageStartsAfreshAfterAGap) {
     stages.terrain->classify(v, grid, labels.data());
     return stages.terrain->last_counts();
   };
-  EXPECT_EQ(run(0, 0.0).egomotion, 1);   // first
-  EXPECT_EQ(run(1, 0.1).egomotion, 2);   // registered
+  EXPECT_EQ(run(0, 0.0).egomotion, ego::MotionStatus::First);   // first
+  EXPECT_EQ(run(1, 0.1).egomotion, ego::MotionStatus::Ok);   // registered
   const int before = run(2, 0.2).carried_cells;  // seen in scans 0-2
   const auto gap = run(3, 1.2);                   // 1 s gap: afresh
-  EXPECT_EQ(gap.egomotion, 1);
+  EXPECT_EQ(gap.egomotion, ego::MotionStatus::First);
   // only what scan 3 itself saw (measured: 4,348 cells against 6,078 for scans 0-2)
   std::printf("carried cells: %d after scans 0-2, %d after the gap\n", before, gap.carried_cells);
   EXPECT_LT(gap.carried_cells, before - 1000) << gap.carried_cells << " vs " << before;
-  EXPECT_EQ(run(4, 1.3).egomotion, 2);
-  EXPECT_EQ(run(5, 0.5).egomotion, 1);   // the clock went back
+  EXPECT_EQ(run(4, 1.3).egomotion, ego::MotionStatus::Ok);
+  EXPECT_EQ(run(5, 0.5).egomotion, ego::MotionStatus::First);   // the clock went back
   std::filesystem::remove(so.command_log);
 }

@@ -12,10 +12,12 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "terraind/hal/packet_source.hpp"
+#include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/point.hpp"
 #include "terraind/pipeline/terrain.hpp"
 #include "terraind/pipeline/vehicle/frames.hpp"
@@ -38,8 +40,8 @@ struct TerrainScanCounts {
   std::size_t dropped = 0;          ///< points beyond the classifier's buffers (Unknown)
   bool intensity_mismatch = false;  ///< mean intensity outside the model's intensity range
   float mean_intensity = 0.0F;      ///< after features.intensity_scale
-  /// egomotion.source icp: 0 off, 1 first scan (no motion), 2 registered, 3 lost.
-  std::uint8_t egomotion = 0;
+  /// The scan's registration (egomotion.source icp); none when egomotion is off.
+  std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans
 };
 
