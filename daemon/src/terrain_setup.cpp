@@ -2,19 +2,29 @@
 
 namespace terraind::setup {
 
+namespace {
+
+SelfFilterBox self_filter_box(const config::Config& c) {
+  const auto& sf = c.lidar.self_filter;
+  SelfFilterBox b;
+  b.enabled = sf.enabled;
+  b.x_min_m = static_cast<float>(sf.x_min_m);
+  b.x_max_m = static_cast<float>(sf.x_max_m);
+  b.y_min_m = static_cast<float>(sf.y_min_m);
+  b.y_max_m = static_cast<float>(sf.y_max_m);
+  b.z_min_m = static_cast<float>(sf.z_min_m);
+  b.z_max_m = static_cast<float>(sf.z_max_m);
+  return b;
+}
+
+}  // namespace
+
 terrain::ClassifierConfig classifier_config(const config::Config& c) {
   terrain::ClassifierConfig k;
   k.geometry = GridGeometry::from_size(c.grid.size_m, c.grid.cell_m);
   k.mount_roll_deg = c.lidar.mount.roll_deg;
   k.mount_pitch_deg = c.lidar.mount.pitch_deg;
-  const auto& sf = c.lidar.self_filter;
-  k.self_filter.enabled = sf.enabled;
-  k.self_filter.x_min_m = static_cast<float>(sf.x_min_m);
-  k.self_filter.x_max_m = static_cast<float>(sf.x_max_m);
-  k.self_filter.y_min_m = static_cast<float>(sf.y_min_m);
-  k.self_filter.y_max_m = static_cast<float>(sf.y_max_m);
-  k.self_filter.z_min_m = static_cast<float>(sf.z_min_m);
-  k.self_filter.z_max_m = static_cast<float>(sf.z_max_m);
+  k.self_filter = self_filter_box(c);
   k.min_points = c.features.min_points;
   k.shape_min_points = c.features.shape_min_points;
   k.marginalise_unmeasured = c.features.unmeasured == "marginal";
@@ -67,6 +77,7 @@ egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c) {
   egomotion::ScanMatcherConfig m;
   m.mount_roll_deg = c.lidar.mount.roll_deg;
   m.mount_pitch_deg = c.lidar.mount.pitch_deg;
+  m.self_filter = self_filter_box(c);
   m.virtual_scan.sensor_height_m = c.lidar.mount.z_m;
   m.virtual_scan.min_height_m = c.egomotion.band_min_m;
   m.virtual_scan.max_height_m = c.egomotion.band_max_m;

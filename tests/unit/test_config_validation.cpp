@@ -89,8 +89,9 @@ const std::vector<BadCase>& bad_cases() {
        {"key 'lidar.port' is not a mapping"}},
       {"unknown_feature", "features:\n  set: [roughness, slope]\n", {},
        {"bad.yaml:2", "key 'features.set'", "unknown feature 'slope'", "area_top"}},
-      {"too_many_features", "", {"features.set=[roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness, roughness]"},
-       {"key 'features.set'", "expected 1 to 8 feature names"}},
+      {"too_many_features", "", {"features.set=[roughness, roughness, roughness, roughness, roughness, roughness, roughness, "
+                                  "roughness, roughness, roughness, roughness, roughness, roughness]"},
+       {"key 'features.set'", "expected 1 to 12 feature names"}},
       {"bad_egomotion_source", "egomotion:\n  source: gps\n", {},
        {"bad.yaml:2", "key 'egomotion.source'", "unknown value 'gps'", "none, icp"}},
       {"egomotion_band_inverted", "egomotion:\n  band_min_m: 1.5\n  band_max_m: 1.0\n", {},

@@ -368,6 +368,46 @@ TEST(ScanMatcher, RegistersConsecutiveScansAndRefusesAJump) {
   EXPECT_NE(c.scan_points, b.scan_points);
 }
 
+// The vehicle's own returns move with it: a bonnet in the virtual scan's height band (here
+// 2.6-3.0 m ahead, 0.7 m above the road: past the virtual scan's 2.5 m minimum range) enters
+// the virtual scan as entries that stand still while the world moves. lidar.self_filter
+// leaves them out: the virtual scan is the one of the scan without them, and so the motion.
+TEST(ScanMatcher, LeavesTheVehiclesOwnReturnsOut) {
+  namespace t = terraind::test;
+  const auto dir = t::data("semantickitti/sequences/00");
+  auto scan = [&](int k, bool bonnet) {
+    char name[32];
+    std::snprintf(name, sizeof name, "velodyne/%06d.bin", k);
+    auto pts = terraind::files::read_kitti_scan(dir / name);
+    if (bonnet) {
+      for (int i = 0; i < 400; ++i) {
+        terraind::Point p;
+        p.x_m = 2.6F + 0.001F * static_cast<float>(i);
+        p.y_m = -0.8F + 0.004F * static_cast<float>(i);
+        p.z_m = -1.0F;
+        pts.push_back(p);
+      }
+    }
+    return pts;
+  };
+  ego::ScanMatcherConfig filtered;
+  filtered.self_filter = {.enabled = true, .x_min_m = -1.8F, .x_max_m = 3.1F, .y_min_m = -1.7F,
+                          .y_max_m = 1.6F, .z_min_m = -1.05F, .z_max_m = -0.35F};
+  ego::ScanMatcher plain({}, 200000), with_bonnet({}, 200000), with_filter(filtered, 200000);
+  (void)plain.match(scan(5, false));
+  (void)with_bonnet.match(scan(5, true));
+  (void)with_filter.match(scan(5, true));
+  const ego::MotionEstimate a = plain.match(scan(6, false));
+  const ego::MotionEstimate b = with_bonnet.match(scan(6, true));
+  const ego::MotionEstimate& c = with_filter.match(scan(6, true));
+  ASSERT_EQ(a.status, ego::MotionStatus::Ok);
+  ASSERT_EQ(c.status, ego::MotionStatus::Ok);
+  EXPECT_GT(b.scan_points, a.scan_points);  // the bonnet's rays
+  EXPECT_EQ(c.scan_points, a.scan_points);
+  EXPECT_NEAR(c.previous_from_current.x_m, a.previous_from_current.x_m, 0.01);
+  EXPECT_NEAR(c.previous_from_current.y_m, a.previous_from_current.y_m, 0.01);
+}
+
 // The terrain stage as the daemon runs it (egomotion on its own thread): scans 0.1 s apart
 // register; a gap of more than egomotion.max_gap_s, or a stamp that goes back, starts afresh
 // (a First: nothing registered across it, the memory forgotten and rebuilt from that scan).

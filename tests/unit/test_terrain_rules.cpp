@@ -96,6 +96,71 @@ TEST(TerrainScanline, SecondDifferenceAlongEachRingWhateverThePointOrder) {
   EXPECT_TRUE(c.feature_measured(iy * kCells + ripple_x, tt::Feature::TopHeight));
 }
 
+// A 16-laser sensor 1.7 m above level ground (elevations -24 .. -9 deg, 0.25 deg azimuth
+// steps), a wall 4.6 m ahead for |y| < 1.5 m. Rings stored in `ring_order` (ring-major).
+std::vector<Point> wall_scan(const std::vector<int>& ring_order) {
+  std::vector<Point> pts;
+  for (const int r : ring_order) {
+    const double el = (-24.0 + r) * M_PI / 180.0;
+    for (int k = 0; k < 1440; ++k) {
+      const double az = -M_PI + k * 0.25 * M_PI / 180.0;
+      double d = 1.7 / std::tan(-el);  // horizontal range to the ground
+      double z = -1.7;
+      const double wall = std::cos(az) > 0.0 ? 4.6 / std::cos(az) : 1e9;
+      if (wall < d && std::abs(4.6 * std::tan(az)) < 1.5) {
+        d = wall;
+        z = d * std::tan(el);
+      }
+      Point p;
+      p.x_m = static_cast<float>(d * std::cos(az));
+      p.y_m = static_cast<float>(d * std::sin(az));
+      p.z_m = static_cast<float>(z);
+      p.intensity = 0.3F;
+      pts.push_back(p);
+    }
+  }
+  return pts;
+}
+
+TEST(TerrainRingSlope, LevelGroundIsFlatAWallIsVerticalWhateverThePointOrder) {
+  std::vector<int> in_order(16), interleaved;
+  for (int r = 0; r < 16; ++r) in_order[static_cast<std::size_t>(r)] = r;
+  for (int r = 0; r < 8; ++r) {  // the HDL-32E's firing order interleaves low and high lasers
+    interleaved.push_back(r);
+    interleaved.push_back(r + 8);
+  }
+  const auto ring_major = wall_scan(in_order);
+  std::vector<Point> column_major;  // as RELLIS-3D's Ouster scans: a column per azimuth
+  for (int k = 0; k < 1440; ++k) {
+    for (const int r : interleaved) column_major.push_back(ring_major[static_cast<std::size_t>(r * 1440 + k)]);
+  }
+  const int wall = cell_of(4.6) + kCells * cell_of(0.1);
+  const int ground = cell_of(-4.0) + kCells * cell_of(0.1);
+  const int side = cell_of(0.1) + kCells * cell_of(4.0);
+  auto slope = [](const tt::TerrainClassifier& c, int cell) {
+    return c.all_features(cell)[static_cast<std::size_t>(tt::Feature::RingSlope)];
+  };
+  for (const auto& pts : {ring_major, wall_scan(interleaved), column_major}) {
+    tt::TerrainClassifier c(small_config(), one_feature_model(tt::Feature::RingSlope, 0, 0.5, 1, 1));
+    c.compute_features(pts);
+    ASSERT_NE(c.scanline_stride(), 0);
+    EXPECT_EQ(c.ring_count(), 16);
+    ASSERT_TRUE(c.feature_measured(wall, tt::Feature::RingSlope));
+    ASSERT_TRUE(c.feature_measured(ground, tt::Feature::RingSlope));
+    EXPECT_GT(slope(c, wall), 0.8F);  // 1: straight up; a ground ring at its foot lowers it
+    EXPECT_NEAR(slope(c, ground), 0.0F, 1e-3F);
+    EXPECT_NEAR(slope(c, side), 0.0F, 1e-3F);
+  }
+  // shuffled: no point order, no rings, not measured
+  auto shuffled = ring_major;
+  std::mt19937 rng(3);
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  tt::TerrainClassifier c(small_config(), one_feature_model(tt::Feature::RingSlope, 0, 0.5, 1, 1));
+  c.compute_features(shuffled);
+  EXPECT_EQ(c.scanline_stride(), 0);
+  EXPECT_FALSE(c.feature_measured(wall, tt::Feature::RingSlope));
+}
+
 // A ripple along the rings reads Rough, a flat run Street, with a scan-line-only model; a
 // Street offset of 10 (label_bias) turns the flat run Rough too, a Rough offset turns the
 // ripple Street.

@@ -25,10 +25,8 @@ ScanMatcher::ScanMatcher(const ScanMatcherConfig& config, std::size_t max_points
       // a virtual scan holds at most one entry per ray
       icp_(config.icp, static_cast<std::size_t>(std::max(config.virtual_scan.rays, 1))) {
   level_ = config.mount_roll_deg != 0.0 || config.mount_pitch_deg != 0.0;
-  if (level_) {
-    rot_ = levelling_rotation(config.mount_roll_deg, config.mount_pitch_deg);  // as the classifier
-    levelled_.resize(max_points);
-  }
+  rot_ = levelling_rotation(config.mount_roll_deg, config.mount_pitch_deg);  // as the classifier
+  if (level_ || config.self_filter.enabled) levelled_.resize(max_points);
 }
 
 void ScanMatcher::reset() {
@@ -39,11 +37,16 @@ void ScanMatcher::reset() {
 
 const MotionEstimate& ScanMatcher::match(std::span<const Point> points) {
   std::span<const Point> in = points;
-  if (level_) {
+  const SelfFilterBox& self = config_.self_filter;
+  if (level_ || self.enabled) {
     const std::size_t n = std::min(points.size(), max_points_);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& q = points[i];
       Point& o = levelled_[i];
+      if (self.enabled && self.contains(q.x_m, q.y_m, q.z_m)) {  // as no return (sensor frame)
+        o = Point{};
+        continue;
+      }
       o = q;
       o.x_m = rot_[0] * q.x_m + rot_[1] * q.y_m + rot_[2] * q.z_m;
       o.y_m = rot_[3] * q.x_m + rot_[4] * q.y_m + rot_[5] * q.z_m;

@@ -65,6 +65,7 @@ std::string_view feature_name(Feature f) {
     case Feature::ScanlineRoughness: return "scanline_roughness";
     case Feature::AreaScanline: return "area_scanline";
     case Feature::AreaTop: return "area_top";
+    case Feature::RingSlope: return "ring_slope";
   }
   return "?";
 }
@@ -167,6 +168,13 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   area_row_.assign(cells, {});
   scan_sum_.assign(cells, 0.0F);
   scan_n_.assign(cells, 0.0F);
+  ring_of_.assign(config.max_points, -1);
+  ring_table_.assign(static_cast<std::size_t>(kMaxRings) * kAzimuthBins, -1);
+  ring_sum_.assign(cells, 0.0F);
+  ring_n_.assign(cells, 0.0F);
+  for (int j = 0; j < model.num_features; ++j) {
+    uses_ring_slope_ = uses_ring_slope_ || model.features[static_cast<std::size_t>(j)] == Feature::RingSlope;
+  }
   queue_.assign(cells, 0);
   scratch_.assign(cells, kInf);
   all_features_.assign(cells * kNumFeatureKinds, 0.0F);
@@ -358,6 +366,7 @@ void TerrainClassifier::features() {
       }
     }
     f[static_cast<int>(Feature::AreaTop)] = std::log(kGroundEps + std::max(0.0F, top - gz));
+    f[static_cast<int>(Feature::RingSlope)] = ring_sum_[c] / std::max(1.0F, ring_n_[c]);
   }
 }
 
@@ -485,6 +494,7 @@ void TerrainClassifier::ground_surface() {
 void TerrainClassifier::compute_features(std::span<const Point> points) {
   bin(points);
   scanlines(points);
+  ring_slopes(points);
   features();
 }
 
@@ -535,6 +545,140 @@ void TerrainClassifier::scanlines(std::span<const Point> points) {
     const auto c = static_cast<std::size_t>(point_cell_[i]);
     scan_sum_[c] += std::abs(d);
     scan_n_[c] += 1.0F;
+  }
+}
+
+namespace {
+
+// Pseudo-angle of the direction (x, y), monotonic in the angle: [0, 4) counter-clockwise from
+// +x, without a trigonometric call per point.
+float diamond_angle(float x, float y) {
+  const float s = std::abs(x) + std::abs(y);
+  if (s == 0.0F) return 0.0F;
+  if (y >= 0.0F) return x >= 0.0F ? y / s : 1.0F - x / s;
+  return x < 0.0F ? 2.0F - y / s : 3.0F + x / s;
+}
+
+}  // namespace
+
+// Ring slope (Feature::RingSlope). Needs the scan lines' stride. Each point's ring: in a
+// column-major scan (stride s > 1) the index modulo s; in a ring-major one (s = 1) a new ring
+// starts where the azimuth, counted from the first return in the sense of rotation, falls back
+// by more than half a turn (the rings of a file start where the scan does). The
+// rings are ordered by their mean elevation; a point's partner is the return of the ring
+// next above it in the same column, or, ring-major, in the nearest azimuth bin within two.
+void TerrainClassifier::ring_slopes(std::span<const Point> points) {
+  std::fill(ring_sum_.begin(), ring_sum_.end(), 0.0F);
+  std::fill(ring_n_.begin(), ring_n_.end(), 0.0F);
+  rings_ = 0;
+  if (stride_ == 0) return;
+  const std::size_t n = last_points_;
+  constexpr std::size_t kMinRingPoints = 16;
+  constexpr float kMaxStep2 = 3.0F * 3.0F;
+  std::array<double, kMaxRings> elev{};
+  std::array<int, kMaxRings> elev_n{};
+  int rings = 0;
+  auto valid = [&](std::size_t i) { return point_cell_[i] >= 0; };
+  auto bin_of = [&](std::size_t i) {
+    const int b = static_cast<int>(diamond_angle(points[i].x_m, points[i].y_m) * (kAzimuthBins / 4));
+    return std::min(b, kAzimuthBins - 1);
+  };
+  if (stride_ == 1) {
+    // Azimuth relative to the scan's first return, in the sense of rotation (found from the
+    // first returns' steps): each ring runs from about 0 up to 4, and drops back at the next.
+    auto usable = [&](std::size_t i) {
+      const Point& p = points[i];
+      return std::isfinite(p.x_m) && std::isfinite(p.y_m) && (p.x_m != 0.0F || p.y_m != 0.0F);
+    };
+    auto wrap = [](float d) { return d > 2.0F ? d - 4.0F : d <= -2.0F ? d + 4.0F : d; };
+    float a0 = -1.0F, prev = -1.0F, turn = 0.0F;
+    int seen = 0;
+    for (std::size_t i = 0; i < n && seen < 1000; ++i) {
+      if (!usable(i)) continue;
+      const float a = diamond_angle(points[i].x_m, points[i].y_m);
+      if (a0 < 0.0F) a0 = a;
+      if (prev >= 0.0F) turn += wrap(a - prev);
+      prev = a;
+      ++seen;
+    }
+    const float sense = turn < 0.0F ? -1.0F : 1.0F;
+    constexpr float kMargin = 0.05F;  // about 4.5 deg: a ring may start a little before the first
+    int ring = 0;
+    std::size_t since = 0;
+    prev = -1.0F;
+    for (std::size_t i = 0; i < n; ++i) {
+      ring_of_[i] = -1;
+      if (!usable(i)) continue;
+      const float rel = std::fmod(sense * (diamond_angle(points[i].x_m, points[i].y_m) - a0) + kMargin + 8.0F, 4.0F);
+      if (prev >= 0.0F && prev - rel > 2.0F && since >= kMinRingPoints) {
+        ++ring;
+        since = 0;
+      }
+      prev = rel;
+      ++since;
+      if (ring >= kMaxRings) return;  // not a ring-major scan after all
+      ring_of_[i] = static_cast<std::int16_t>(ring);
+    }
+    rings = ring + 1;
+    std::fill(ring_table_.begin(), ring_table_.begin() + static_cast<std::ptrdiff_t>(rings) * kAzimuthBins, -1);
+  } else {
+    if (stride_ > kMaxRings) return;
+    rings = stride_;
+    for (std::size_t i = 0; i < n; ++i) ring_of_[i] = static_cast<std::int16_t>(i % static_cast<std::size_t>(stride_));
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!valid(i) || ring_of_[i] < 0) continue;
+    const Point& p = points[i];
+    const float rh = std::sqrt(p.x_m * p.x_m + p.y_m * p.y_m);
+    if (rh < 0.5F) continue;
+    const auto r = static_cast<std::size_t>(ring_of_[i]);
+    elev[r] += static_cast<double>(point_z_[3 * i + 2] / rh);
+    ++elev_n[r];
+    if (stride_ == 1) ring_table_[r * kAzimuthBins + static_cast<std::size_t>(bin_of(i))] = static_cast<std::int32_t>(i);
+  }
+  // ring_up_[r]: the ring next above r by mean elevation (-1: the top one, or no returns)
+  std::array<int, kMaxRings> order{};
+  int used = 0;
+  for (int r = 0; r < rings; ++r) {
+    if (elev_n[static_cast<std::size_t>(r)] > 0) {
+      elev[static_cast<std::size_t>(r)] /= elev_n[static_cast<std::size_t>(r)];
+      order[static_cast<std::size_t>(used++)] = r;
+    }
+    ring_up_[static_cast<std::size_t>(r)] = -1;
+  }
+  std::sort(order.begin(), order.begin() + used,
+            [&](int a, int b) { return elev[static_cast<std::size_t>(a)] < elev[static_cast<std::size_t>(b)]; });
+  rings_ = used;
+  for (int k = 0; k + 1 < used; ++k) ring_up_[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = order[static_cast<std::size_t>(k + 1)];
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!valid(i) || ring_of_[i] < 0) continue;
+    const int up = ring_up_[static_cast<std::size_t>(ring_of_[i])];
+    if (up < 0) continue;
+    std::int64_t q = -1;
+    if (stride_ == 1) {
+      const int b = bin_of(i);
+      const std::int32_t* row = ring_table_.data() + static_cast<std::size_t>(up) * kAzimuthBins;
+      for (const int off : {0, 1, -1, 2, -2}) {
+        const int bb = (b + off + kAzimuthBins) % kAzimuthBins;
+        if (row[bb] >= 0) {
+          q = row[bb];
+          break;
+        }
+      }
+    } else {
+      q = static_cast<std::int64_t>(i) - ring_of_[i] + up;
+    }
+    if (q < 0 || static_cast<std::size_t>(q) >= n || !valid(static_cast<std::size_t>(q))) continue;
+    const Point& p = points[i];
+    const Point& o = points[static_cast<std::size_t>(q)];
+    const float dr = std::sqrt(o.x_m * o.x_m + o.y_m * o.y_m) - std::sqrt(p.x_m * p.x_m + p.y_m * p.y_m);
+    const float dz = point_z_[3 * static_cast<std::size_t>(q) + 2] - point_z_[3 * i + 2];
+    if (dr * dr + dz * dz > kMaxStep2 || (dr == 0.0F && dz == 0.0F)) continue;
+    float slope = dz / (std::abs(dr) + std::abs(dz));
+    if (dr < 0.0F) slope = (dz >= 0.0F ? 2.0F : -2.0F) - slope;
+    const auto c = static_cast<std::size_t>(point_cell_[i]);
+    ring_sum_[c] += slope;
+    ring_n_[c] += 1.0F;
   }
 }
 
@@ -741,6 +885,7 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   };
   bin(points);
   scanlines(points);
+  if (uses_ring_slope_) ring_slopes(points);
   lap(stats_.times.bin_ms);
   features();
   lap(stats_.times.features_ms);

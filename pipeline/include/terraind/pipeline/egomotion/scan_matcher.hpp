@@ -13,6 +13,7 @@
 #include "terraind/pipeline/egomotion/icp2d.hpp"
 #include "terraind/pipeline/egomotion/virtual_scan.hpp"
 #include "terraind/pipeline/point.hpp"
+#include "terraind/pipeline/self_filter.hpp"
 
 namespace terraind::egomotion {
 
@@ -23,6 +24,9 @@ struct ScanMatcherConfig {
   /// virtual scan, as the classifier levels them before binning.
   double mount_roll_deg = 0.0;
   double mount_pitch_deg = 0.0;
+  /// lidar.self_filter: the vehicle's own returns (a bonnet or roof rack in the virtual
+  /// scan's height band) move with the vehicle and would hold the registration still.
+  SelfFilterBox self_filter;
   /// A registered motion larger than this between two scans is not believed (a vehicle does
   /// not move 5 m or turn 20 deg in one revolution): the motion is lost.
   double max_step_m = 5.0;

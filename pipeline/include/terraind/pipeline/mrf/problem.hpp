@@ -13,7 +13,7 @@
 
 namespace terraind::mrf {
 
-inline constexpr int kMaxFeatures = 8;
+inline constexpr int kMaxFeatures = 12;
 /// Most components of a label's Gaussian mixture (FeatureModel::components).
 inline constexpr int kMaxComponents = 8;
 /// Labels the sampler chooses between. Unknown is never sampled: it is the rejection label

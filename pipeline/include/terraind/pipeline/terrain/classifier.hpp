@@ -15,6 +15,7 @@
 #include "terraind/pipeline/mrf/energy.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
 #include "terraind/pipeline/point.hpp"
+#include "terraind/pipeline/self_filter.hpp"
 #include "terraind/pipeline/terrain.hpp"
 #include "terraind/pipeline/terrain/features.hpp"
 
@@ -24,18 +25,7 @@ class Sampler;
 
 namespace terraind::terrain {
 
-/// Axis-aligned box in the sensor frame (before levelling) holding the vehicle's own returns
-/// (car body, roof rack, the robot's frame). Points inside it are not binned: they take part
-/// in no feature, are counted (ScanStats::self_filtered) and get Unknown per point.
-struct SelfFilterBox {
-  bool enabled = false;
-  float x_min_m = 0.0F, x_max_m = 0.0F;
-  float y_min_m = 0.0F, y_max_m = 0.0F;
-  float z_min_m = 0.0F, z_max_m = 0.0F;
-  [[nodiscard]] bool contains(float x, float y, float z) const {
-    return x >= x_min_m && x <= x_max_m && y >= y_min_m && y <= y_max_m && z >= z_min_m && z <= z_max_m;
-  }
-};
+using terraind::SelfFilterBox;
 
 struct ClassifierConfig {
   GridGeometry geometry;            ///< grid.size_m / grid.cell_m
@@ -197,16 +187,19 @@ class TerrainClassifier {
     const auto c = static_cast<std::size_t>(cell);
     if (f == Feature::ScanlineRoughness) return scan_n_[c] >= 2.0F;
     if (f == Feature::AreaScanline) return area_[c][6] >= 3.0F;
+    if (f == Feature::RingSlope) return ring_n_[c] >= 1.0F;
     return !is_shape_feature(f) || count_[c] >= config_.shape_min_points;
   }
   /// Index stride between a point and the same laser's next return in the last scan (0: no
   /// stride found, scan-line features unmeasured).
   [[nodiscard]] int scanline_stride() const { return stride_; }
+  /// Rings (lasers) found in the last scan's point order for the ring slope (0: none).
+  [[nodiscard]] int ring_count() const { return rings_; }
   static bool is_shape_feature(Feature f) {
     return f == Feature::Roughness || f == Feature::HeightDifference;
   }
   static bool is_scanline_feature(Feature f) {
-    return f == Feature::ScanlineRoughness || f == Feature::AreaScanline;
+    return f == Feature::ScanlineRoughness || f == Feature::AreaScanline || f == Feature::RingSlope;
   }
   /// The value of model feature k that tells the labels apart least: the f minimising
   /// max_l E_l(f) - min_l E_l(f) of eq. 4.4 (used for unmeasured features).
@@ -223,6 +216,7 @@ class TerrainClassifier {
   void ground_surface();
   void area_sums();
   void scanlines(std::span<const Point> points);
+  void ring_slopes(std::span<const Point> points);
   void build_problem();
   void flat_ground_cells();
   /// Street and Rough cells of the grid's current labels in the (2 radius + 1)^2 square
@@ -257,6 +251,16 @@ class TerrainClassifier {
   std::vector<std::array<float, 7>> area_, area_row_;
   std::vector<float> scan_sum_, scan_n_;  // scan-line second differences per cell
   int stride_ = 0;
+  // ring slopes: the ring of each point, the rings' order by elevation, and (ring-major
+  // scans) each ring's returns by azimuth bin
+  static constexpr int kMaxRings = 128;
+  static constexpr int kAzimuthBins = 4096;
+  std::vector<std::int16_t> ring_of_;
+  std::vector<std::int32_t> ring_table_;
+  std::array<std::int32_t, kMaxRings> ring_up_{};
+  std::vector<float> ring_sum_, ring_n_;
+  int rings_ = 0;
+  bool uses_ring_slope_ = false;  // classify() finds the rings only for a model that needs them
   std::vector<std::int32_t> queue_;
   std::vector<float> scratch_;
   std::vector<float> all_features_;

@@ -51,8 +51,16 @@ enum class Feature : std::uint8_t {
   /// canopy, a hedge or a wall next to the cell (the floor under trees and beside hedges is
   /// labelled with them). log(0.05 m + value).
   AreaTop = 10,
+  /// Steepness of the surface across the rings: the mean over the cell's points of the
+  /// elevation angle of the step to the same-azimuth return of the next laser up (found from
+  /// the point order, like the scan lines), as a pseudo-angle: dz / (|dr| + |dz|), dr the
+  /// step in horizontal range, continued past vertical to 2 for steps that come back
+  /// towards the sensor. About 0 on level ground, which the upper ring meets further out; 1
+  /// on a wall; between them on vegetation, whose returns stack up. Steps longer than 3 m
+  /// are not used. Measured where the cell holds at least one such step. Unitless, [-2, 2].
+  RingSlope = 11,
 };
-inline constexpr int kNumFeatureKinds = 11;
+inline constexpr int kNumFeatureKinds = 12;
 
 std::string_view feature_name(Feature f);
 std::optional<Feature> feature_from_name(std::string_view name);
