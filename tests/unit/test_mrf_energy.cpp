@@ -165,7 +165,7 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
   std::mt19937 rng(11);
   const auto samplers = all_variants();
   for (const auto& [w, h, nf] : {std::tuple{1, 1, 1}, {2, 3, 2}, {3, 3, 2}, {17, 9, 3},
-                                 {40, 33, 2}, {64, 64, 4}, {1, 37, 1}, {37, 2, 8}}) {
+                                 {40, 33, 2}, {64, 64, 4}, {1, 37, 1}, {37, 2, 8}, {9, 11, kMaxFeatures}}) {
     const Problem p = random_problem(rng, w, h, nf);
     expect_same_conditionals(samplers, p, random_labels(rng, p));
   }
@@ -358,7 +358,7 @@ TEST(MrfEnergy, UnmeasuredFeaturesAreMarginalisedOut) {
 TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithMixtures) {
   std::mt19937 rng(17);
   const auto samplers = all_variants();
-  for (const auto& [w, h, nf, nc] : {std::tuple{3, 3, 2, 2}, {17, 9, 3, 4}, {64, 64, 8, kMaxComponents}}) {
+  for (const auto& [w, h, nf, nc] : {std::tuple{3, 3, 2, 2}, {17, 9, 3, 4}, {64, 64, 8, kMaxComponents}, {20, 7, kMaxFeatures, 3}}) {
     Problem p = random_problem(rng, w, h, nf);
     add_mixtures(rng, p, nc);
     expect_same_conditionals(samplers, p, random_labels(rng, p));
