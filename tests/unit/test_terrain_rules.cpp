@@ -97,13 +97,14 @@ TEST(TerrainScanline, SecondDifferenceAlongEachRingWhateverThePointOrder) {
 }
 
 // A 16-laser sensor 1.7 m above level ground (elevations -24 .. -9 deg, 0.25 deg azimuth
-// steps), a wall 4.6 m ahead for |y| < 1.5 m. Rings stored in `ring_order` (ring-major).
-std::vector<Point> wall_scan(const std::vector<int>& ring_order) {
+// steps), a wall 4.6 m ahead for |y| < 1.5 m. Rings stored in `ring_order` (ring-major), each
+// from the back, turning counter-clockwise (or clockwise).
+std::vector<Point> wall_scan(const std::vector<int>& ring_order, bool clockwise = false) {
   std::vector<Point> pts;
   for (const int r : ring_order) {
     const double el = (-24.0 + r) * M_PI / 180.0;
     for (int k = 0; k < 1440; ++k) {
-      const double az = -M_PI + k * 0.25 * M_PI / 180.0;
+      const double az = (clockwise ? M_PI - 1e-6 : -M_PI) + (clockwise ? -1 : 1) * k * 0.25 * M_PI / 180.0;
       double d = 1.7 / std::tan(-el);  // horizontal range to the ground
       double z = -1.7;
       const double wall = std::cos(az) > 0.0 ? 4.6 / std::cos(az) : 1e9;
@@ -140,7 +141,7 @@ TEST(TerrainRingSlope, LevelGroundIsFlatAWallIsVerticalWhateverThePointOrder) {
   auto slope = [](const tt::TerrainClassifier& c, int cell) {
     return c.all_features(cell)[static_cast<std::size_t>(tt::Feature::RingSlope)];
   };
-  for (const auto& pts : {ring_major, wall_scan(interleaved), column_major}) {
+  for (const auto& pts : {ring_major, wall_scan(interleaved), wall_scan(in_order, true), column_major}) {
     tt::TerrainClassifier c(small_config(), one_feature_model(tt::Feature::RingSlope, 0, 0.5, 1, 1));
     c.compute_features(pts);
     ASSERT_NE(c.scanline_stride(), 0);
