@@ -169,6 +169,8 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   scan_sum_.assign(cells, 0.0F);
   scan_n_.assign(cells, 0.0F);
   ring_of_.assign(config.max_points, -1);
+  ring_bin_.assign(config.max_points, 0);
+  ring_range_.assign(config.max_points, 0.0F);
   ring_table_.assign(static_cast<std::size_t>(kMaxRings) * kAzimuthBins, -1);
   ring_sum_.assign(cells, 0.0F);
   ring_n_.assign(cells, 0.0F);
@@ -575,67 +577,73 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   const std::size_t n = last_points_;
   constexpr std::size_t kMinRingPoints = 16;
   constexpr float kMaxStep2 = 3.0F * 3.0F;
+  constexpr float kBinsPerUnit = kAzimuthBins / 4;
+  const bool ring_major = stride_ == 1;
+  if (!ring_major && stride_ > kMaxRings) return;
   std::array<double, kMaxRings> elev{};
   std::array<int, kMaxRings> elev_n{};
-  int rings = 0;
-  auto valid = [&](std::size_t i) { return point_cell_[i] >= 0; };
-  auto bin_of = [&](std::size_t i) {
-    const int b = static_cast<int>(diamond_angle(points[i].x_m, points[i].y_m) * (kAzimuthBins / 4));
-    return std::min(b, kAzimuthBins - 1);
+  auto usable = [&](std::size_t i) {
+    const Point& p = points[i];
+    return std::isfinite(p.x_m) && std::isfinite(p.y_m) && (p.x_m != 0.0F || p.y_m != 0.0F);
   };
-  if (stride_ == 1) {
-    // Azimuth relative to the scan's first return, in the sense of rotation (found from the
-    // first returns' steps): each ring runs from about 0 up to 4, and drops back at the next.
-    auto usable = [&](std::size_t i) {
-      const Point& p = points[i];
-      return std::isfinite(p.x_m) && std::isfinite(p.y_m) && (p.x_m != 0.0F || p.y_m != 0.0F);
-    };
+  // Ring-major: azimuth relative to the scan's first return, in the sense of rotation (from
+  // the first returns' steps): each ring runs from about 0 up to 4 and drops back at the next.
+  float a0 = 0.0F, sense = 1.0F;
+  if (ring_major) {
     auto wrap = [](float d) { return d > 2.0F ? d - 4.0F : d <= -2.0F ? d + 4.0F : d; };
-    float a0 = -1.0F, prev = -1.0F, turn = 0.0F;
+    float prev = -1.0F, turn = 0.0F;
     int seen = 0;
     for (std::size_t i = 0; i < n && seen < 1000; ++i) {
       if (!usable(i)) continue;
       const float a = diamond_angle(points[i].x_m, points[i].y_m);
-      if (a0 < 0.0F) a0 = a;
-      if (prev >= 0.0F) turn += wrap(a - prev);
+      if (prev < 0.0F) a0 = a; else turn += wrap(a - prev);
       prev = a;
       ++seen;
     }
-    const float sense = turn < 0.0F ? -1.0F : 1.0F;
-    constexpr float kMargin = 0.05F;  // about 4.5 deg: a ring may start a little before the first
-    int ring = 0;
-    std::size_t since = 0;
-    prev = -1.0F;
-    for (std::size_t i = 0; i < n; ++i) {
-      ring_of_[i] = -1;
-      if (!usable(i)) continue;
-      const float rel = std::fmod(sense * (diamond_angle(points[i].x_m, points[i].y_m) - a0) + kMargin + 8.0F, 4.0F);
+    sense = turn < 0.0F ? -1.0F : 1.0F;
+  }
+  constexpr float kMargin = 0.05F;  // about 4.5 deg: a ring may start a little before the first
+  int ring = 0, rings = ring_major ? 0 : stride_;
+  std::size_t since = 0;
+  float prev = -1.0F;
+  // One pass: each point's ring, azimuth bin and horizontal range; the rings' mean
+  // elevation; ring-major, each ring's returns by azimuth bin.
+  for (std::size_t i = 0; i < n; ++i) {
+    ring_of_[i] = -1;
+    if (!usable(i)) continue;
+    const Point& p = points[i];
+    int r = 0;
+    if (ring_major) {
+      const float a = diamond_angle(p.x_m, p.y_m);
+      float rel = sense * (a - a0) + kMargin;
+      if (rel < 0.0F) rel += 4.0F;
+      if (rel >= 4.0F) rel -= 4.0F;
       if (prev >= 0.0F && prev - rel > 2.0F && since >= kMinRingPoints) {
         ++ring;
         since = 0;
+        if (ring >= kMaxRings) return;  // not a ring-major scan after all
+        std::fill_n(ring_table_.begin() + static_cast<std::ptrdiff_t>(ring) * kAzimuthBins, kAzimuthBins, -1);
+      } else if (rings == 0) {
+        std::fill_n(ring_table_.begin(), kAzimuthBins, -1);
+        rings = 1;
       }
       prev = rel;
       ++since;
-      if (ring >= kMaxRings) return;  // not a ring-major scan after all
-      ring_of_[i] = static_cast<std::int16_t>(ring);
+      r = ring;
+      ring_bin_[i] = static_cast<std::int16_t>(std::min(static_cast<int>(a * kBinsPerUnit), kAzimuthBins - 1));
+    } else {
+      r = static_cast<int>(i % static_cast<std::size_t>(stride_));
     }
-    rings = ring + 1;
-    std::fill(ring_table_.begin(), ring_table_.begin() + static_cast<std::ptrdiff_t>(rings) * kAzimuthBins, -1);
-  } else {
-    if (stride_ > kMaxRings) return;
-    rings = stride_;
-    for (std::size_t i = 0; i < n; ++i) ring_of_[i] = static_cast<std::int16_t>(i % static_cast<std::size_t>(stride_));
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!valid(i) || ring_of_[i] < 0) continue;
-    const Point& p = points[i];
+    ring_of_[i] = static_cast<std::int16_t>(r);
     const float rh = std::sqrt(p.x_m * p.x_m + p.y_m * p.y_m);
-    if (rh < 0.5F) continue;
-    const auto r = static_cast<std::size_t>(ring_of_[i]);
-    elev[r] += static_cast<double>(point_z_[3 * i + 2] / rh);
-    ++elev_n[r];
-    if (stride_ == 1) ring_table_[r * kAzimuthBins + static_cast<std::size_t>(bin_of(i))] = static_cast<std::int32_t>(i);
+    ring_range_[i] = rh;
+    if (point_cell_[i] < 0 || rh < 0.5F) continue;
+    const auto ru = static_cast<std::size_t>(r);
+    elev[ru] += static_cast<double>(point_z_[3 * i + 2] / rh);
+    ++elev_n[ru];
+    if (ring_major) ring_table_[ru * kAzimuthBins + static_cast<std::size_t>(ring_bin_[i])] = static_cast<std::int32_t>(i);
   }
+  if (ring_major) rings = ring + 1;
   // ring_up_[r]: the ring next above r by mean elevation (-1: the top one, or no returns)
   std::array<int, kMaxRings> order{};
   int used = 0;
@@ -649,14 +657,16 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   std::sort(order.begin(), order.begin() + used,
             [&](int a, int b) { return elev[static_cast<std::size_t>(a)] < elev[static_cast<std::size_t>(b)]; });
   rings_ = used;
-  for (int k = 0; k + 1 < used; ++k) ring_up_[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = order[static_cast<std::size_t>(k + 1)];
+  for (int k = 0; k + 1 < used; ++k) {
+    ring_up_[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = order[static_cast<std::size_t>(k + 1)];
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    if (!valid(i) || ring_of_[i] < 0) continue;
+    if (point_cell_[i] < 0 || ring_of_[i] < 0) continue;
     const int up = ring_up_[static_cast<std::size_t>(ring_of_[i])];
     if (up < 0) continue;
     std::int64_t q = -1;
-    if (stride_ == 1) {
-      const int b = bin_of(i);
+    if (ring_major) {
+      const int b = ring_bin_[i];
       const std::int32_t* row = ring_table_.data() + static_cast<std::size_t>(up) * kAzimuthBins;
       for (const int off : {0, 1, -1, 2, -2}) {
         const int bb = (b + off + kAzimuthBins) % kAzimuthBins;
@@ -668,11 +678,10 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     } else {
       q = static_cast<std::int64_t>(i) - ring_of_[i] + up;
     }
-    if (q < 0 || static_cast<std::size_t>(q) >= n || !valid(static_cast<std::size_t>(q))) continue;
-    const Point& p = points[i];
-    const Point& o = points[static_cast<std::size_t>(q)];
-    const float dr = std::sqrt(o.x_m * o.x_m + o.y_m * o.y_m) - std::sqrt(p.x_m * p.x_m + p.y_m * p.y_m);
-    const float dz = point_z_[3 * static_cast<std::size_t>(q) + 2] - point_z_[3 * i + 2];
+    if (q < 0 || static_cast<std::size_t>(q) >= n || point_cell_[static_cast<std::size_t>(q)] < 0) continue;
+    const auto qu = static_cast<std::size_t>(q);
+    const float dr = ring_range_[qu] - ring_range_[i];
+    const float dz = point_z_[3 * qu + 2] - point_z_[3 * i + 2];
     if (dr * dr + dz * dz > kMaxStep2 || (dr == 0.0F && dz == 0.0F)) continue;
     float slope = dz / (std::abs(dr) + std::abs(dz));
     if (dr < 0.0F) slope = (dz >= 0.0F ? 2.0F : -2.0F) - slope;

@@ -255,7 +255,8 @@ class TerrainClassifier {
   // scans) each ring's returns by azimuth bin
   static constexpr int kMaxRings = 128;
   static constexpr int kAzimuthBins = 4096;
-  std::vector<std::int16_t> ring_of_;
+  std::vector<std::int16_t> ring_of_, ring_bin_;  // per point: ring, azimuth bin (ring-major)
+  std::vector<float> ring_range_;                 // per point: horizontal range
   std::vector<std::int32_t> ring_table_;
   std::array<std::int32_t, kMaxRings> ring_up_{};
   std::vector<float> ring_sum_, ring_n_;
