@@ -31,8 +31,9 @@ int classify(int argc, char** argv) {
   std::cout << "classified " << st.points << " points (" << st.in_grid << " in the grid, "
             << st.no_return << " without return, " << st.self_filtered << " self-filtered, "
             << st.dropped << " dropped), "
-            << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride() << " ("
-            << classifier.ring_count() << " rings), "
+            << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride();
+  if (classifier.ring_count() > 0) std::cout << " (" << classifier.ring_count() << " rings)";
+  std::cout << ", "
             << st.sweeps << " sweeps, "
             << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
   if (st.intensity_out_of_model_range) {

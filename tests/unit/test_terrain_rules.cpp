@@ -85,6 +85,27 @@ TEST(TerrainScanline, SecondDifferenceAlongEachRingWhateverThePointOrder) {
     const float area = std::exp(c.all_features(iy * kCells + ripple_x)[static_cast<std::size_t>(tt::Feature::AreaScanline)]);
     EXPECT_GT(area - 0.0005F, 0.01F);
   }
+  // as decoded from packets: a column per firing, each point naming its laser, every 7th
+  // return missing (no return), so no stride holds; the lasers give the scan lines
+  std::vector<Point> decoded;
+  for (int k = 0; k <= 125; ++k) {
+    for (int r = 0; r < 8; ++r) {
+      Point p = ring_major[static_cast<std::size_t>(r * 126 + k)];
+      p.laser = static_cast<std::uint8_t>(r);
+      if ((k * 8 + r) % 7 != 3) decoded.push_back(p);
+    }
+  }
+  {
+    tt::TerrainClassifier c(small_config(), one_feature_model(tt::Feature::ScanlineRoughness, -7, -4, -3, 1));
+    c.compute_features(decoded);
+    EXPECT_EQ(c.scanline_stride(), 0);
+    EXPECT_TRUE(c.scanlines_by_laser());
+    ASSERT_TRUE(c.feature_measured(iy * kCells + ripple_x, tt::Feature::ScanlineRoughness));
+    EXPECT_NEAR(scanline(c, flat_x, iy), 0.0F, 1e-5F);
+    // a missing return halves the ripple's second difference at its neighbours
+    EXPECT_GT(scanline(c, ripple_x, iy), 0.012F);
+    EXPECT_LT(scanline(c, ripple_x, iy), 0.0201F);
+  }
   // shuffled: no stride gives neighbouring returns, the feature is not measured
   auto shuffled = ring_major;
   std::mt19937 rng(7);
@@ -149,6 +170,26 @@ TEST(TerrainRingSlope, LevelGroundIsFlatAWallIsVerticalWhateverThePointOrder) {
     ASSERT_TRUE(c.feature_measured(wall, tt::Feature::RingSlope));
     ASSERT_TRUE(c.feature_measured(ground, tt::Feature::RingSlope));
     EXPECT_GT(slope(c, wall), 0.8F);  // 1: straight up; a ground ring at its foot lowers it
+    EXPECT_NEAR(slope(c, ground), 0.0F, 1e-3F);
+    EXPECT_NEAR(slope(c, side), 0.0F, 1e-3F);
+  }
+  // as decoded from packets: firing after firing, each point naming its laser and azimuth,
+  // every 7th return missing
+  std::vector<Point> decoded;
+  for (int k = 0; k < 1440; ++k) {
+    for (const int r : interleaved) {
+      Point p = ring_major[static_cast<std::size_t>(r * 1440 + k)];
+      p.laser = static_cast<std::uint8_t>(r);
+      p.azimuth_cdeg = static_cast<std::uint16_t>((k * 25 + 18000) % 36000);  // from the back, as above
+      if ((k * 16 + r) % 7 != 3) decoded.push_back(p);
+    }
+  }
+  {
+    tt::TerrainClassifier c(small_config(), one_feature_model(tt::Feature::RingSlope, 0, 0.5, 1, 1));
+    c.compute_features(decoded);
+    ASSERT_TRUE(c.scanlines_by_laser());
+    EXPECT_EQ(c.ring_count(), 16);
+    EXPECT_GT(slope(c, wall), 0.8F);
     EXPECT_NEAR(slope(c, ground), 0.0F, 1e-3F);
     EXPECT_NEAR(slope(c, side), 0.0F, 1e-3F);
   }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -14,6 +15,7 @@
 #include "terraind/hal/velodyne/decoder.hpp"
 #include "terraind/hal/velodyne/sensor_detect.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
 #include "test_data.hpp"
 #include "velodyne_test_util.hpp"
 
@@ -297,4 +299,56 @@ TEST(VelodyneCaptures, SensorRecognition) {
   det.add_packet(one[0].bytes.data(), one[0].bytes.size(), one[0].arrival_ns);
   EXPECT_EQ(det.result().model, vd::SensorModel::Unknown);
   EXPECT_NE(det.result().reason.find("not enough"), std::string::npos);
+}
+
+// Decoded packets drop their zero returns, so no fixed index stride joins a laser's returns:
+// the scan lines follow the points' laser indices instead. On the car-mounted HDL-32E the
+// road around the car is smooth along the rings and level across them.
+TEST(VelodyneCaptures, DecodedScansHaveScanLinesByLaser) {
+  namespace tt = terraind::terrain;
+  const Decoded d = decode_capture("hdl32e-monterey.pcap", "HDL-32.db.xml", vd::SensorModel::Hdl32e);
+  const Frame& f = d.frames[1];
+  tt::ClassifierConfig cfg;
+  cfg.geometry = terraind::GridGeometry::from_size(40.0, 0.51282);
+  cfg.threads = 1;
+  tt::Model m;
+  m.num_features = 2;
+  m.features = {tt::Feature::ScanlineRoughness, tt::Feature::RingSlope};
+  m.gaussians.num_features = 2;
+  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
+  tt::TerrainClassifier c(cfg, m);
+  c.compute_features(f.points);
+  EXPECT_EQ(c.scanline_stride(), 0);
+  ASSERT_TRUE(c.scanlines_by_laser());
+  EXPECT_EQ(c.ring_count(), 32);
+  const int n = cfg.geometry.cells;
+  std::vector<float> scan, ring;
+  int cells = 0, measured = 0;
+  for (int cell = 0; cell < n * n; ++cell) {
+    if (c.cell_count(cell) < 5) continue;
+    const double x = cfg.geometry.center_m(cell % n), y = cfg.geometry.center_m(cell / n);
+    ++cells;
+    measured += c.feature_measured(cell, tt::Feature::ScanlineRoughness) ? 1 : 0;
+    if (std::hypot(x, y) < 4.0 || std::hypot(x, y) > 9.0 || std::abs(y) > 3.0) continue;
+    if (c.feature_measured(cell, tt::Feature::ScanlineRoughness)) {
+      scan.push_back(std::exp(c.all_features(cell)[static_cast<std::size_t>(tt::Feature::ScanlineRoughness)]) - 0.0005F);
+    }
+    if (c.feature_measured(cell, tt::Feature::RingSlope)) {
+      ring.push_back(c.all_features(cell)[static_cast<std::size_t>(tt::Feature::RingSlope)]);
+    }
+  }
+  std::sort(scan.begin(), scan.end());
+  std::sort(ring.begin(), ring.end());
+  // measured: 1510 of 1554 cells; road 4-9 m ahead: median 1.5 mm along the rings, ring slope
+  // median 0.013 (kerbs and the cars beside raise the upper decile to 0.26)
+  EXPECT_GT(measured, cells * 9 / 10);
+  ASSERT_GT(scan.size(), 100U);
+  ASSERT_GT(ring.size(), 100U);
+  EXPECT_LT(scan[scan.size() / 2], 0.004F);
+  EXPECT_LT(std::abs(ring[ring.size() / 2]), 0.05F);
+  // the HDL-64E's revolution (the parked car at a wall): all 64 lasers
+  const Decoded wall = decode_capture("hdl64e-atwall.pcap", "hdl64e-atwall.db.xml", vd::SensorModel::Hdl64e);
+  c.compute_features(wall.frames[1].points);
+  EXPECT_TRUE(c.scanlines_by_laser());
+  EXPECT_EQ(c.ring_count(), 64);
 }

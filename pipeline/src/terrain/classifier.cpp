@@ -175,7 +175,9 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   ring_sum_.assign(cells, 0.0F);
   ring_n_.assign(cells, 0.0F);
   for (int j = 0; j < model.num_features; ++j) {
-    uses_ring_slope_ = uses_ring_slope_ || model.features[static_cast<std::size_t>(j)] == Feature::RingSlope;
+    const Feature f = model.features[static_cast<std::size_t>(j)];
+    uses_ring_slope_ = uses_ring_slope_ || f == Feature::RingSlope;
+    uses_scan_lines_ = uses_scan_lines_ || is_scanline_feature(f);
   }
   queue_.assign(cells, 0);
   scratch_.assign(cells, kInf);
@@ -505,6 +507,8 @@ void TerrainClassifier::compute_features(std::span<const Point> points) {
 // such as KITTI's, the number of rings for column-major ones such as RELLIS-3D's Ouster
 // scans). The stride is the candidate whose sampled pairs most often lie within
 // 1 % of the range + 2 cm of each other (a 0.6 deg step); none of them: no scan-line features.
+// Points that name their laser (decoded from packets) need no stride: each laser's returns
+// are its scan line.
 void TerrainClassifier::scanlines(std::span<const Point> points) {
   std::fill(scan_sum_.begin(), scan_sum_.end(), 0.0F);
   std::fill(scan_n_.begin(), scan_n_.end(), 0.0F);
@@ -518,8 +522,40 @@ void TerrainClassifier::scanlines(std::span<const Point> points) {
     const float lim = scale * (0.01F * r + 0.02F);
     return dx * dx + dy * dy + dz * dz < lim * lim;
   };
-  static constexpr int kStrides[] = {1, 16, 32, 64, 128};
+  // Points decoded from packets name their laser (KITTI-layout files do not: all 0); their
+  // zero returns are dropped, so no fixed stride holds, but each laser's returns follow one
+  // another in the point order.
   stride_ = 0;
+  by_laser_ = false;
+  for (std::size_t i = 0, seen = 0; i < n && seen < 4096 && !by_laser_; ++i) {
+    if (!valid(i)) continue;
+    ++seen;
+    by_laser_ = points[i].laser != 0;
+  }
+  if (by_laser_) {
+    // the two previous returns of each laser (first returns only: a dual pair's second
+    // return lies behind the first); the second difference belongs to the middle one
+    std::array<std::int32_t, 256> last{}, before{};
+    last.fill(-1);
+    before.fill(-1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Point& p = points[i];
+      if (p.return_index != 0 || (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F) || !std::isfinite(p.x_m)) continue;
+      const std::size_t l = p.laser;
+      const std::int32_t a = before[l], b = last[l];
+      before[l] = b;
+      last[l] = static_cast<std::int32_t>(i);
+      if (a < 0 || b < 0) continue;
+      const auto au = static_cast<std::size_t>(a), bu = static_cast<std::size_t>(b);
+      if (!valid(au) || !valid(bu) || !valid(i) || !near(au, i, 2.0F)) continue;
+      const float d = point_z_[3 * bu + 2] - 0.5F * (point_z_[3 * au + 2] + point_z_[3 * i + 2]);
+      const auto c = static_cast<std::size_t>(point_cell_[bu]);
+      scan_sum_[c] += std::abs(d);
+      scan_n_[c] += 1.0F;
+    }
+    return;
+  }
+  static constexpr int kStrides[] = {1, 16, 32, 64, 128};
   int best = 0, pairs_best = 1;
   const std::size_t step = std::max<std::size_t>(1, n / 2000);
   for (int s : kStrides) {
@@ -563,7 +599,8 @@ float diamond_angle(float x, float y) {
 
 }  // namespace
 
-// Ring slope (Feature::RingSlope). Needs the scan lines' stride. Each point's ring: in a
+// Ring slope (Feature::RingSlope). Needs scan lines. Each point's ring: its laser where the
+// points name it (decoded packets; the partner found by azimuth bin as below); in a
 // column-major scan (stride s > 1) the index modulo s; in a ring-major one (s = 1) a new ring
 // starts where the azimuth, counted from the first return in the sense of rotation, falls back
 // by more than half a turn (the rings of a file start where the scan does). The
@@ -573,13 +610,13 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   std::fill(ring_sum_.begin(), ring_sum_.end(), 0.0F);
   std::fill(ring_n_.begin(), ring_n_.end(), 0.0F);
   rings_ = 0;
-  if (stride_ == 0) return;
+  if (!has_scan_lines()) return;
   const std::size_t n = last_points_;
   constexpr std::size_t kMinRingPoints = 16;
   constexpr float kMaxStep2 = 3.0F * 3.0F;
   constexpr float kBinsPerUnit = kAzimuthBins / 4;
   const bool ring_major = stride_ == 1;
-  if (!ring_major && stride_ > kMaxRings) return;
+  if (stride_ > kMaxRings) return;
   std::array<double, kMaxRings> elev{};
   std::array<int, kMaxRings> elev_n{};
   auto usable = [&](std::size_t i) {
@@ -603,7 +640,11 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     sense = turn < 0.0F ? -1.0F : 1.0F;
   }
   constexpr float kMargin = 0.05F;  // about 4.5 deg: a ring may start a little before the first
-  int ring = 0, rings = ring_major ? 0 : stride_;
+  int ring = 0, rings = stride_ > 1 ? stride_ : 0;
+  if (by_laser_) {
+    rings = kMaxRings;
+    std::fill_n(ring_table_.begin(), static_cast<std::ptrdiff_t>(kMaxRings) * kAzimuthBins, -1);
+  }
   std::size_t since = 0;
   float prev = -1.0F;
   // One pass: each point's ring, azimuth bin and horizontal range; the rings' mean
@@ -613,7 +654,11 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     if (!usable(i)) continue;
     const Point& p = points[i];
     int r = 0;
-    if (ring_major) {
+    if (by_laser_) {
+      if (p.return_index != 0 || p.laser >= kMaxRings) continue;
+      r = p.laser;
+      ring_bin_[i] = static_cast<std::int16_t>(std::min(p.azimuth_cdeg * kAzimuthBins / 36000, kAzimuthBins - 1));
+    } else if (ring_major) {
       const float a = diamond_angle(p.x_m, p.y_m);
       float rel = sense * (a - a0) + kMargin;
       if (rel < 0.0F) rel += 4.0F;
@@ -641,7 +686,9 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     const auto ru = static_cast<std::size_t>(r);
     elev[ru] += static_cast<double>(point_z_[3 * i + 2] / rh);
     ++elev_n[ru];
-    if (ring_major) ring_table_[ru * kAzimuthBins + static_cast<std::size_t>(ring_bin_[i])] = static_cast<std::int32_t>(i);
+    if (ring_major || by_laser_) {
+      ring_table_[ru * kAzimuthBins + static_cast<std::size_t>(ring_bin_[i])] = static_cast<std::int32_t>(i);
+    }
   }
   if (ring_major) rings = ring + 1;
   // ring_up_[r]: the ring next above r by mean elevation (-1: the top one, or no returns)
@@ -665,7 +712,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     const int up = ring_up_[static_cast<std::size_t>(ring_of_[i])];
     if (up < 0) continue;
     std::int64_t q = -1;
-    if (ring_major) {
+    if (ring_major || by_laser_) {
       const int b = ring_bin_[i];
       const std::int32_t* row = ring_table_.data() + static_cast<std::size_t>(up) * kAzimuthBins;
       for (const int off : {0, 1, -1, 2, -2}) {
@@ -740,7 +787,7 @@ void TerrainClassifier::build_problem() {
   if (config_.marginalise_unmeasured) {
     for (int j = 0; j < k; ++j) {
       const auto ju = static_cast<std::size_t>(j);
-      const bool scan_lacks = stride_ == 0 && is_scanline_feature(model_.features[ju]);
+      const bool scan_lacks = !has_scan_lines() && is_scanline_feature(model_.features[ju]);
       for (std::size_t l = 0; l < kNumTerrain; ++l) {
         problem_.model.unmeasured[l][ju] = scan_lacks ? 0.0F : model_.gaussians.unmeasured[l][ju];
       }
@@ -893,7 +940,14 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
     t = now;
   };
   bin(points);
-  scanlines(points);
+  if (uses_scan_lines_) {
+    scanlines(points);
+  } else {  // no feature of the model needs them
+    std::fill(scan_sum_.begin(), scan_sum_.end(), 0.0F);
+    std::fill(scan_n_.begin(), scan_n_.end(), 0.0F);
+    stride_ = 0;
+    by_laser_ = false;
+  }
   if (uses_ring_slope_) ring_slopes(points);
   lap(stats_.times.bin_ms);
   features();

@@ -187,7 +187,7 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
     for (int k = 0; k < model_.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
       const bool measured = classifier.feature_measured(static_cast<int>(c), model_.features[ku]);
-      if (classifier.scanline_stride() != 0 || !TerrainClassifier::is_scanline_feature(model_.features[ku])) {
+      if (classifier.has_scan_lines() || !TerrainClassifier::is_scanline_feature(model_.features[ku])) {
         ++eligible_[b][ku];
       }
       const float value = measured ? f[static_cast<std::size_t>(model_.features[ku])]

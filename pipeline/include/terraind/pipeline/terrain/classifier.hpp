@@ -191,8 +191,14 @@ class TerrainClassifier {
     return !is_shape_feature(f) || count_[c] >= config_.shape_min_points;
   }
   /// Index stride between a point and the same laser's next return in the last scan (0: no
-  /// stride found, scan-line features unmeasured).
+  /// stride; the scan lines may still follow the lasers, has_scan_lines()).
   [[nodiscard]] int scanline_stride() const { return stride_; }
+  /// Whether the last scan's scan lines followed the points' laser indices (points decoded
+  /// from packets: no fixed stride, as zero returns are dropped) instead of a stride.
+  [[nodiscard]] bool scanlines_by_laser() const { return by_laser_; }
+  /// Whether the last scan had scan lines at all (a stride or laser indices): without them
+  /// the scan-line features and the ring slope are unmeasured in every cell.
+  [[nodiscard]] bool has_scan_lines() const { return stride_ != 0 || by_laser_; }
   /// Rings (lasers) found in the last scan's point order for the ring slope (0: none).
   [[nodiscard]] int ring_count() const { return rings_; }
   static bool is_shape_feature(Feature f) {
@@ -251,6 +257,7 @@ class TerrainClassifier {
   std::vector<std::array<float, 7>> area_, area_row_;
   std::vector<float> scan_sum_, scan_n_;  // scan-line second differences per cell
   int stride_ = 0;
+  bool by_laser_ = false;
   // ring slopes: the ring of each point, the rings' order by elevation, and (ring-major
   // scans) each ring's returns by azimuth bin
   static constexpr int kMaxRings = 128;
@@ -261,7 +268,9 @@ class TerrainClassifier {
   std::array<std::int32_t, kMaxRings> ring_up_{};
   std::vector<float> ring_sum_, ring_n_;
   int rings_ = 0;
-  bool uses_ring_slope_ = false;  // classify() finds the rings only for a model that needs them
+  // classify() follows the scan lines and finds the rings only for a model that needs them
+  bool uses_scan_lines_ = false;
+  bool uses_ring_slope_ = false;
   std::vector<std::int32_t> queue_;
   std::vector<float> scratch_;
   std::vector<float> all_features_;
