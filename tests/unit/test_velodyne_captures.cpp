@@ -318,7 +318,6 @@ TEST(VelodyneCaptures, DecodedScansHaveScanLinesByLaser) {
   for (auto& row : m.gaussians.stddev) row.fill(1.0F);
   tt::TerrainClassifier c(cfg, m);
   c.compute_features(f.points);
-  EXPECT_EQ(c.scanline_stride(), 0);
   ASSERT_TRUE(c.scanlines_by_laser());
   EXPECT_EQ(c.ring_count(), 32);
   const int n = cfg.geometry.cells;
@@ -351,4 +350,11 @@ TEST(VelodyneCaptures, DecodedScansHaveScanLinesByLaser) {
   c.compute_features(wall.frames[1].points);
   EXPECT_TRUE(c.scanlines_by_laser());
   EXPECT_EQ(c.ring_count(), 64);
+  // Without their laser indices the same points have no stride: no scan lines at all.
+  for (const std::vector<Point>* pts : {&f.points, &wall.frames[1].points}) {
+    std::vector<Point> anonymous = *pts;
+    for (Point& p : anonymous) p.laser = 0;
+    c.compute_features(anonymous);
+    EXPECT_FALSE(c.has_scan_lines());
+  }
 }
