@@ -1,9 +1,12 @@
 // terraind decode --pcap FILE --calibration FILE [--sensor hdl64e|hdl32e|vlp16] --out DIR
 // Decodes a Velodyne capture into one KITTI-layout frame file per revolution
 // (DESIGN.md "Decoded frames"): frame_NNNNNN.bin with float32 x, y, z, intensity per point,
-// REP-103 sensor frame, intensity 0-255. The first and last revolutions are written even
+// REP-103 sensor frame, intensity 0-255, ring-major (laser after laser) as KITTI's files. The first and last revolutions are written even
 // when partial and marked so in the summary; then the drop counters by reason.
+#include <algorithm>
+#include <array>
 #include <bit>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -32,13 +35,38 @@ constexpr std::size_t kDetectPackets = 400;  // ~0.2 s of HDL-32E data, 0.5 s of
 static_assert(std::endian::native == std::endian::little,
               "frame files are little-endian float32 (KITTI layout)");
 
-void write_frame(const std::filesystem::path& dir, const Scan& scan, std::vector<float>& buf) {
-  buf.clear();
-  for (const Point& p : scan.points) {
-    buf.push_back(p.x_m);
-    buf.push_back(p.y_m);
-    buf.push_back(p.z_m);
-    buf.push_back(p.intensity);
+// Ring-major, as KITTI's own files: laser after laser (by index), each laser's returns in
+// firing order from azimuth 0 round to 360 deg. A laser's rotational correction moves its
+// first or last returns across 0 (a revolution is cut at block azimuths): the run is turned
+// to start where its azimuth wraps, so it goes round once and stays in spatial order. The
+// files carry no laser index: this order is what lets `classify` find the scan lines
+// (stride 1) and rings that `replay` takes from the decoded points' laser indices.
+void write_frame(const std::filesystem::path& dir, const Scan& scan, std::vector<float>& buf,
+                 std::vector<std::uint32_t>& order) {
+  const auto& pts = scan.points;
+  order.assign(pts.size(), 0);
+  std::array<std::size_t, 257> start{};  // counting sort by laser: start[l] = first slot of laser l
+  for (const Point& p : pts) ++start[static_cast<std::size_t>(p.laser) + 1];
+  for (std::size_t l = 1; l < start.size(); ++l) start[l] += start[l - 1];
+  std::array<std::size_t, 257> next = start;
+  for (std::size_t i = 0; i < pts.size(); ++i) order[next[pts[i].laser]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t l = 0; l + 1 < start.size(); ++l) {
+    const auto b = order.begin() + static_cast<std::ptrdiff_t>(start[l]);
+    const auto e = order.begin() + static_cast<std::ptrdiff_t>(start[l + 1]);
+    for (auto k = b; k != e && k + 1 != e; ++k) {
+      if (pts[*(k + 1)].azimuth_cdeg + 18000 < pts[*k].azimuth_cdeg) {  // wraps past 0
+        std::rotate(b, k + 1, e);
+        break;
+      }
+    }
+  }
+  buf.resize(pts.size() * 4);
+  for (std::size_t j = 0; j < order.size(); ++j) {
+    const Point& p = pts[order[j]];
+    buf[4 * j] = p.x_m;
+    buf[4 * j + 1] = p.y_m;
+    buf[4 * j + 2] = p.z_m;
+    buf[4 * j + 3] = p.intensity;
   }
   char name[32];
   std::snprintf(name, sizeof name, "frame_%06llu.bin", static_cast<unsigned long long>(scan.index));
@@ -111,11 +139,12 @@ int decode(int argc, char** argv) {
   auto datagram = std::make_unique<hal::Datagram>();
   auto packet = std::make_unique<DecodedPacket>();
   std::vector<float> buf;
+  std::vector<std::uint32_t> order;
   buf.reserve(4 * 300'000);
 
   std::size_t frames = 0, partial = 0;
   auto emit = [&](const Scan& s) {
-    write_frame(out_dir, s, buf);
+    write_frame(out_dir, s, buf, order);
     ++frames;
     if (s.partial()) ++partial;
     std::printf("frame %06llu  points %7zu  time_span_s %.6f  %s%s\n",

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "terraind/daemon/grid_files.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
 #include "test_data.hpp"
 #include "velodyne_test_util.hpp"
 
@@ -70,6 +72,19 @@ TEST(VelodyneDecodeCommand, AtWallCaptureWithTruncatedRecord) {
     max_r = std::max(max_r, std::hypot(double(v[i]), double(v[i + 1])));
   }
   EXPECT_LT(max_r, 131.0);  // the 64E's range
+  // Ring-major like KITTI's files: the classifier finds the scan lines by stride 1 and the
+  // 64 rings by the azimuth wrapping round, as it does for SemanticKITTI scans.
+  namespace tt = terraind::terrain;
+  tt::Model m;
+  m.num_features = 2;
+  m.features = {tt::Feature::ScanlineRoughness, tt::Feature::RingSlope};
+  m.gaussians.num_features = 2;
+  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
+  tt::TerrainClassifier c({}, m);
+  c.compute_features(terraind::files::read_kitti_scan(frames[1]));
+  EXPECT_EQ(c.scanline_stride(), 1);
+  EXPECT_FALSE(c.scanlines_by_laser());
+  EXPECT_EQ(c.ring_count(), 64);
 }
 
 TEST(VelodyneDecodeCommand, RecognisesTheSensorOrAsksForIt) {

@@ -639,7 +639,9 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     }
     sense = turn < 0.0F ? -1.0F : 1.0F;
   }
-  constexpr float kMargin = 0.05F;  // about 4.5 deg: a ring may start a little before the first
+  // No margin before the first return: a ring that starts a little before it gives its first
+  // few returns to the ring before, while a margin would split off the end of every ring that
+  // reaches round into it (decoded HDL-64E frames: a 65th "ring" of 6 returns).
   int ring = 0, rings = stride_ > 1 ? stride_ : 0;
   if (by_laser_) {
     rings = kMaxRings;
@@ -660,7 +662,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
       ring_bin_[i] = static_cast<std::int16_t>(std::min(p.azimuth_cdeg * kAzimuthBins / 36000, kAzimuthBins - 1));
     } else if (ring_major) {
       const float a = diamond_angle(p.x_m, p.y_m);
-      float rel = sense * (a - a0) + kMargin;
+      float rel = sense * (a - a0);
       if (rel < 0.0F) rel += 4.0F;
       if (rel >= 4.0F) rel -= 4.0F;
       if (prev >= 0.0F && prev - rel > 2.0F && since >= kMinRingPoints) {
@@ -695,7 +697,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   std::array<int, kMaxRings> order{};
   int used = 0;
   for (int r = 0; r < rings; ++r) {
-    if (elev_n[static_cast<std::size_t>(r)] > 0) {
+    if (elev_n[static_cast<std::size_t>(r)] >= static_cast<int>(kMinRingPoints)) {  // not a fragment
       elev[static_cast<std::size_t>(r)] /= elev_n[static_cast<std::size_t>(r)];
       order[static_cast<std::size_t>(used++)] = r;
     }
