@@ -1,8 +1,9 @@
 // terraind decode --pcap FILE --calibration FILE [--sensor hdl64e|hdl32e|vlp16] --out DIR
 // Decodes a Velodyne capture into one KITTI-layout frame file per revolution
 // (DESIGN.md "Decoded frames"): frame_NNNNNN.bin with float32 x, y, z, intensity per point,
-// REP-103 sensor frame, intensity 0-255, ring-major (laser after laser) as KITTI's files. The first and last revolutions are written even
-// when partial and marked so in the summary; then the drop counters by reason.
+// REP-103 sensor frame, intensity 0-255, ring-major (laser after laser) as KITTI's files.
+// The first and last revolutions are written even when partial and marked so in the summary;
+// then the drop counters by reason.
 #include <algorithm>
 #include <array>
 #include <bit>

@@ -1,6 +1,7 @@
 // Hand-built scans for the terrain classifier tests: points and one-feature models.
 #pragma once
 
+#include <initializer_list>
 #include <vector>
 
 #include "terraind/pipeline/terrain/classifier.hpp"
@@ -31,6 +32,16 @@ inline terrain::Model one_feature_model(terrain::Feature f, float street, float 
   m.gaussians.stddev[2] = {rough_sd};
   m.gaussians.mean[3] = {obstacle};
   m.gaussians.stddev[3] = {obstacle_sd};
+  return m;
+}
+
+/// A model for feature extraction only (compute_features): the given features, unit widths.
+inline terrain::Model extraction_model(std::initializer_list<terrain::Feature> features) {
+  terrain::Model m;
+  m.num_features = 0;
+  for (const terrain::Feature f : features) m.features[static_cast<std::size_t>(m.num_features++)] = f;
+  m.gaussians.num_features = m.num_features;
+  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
   return m;
 }
 

@@ -16,6 +16,7 @@
 #include "terraind/hal/velodyne/sensor_detect.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
+#include "terrain_test_util.hpp"
 #include "test_data.hpp"
 #include "velodyne_test_util.hpp"
 
@@ -311,11 +312,7 @@ TEST(VelodyneCaptures, DecodedScansHaveScanLinesByLaser) {
   tt::ClassifierConfig cfg;
   cfg.geometry = terraind::GridGeometry::from_size(40.0, 0.51282);
   cfg.threads = 1;
-  tt::Model m;
-  m.num_features = 2;
-  m.features = {tt::Feature::ScanlineRoughness, tt::Feature::RingSlope};
-  m.gaussians.num_features = 2;
-  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
+  const tt::Model m = terraind::test::extraction_model({tt::Feature::ScanlineRoughness, tt::Feature::RingSlope});
   tt::TerrainClassifier c(cfg, m);
   c.compute_features(f.points);
   ASSERT_TRUE(c.scanlines_by_laser());

@@ -13,6 +13,7 @@
 
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
+#include "terrain_test_util.hpp"
 #include "test_data.hpp"
 #include "velodyne_test_util.hpp"
 
@@ -75,11 +76,7 @@ TEST(VelodyneDecodeCommand, AtWallCaptureWithTruncatedRecord) {
   // Ring-major like KITTI's files: the classifier finds the scan lines by stride 1 and the
   // 64 rings by the azimuth wrapping round, as it does for SemanticKITTI scans.
   namespace tt = terraind::terrain;
-  tt::Model m;
-  m.num_features = 2;
-  m.features = {tt::Feature::ScanlineRoughness, tt::Feature::RingSlope};
-  m.gaussians.num_features = 2;
-  for (auto& row : m.gaussians.stddev) row.fill(1.0F);
+  const tt::Model m = terraind::test::extraction_model({tt::Feature::ScanlineRoughness, tt::Feature::RingSlope});
   tt::TerrainClassifier c({}, m);
   c.compute_features(terraind::files::read_kitti_scan(frames[1]));
   EXPECT_EQ(c.scanline_stride(), 1);

@@ -9,6 +9,7 @@
 #include <ctime>
 
 #include "terraind/hal/can_bus.hpp"
+#include "../clock.hpp"
 
 namespace terraind::hal {
 
@@ -21,12 +22,6 @@ int hex_value(char c) {
   if (c >= 'A' && c <= 'F') return c - 'A' + 10;
   if (c >= 'a' && c <= 'f') return c - 'a' + 10;
   return -1;
-}
-
-std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
 class CanLogBus final : public CanBus {
@@ -54,7 +49,7 @@ class CanLogBus final : public CanBus {
       return -1;
     }
     CanFrame f = frame;
-    if (f.stamp_ns == 0) f.stamp_ns = realtime_ns();
+    if (f.stamp_ns == 0) f.stamp_ns = clock_ns(CLOCK_REALTIME);
     char line[kCanLogLineMax];
     const std::size_t n = format_can_log_line(f, iface_.c_str(), line);
     const ssize_t w = ::write(fd_, line, n);

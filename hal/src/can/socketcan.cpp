@@ -17,16 +17,11 @@
 #include <ctime>
 
 #include "terraind/hal/can_bus.hpp"
+#include "../clock.hpp"
 
 namespace terraind::hal {
 
 namespace {
-
-std::int64_t realtime_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 class SocketCanBus final : public CanBus {
  public:
@@ -142,7 +137,7 @@ class SocketCanBus final : public CanBus {
       }
     }
     out = CanFrame{};
-    out.stamp_ns = realtime_ns();
+    out.stamp_ns = clock_ns(CLOCK_REALTIME);
     out.dlc = cf.can_dlc;
     std::memcpy(out.data.data(), cf.data, 8);
     if ((cf.can_id & CAN_ERR_FLAG) != 0) {

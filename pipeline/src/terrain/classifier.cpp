@@ -18,6 +18,12 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
+// A point that is a return: finite, and not the all-zero "no return" of fixed-size scans.
+bool has_return(const Point& p) {
+  return std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.z_m) &&
+         !(p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F);
+}
+
 double cpu_now_ms() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);  // includes the sampler's worker threads
@@ -234,8 +240,7 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     point_cell_[i] = -1;
-    if (!std::isfinite(p.x_m) || !std::isfinite(p.y_m) || !std::isfinite(p.z_m) ||
-        (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F)) {
+    if (!has_return(p)) {
       ++stats_.no_return;
       continue;
     }
@@ -497,8 +502,8 @@ void TerrainClassifier::ground_surface() {
 
 void TerrainClassifier::compute_features(std::span<const Point> points) {
   bin(points);
-  scanlines(points);
-  ring_slopes(points);
+  scanlines(points, true);
+  ring_slopes(points, true);
   features();
 }
 
@@ -509,9 +514,12 @@ void TerrainClassifier::compute_features(std::span<const Point> points) {
 // 1 % of the range + 2 cm of each other (a 0.6 deg step); none of them: no scan-line features.
 // Points that name their laser (decoded from packets) need no stride: each laser's returns
 // are its scan line.
-void TerrainClassifier::scanlines(std::span<const Point> points) {
+void TerrainClassifier::scanlines(std::span<const Point> points, bool follow) {
   std::fill(scan_sum_.begin(), scan_sum_.end(), 0.0F);
   std::fill(scan_n_.begin(), scan_n_.end(), 0.0F);
+  stride_ = 0;
+  by_laser_ = false;
+  if (!follow) return;
   const std::size_t n = last_points_;
   auto valid = [&](std::size_t i) { return point_cell_[i] >= 0; };
   auto near = [&](std::size_t a, std::size_t b, float scale) {
@@ -525,8 +533,6 @@ void TerrainClassifier::scanlines(std::span<const Point> points) {
   // Points decoded from packets name their laser (KITTI-layout files do not: all 0); their
   // zero returns are dropped, so no fixed stride holds, but each laser's returns follow one
   // another in the point order.
-  stride_ = 0;
-  by_laser_ = false;
   for (std::size_t i = 0, seen = 0; i < n && seen < 4096 && !by_laser_; ++i) {
     if (!valid(i)) continue;
     ++seen;
@@ -540,7 +546,7 @@ void TerrainClassifier::scanlines(std::span<const Point> points) {
     before.fill(-1);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = points[i];
-      if (p.return_index != 0 || (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F) || !std::isfinite(p.x_m)) continue;
+      if (p.return_index != 0 || !has_return(p)) continue;
       const std::size_t l = p.laser;
       const std::int32_t a = before[l], b = last[l];
       before[l] = b;
@@ -606,11 +612,11 @@ float diamond_angle(float x, float y) {
 // by more than half a turn (the rings of a file start where the scan does). The
 // rings are ordered by their mean elevation; a point's partner is the return of the ring
 // next above it in the same column, or, ring-major, in the nearest azimuth bin within two.
-void TerrainClassifier::ring_slopes(std::span<const Point> points) {
+void TerrainClassifier::ring_slopes(std::span<const Point> points, bool follow) {
   std::fill(ring_sum_.begin(), ring_sum_.end(), 0.0F);
   std::fill(ring_n_.begin(), ring_n_.end(), 0.0F);
   rings_ = 0;
-  if (!has_scan_lines()) return;
+  if (!follow || !has_scan_lines()) return;
   const std::size_t n = last_points_;
   constexpr std::size_t kMinRingPoints = 16;
   constexpr float kMaxStep2 = 3.0F * 3.0F;
@@ -619,9 +625,9 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   if (stride_ > kMaxRings) return;
   std::array<double, kMaxRings> elev{};
   std::array<int, kMaxRings> elev_n{};
-  auto usable = [&](std::size_t i) {
+  auto usable = [&](std::size_t i) {  // a return with an azimuth
     const Point& p = points[i];
-    return std::isfinite(p.x_m) && std::isfinite(p.y_m) && (p.x_m != 0.0F || p.y_m != 0.0F);
+    return has_return(p) && (p.x_m != 0.0F || p.y_m != 0.0F);
   };
   // Ring-major: azimuth relative to the scan's first return, in the sense of rotation (from
   // the first returns' steps): each ring runs from about 0 up to 4 and drops back at the next.
@@ -642,11 +648,9 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
   // No margin before the first return: a ring that starts a little before it gives its first
   // few returns to the ring before, while a margin would split off the end of every ring that
   // reaches round into it (decoded HDL-64E frames: a 65th "ring" of 6 returns).
-  int ring = 0, rings = stride_ > 1 ? stride_ : 0;
-  if (by_laser_) {
-    rings = kMaxRings;
-    std::fill_n(ring_table_.begin(), static_cast<std::ptrdiff_t>(kMaxRings) * kAzimuthBins, -1);
-  }
+  // A ring's row of the azimuth table is cleared when the ring first writes into it.
+  std::array<bool, kMaxRings> row_ready{};
+  int ring = 0, rings = 0;
   std::size_t since = 0;
   float prev = -1.0F;
   // One pass: each point's ring, azimuth bin and horizontal range; the rings' mean
@@ -669,10 +673,6 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
         ++ring;
         since = 0;
         if (ring >= kMaxRings) return;  // not a ring-major scan after all
-        std::fill_n(ring_table_.begin() + static_cast<std::ptrdiff_t>(ring) * kAzimuthBins, kAzimuthBins, -1);
-      } else if (rings == 0) {
-        std::fill_n(ring_table_.begin(), kAzimuthBins, -1);
-        rings = 1;
       }
       prev = rel;
       ++since;
@@ -682,6 +682,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
       r = static_cast<int>(i % static_cast<std::size_t>(stride_));
     }
     ring_of_[i] = static_cast<std::int16_t>(r);
+    rings = std::max(rings, r + 1);
     const float rh = std::sqrt(p.x_m * p.x_m + p.y_m * p.y_m);
     ring_range_[i] = rh;
     if (point_cell_[i] < 0 || rh < 0.5F) continue;
@@ -689,10 +690,14 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points) {
     elev[ru] += static_cast<double>(point_z_[3 * i + 2] / rh);
     ++elev_n[ru];
     if (ring_major || by_laser_) {
-      ring_table_[ru * kAzimuthBins + static_cast<std::size_t>(ring_bin_[i])] = static_cast<std::int32_t>(i);
+      std::int32_t* row = ring_table_.data() + ru * kAzimuthBins;
+      if (!row_ready[ru]) {
+        std::fill_n(row, kAzimuthBins, -1);
+        row_ready[ru] = true;
+      }
+      row[ring_bin_[i]] = static_cast<std::int32_t>(i);
     }
   }
-  if (ring_major) rings = ring + 1;
   // ring_up_[r]: the ring next above r by mean elevation (-1: the top one, or no returns)
   std::array<int, kMaxRings> order{};
   int used = 0;
@@ -942,15 +947,8 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
     t = now;
   };
   bin(points);
-  if (uses_scan_lines_) {
-    scanlines(points);
-  } else {  // no feature of the model needs them
-    std::fill(scan_sum_.begin(), scan_sum_.end(), 0.0F);
-    std::fill(scan_n_.begin(), scan_n_.end(), 0.0F);
-    stride_ = 0;
-    by_laser_ = false;
-  }
-  if (uses_ring_slope_) ring_slopes(points);
+  scanlines(points, uses_scan_lines_);
+  ring_slopes(points, uses_ring_slope_);
   lap(stats_.times.bin_ms);
   features();
   lap(stats_.times.features_ms);

@@ -221,8 +221,9 @@ class TerrainClassifier {
   void features();
   void ground_surface();
   void area_sums();
-  void scanlines(std::span<const Point> points);
-  void ring_slopes(std::span<const Point> points);
+  /// Both clear their results first; with follow false that is all (the model needs none).
+  void scanlines(std::span<const Point> points, bool follow);
+  void ring_slopes(std::span<const Point> points, bool follow);
   void build_problem();
   void flat_ground_cells();
   /// Street and Rough cells of the grid's current labels in the (2 radius + 1)^2 square

@@ -40,9 +40,9 @@ enum class Feature : std::uint8_t {
   AreaRelief = 7,
   /// Height disturbance along the scan lines (m): the mean over the cell's points of
   /// |z_i - (z_prev + z_next) / 2|, prev / next the same laser's neighbouring returns (the
-  /// point order's ring stride, found per scan, or the points' laser indices). Grass and gravel ripple along a ring, asphalt
-  /// and paving do not; unlike the plane fit it does not mix rings, so the lasers' small
-  /// elevation offsets do not swamp it. Measured where the cell holds at least 2 such points.
+  /// point order's ring stride, found per scan, or the points' laser indices). Grass and
+  /// gravel ripple along a ring, asphalt and paving do not; unlike the plane fit it does not
+  /// mix rings, so the lasers' small elevation offsets do not swamp it. Measured where the cell holds at least 2 such points.
   /// log(0.0005 m + value).
   ScanlineRoughness = 8,
   /// The same over the 5x5 cells around the cell (measured from 3 points). log(0.0005 m + value).
