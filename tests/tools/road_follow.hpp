@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -18,6 +19,13 @@
 #include "terraind/pipeline/terrain/labels.hpp"
 
 namespace terraind::test {
+
+/// Scan k of a SemanticKITTI sequence folder (velodyne/NNNNNN.bin).
+inline std::vector<Point> kitti_scan(const std::filesystem::path& seq, int k) {
+  char name[32];
+  std::snprintf(name, sizeof name, "velodyne/%06d.bin", k);
+  return files::read_kitti_scan(seq / name);
+}
 
 /// Lidar poses of every scan of a sequence (in the frame of scan 0's camera).
 inline std::vector<Eigen::Matrix4d> lidar_poses(const std::filesystem::path& seq) {

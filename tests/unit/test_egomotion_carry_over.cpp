@@ -316,11 +316,7 @@ TEST(ScanMatcher, RegistersConsecutiveScansAndRefusesAJump) {
   namespace t = terraind::test;
   const auto dir = t::data("semantickitti/sequences/00");
   const auto poses = t::lidar_poses(dir);
-  auto scan = [&](int k) {
-    char name[32];
-    std::snprintf(name, sizeof name, "velodyne/%06d.bin", k);
-    return terraind::files::read_kitti_scan(dir / name);
-  };
+  auto scan = [&](int k) { return t::kitti_scan(dir, k); };
   ego::ScanMatcher m({}, 200000);
   EXPECT_EQ(m.match(scan(5)).status, ego::MotionStatus::First);
   const ego::MotionEstimate& a = m.match(scan(6));
@@ -376,9 +372,7 @@ TEST(ScanMatcher, LeavesTheVehiclesOwnReturnsOut) {
   namespace t = terraind::test;
   const auto dir = t::data("semantickitti/sequences/00");
   auto scan = [&](int k, bool bonnet) {
-    char name[32];
-    std::snprintf(name, sizeof name, "velodyne/%06d.bin", k);
-    auto pts = terraind::files::read_kitti_scan(dir / name);
+    auto pts = t::kitti_scan(dir, k);
     if (bonnet) {
       for (int i = 0; i < 400; ++i) {
         terraind::Point p;
@@ -420,15 +414,11 @@ TEST(ScanMatcher, TheDaemonsTerrainStageStartsAfreshAfterAGap) {
   so.command_log = std::filesystem::temp_directory_path() / ("terraind-gap-" + std::to_string(::getpid()) + ".log");
   terraind::daemon::Stages stages = terraind::daemon::make_stages(cfg, so);
   ASSERT_TRUE(stages.terrain);
-  const auto dir = t::data("semantickitti/sequences/00/velodyne");
+  const auto dir = t::data("semantickitti/sequences/00");
   terraind::LabelGrid grid(stages.terrain->geometry());
   std::vector<std::uint8_t> labels(200000);
   std::vector<std::vector<terraind::Point>> scans;
-  for (int k = 0; k < 6; ++k) {
-    char name[16];
-    std::snprintf(name, sizeof name, "%06d.bin", k);
-    scans.push_back(terraind::files::read_kitti_scan(dir / name));
-  }
+  for (int k = 0; k < 6; ++k) scans.push_back(t::kitti_scan(dir, k));
   auto run = [&](int k, double t_s) {
     const auto& pts = scans[static_cast<std::size_t>(k)];
     terraind::daemon::ScanView v{pts.data(), pts.size(), static_cast<std::uint64_t>(k),

@@ -40,9 +40,7 @@ std::vector<PairError> register_sequences(bool with_guess) {
     const auto dir = terraind::test::data("semantickitti/sequences/" + std::string(seq));
     const auto poses = terraind::test::lidar_poses(dir);
     auto virtual_scan = [&](std::size_t i) -> const ego::VirtualScan& {
-      char name[16];
-      std::snprintf(name, sizeof name, "%06zu.bin", i);
-      return builder.build(terraind::files::read_kitti_scan(dir / "velodyne" / name));
+      return builder.build(terraind::test::kitti_scan(dir, static_cast<int>(i)));
     };
     // Each scan is built once: the reference (icp keeps its own copy of the points), then
     // the current scan, which becomes the next pair's reference.
