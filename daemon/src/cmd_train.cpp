@@ -36,7 +36,7 @@ void dump_cells(std::ofstream& o, long scan, const terrain::TerrainClassifier& c
     o << scan << "," << best << "," << static_cast<double>(v[static_cast<std::size_t>(best)]) / total << ","
       << cl.cell_count(c) << "," << std::sqrt(x * x + y * y);
     for (float f : cl.all_features(c)) o << "," << f;
-    o << "\n";
+    o << "," << x << "," << y << "," << (cl.ground_reached(c) ? 1 : 0) << "\n";
   }
 }
 
@@ -67,7 +67,7 @@ int train(int argc, char** argv) {
     if (!dump) throw std::runtime_error(args.get("dump") + ": cannot create");
     dump << "scan,label,purity,points,range_m";
     for (int k = 0; k < terrain::kNumFeatureKinds; ++k) dump << "," << terrain::feature_name(static_cast<terrain::Feature>(k));
-    dump << "\n";
+    dump << ",x_m,y_m,ground_reached\n";
   }
   long scan_index = 0;
   for (const auto& s : scans) {

@@ -2,6 +2,8 @@
 // (../shared/tools/score_terrain.py) on the same scans: both must give the same figures.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +113,67 @@ TEST(TerrainScorer, EvalAgreesWithScorerOnRellis) {
   const fs::path d = terraind::test::data("rellis3d-00000");
   agree("config/examples/rellis-os1.yaml", "config/models/os1-rellis.yaml", "config/labels/rellis3d.yaml",
         "rellis", {{d / "000104.bin", d / "000104.label"}});
+}
+
+// `terraind train --dump`: one row per labelled cell, with its features, its centre and
+// whether the grown ground surface reached it (the data behind the error analyses of
+// docs/terrain.md).
+TEST(TerrainTrainDump, RowsNameTheirCellAndWhetherTheGroundReachedIt) {
+  const fs::path dir = fs::temp_directory_path() / "terraind_train_dump";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path src = terraind::test::source_dir();
+  const fs::path d = terraind::test::data("semantickitti/sequences/00");
+  int st = 0;
+  const std::string out =
+      run(std::string(TERRAIND_BINARY) + " train --config " + (src / "config/examples/hdl64e-kitti.yaml").string() +
+              " --label-map " + (src / "config/labels/semantickitti.yaml").string() + " --scan " +
+              (d / "velodyne/000000.bin").string() + " --labels " + (d / "labels/000000.label").string() +
+              " --out " + (dir / "m.yaml").string() + " --dump " + (dir / "cells.csv").string(),
+          st);
+  ASSERT_EQ(st, 0) << out;
+  std::ifstream in(dir / "cells.csv");
+  std::string line;
+  ASSERT_TRUE(std::getline(in, line));
+  auto split = [](const std::string& l) {
+    std::vector<std::string> v;
+    std::stringstream ss(l);
+    for (std::string f; std::getline(ss, f, ',');) v.push_back(f);
+    return v;
+  };
+  const auto head = split(line);
+  ASSERT_GE(head.size(), 8U);
+  ASSERT_EQ(head[4], "range_m");
+  ASSERT_EQ(head[head.size() - 3], "x_m");
+  ASSERT_EQ(head[head.size() - 2], "y_m");
+  ASSERT_EQ(head[head.size() - 1], "ground_reached");
+  const double cell = 0.51282, half = 0.5 * std::lround(60.0 / cell) * cell;  // the 60 m grid
+  std::map<int, std::array<int, 2>> reached;  // per label: cells not reached, reached
+  int rows = 0;
+  while (std::getline(in, line)) {
+    const auto f = split(line);
+    ASSERT_EQ(f.size(), head.size()) << line;
+    const double x = std::stod(f[head.size() - 3]), y = std::stod(f[head.size() - 2]);
+    EXPECT_NEAR(std::hypot(x, y), std::stod(f[4]), 1e-3) << line;
+    // a cell centre: half a cell off the grid lines from the grid's corner
+    for (double v : {x, y}) {
+      const double k = (v + half) / cell - 0.5;
+      EXPECT_NEAR(k, std::round(k), 1e-3) << line;
+    }
+    const int r = std::stoi(f[head.size() - 1]);
+    ASSERT_TRUE(r == 0 || r == 1) << line;
+    ++reached[std::stoi(f[1])][static_cast<std::size_t>(r)];
+    ++rows;
+  }
+  EXPECT_GT(rows, 3000);
+  // the ground grows over the road and stops at walls, cars and tree crowns
+  const auto share = [&](int label) {
+    const auto& c = reached[label];
+    return static_cast<double>(c[1]) / std::max(1, c[0] + c[1]);
+  };
+  EXPECT_GT(share(1), 0.8);  // Street
+  EXPECT_LT(share(3), 0.5);  // Obstacle
+  fs::remove_all(dir);
 }
 
 }  // namespace

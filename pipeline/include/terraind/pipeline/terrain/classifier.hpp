@@ -182,6 +182,8 @@ class TerrainClassifier {
   [[nodiscard]] bool has_features(int cell) const {
     return count_[static_cast<std::size_t>(cell)] >= config_.min_points;
   }
+  /// Whether the grown ground surface reached the cell (docs/terrain.md, "Ground elevation").
+  [[nodiscard]] bool ground_reached(int cell) const { return reached_[static_cast<std::size_t>(cell)] != 0; }
   /// Whether feature kind `f` of a cell with features was measured (not imputed).
   [[nodiscard]] bool feature_measured(int cell, Feature f) const {
     const auto c = static_cast<std::size_t>(cell);
