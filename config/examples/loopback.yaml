@@ -20,12 +20,17 @@ grid:
   cell_m: 0.51282
 
 model:
-  path: ../models/hdl64e-semantickitti-geometry.yaml   # no intensity: it does not transfer between sensors
+  # trained on the SemanticKITTI scans thinned to the HDL-32E's ring spacing, no intensity (it
+  # does not transfer between sensors); docs/terrain.md, "The HDL-32E model"
+  path: ../models/hdl32e-semantickitti-thinned.yaml
 
 # Per-cell features and the per-point ground rule (docs/terrain.md). The model file names
 # the features it was trained on; `set` is what `terraind train` learns.
 features:
-  set: [roughness, height_difference, top_height, local_relief, area_relief]
+  # the geometric features plus the scan-line roughness (measured along each laser's returns;
+  # on the thinned scans Street P/R 0.722/0.900 -> 0.781/0.941, Rough 0.711/0.536 ->
+  # 0.802/0.647 leave-one-sequence-out, docs/terrain.md)
+  set: [roughness, height_difference, top_height, local_relief, area_relief, scanline_roughness]
   min_points: 1
   shape_min_points: 5
   ground_radius_m: 5.0

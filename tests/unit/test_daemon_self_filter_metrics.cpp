@@ -97,7 +97,7 @@ TEST(DaemonMetrics, PointsBeyondTheBuffersAreCounted) {
 
 TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
   const auto dir = t::temp_dir("intensity-metrics");
-  // hdl32e.yaml ships the geometry-only model: no intensity feature, nothing to flag.
+  // hdl32e.yaml ships a model without intensity features: nothing to flag.
   EXPECT_EQ(counter_after_replay(dir / "geometry", "", "scans_intensity_mismatch"), 0);
   const std::string kitti =
       " --set model.path=" + (t::source_dir() / "config/models/hdl64e-semantickitti.yaml").string();

@@ -316,12 +316,38 @@ TEST(TerrainTraining, MixtureFitRecoversTwoClusters) {
 }
 
 TEST(TerrainModelFile, ShippedModelsLoad) {
-  for (const char* f : {"config/models/hdl64e-semantickitti.yaml", "config/models/os1-rellis.yaml"}) {
+  for (const char* f : {"config/models/hdl64e-semantickitti.yaml", "config/models/os1-rellis.yaml",
+                        "config/models/hdl32e-semantickitti-thinned.yaml",
+                        "config/models/hdl64e-semantickitti-geometry.yaml"}) {
     const tt::Model m = terraind::config::load_model_file(terraind::test::source_dir() / f);
     EXPECT_GE(m.num_features, 2) << f;
     // Obstacle cells are higher than street cells in every shipped model
     EXPECT_GT(m.gaussians.mean[3][1], m.gaussians.mean[1][1]) << f;
   }
+}
+
+// Every example configuration names the model its features were trained for: the model's
+// features are the configuration's `features.set`, in order. Where a model uses the scan-line
+// roughness, roads and paving are smoother along the lasers than terrain (Street's mean
+// below Rough's), as on the real captures.
+TEST(TerrainModelFile, ExampleConfigurationsMatchTheirModels) {
+  const auto dir = terraind::test::source_dir() / "config" / "examples";
+  int with_scan_lines = 0;
+  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml"}) {
+    const terraind::config::Config c = terraind::config::load_file(dir / f);
+    const tt::Model m = terraind::config::load_model_file(c.model.path);
+    ASSERT_EQ(static_cast<std::size_t>(m.num_features), c.features.set.size()) << f;
+    for (int k = 0; k < m.num_features; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      EXPECT_EQ(tt::feature_name(m.features[kk]), c.features.set[kk]) << f << " feature " << k;
+      if (m.features[kk] == tt::Feature::ScanlineRoughness) {
+        ++with_scan_lines;
+        EXPECT_LT(m.gaussians.mean[1][kk], m.gaussians.mean[2][kk] - 0.5) << f;
+      }
+    }
+  }
+  // the HDL-64E, RELLIS-3D and both HDL-32E configurations
+  EXPECT_EQ(with_scan_lines, 4);
 }
 
 }  // namespace
