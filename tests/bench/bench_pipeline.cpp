@@ -146,7 +146,9 @@ void BM_Pipeline_KittiHdl64eNoEgomotion(benchmark::State& state) {
 BENCHMARK(BM_Pipeline_KittiHdl64eNoEgomotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
-  const fs::path model = model_file();
+  // hdl32e.yaml's own model, as the daemon runs it (the HDL-64E model where it is missing)
+  const fs::path own = test::source_dir() / "config/models/hdl32e-semantickitti-thinned.yaml";
+  const fs::path model = fs::exists(own) ? own : model_file();
   if (model.empty()) {
     state.SkipWithError("no feature model (training failed)");
     return;
