@@ -328,8 +328,8 @@ TEST(TerrainModelFile, ShippedModelsLoad) {
 
 // Every example configuration names the model its features were trained for: the model's
 // features are the configuration's `features.set`, in order. Where a model uses the scan-line
-// roughness, roads and paving are smoother along the lasers than terrain (Street's mean
-// below Rough's), as on the real captures.
+// roughness, its Street cells are smoother along the lasers than its Rough ones (Street's
+// mean well below Rough's): roads and paving against grass and gravel.
 TEST(TerrainModelFile, ExampleConfigurationsMatchTheirModels) {
   const auto dir = terraind::test::source_dir() / "config" / "examples";
   int with_scan_lines = 0;
