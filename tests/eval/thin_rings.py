@@ -4,7 +4,7 @@
 Usage: tests/eval/thin_rings.py OUT_DIR [SEQUENCE_DIR ...]
 (default: the five sequences of ../shared/data/semantickitti/sequences)
 There are no labelled HDL-32E scans. The HDL-32E's 32 lasers lie 1.33 deg apart (-30.67 to
-+10.67 deg), the HDL-64E's about 0.4-0.5 deg (-24.8 to +2 deg), so an HDL-64E scan holds about
++10.67 deg), the HDL-64E's about 0.3-0.5 deg (-24.8 to +2 deg), so an HDL-64E scan holds about
 three times the rings an HDL-32E puts on the same ground. For every HDL-32E elevation inside
 the HDL-64E's field of view (20 of the 32) this keeps the one ring nearest to it, with its
 labels, and drops the others: the rings' spacing on the ground, the points per cell and the
