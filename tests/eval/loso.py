@@ -24,15 +24,27 @@ def run(cmd):
 
 FIGS = ("F1", "Street P", "Street R", "Rough P", "Rough R", "Obstacle P", "Obstacle R")
 
+def pooled(results):
+    """Counts of some eval results summed: point-wise (tp, fp, fn), cell-wise per label (tp, fp, fn, tn)."""
+    pw = tuple(sum(j["pw_counts"][k] for j in results) for k in ("tp", "fp", "fn"))
+    cw = {l: tuple(sum(j["cellwise"][l][k] for j in results) for k in ("tp", "fp", "fn", "tn"))
+          for l in ("Street", "Rough", "Obstacle")}
+    return pw, cw
+
+def ratio(a, b):
+    return a / max(b, 1)
+
+def pointwise_prf(pw):
+    tp, fp, fn = pw
+    P = ratio(tp, tp + fp); Rr = ratio(tp, tp + fn)
+    return P, Rr, 2 * P * Rr / max(P + Rr, 1e-9)
+
 def figures(results):
     """The pooled figures of some eval results (counts summed), in FIGS order."""
-    tp = sum(j["pw_counts"]["tp"] for j in results); fp = sum(j["pw_counts"]["fp"] for j in results)
-    fn = sum(j["pw_counts"]["fn"] for j in results)
-    P = tp / max(tp + fp, 1); Rr = tp / max(tp + fn, 1); out = [2 * P * Rr / max(P + Rr, 1e-9)]
-    for l in ("Street", "Rough", "Obstacle"):
-        t = sum(j["cellwise"][l]["tp"] for j in results); f_ = sum(j["cellwise"][l]["fp"] for j in results)
-        n = sum(j["cellwise"][l]["fn"] for j in results)
-        out += [t / max(t + f_, 1), t / max(t + n, 1)]
+    pw, cw = pooled(results)
+    out = [pointwise_prf(pw)[2]]
+    for t, f_, n, _ in cw.values():
+        out += [ratio(t, t + f_), ratio(t, t + n)]
     return out
 
 def spread(per_seed, title):
@@ -46,20 +58,14 @@ def spread(per_seed, title):
     print(line, flush=True)
 
 def summ(results, title):
-    tot = {"pw": [0, 0, 0]}
-    cw = {l: [0, 0, 0, 0] for l in ("Street", "Rough", "Obstacle")}
-    for j in results:
-        c = j["pw_counts"]; tot["pw"] = [tot["pw"][0] + c["tp"], tot["pw"][1] + c["fp"], tot["pw"][2] + c["fn"]]
-        for l in cw:
-            x = j["cellwise"][l]; cw[l] = [cw[l][0] + x["tp"], cw[l][1] + x["fp"], cw[l][2] + x["fn"], cw[l][3] + x["tn"]]
-    tp, fp, fn = tot["pw"]
-    P = tp / max(tp + fp, 1); Rr = tp / max(tp + fn, 1); F = 2 * P * Rr / max(P + Rr, 1e-9)
+    pw, cw = pooled(results)
+    P, Rr, F = pointwise_prf(pw)
     line = f"{title}: pw P {P:.4f} R {Rr:.4f} F1 {F:.4f} |"
     for l, (t, f_, n, tn) in cw.items():
-        line += f" {l} P {t / max(t + f_, 1):.3f} R {t / max(t + n, 1):.3f} |"
+        line += f" {l} P {ratio(t, t + f_):.3f} R {ratio(t, t + n):.3f} |"
     print(line, flush=True)
     if os.environ.get("LOSO_RATES"):
-        print("  " + " ".join(f"{l} TPR {100 * t / max(t + n, 1):.1f}% FPR {100 * f_ / max(f_ + tn, 1):.1f}%"
+        print("  " + " ".join(f"{l} TPR {100 * ratio(t, t + n):.1f}% FPR {100 * ratio(f_, f_ + tn):.1f}%"
                                for l, (t, f_, n, tn) in cw.items()), flush=True)
     return F
 
@@ -88,7 +94,7 @@ def main():
         return out
     if mode in ("both", "kitti"):
         cfg = "config/examples/hdl64e-kitti.yaml"
-        res = []; per_seed = [[] for _ in range(max(seeds, 1))]
+        per_seed = [[] for _ in range(max(seeds, 1))]  # [0]: the only run without --seeds
         for s in SEQS:
             m = os.path.join(tmp, f"k{s}.yaml"); js = os.path.join(tmp, f"k{s}.json")
             tr = []
@@ -98,13 +104,12 @@ def main():
             js_all = evaluate([BIN, "eval", "--config", cfg, "--model", m, "--label-map",
                                "config/labels/semantickitti.yaml", "--sequence", f"{D}/{s}"], js)
             for k, j in enumerate(js_all): per_seed[k].append(j)
-            j = js_all[0]; res.append(j)
-            if "-v" in os.environ.get("LOSO", ""): summ([j], f"  seq {s}")
+            if "-v" in os.environ.get("LOSO", ""): summ(js_all[:1], f"  seq {s}")
         if seeds: spread(per_seed, "KITTI LOSO")
-        else: summ(res, "KITTI LOSO")
+        else: summ(per_seed[0], "KITTI LOSO")
     if mode in ("both", "rellis"):
         cfg = "config/examples/rellis-os1.yaml"
-        res = []; per_seed = [[] for _ in range(max(seeds, 1))]
+        per_seed = [[] for _ in range(max(seeds, 1))]
         for tr_half, ev_half in (("y+", "y-"), ("y-", "y+")):
             m = os.path.join(tmp, f"r{tr_half}.yaml"); js = os.path.join(tmp, f"r{tr_half}.json")
             run([BIN, "train", "--config", cfg, "--label-map", "config/labels/rellis3d.yaml", "--out", m,
@@ -115,9 +120,8 @@ def main():
             title = f"RELLIS train {tr_half} eval {ev_half}"
             if seeds: spread([[r] for r in js_all], title)
             else: summ(js_all, title)
-            res.append(js_all[0])
         # both folds' counts summed, as the five KITTI folds are
         if seeds: spread(per_seed, "RELLIS both folds")
-        else: summ(res, "RELLIS both folds")
+        else: summ(per_seed[0], "RELLIS both folds")
 
 main()
