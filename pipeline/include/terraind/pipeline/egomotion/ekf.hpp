@@ -1,0 +1,156 @@
+// The egomotion EKF of thesis 4.5 (eq. 4.6-4.7): the vehicle's position, speed and attitude in
+// a local north-west-up frame, predicted from the IMU's rates of turn and corrected by the
+// measurements the vehicle has: IMU attitude, GPS position and course over ground, ground
+// speed (radar, wheel odometry or GPS). sensor_motion() turns its poses at two scan stamps
+// into the motion in the form the scan matcher's ICP takes as its guess (scan_matcher.hpp).
+//
+// State mu = (x, y, z, v, roll, pitch, yaw) (eq. 4.6): metres in the local NWU frame
+// (geodetic.hpp), v the speed along the vehicle's x axis, angles in radians as ZYX Euler
+// angles of the vehicle (REP-103 body axes: x forward, y left, z up) in that frame.
+//
+// Fixed-size Eigen matrices only: nothing allocates after construction (STYLE.md habit 2).
+// Every measurement is checked (finite, not older than the filter, a positive sigma) and
+// gated by its innovation (chi-square, p = 0.001); what is refused is counted per kind.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+#include "terraind/pipeline/egomotion/icp2d.hpp"
+
+namespace terraind::egomotion {
+
+/// Indices into the state vector (eq. 4.6).
+enum StateIndex : int { kX = 0, kY, kZ, kV, kRoll, kPitch, kYaw, kStateSize };
+
+using EkfState = Eigen::Matrix<double, kStateSize, 1>;
+using EkfCovariance = Eigen::Matrix<double, kStateSize, kStateSize>;
+
+struct EkfConfig {
+  /// Process noise, as the standard deviation each quantity gains over one second of
+  /// prediction (random walks: the variance grows with dt):
+  double position_noise_m = 0.05;     ///< model error of eq. 4.7 (slip, the lever arm)
+  double accel_noise_mps2 = 1.0;      ///< the speed: accelerations the model does not know
+  double gyro_noise_rad_s = 0.005;    ///< the angles, through the rates of turn (angle random walk)
+  /// Without fresh rates of turn (no IMU, or its last sample older than rate_timeout_s) the
+  /// angles are held, and may change by this much per second unseen: a car turns at up to
+  /// about 0.5 rad/s.
+  double unmeasured_turn_rate_rad_s = 0.5;
+  double unmeasured_tilt_rate_rad_s = 0.1;  ///< likewise roll and pitch
+  double rate_timeout_s = 0.2;
+  /// A quantity whose first measurement has not come yet starts with this uncertainty.
+  double initial_speed_sigma_mps = 10.0;
+  /// After this many fixes in a row refused by the gate, a measurement kind re-initialises its
+  /// part of the state from the next one (a GPS that jumped back after an outage, an
+  /// attitude reference realigned), counted in EkfCounts::reinitialised.
+  int reinitialise_after = 5;
+  /// Pitch beyond this (from level) is refused: the Euler rates are singular at 90 deg.
+  double max_pitch_rad = 1.2;
+};
+
+/// What became of one input.
+enum class EkfStatus : std::uint8_t {
+  Accepted,       ///< used (a first measurement initialises its part of the state)
+  Reinitialised,  ///< used to re-initialise its part after reinitialise_after refusals
+  Gated,          ///< innovation beyond the chi-square gate: not used
+  Stale,          ///< older than the filter's time: not used (the filter does not go back)
+  Invalid,        ///< not finite, a sigma not positive, or a pitch beyond max_pitch_rad
+};
+const char* to_string(EkfStatus s);
+
+/// The kinds of input the filter counts separately.
+enum class EkfInput : std::uint8_t { Rates, Speed, Attitude, Course, Position, kCount };
+const char* to_string(EkfInput k);
+
+struct EkfInputCounts {
+  std::uint64_t accepted = 0;
+  std::uint64_t reinitialised = 0;
+  std::uint64_t gated = 0;
+  std::uint64_t stale = 0;
+  std::uint64_t invalid = 0;
+};
+
+class Ekf {
+ public:
+  explicit Ekf(const EkfConfig& config = {});
+
+  /// Forgets everything: the next inputs start the filter again.
+  void reset();
+
+  /// The IMU's rate of turn (body axes, rad/s) at time t: predicts to t with the rates held
+  /// since the last sample (zero-order hold), then holds these.
+  EkfStatus rates(std::int64_t t_ns, const Eigen::Vector3d& omega_body_rad_s);
+  /// Ground speed along the vehicle's x axis (radar, odometry; GPS speed over ground).
+  EkfStatus speed(std::int64_t t_ns, double v_mps, double sigma_mps);
+  /// Attitude from the IMU's orientation output, in the NWU frame (geodetic.hpp converts
+  /// an ENU or NED one). sigma_yaw_rad <= 0: the yaw is not used (an IMU whose heading is
+  /// not referenced to north, or whose magnetometer is disturbed).
+  EkfStatus attitude(std::int64_t t_ns, double roll_rad, double pitch_rad, double yaw_rad,
+                     double sigma_tilt_rad, double sigma_yaw_rad);
+  /// GPS course over ground as a yaw measurement (NWU: counter-clockwise from north). Only
+  /// meaningful while the vehicle moves; the caller decides from the speed it reports.
+  EkfStatus course(std::int64_t t_ns, double yaw_rad, double sigma_rad);
+  /// GPS position in the local NWU frame. sigma_vertical_m <= 0: the height is not used.
+  EkfStatus position(std::int64_t t_ns, const Eigen::Vector3d& nwu_m, double sigma_horizontal_m,
+                     double sigma_vertical_m);
+  /// Predicts to t with the rates held (what a scan stamp asks for); Stale if t is older.
+  EkfStatus predict_to(std::int64_t t_ns);
+
+  /// Whether the filter has started (its first input), and which parts of the state have been
+  /// measured since: until then those parts carry their initial uncertainty.
+  [[nodiscard]] bool started() const { return started_; }
+  [[nodiscard]] bool position_known() const { return position_known_; }
+  [[nodiscard]] bool attitude_known() const { return tilt_known_ && yaw_known_; }
+  [[nodiscard]] std::int64_t time_ns() const { return t_ns_; }
+  [[nodiscard]] const EkfState& state() const { return x_; }
+  [[nodiscard]] const EkfCovariance& covariance() const { return p_; }
+  /// The planar pose (x, y, yaw) in the local frame: what the scan-to-scan motion is made of.
+  [[nodiscard]] Pose2d planar_pose() const { return {x_[kX], x_[kY], x_[kYaw]}; }
+  [[nodiscard]] const EkfInputCounts& counts(EkfInput k) const {
+    return counts_[static_cast<std::size_t>(k)];
+  }
+  [[nodiscard]] const EkfConfig& config() const { return config_; }
+
+ private:
+  /// Starts the clock at t (the first input), or predicts to t; Stale if t is older.
+  EkfStatus advance(std::int64_t t_ns);
+  void predict(double dt_s);
+  /// A direct measurement z (sigma per component) of the state components idx: gated and
+  /// used, or, where that part is not known yet, taken as it is (its first measurement).
+  template <int M>
+  EkfStatus measure(EkfInput kind, const std::array<int, static_cast<std::size_t>(M)>& idx, const Eigen::Matrix<double, M, 1>& z,
+                    const Eigen::Matrix<double, M, 1>& sigma, bool known);
+  /// Sets the components idx to z with variance sigma^2 and no correlation with the rest.
+  template <int M>
+  void initialise(const std::array<int, static_cast<std::size_t>(M)>& idx, const Eigen::Matrix<double, M, 1>& z,
+                  const Eigen::Matrix<double, M, 1>& sigma);
+  void wrap_angles();
+  EkfStatus count(EkfInput kind, EkfStatus s);
+
+  EkfConfig config_;
+  EkfState x_;
+  EkfCovariance p_;
+  std::int64_t t_ns_ = 0;
+  bool started_ = false;
+  bool position_known_ = false, speed_known_ = false, tilt_known_ = false, yaw_known_ = false;
+  Eigen::Vector3d omega_ = Eigen::Vector3d::Zero();
+  std::int64_t omega_t_ns_ = 0;
+  bool have_omega_ = false;
+  std::array<int, static_cast<std::size_t>(EkfInput::kCount)> refused_in_a_row_{};
+  std::array<EkfInputCounts, static_cast<std::size_t>(EkfInput::kCount)> counts_{};
+};
+
+/// ZYX Euler angle rates (roll, pitch, yaw per second) of body rates omega at attitude
+/// (roll, pitch): the kinematics behind eq. 4.7's angle rows.
+[[nodiscard]] Eigen::Vector3d euler_rates(double roll_rad, double pitch_rad, const Eigen::Vector3d& omega_body);
+
+/// The motion of the sensor between two vehicle poses of the filter, as the scan matcher
+/// takes it: maps a point of the current scan's (levelled) sensor frame into the previous
+/// scan's. `mount` is the sensor's planar pose on the vehicle (lidar.mount x, y, yaw).
+[[nodiscard]] Pose2d sensor_motion(const Pose2d& previous_vehicle, const Pose2d& current_vehicle,
+                                   const Pose2d& mount);
+
+}  // namespace terraind::egomotion

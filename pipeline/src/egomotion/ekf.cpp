@@ -1,0 +1,285 @@
+// Egomotion EKF (thesis 4.5, eq. 4.6-4.7).
+#include "terraind/pipeline/egomotion/ekf.hpp"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace terraind::egomotion {
+namespace {
+
+double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
+
+/// Chi-square quantiles at p = 0.999 for 1, 2 and 3 degrees of freedom.
+constexpr std::array<double, 4> kGate = {0.0, 10.828, 13.816, 16.266};
+
+constexpr double kInitialPositionSigmaM = 1e4;  // before the first fix: anywhere near
+constexpr double kInitialAngleSigmaRad = std::numbers::pi;
+
+bool finite(double v) { return std::isfinite(v); }
+
+}  // namespace
+
+const char* to_string(EkfStatus s) {
+  switch (s) {
+    case EkfStatus::Accepted: return "accepted";
+    case EkfStatus::Reinitialised: return "reinitialised";
+    case EkfStatus::Gated: return "gated";
+    case EkfStatus::Stale: return "stale";
+    case EkfStatus::Invalid: return "invalid";
+  }
+  return "?";
+}
+
+const char* to_string(EkfInput k) {
+  switch (k) {
+    case EkfInput::Rates: return "rates";
+    case EkfInput::Speed: return "speed";
+    case EkfInput::Attitude: return "attitude";
+    case EkfInput::Course: return "course";
+    case EkfInput::Position: return "position";
+    case EkfInput::kCount: break;
+  }
+  return "?";
+}
+
+Eigen::Vector3d euler_rates(double roll_rad, double pitch_rad, const Eigen::Vector3d& w) {
+  const double sr = std::sin(roll_rad), cr = std::cos(roll_rad);
+  const double cp = std::cos(pitch_rad), tp = std::tan(pitch_rad);
+  const double turn = sr * w.y() + cr * w.z();  // the body rates' part about the level axes
+  return {w.x() + tp * turn, cr * w.y() - sr * w.z(), turn / cp};
+}
+
+Pose2d sensor_motion(const Pose2d& previous_vehicle, const Pose2d& current_vehicle, const Pose2d& mount) {
+  const Pose2d vehicle = compose(inverse(previous_vehicle), current_vehicle);
+  return compose(inverse(mount), compose(vehicle, mount));
+}
+
+Ekf::Ekf(const EkfConfig& config) : config_(config) { reset(); }
+
+void Ekf::reset() {
+  x_.setZero();
+  p_.setZero();
+  for (int i : {kX, kY, kZ}) p_(i, i) = kInitialPositionSigmaM * kInitialPositionSigmaM;
+  p_(kV, kV) = config_.initial_speed_sigma_mps * config_.initial_speed_sigma_mps;
+  for (int i : {kRoll, kPitch, kYaw}) p_(i, i) = kInitialAngleSigmaRad * kInitialAngleSigmaRad;
+  t_ns_ = 0;
+  started_ = position_known_ = speed_known_ = tilt_known_ = yaw_known_ = false;
+  omega_.setZero();
+  omega_t_ns_ = 0;
+  have_omega_ = false;
+  refused_in_a_row_.fill(0);
+  // counts_ are kept: they count over the filter's life, across resets.
+}
+
+EkfStatus Ekf::count(EkfInput kind, EkfStatus s) {
+  EkfInputCounts& c = counts_[static_cast<std::size_t>(kind)];
+  switch (s) {
+    case EkfStatus::Accepted: ++c.accepted; break;
+    case EkfStatus::Reinitialised: ++c.reinitialised; break;
+    case EkfStatus::Gated: ++c.gated; break;
+    case EkfStatus::Stale: ++c.stale; break;
+    case EkfStatus::Invalid: ++c.invalid; break;
+  }
+  return s;
+}
+
+EkfStatus Ekf::advance(std::int64_t t_ns) {
+  if (!started_) {
+    started_ = true;
+    t_ns_ = t_ns;
+    return EkfStatus::Accepted;
+  }
+  if (t_ns < t_ns_) return EkfStatus::Stale;
+  if (t_ns > t_ns_) {
+    const bool fresh = have_omega_ && static_cast<double>(t_ns - omega_t_ns_) * 1e-9 <= config_.rate_timeout_s;
+    if (!fresh) omega_.setZero();
+    have_omega_ = have_omega_ && fresh;
+    predict(static_cast<double>(t_ns - t_ns_) * 1e-9);
+    t_ns_ = t_ns;
+  }
+  return EkfStatus::Accepted;
+}
+
+EkfStatus Ekf::predict_to(std::int64_t t_ns) { return advance(t_ns); }
+
+void Ekf::predict(double dt) {
+  const double roll = x_[kRoll], pitch = std::clamp(x_[kPitch], -config_.max_pitch_rad, config_.max_pitch_rad);
+  const double v = x_[kV];
+  const Eigen::Vector3d ar = have_omega_ ? euler_rates(roll, pitch, omega_) : Eigen::Vector3d::Zero();
+
+  // Eq. 4.7, with the angles of the middle of the step for the position (second order in dt
+  // on a turn, where eq. 4.7's angles of the step's start are first order). REP-103 body
+  // axes: a positive pitch lowers the nose, so the height changes by -v dt sin(pitch) (the
+  // thesis' nose-up pitch gives its +sin).
+  const double pm = pitch + 0.5 * dt * ar.y(), ym = x_[kYaw] + 0.5 * dt * ar.z();
+  const double sp = std::sin(pm), cp = std::cos(pm), sy = std::sin(ym), cy = std::cos(ym);
+  const Eigen::Vector3d d(cp * cy, cp * sy, -sp);
+
+  EkfCovariance f = EkfCovariance::Identity();
+  f.block<3, 1>(kX, kV) = dt * d;
+  f.block<3, 1>(kX, kPitch) = v * dt * Eigen::Vector3d(-sp * cy, -sp * sy, -cp);
+  f.block<3, 1>(kX, kYaw) = v * dt * Eigen::Vector3d(-cp * sy, cp * cy, 0.0);
+  if (have_omega_) {
+    // d(euler_rates)/d(roll, pitch).
+    const double sr = std::sin(roll), cr = std::cos(roll);
+    const double c = std::cos(pitch), t = std::tan(pitch);
+    const double turn = sr * omega_.y() + cr * omega_.z();
+    const double dturn = cr * omega_.y() - sr * omega_.z();  // d turn / d roll
+    f(kRoll, kRoll) += dt * t * dturn;
+    f(kRoll, kPitch) += dt * turn / (c * c);
+    f(kPitch, kRoll) += dt * (-turn);
+    f(kYaw, kRoll) += dt * dturn / c;
+    f(kYaw, kPitch) += dt * turn * t / c;
+  }
+
+  x_.segment<3>(kX) += v * dt * d;
+  x_.segment<3>(kRoll) += dt * ar;
+  wrap_angles();
+
+  EkfCovariance q = EkfCovariance::Zero();
+  const double qp = config_.position_noise_m * config_.position_noise_m * dt;
+  q(kX, kX) = q(kY, kY) = q(kZ, kZ) = qp;
+  q(kV, kV) = config_.accel_noise_mps2 * config_.accel_noise_mps2 * dt;
+  if (have_omega_) {
+    // The gyro's white noise through the same kinematics as the rates.
+    Eigen::Matrix3d t;
+    t.col(0) = euler_rates(roll, pitch, Eigen::Vector3d::UnitX());
+    t.col(1) = euler_rates(roll, pitch, Eigen::Vector3d::UnitY());
+    t.col(2) = euler_rates(roll, pitch, Eigen::Vector3d::UnitZ());
+    q.block<3, 3>(kRoll, kRoll) = config_.gyro_noise_rad_s * config_.gyro_noise_rad_s * dt * t * t.transpose();
+  } else {
+    const double tilt = config_.unmeasured_tilt_rate_rad_s, turn = config_.unmeasured_turn_rate_rad_s;
+    q(kRoll, kRoll) = q(kPitch, kPitch) = tilt * tilt * dt;
+    q(kYaw, kYaw) = turn * turn * dt;
+  }
+  p_ = f * p_ * f.transpose() + q;
+  p_ = 0.5 * (p_ + p_.transpose());
+}
+
+void Ekf::wrap_angles() {
+  x_[kRoll] = wrap(x_[kRoll]);
+  x_[kYaw] = wrap(x_[kYaw]);
+}
+
+template <int M>
+void Ekf::initialise(const std::array<int, static_cast<std::size_t>(M)>& idx, const Eigen::Matrix<double, M, 1>& z,
+                     const Eigen::Matrix<double, M, 1>& sigma) {
+  for (int m = 0; m < M; ++m) {
+    const int i = idx[static_cast<std::size_t>(m)];
+    x_[i] = z[m];
+    p_.row(i).setZero();
+    p_.col(i).setZero();
+    p_(i, i) = sigma[m] * sigma[m];
+  }
+  wrap_angles();
+}
+
+template <int M>
+EkfStatus Ekf::measure(EkfInput kind, const std::array<int, static_cast<std::size_t>(M)>& idx, const Eigen::Matrix<double, M, 1>& z,
+                       const Eigen::Matrix<double, M, 1>& sigma, bool known) {
+  if (!known) {
+    initialise<M>(idx, z, sigma);
+    return EkfStatus::Accepted;
+  }
+  Eigen::Matrix<double, M, kStateSize> h = Eigen::Matrix<double, M, kStateSize>::Zero();
+  Eigen::Matrix<double, M, 1> y;
+  for (int m = 0; m < M; ++m) {
+    const int i = idx[static_cast<std::size_t>(m)];
+    h(m, i) = 1.0;
+    y[m] = z[m] - x_[i];
+    if (i == kRoll || i == kYaw) y[m] = wrap(y[m]);  // the short way round
+  }
+  const Eigen::Matrix<double, M, M> r = sigma.cwiseProduct(sigma).asDiagonal();
+  const Eigen::Matrix<double, M, M> s = h * p_ * h.transpose() + r;
+  const Eigen::LDLT<Eigen::Matrix<double, M, M>> ldlt(s);
+  const double d2 = y.dot(ldlt.solve(y));
+  int& refused = refused_in_a_row_[static_cast<std::size_t>(kind)];
+  if (!(d2 <= kGate[M])) {
+    if (++refused < config_.reinitialise_after) return EkfStatus::Gated;
+    refused = 0;
+    initialise<M>(idx, z, sigma);
+    return EkfStatus::Reinitialised;
+  }
+  refused = 0;
+  const Eigen::Matrix<double, kStateSize, M> k = ldlt.solve(h * p_).transpose();  // P H^T S^-1
+  x_ += k * y;
+  wrap_angles();
+  const EkfCovariance a = EkfCovariance::Identity() - k * h;
+  p_ = a * p_ * a.transpose() + k * r * k.transpose();  // Joseph form: stays symmetric, positive
+  p_ = 0.5 * (p_ + p_.transpose());
+  return EkfStatus::Accepted;
+}
+
+EkfStatus Ekf::rates(std::int64_t t_ns, const Eigen::Vector3d& w) {
+  if (!w.allFinite()) return count(EkfInput::Rates, EkfStatus::Invalid);
+  const EkfStatus s = advance(t_ns);
+  if (s != EkfStatus::Accepted) return count(EkfInput::Rates, s);
+  omega_ = w;
+  omega_t_ns_ = t_ns;
+  have_omega_ = true;
+  return count(EkfInput::Rates, EkfStatus::Accepted);
+}
+
+EkfStatus Ekf::speed(std::int64_t t_ns, double v, double sigma) {
+  if (!finite(v) || !finite(sigma) || !(sigma > 0.0)) return count(EkfInput::Speed, EkfStatus::Invalid);
+  const EkfStatus s = advance(t_ns);
+  if (s != EkfStatus::Accepted) return count(EkfInput::Speed, s);
+  const EkfStatus out = measure<1>(EkfInput::Speed, {kV}, Eigen::Matrix<double, 1, 1>(v),
+                                   Eigen::Matrix<double, 1, 1>(sigma), speed_known_);
+  speed_known_ = true;
+  return count(EkfInput::Speed, out);
+}
+
+EkfStatus Ekf::attitude(std::int64_t t_ns, double roll, double pitch, double yaw, double sigma_tilt,
+                        double sigma_yaw) {
+  const bool use_yaw = sigma_yaw > 0.0;
+  if (!finite(roll) || !finite(pitch) || !finite(sigma_tilt) || !(sigma_tilt > 0.0) ||
+      (use_yaw && (!finite(yaw) || !finite(sigma_yaw))) || std::abs(pitch) > config_.max_pitch_rad) {
+    return count(EkfInput::Attitude, EkfStatus::Invalid);
+  }
+  const EkfStatus s = advance(t_ns);
+  if (s != EkfStatus::Accepted) return count(EkfInput::Attitude, s);
+  EkfStatus out = EkfStatus::Accepted;
+  if (use_yaw) {
+    out = measure<3>(EkfInput::Attitude, {kRoll, kPitch, kYaw}, Eigen::Vector3d(roll, pitch, yaw),
+                     Eigen::Vector3d(sigma_tilt, sigma_tilt, sigma_yaw), tilt_known_ && yaw_known_);
+    tilt_known_ = yaw_known_ = true;
+  } else {
+    out = measure<2>(EkfInput::Attitude, {kRoll, kPitch}, Eigen::Vector2d(roll, pitch),
+                     Eigen::Vector2d(sigma_tilt, sigma_tilt), tilt_known_);
+    tilt_known_ = true;
+  }
+  return count(EkfInput::Attitude, out);
+}
+
+EkfStatus Ekf::course(std::int64_t t_ns, double yaw, double sigma) {
+  if (!finite(yaw) || !finite(sigma) || !(sigma > 0.0)) return count(EkfInput::Course, EkfStatus::Invalid);
+  const EkfStatus s = advance(t_ns);
+  if (s != EkfStatus::Accepted) return count(EkfInput::Course, s);
+  const EkfStatus out = measure<1>(EkfInput::Course, {kYaw}, Eigen::Matrix<double, 1, 1>(yaw),
+                                   Eigen::Matrix<double, 1, 1>(sigma), yaw_known_);
+  yaw_known_ = true;
+  return count(EkfInput::Course, out);
+}
+
+EkfStatus Ekf::position(std::int64_t t_ns, const Eigen::Vector3d& p, double sigma_h, double sigma_v) {
+  const bool use_z = sigma_v > 0.0;
+  if (!finite(p.x()) || !finite(p.y()) || !finite(sigma_h) || !(sigma_h > 0.0) ||
+      (use_z && (!finite(p.z()) || !finite(sigma_v)))) {
+    return count(EkfInput::Position, EkfStatus::Invalid);
+  }
+  const EkfStatus s = advance(t_ns);
+  if (s != EkfStatus::Accepted) return count(EkfInput::Position, s);
+  const EkfStatus out =
+      use_z ? measure<3>(EkfInput::Position, {kX, kY, kZ}, p, Eigen::Vector3d(sigma_h, sigma_h, sigma_v),
+                         position_known_)
+            : measure<2>(EkfInput::Position, {kX, kY}, Eigen::Vector2d(p.x(), p.y()),
+                         Eigen::Vector2d(sigma_h, sigma_h), position_known_);
+  position_known_ = true;
+  return count(EkfInput::Position, out);
+}
+
+}  // namespace terraind::egomotion
