@@ -23,11 +23,13 @@
 #include "terraind/daemon/args.hpp"
 #include "terraind/daemon/commands.hpp"
 #include "terraind/daemon/metrics_text.hpp"
+#include "terraind/daemon/nav_readers.hpp"
 #include "terraind/daemon/perception.hpp"
 #include "terraind/daemon/runtime.hpp"
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/daemon/system.hpp"
 #include "terraind/daemon/telemetry.hpp"
+#include "terraind/hal/serial_port.hpp"
 #include "terraind/hal/udp_source.hpp"
 #include "terraind/pipeline/spsc_ring.hpp"
 
@@ -187,13 +189,40 @@ int run(int argc, char** argv) {
     if (const std::string e = daemon::lock_memory(); !e.empty()) logger->warn("{}", e);
     else logger->info("memory locked (mlockall)");
   }
+  // The EKF's serial inputs (egomotion.imu / egomotion.gps): ports opened here, so a missing
+  // device stops the start-up with its name; their rings go to the egomotion thread.
+  struct NavInput {
+    NavSensor which;
+    std::unique_ptr<hal::SerialPort> port;
+    std::unique_ptr<daemon::NavRing> ring;
+    std::unique_ptr<RtLog> log;
+  };
+  std::vector<NavInput> nav;
+  const LogLevel lvl = daemon::rt_level(cfg.log.level);
+  const auto open_nav = [&](NavSensor which, const std::string& device, int baud) {
+    if (device.empty()) return;
+    if (cfg.egomotion.source != "icp") {
+      logger->warn("egomotion.{}.device {} not opened: egomotion.source is {}", nav_sensor_name(which), device,
+                   cfg.egomotion.source);
+      return;
+    }
+    hal::TtyConfig t;
+    t.device = device;
+    t.baud = baud;
+    nav.push_back({which, std::make_unique<hal::TtySerialPort>(t),
+                   std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots)),
+                   std::make_unique<RtLog>(static_cast<std::size_t>(cfg.log.ring_slots), lvl)});
+  };
+  open_nav(NavSensor::Imu, cfg.egomotion.imu.device, cfg.egomotion.imu.baud);
+  open_nav(NavSensor::Gps, cfg.egomotion.gps.device, cfg.egomotion.gps.baud);
+
   daemon::StageOptions so;
   so.seed = cfg.mrf.seed;
+  for (NavInput& n : nav) so.nav_rings.push_back(n.ring.get());
   daemon::Stages stages = daemon::make_stages(cfg, so);
   daemon::log_stages(*logger, stages);
 
   PipelineMetrics metrics;
-  const LogLevel lvl = daemon::rt_level(cfg.log.level);
   RtLog rx_log(static_cast<std::size_t>(cfg.log.ring_slots), lvl);
   RtLog perception_log(static_cast<std::size_t>(cfg.log.ring_slots), lvl);
   PacketRing ring(static_cast<std::size_t>(cfg.pipeline.packet_ring_slots));
@@ -211,11 +240,16 @@ int run(int argc, char** argv) {
   ti.metrics = &metrics;
   ti.stages = &perception.stages();
   ti.logs = {&rx_log, &perception_log};
+  for (NavInput& n : nav) ti.logs.push_back(n.log.get());
   ti.grids = &grids;
   ti.rings = [&] {
-    return std::vector<daemon::RingFill>{{"packets", ring.fill_ratio()},
-                                         {"log_rx", rx_log.fill_ratio()},
-                                         {"log_perception", perception_log.fill_ratio()}};
+    std::vector<daemon::RingFill> r{{"packets", ring.fill_ratio()},
+                                    {"log_rx", rx_log.fill_ratio()},
+                                    {"log_perception", perception_log.fill_ratio()}};
+    for (const NavInput& n : nav) {
+      r.push_back({n.which == NavSensor::Imu ? "nav_imu" : "nav_gps", n.ring->fill_ratio()});
+    }
+    return r;
   };
   ti.logger = logger;
   ti.notifier = &notifier;
@@ -260,6 +294,14 @@ int run(int argc, char** argv) {
     perception.shutdown(monotonic_ns());
   });
   running.wait();
+  // The serial readers (after the stages exist: the egomotion thread drains their rings).
+  std::vector<std::unique_ptr<daemon::NavReader>> nav_readers;
+  for (NavInput& n : nav) {
+    nav_readers.push_back(std::make_unique<daemon::NavReader>(
+        std::move(n.port), n.which, cfg, *n.ring, metrics.nav[static_cast<std::size_t>(n.which)], *n.log));
+    logger->info("egomotion: {} on {}", nav_sensor_name(n.which),
+                 n.which == NavSensor::Imu ? cfg.egomotion.imu.device : cfg.egomotion.gps.device);
+  }
   if (!rx_rt.empty()) logger->warn("rx thread: {}", rx_rt);
   if (!perception_rt.empty()) logger->warn("perception thread: {}", perception_rt);
   if (!sampler_rt.empty()) logger->warn("sampler worker threads: {}", sampler_rt);
@@ -282,6 +324,7 @@ int run(int argc, char** argv) {
     rx.stop();
   });
   rx_thread.join();
+  for (auto& r : nav_readers) r->stop();
   perception_stop.store(true, std::memory_order_release);
   wake.seq.fetch_add(1, std::memory_order_seq_cst);
   wake.wake();

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "terraind/pipeline/egomotion/ekf.hpp"
+
 namespace terraind::daemon {
 
 namespace {
@@ -49,6 +51,35 @@ void counter(std::ostringstream& o, const char* name, const char* help, std::uin
     << name << ' ' << v << '\n';
 }
 
+/// The serial readers' counts, one family per quantity, labelled by sensor.
+void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
+  struct Family {
+    const char* name;
+    const char* help;
+    const Counter NavSensorMetrics::*field;
+  };
+  static constexpr Family kFamilies[] = {
+      {"terraind_nav_bytes_total", "Bytes read from the IMU / GPS serial port.", &NavSensorMetrics::bytes},
+      {"terraind_nav_messages_total", "Xbus messages / NMEA sentences parsed.", &NavSensorMetrics::messages},
+      {"terraind_nav_measurements_total", "Measurements handed to the EKF's ring.", &NavSensorMetrics::measurements},
+      {"terraind_nav_dropped_total", "Measurements dropped: the ring to the egomotion thread was full.",
+       &NavSensorMetrics::ring_full},
+      {"terraind_nav_bad_total", "Messages refused: checksum, malformed, oversize or cut short.", &NavSensorMetrics::bad},
+      {"terraind_nav_unused_total", "Good messages without anything the EKF uses (other kinds, no fix).",
+       &NavSensorMetrics::unused},
+      {"terraind_nav_read_errors_total", "Failed reads of the serial port.", &NavSensorMetrics::read_errors},
+      {"terraind_nav_clock_restarts_total", "Times the device's clock went back (the anchor started again).",
+       &NavSensorMetrics::clock_restarts},
+  };
+  for (const Family& f : kFamilies) {
+    o << "# HELP " << f.name << ' ' << f.help << "\n# TYPE " << f.name << " counter\n";
+    for (int i = 0; i < kNumNavSensors; ++i) {
+      o << f.name << "{sensor=\"" << nav_sensor_name(static_cast<NavSensor>(i)) << "\"} "
+        << (m.nav[static_cast<std::size_t>(i)].*f.field).get() << '\n';
+    }
+  }
+}
+
 }  // namespace
 
 std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill>& rings) {
@@ -87,6 +118,19 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   o << "# HELP terraind_carried_cells Cells of the last grid holding a label carried over from earlier scans.\n"
        "# TYPE terraind_carried_cells gauge\n"
        "terraind_carried_cells " << m.carried_cells.get() << '\n';
+  counter(o, "terraind_egomotion_ekf_guesses_total",
+          "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
+          m.egomotion_ekf_guesses.get());
+  o << "# HELP terraind_ekf_inputs_total EKF inputs by kind and outcome (docs/egomotion.md).\n"
+       "# TYPE terraind_ekf_inputs_total counter\n";
+  for (int k = 0; k < kNumNavKinds; ++k) {
+    for (int r = 0; r < kNumEkfOutcomes; ++r) {
+      o << "terraind_ekf_inputs_total{input=\"" << egomotion::to_string(static_cast<egomotion::EkfInput>(k))
+        << "\",outcome=\"" << egomotion::to_string(static_cast<egomotion::EkfStatus>(r)) << "\"} "
+        << m.ekf_inputs[static_cast<std::size_t>(k)][static_cast<std::size_t>(r)].get() << '\n';
+    }
+  }
+  nav_counters(o, m);
   counter(o, "terraind_points_self_filtered_total",
           "Points left out as the vehicle's own returns (lidar.self_filter).",
           m.points_self_filtered.get());
@@ -137,6 +181,26 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()
+    << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get();
+  o << ",\n  \"ekf_inputs\": {";
+  for (int k = 0; k < kNumNavKinds; ++k) {
+    o << (k ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfInput>(k)) << "\": {";
+    for (int r = 0; r < kNumEkfOutcomes; ++r) {
+      o << (r ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfStatus>(r)) << "\": "
+        << m.ekf_inputs[static_cast<std::size_t>(k)][static_cast<std::size_t>(r)].get();
+    }
+    o << '}';
+  }
+  o << "},\n  \"nav\": {";
+  for (int i = 0; i < kNumNavSensors; ++i) {
+    const NavSensorMetrics& n = m.nav[static_cast<std::size_t>(i)];
+    o << (i ? ", " : "") << '"' << nav_sensor_name(static_cast<NavSensor>(i)) << "\": {\"bytes\": " << n.bytes.get()
+      << ", \"messages\": " << n.messages.get() << ", \"measurements\": " << n.measurements.get()
+      << ", \"dropped\": " << n.ring_full.get() << ", \"bad\": " << n.bad.get() << ", \"unused\": " << n.unused.get()
+      << ", \"read_errors\": " << n.read_errors.get() << ", \"clock_restarts\": " << n.clock_restarts.get() << '}';
+  }
+  o << '}'
+
     << ",\n  \"grids_published\": " << m.grids_published.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";

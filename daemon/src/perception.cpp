@@ -164,6 +164,12 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       m_.egomotion_matched.add();
     }
     m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));
+    if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
+    if (counts.has_ekf) {
+      for (std::size_t k = 0; k < counts.ekf_inputs.size(); ++k) {
+        for (std::size_t o = 0; o < counts.ekf_inputs[k].size(); ++o) m_.ekf_inputs[k][o].set(counts.ekf_inputs[k][o]);
+      }
+    }
     m_.points_truncated.add(counts.dropped);
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.

@@ -102,11 +102,18 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
 /// The scan matcher on a thread of its own, started once: it registers a scan while the
 /// perception thread bins the same points and computes their features (both only read them),
 /// so the egomotion adds to the scan's latency only what outlasts that. Posting and waiting are
-/// one atomic word each (no lock, no allocation).
+/// one atomic word each (no lock, no allocation). With navigation inputs (the IMU and GPS
+/// readers' rings, nav_readers.hpp) it also runs the EKF: before each registration it takes
+/// the measurements stamped up to the scan, in time order, and with egomotion.guess ekf the
+/// ICP starts from the EKF's motion since the previous scan where the EKF can tell it.
 class EgomotionWorker {
  public:
-  EgomotionWorker(const egomotion::ScanMatcherConfig& c, std::size_t max_points)
-      : matcher_(c, max_points), thread_([this] { loop(); }) {}
+  EgomotionWorker(const egomotion::ScanMatcherConfig& c, std::size_t max_points, std::vector<NavRing*> rings,
+                  const egomotion::NavigatorConfig& nav, bool guess_from_ekf)
+      : matcher_(c, max_points), rings_(std::move(rings)), guess_from_ekf_(guess_from_ekf) {
+    if (!rings_.empty()) navigator_ = std::make_unique<egomotion::Navigator>(nav);
+    thread_ = std::thread([this] { loop(); });
+  }
   ~EgomotionWorker() {
     stop_.store(true, std::memory_order_relaxed);
     request_.value.fetch_add(1, std::memory_order_release);
@@ -116,13 +123,14 @@ class EgomotionWorker {
   EgomotionWorker(const EgomotionWorker&) = delete;
   EgomotionWorker& operator=(const EgomotionWorker&) = delete;
 
-  /// Starts registering `points` (valid until wait() returns); `fresh`: forget the previous
-  /// scan first (this one is a First). A job still running is finished first, so the worker
-  /// never reads a scan that has been replaced.
-  void post(std::span<const Point> points, bool fresh) {
+  /// Starts registering `points` (valid until wait() returns), stamped `stamp_ns`; `fresh`:
+  /// forget the previous scan first (this one is a First). A job still running is finished
+  /// first, so the worker never reads a scan that has been replaced.
+  void post(std::span<const Point> points, bool fresh, std::int64_t stamp_ns) {
     (void)wait();
     points_ = points;
     fresh_ = fresh;
+    stamp_ns_ = stamp_ns;
     fn_ = nullptr;
     request_.value.fetch_add(1, std::memory_order_release);
     request_.notify();
@@ -135,6 +143,8 @@ class EgomotionWorker {
   }
   /// The last registration; only after wait().
   [[nodiscard]] const egomotion::MotionEstimate& last() const { return matcher_.last(); }
+  /// The EKF (null without navigation inputs); only after wait().
+  [[nodiscard]] const egomotion::Navigator* navigator() const { return navigator_.get(); }
   /// fn(index) on the worker's thread (thread settings at start-up); returns when done.
   void on_thread(const std::function<void(int)>& fn, int index) {
     fn_ = &fn;
@@ -145,6 +155,36 @@ class EgomotionWorker {
   }
 
  private:
+  /// Feeds the EKF every measurement stamped up to `until`, oldest first across the rings;
+  /// later ones stay for the next scan.
+  void drain(std::int64_t until) {
+    for (;;) {
+      NavRing* from = nullptr;
+      const egomotion::NavMeasurement* best = nullptr;
+      for (NavRing* r : rings_) {
+        const egomotion::NavMeasurement* f = r->front();
+        if (f != nullptr && f->t_ns <= until && (best == nullptr || f->t_ns < best->t_ns)) {
+          best = f;
+          from = r;
+        }
+      }
+      if (best == nullptr) return;
+      (void)navigator_->feed(*best);  // what it refuses, the filter counts
+      from->pop();
+    }
+  }
+  void match() {
+    if (fresh_) matcher_.reset();
+    if (!navigator_) {
+      (void)matcher_.match(points_);
+      return;
+    }
+    drain(stamp_ns_);
+    if (fresh_) navigator_->forget_scan();
+    egomotion::Pose2d guess;
+    const bool told = navigator_->motion_to_scan(stamp_ns_, guess);
+    (void)matcher_.match(points_, told && guess_from_ekf_ ? &guess : nullptr);
+  }
   void loop() {
     std::uint64_t seen = 0;
     for (;;) {
@@ -155,8 +195,7 @@ class EgomotionWorker {
         (*fn_)(index_);
         ::pthread_setname_np(::pthread_self(), "terraind-ego");  // its own name in ps / top
       } else {
-        if (fresh_) matcher_.reset();
-        (void)matcher_.match(points_);
+        match();
       }
       done_.value.store(seen, std::memory_order_release);
       done_.notify();
@@ -164,8 +203,12 @@ class EgomotionWorker {
   }
 
   egomotion::ScanMatcher matcher_;
+  std::vector<NavRing*> rings_;
+  std::unique_ptr<egomotion::Navigator> navigator_;
+  bool guess_from_ekf_ = false;
   std::span<const Point> points_;
   bool fresh_ = false;
+  std::int64_t stamp_ns_ = 0;
   const std::function<void(int)>* fn_ = nullptr;
   int index_ = 0;
   std::atomic<bool> stop_{false};
@@ -180,10 +223,12 @@ class EgomotionWorker {
 /// motion that is lost forgets the memory.
 class TerrainAdapter final : public TerrainStage {
  public:
-  TerrainAdapter(const terrain::ClassifierConfig& k, const terrain::Model& m, const config::Config& c)
+  TerrainAdapter(const terrain::ClassifierConfig& k, const terrain::Model& m, const config::Config& c,
+                 const std::vector<NavRing*>& nav_rings)
       : c_(k, m) {
     if (c.egomotion.source == "icp") {
-      matcher_ = std::make_unique<EgomotionWorker>(setup::scan_matcher_config(c), k.max_points);
+      matcher_ = std::make_unique<EgomotionWorker>(setup::scan_matcher_config(c), k.max_points, nav_rings,
+                                                   setup::navigator_config(c), c.egomotion.guess == "ekf");
       max_gap_ns_ = static_cast<std::int64_t>(c.egomotion.max_gap_s * 1e9);
       if (c.egomotion.carry_over) {
         memory_ = std::make_unique<egomotion::LabelMemory>(k.geometry, setup::label_memory_config(c));
@@ -209,7 +254,7 @@ class TerrainAdapter final : public TerrainStage {
       const bool gap = have_stamp_ && (scan.stamp_ns < last_stamp_ns_ || scan.stamp_ns - last_stamp_ns_ > max_gap_ns_);
       last_stamp_ns_ = scan.stamp_ns;
       have_stamp_ = true;
-      matcher_->post(points, gap);
+      matcher_->post(points, gap, scan.stamp_ns);
     }
     (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
                       matcher_ ? &before_problem_ : nullptr);
@@ -221,7 +266,17 @@ class TerrainAdapter final : public TerrainStage {
   [[nodiscard]] TerrainScanCounts last_counts() const override {
     const terrain::ScanStats& s = c_.stats();
     TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
-    if (matcher_) t.egomotion = matcher_->last().status;
+    if (matcher_) {
+      t.egomotion = matcher_->last().status;
+      t.ekf_guess = matcher_->last().external_guess;
+      if (const egomotion::Navigator* n = matcher_->navigator()) {
+        t.has_ekf = true;
+        for (std::size_t k = 0; k < t.ekf_inputs.size(); ++k) {
+          const egomotion::EkfInputCounts& e = n->ekf().counts(static_cast<egomotion::EkfInput>(k));
+          t.ekf_inputs[k] = {e.accepted, e.reinitialised, e.gated, e.stale, e.invalid};
+        }
+      }
+    }
     if (memory_) t.carried_cells = memory_->carried_cells();
     return t;
   }
@@ -400,7 +455,7 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     terrain::ClassifierConfig k = setup::classifier_config(c);
     k.seed = opt.seed;
     const terrain::Model m = config::load_model_file(c.model.path);
-    s.terrain = std::make_unique<TerrainAdapter>(k, m, c);
+    s.terrain = std::make_unique<TerrainAdapter>(k, m, c, opt.nav_rings);
     s.present.push_back("classify (model " + c.model.path.filename().string() +
                         (c.egomotion.source == "icp"
                              ? std::string(c.egomotion.carry_over ? ", egomotion icp, carry-over" : ", egomotion icp")

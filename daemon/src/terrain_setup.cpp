@@ -1,5 +1,7 @@
 #include "terraind/daemon/terrain_setup.hpp"
 
+#include <numbers>
+
 namespace terraind::setup {
 
 namespace {
@@ -87,6 +89,16 @@ egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c) {
   m.max_rms_m = c.egomotion.max_rms_m;
   m.min_match_fraction = c.egomotion.min_match_fraction;
   return m;
+}
+
+egomotion::NavigatorConfig navigator_config(const config::Config& c) {
+  egomotion::NavigatorConfig n;
+  n.ekf.position_noise_m = c.egomotion.ekf.position_noise_m;
+  n.ekf.accel_noise_mps2 = c.egomotion.ekf.accel_noise_mps2;
+  n.ekf.gyro_noise_rad_s = c.egomotion.ekf.gyro_noise_rad_s;
+  n.max_input_age_s = c.egomotion.ekf.max_input_age_s;
+  n.mount = {c.lidar.mount.x_m, c.lidar.mount.y_m, c.lidar.mount.yaw_deg * std::numbers::pi / 180.0};
+  return n;
 }
 
 egomotion::LabelMemoryConfig label_memory_config(const config::Config& c) {

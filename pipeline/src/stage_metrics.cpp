@@ -86,4 +86,12 @@ std::string_view drop_reason_name(DropReason r) noexcept {
   return "?";
 }
 
+std::string_view nav_sensor_name(NavSensor s) noexcept {
+  switch (s) {
+    case NavSensor::Imu: return "imu";
+    case NavSensor::Gps: return "gps";
+  }
+  return "?";
+}
+
 }  // namespace terraind

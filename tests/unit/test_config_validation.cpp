@@ -100,6 +100,18 @@ const std::vector<BadCase>& bad_cases() {
        {"bad.yaml:2", "unknown key 'egomotion.carry_age'"}},
       {"set_egomotion_age_out_of_range", "", {"egomotion.carry_max_age_scans=0"},
        {"(--set)", "key 'egomotion.carry_max_age_scans'", "out of range [1, 250]"}},
+      {"egomotion_ekf_guess_without_inputs", "egomotion:\n  source: icp\n  guess: ekf\n", {},
+       {"bad.yaml:3", "key 'egomotion.guess'", "set imu.device or gps.device"}},
+      {"egomotion_ekf_guess_without_icp", "egomotion:\n  guess: ekf\n  gps:\n    device: /dev/ttyUSB1\n", {},
+       {"key 'egomotion.guess'", "needs source: icp"}},
+      {"egomotion_imu_bad_baud", "egomotion:\n  imu:\n    baud: 100000\n", {},
+       {"bad.yaml:3", "key 'egomotion.imu.baud'", "not a rate a serial port can be set to"}},
+      {"egomotion_imu_mount_needs_three", "egomotion:\n  imu:\n    mount_rpy_deg: [0, 90]\n", {},
+       {"bad.yaml:3", "key 'egomotion.imu.mount_rpy_deg'", "3 numbers"}},
+      {"egomotion_gps_unknown_key", "egomotion:\n  gps:\n    hdop_scale: 2\n", {},
+       {"bad.yaml:3", "unknown key 'egomotion.gps.hdop_scale'"}},
+      {"set_egomotion_gps_uere_out_of_range", "", {"egomotion.gps.uere_m=0"},
+       {"(--set)", "key 'egomotion.gps.uere_m'", "out of range"}},
   };
   return cases;
 }
@@ -145,6 +157,26 @@ TEST(ConfigValidation, ExamplesLoadAndSetOverrides) {
   // Relative paths resolve against the file's directory, not the working directory.
   EXPECT_TRUE(c.model.path.is_absolute());
   EXPECT_TRUE(std::filesystem::exists(c.model.path)) << c.model.path;
+}
+
+TEST(ConfigValidation, EgomotionEkfInputsAreRead) {
+  const Config c = terraind::config::load_string(
+      "egomotion:\n  source: icp\n  guess: ekf\n  imu:\n    device: /dev/ttyUSB0\n    baud: 921600\n"
+      "    mount_rpy_deg: [-90, 0, 180]\n    sigma_yaw_deg: 2\n  gps:\n    device: /dev/ttyUSB1\n"
+      "    uere_m: 2.5\n  ekf:\n    gyro_noise_rad_s: 0.01\n",
+      "ok", ".", {"egomotion.gps.baud=38400"});
+  EXPECT_EQ(c.egomotion.guess, "ekf");
+  EXPECT_EQ(c.egomotion.imu.device, "/dev/ttyUSB0");
+  EXPECT_EQ(c.egomotion.imu.baud, 921600);
+  EXPECT_EQ(c.egomotion.imu.mount_rpy_deg, (std::vector<double>{-90.0, 0.0, 180.0}));
+  EXPECT_DOUBLE_EQ(c.egomotion.imu.sigma_yaw_deg, 2.0);
+  EXPECT_EQ(c.egomotion.gps.device, "/dev/ttyUSB1");
+  EXPECT_EQ(c.egomotion.gps.baud, 38400);
+  EXPECT_DOUBLE_EQ(c.egomotion.gps.uere_m, 2.5);
+  EXPECT_DOUBLE_EQ(c.egomotion.ekf.gyro_noise_rad_s, 0.01);
+  const Config d = terraind::config::load_string("", "empty", ".");
+  EXPECT_EQ(d.egomotion.guess, "previous");
+  EXPECT_TRUE(d.egomotion.imu.device.empty());
 }
 
 TEST(ConfigValidation, DefaultsWhenSectionsAreAbsent) {

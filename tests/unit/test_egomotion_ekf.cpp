@@ -19,6 +19,7 @@
 #include "terraind/hal/xbus.hpp"
 #include "terraind/pipeline/egomotion/ekf.hpp"
 #include "terraind/pipeline/egomotion/geodetic.hpp"
+#include "terraind/pipeline/egomotion/navigator.hpp"
 
 namespace ego = terraind::egomotion;
 namespace nmea = terraind::hal::nmea;
@@ -368,4 +369,30 @@ TEST(EgomotionEkf, PredictsTheNextFixOfARealDgpsDrive) {
   const double pred = std::sqrt(sq_pred / scored), hold = std::sqrt(sq_hold / scored);
   EXPECT_LT(pred, 0.35 * hold) << "predicted " << pred << " m, last fix " << hold << " m";
   EXPECT_EQ(f.counts(ego::EkfInput::Position).gated, 0U);
+}
+
+TEST(EgomotionEkf, NavigatorGivesTheSensorMotionBetweenScansAndStillTakesLateInputs) {
+  // 10 m/s straight north, scans 0.1 s apart; the lidar is mounted turned 90 deg to the left,
+  // so the vehicle's forward is the sensor's -y: the motion that maps the current scan into
+  // the previous one is 1 m along -y.
+  ego::NavigatorConfig c;
+  c.mount = {1.0, 0.0, kPi / 2.0};
+  ego::Navigator nav(c);
+  using K = ego::NavKind;
+  ASSERT_EQ(nav.feed({K::Attitude, 0, {0.0, 0.0, 0.0}, 0.01, 0.01}), ego::EkfStatus::Accepted);
+  ASSERT_EQ(nav.feed({K::Speed, 0, {10.0, 0.0, 0.0}, 0.1, 0.0}), ego::EkfStatus::Accepted);
+  ego::Pose2d m;
+  EXPECT_FALSE(nav.motion_to_scan(at(0.05), m));  // no previous scan yet
+  ASSERT_EQ(nav.feed({K::Rates, at(0.02), {0.0, 0.0, 0.0}, 0.0, 0.0}), ego::EkfStatus::Accepted);  // late: before the scan
+  ASSERT_EQ(nav.feed({K::Rates, at(0.1), {0.0, 0.0, 0.0}, 0.0, 0.0}), ego::EkfStatus::Accepted);
+  ASSERT_TRUE(nav.motion_to_scan(at(0.15), m));
+  EXPECT_NEAR(m.x_m, 0.0, 1e-9);
+  EXPECT_NEAR(m.y_m, -1.0, 1e-9);
+  EXPECT_NEAR(m.yaw_rad, 0.0, 1e-12);
+  EXPECT_EQ(nav.ekf().counts(ego::EkfInput::Rates).stale, 0U);
+  // The inputs stop: 0.5 s later the navigator no longer tells (the scan matcher's own guess).
+  EXPECT_FALSE(nav.motion_to_scan(at(0.75), m));
+  EXPECT_EQ(nav.guesses(), 1U);
+  // A fix that is no place on earth is counted by the filter as invalid.
+  EXPECT_EQ(nav.feed({K::Fix, at(0.8), {95.0, 0.0, 0.0}, 1.0, 0.0}), ego::EkfStatus::Invalid);
 }

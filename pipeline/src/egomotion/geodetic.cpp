@@ -1,6 +1,7 @@
 // WGS-84 to the EKF's local north-west-up frame; IMU Euler conventions to NWU.
 #include "terraind/pipeline/egomotion/geodetic.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -15,6 +16,25 @@ constexpr double kWgs84E2 = kWgs84F * (2.0 - kWgs84F);  // first eccentricity sq
 double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
 }  // namespace
+
+Eigen::Matrix3d rotation_from_euler(const Eigen::Vector3d& rpy) {
+  const double cr = std::cos(rpy.x()), sr = std::sin(rpy.x());
+  const double cp = std::cos(rpy.y()), sp = std::sin(rpy.y());
+  const double cy = std::cos(rpy.z()), sy = std::sin(rpy.z());
+  Eigen::Matrix3d r;
+  r << cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,  //
+      sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,   //
+      -sp, cp * sr, cp * cr;
+  return r;
+}
+
+Eigen::Vector3d euler_from_rotation(const Eigen::Matrix3d& r) {
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  if (std::abs(r(2, 0)) > 1.0 - 1e-12) {  // gimbal lock: roll folded into the yaw
+    return {0.0, pitch, std::atan2(-r(0, 1), r(1, 1))};
+  }
+  return {std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))};
+}
 
 Eigen::Vector3d ecef_from_geodetic(double lat_deg, double lon_deg, double height_m) {
   const double lat = lat_deg * kDeg, lon = lon_deg * kDeg;

@@ -35,7 +35,7 @@ void ScanMatcher::reset() {
   last_ = MotionEstimate{};
 }
 
-const MotionEstimate& ScanMatcher::match(std::span<const Point> points) {
+const MotionEstimate& ScanMatcher::match(std::span<const Point> points, const Pose2d* guess) {
   std::span<const Point> in = points;
   const SelfFilterBox& self = config_.self_filter;
   if (level_ || self.enabled) {
@@ -61,7 +61,8 @@ const MotionEstimate& ScanMatcher::match(std::span<const Point> points) {
     last_.status = MotionStatus::First;
   } else {
     const std::size_t smaller = std::min(vs.valid, icp_.reference_size());
-    last_.icp = icp_.align(vs.xs(), vs.ys(), have_velocity_ ? velocity_ : Pose2d{});
+    last_.external_guess = guess != nullptr;
+    last_.icp = icp_.align(vs.xs(), vs.ys(), guess != nullptr ? *guess : have_velocity_ ? velocity_ : Pose2d{});
     const Pose2d& m = last_.icp.pose;
     const bool registered = last_.icp.status == Icp2dStatus::Converged ||
                             last_.icp.status == Icp2dStatus::MaxIterations;

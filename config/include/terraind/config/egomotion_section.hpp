@@ -2,8 +2,41 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace terraind::config {
+
+/// egomotion.imu: an Xsens MTi on a serial port (Xbus, MTData2 with RateOfTurn and
+/// EulerAngles or Quaternion; docs/sources.md, docs/egomotion.md "In the daemon").
+struct ImuConfig {
+  std::string device;            ///< tty path (/dev/ttyUSB0, /dev/serial/by-id/...); empty: none
+  int baud = 115200;
+  double sigma_tilt_deg = 0.5;   ///< of its roll and pitch
+  double sigma_yaw_deg = 0.0;    ///< of its yaw; 0: the yaw is not used (no north reference)
+  bool gnss = false;             ///< an MTi-G's own LatLon + height as GPS fixes
+  double sigma_gnss_m = 2.0;     ///< of those fixes, horizontal (vertical: twice)
+  /// The IMU's orientation on the vehicle (roll, pitch, yaw; ZYX): its rates and attitude are
+  /// turned into the vehicle's axes (x forward, y left, z up).
+  std::vector<double> mount_rpy_deg{0.0, 0.0, 0.0};
+};
+
+/// egomotion.gps: an NMEA 0183 receiver on a serial port (GGA fixes, RMC speed and course).
+struct GpsConfig {
+  std::string device;            ///< tty path; empty: none
+  int baud = 9600;
+  double uere_m = 3.0;           ///< a fix's horizontal sigma = uere_m * HDOP (2 * uere_m without one)
+  double sigma_speed_mps = 0.3;
+  double sigma_course_deg = 3.0;
+  double min_course_speed_mps = 2.0;  ///< below this the course over ground is not used
+};
+
+/// egomotion.ekf: the filter's process noise (ekf.hpp EkfConfig) and when its guess is used.
+struct EkfSectionConfig {
+  double position_noise_m = 0.05;
+  double accel_noise_mps2 = 1.0;
+  double gyro_noise_rad_s = 0.005;
+  double max_input_age_s = 0.5;  ///< newest input older than this at a scan: no EKF guess
+};
 
 struct EgomotionConfig {
   /// none: every scan is classified on its own; icp: scan-to-scan 2D ICP on virtual scans
@@ -25,6 +58,14 @@ struct EgomotionConfig {
   double band_min_m = 0.5;
   double band_max_m = 2.0;
   double max_range_m = 60.0;
+  /// Where the ICP starts: previous (the previous scan pair's motion: constant velocity) or
+  /// ekf (the EKF's prediction from the IMU and GPS below, thesis 4.5; the previous motion
+  /// while the EKF cannot tell).
+  std::string guess = "previous";
+  ImuConfig imu;
+  GpsConfig gps;
+  EkfSectionConfig ekf;
+  int ring_slots = 1024;  ///< measurements from each serial reader to the egomotion thread
 };
 
 }  // namespace terraind::config

@@ -3,8 +3,10 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <vector>
 
 #include "terraind/config/config.hpp"
+#include "terraind/daemon/nav_readers.hpp"
 #include "terraind/daemon/stages.hpp"
 #include "terraind/hal/velodyne/sensor.hpp"
 
@@ -16,6 +18,9 @@ struct StageOptions {
   std::filesystem::path command_log;  ///< replay: commands.log in --out (can-utils log)
   /// Sensor recognised from the capture (replay with lidar.sensor: auto); Unknown otherwise.
   hal::velodyne::SensorModel detected_model = hal::velodyne::SensorModel::Unknown;
+  /// The navigation readers' rings (run with egomotion.imu / gps devices; nav_readers.hpp):
+  /// the egomotion thread drains them into the EKF. They outlive the stages.
+  std::vector<NavRing*> nav_rings;
 };
 
 /// Throws std::runtime_error (start-up tier) naming what could not be set up.

@@ -8,6 +8,7 @@
 // calls neither allocate, lock nor log; failures are status codes and counters.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -43,6 +44,10 @@ struct TerrainScanCounts {
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans
+  bool ekf_guess = false;           ///< the registration started from the EKF's motion
+  bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
+  /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).
+  std::array<std::array<std::uint64_t, 5>, 5> ekf_inputs{};
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).

@@ -3,6 +3,7 @@
 
 #include "terraind/config/config.hpp"
 #include "terraind/pipeline/egomotion/label_memory.hpp"
+#include "terraind/pipeline/egomotion/navigator.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 
@@ -15,6 +16,8 @@ terrain::ClassifierConfig classifier_config(const config::Config& c);
 /// ground model starting lidar.mount.z_m below the sensor).
 egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c);
 egomotion::LabelMemoryConfig label_memory_config(const config::Config& c);
+/// The EKF of the egomotion thread (egomotion.ekf, the lidar's mounting on the vehicle).
+egomotion::NavigatorConfig navigator_config(const config::Config& c);
 
 /// The feature set of features.set (for training); throws config::ConfigError on an
 /// unknown name.

@@ -151,6 +151,30 @@ enum class DropReason : int {
 inline constexpr int kNumDropReasons = 5;
 [[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
 
+/// The egomotion EKF's serial inputs (docs/egomotion.md "In the daemon").
+enum class NavSensor : int { Imu = 0, Gps };
+inline constexpr int kNumNavSensors = 2;
+[[nodiscard]] std::string_view nav_sensor_name(NavSensor s) noexcept;
+
+/// One serial reader's counts, written by its thread alone. Nothing is lost uncounted:
+/// messages = measurements' sources; ring_full counts measurements dropped because the ring to
+/// the egomotion thread was full; bad counts messages or sentences refused by the parser.
+struct NavSensorMetrics {
+  Counter bytes;
+  Counter messages;       ///< Xbus messages / NMEA sentences parsed
+  Counter measurements;   ///< measurements pushed to the ring
+  Counter ring_full;      ///< measurements dropped: the ring was full
+  Counter bad;            ///< checksum failures, malformed or oversize messages (dropped)
+  Counter unused;         ///< good messages holding nothing the EKF uses (other MIDs, sentences)
+  Counter read_errors;    ///< failed reads of the port
+  Counter clock_restarts; ///< the device's clock went back (ClockAnchor)
+};
+
+/// The EKF's input outcomes by kind (egomotion::NavKind x EkfStatus), mirrored from the
+/// filter's own counts by the perception thread after each scan.
+inline constexpr int kNumNavKinds = 5;
+inline constexpr int kNumEkfOutcomes = 5;
+
 /// Everything the status endpoint, metrics.json and the watchdog read.
 struct PipelineMetrics {
   // rx thread writes these two groups' RingFull / Oversized and `received`.
@@ -170,6 +194,9 @@ struct PipelineMetrics {
   Counter egomotion_matched;    ///< scans registered to the previous one (egomotion.source icp)
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
+  Counter egomotion_ekf_guesses;  ///< scans whose ICP started from the EKF's prediction
+  std::array<std::array<Counter, kNumEkfOutcomes>, kNumNavKinds> ekf_inputs{};
+  std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now

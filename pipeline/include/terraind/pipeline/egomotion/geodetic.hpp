@@ -25,6 +25,11 @@ class LocalFrame {
   Eigen::Matrix3d nwu_from_ecef_ = Eigen::Matrix3d::Identity();
 };
 
+/// The rotation Rz(yaw) Ry(pitch) Rx(roll) of ZYX Euler angles (roll, pitch, yaw; radians),
+/// and back (pitch in [-90, 90] deg; at +-90 deg the yaw takes the whole turn).
+[[nodiscard]] Eigen::Matrix3d rotation_from_euler(const Eigen::Vector3d& rpy);
+[[nodiscard]] Eigen::Vector3d euler_from_rotation(const Eigen::Matrix3d& r);
+
 /// WGS-84 geodetic (degrees, metres) to earth-centred, earth-fixed metres.
 [[nodiscard]] Eigen::Vector3d ecef_from_geodetic(double lat_deg, double lon_deg, double height_m);
 

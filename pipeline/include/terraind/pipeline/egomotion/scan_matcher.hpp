@@ -51,6 +51,7 @@ struct MotionEstimate {
   /// Maps a point of this scan's levelled frame into the previous scan's (where status Ok).
   Pose2d previous_from_current;
   Icp2dResult icp;             ///< the registration behind it (where a previous scan existed)
+  bool external_guess = false; ///< the ICP started from the caller's guess (the EKF's)
   std::size_t scan_points = 0; ///< entries of this scan's virtual scan
 };
 
@@ -61,8 +62,9 @@ class ScanMatcher {
   ScanMatcher(const ScanMatcherConfig& config, std::size_t max_points);
 
   /// Registers this scan (sensor frame) against the previous one and keeps it as the next
-  /// reference.
-  const MotionEstimate& match(std::span<const Point> points);
+  /// reference. The ICP starts from `guess` where one is given (the EKF's prediction of the
+  /// motion, navigator.hpp), else from the previous scan pair's motion (constant velocity).
+  const MotionEstimate& match(std::span<const Point> points, const Pose2d* guess = nullptr);
   /// Forgets the previous scan: the next match() is a First.
   void reset();
 

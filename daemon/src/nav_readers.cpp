@@ -1,0 +1,240 @@
+// The EKF's serial inputs: Xsens IMU and NMEA GPS decoders and their reader threads.
+#include "terraind/daemon/nav_readers.hpp"
+
+#include <pthread.h>
+
+#include <Eigen/Geometry>
+
+#include <array>
+#include <chrono>
+#include <string_view>
+#include <cmath>
+#include <numbers>
+
+#include "terraind/pipeline/egomotion/geodetic.hpp"
+
+namespace terraind::daemon {
+namespace {
+
+namespace xbus = hal::xbus;
+namespace nmea = hal::nmea;
+using egomotion::NavKind;
+using egomotion::NavMeasurement;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+/// SampleTimeFine counts 10 kHz ticks in 32 bits: 100 us a tick, wrapping after 4.97 days.
+constexpr std::int64_t kTickNs = 100'000;
+constexpr std::int64_t kTickPeriodNs = (std::int64_t{1} << 32) * kTickNs;
+constexpr std::int64_t kDayNs = 86'400LL * 1'000'000'000LL;
+
+/// The local frame an Xsens output is given in, as a rotation into NWU.
+bool nwu_from(xbus::Frame f, Eigen::Matrix3d& out) {
+  switch (f) {
+    case xbus::Frame::EastNorthUp: out << 0, 1, 0, -1, 0, 0, 0, 0, 1; return true;
+    case xbus::Frame::NorthEastDown: out = Eigen::Vector3d(1, -1, -1).asDiagonal(); return true;
+    case xbus::Frame::NorthWestUp: out.setIdentity(); return true;
+    case xbus::Frame::Invalid: break;
+  }
+  return false;
+}
+
+}  // namespace
+
+ImuDecoder::ImuDecoder(const config::ImuConfig& c) : c_(c), clock_(kTickPeriodNs) {
+  const Eigen::Vector3d rpy(c.mount_rpy_deg[0] * kDeg, c.mount_rpy_deg[1] * kDeg, c.mount_rpy_deg[2] * kDeg);
+  vehicle_from_imu_ = egomotion::rotation_from_euler(rpy);
+}
+
+void ImuDecoder::feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
+                      NavSensorMetrics& m) {
+  m.bytes.add(bytes.size());
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    done += framer_.write(bytes.data() + done, bytes.size() - done);
+    xbus::Message msg;
+    while (framer_.next(msg)) {
+      if (msg.mid != static_cast<std::uint8_t>(xbus::Mid::MtData2)) {
+        m.unused.add();  // wake-up, configuration answers, errors: not measurements
+        continue;
+      }
+      if (xbus::parse_mtdata2(msg.payload, data_).status != xbus::Status::Ok) {
+        m.bad.add();
+        continue;
+      }
+      m.messages.add();
+      message(arrival_ns, sink, m);
+    }
+  }
+  const xbus::FramerCounters& fc = framer_.counters();
+  const std::uint64_t bad = fc.bad_checksum + fc.oversize;
+  if (bad != framer_bad_) {
+    m.bad.add(bad - framer_bad_);
+    framer_bad_ = bad;
+  }
+}
+
+void ImuDecoder::message(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m) {
+  const xbus::MtData2& d = data_;
+  std::int64_t t = arrival_ns;
+  if (d.has_sample_time_fine) {
+    const std::uint64_t restarts = clock_.restarts();
+    t = clock_.host_time(static_cast<std::int64_t>(d.sample_time_fine) * kTickNs, arrival_ns);
+    if (clock_.restarts() != restarts) m.clock_restarts.add();
+  }
+  bool used = false;
+  if (d.rate_of_turn.present) {
+    const Eigen::Vector3d w = vehicle_from_imu_ * Eigen::Vector3d(d.rate_of_turn.v[0], d.rate_of_turn.v[1], d.rate_of_turn.v[2]);
+    sink.put({NavKind::Rates, t, {w.x(), w.y(), w.z()}, 0.0, 0.0});
+    used = true;
+  }
+  // The IMU's orientation in its local frame (Euler angles preferred, else the quaternion).
+  Eigen::Matrix3d local_from_imu;
+  Eigen::Matrix3d nwu_from_local;
+  bool have = false;
+  if (d.euler_angles.present && nwu_from(xbus::frame_of(d.euler_angles.xdi), nwu_from_local)) {
+    const auto& e = d.euler_angles.v;
+    local_from_imu = egomotion::rotation_from_euler({e[0] * kDeg, e[1] * kDeg, e[2] * kDeg});
+    have = true;
+  } else if (d.quaternion.present && nwu_from(xbus::frame_of(d.quaternion.xdi), nwu_from_local)) {
+    const auto& q = d.quaternion.v;
+    const Eigen::Quaterniond qq(q[0], q[1], q[2], q[3]);
+    if (qq.norm() > 0.5) {
+      local_from_imu = qq.normalized().toRotationMatrix();
+      have = true;
+    }
+  }
+  if (have) {
+    const Eigen::Vector3d rpy =
+        egomotion::euler_from_rotation(nwu_from_local * local_from_imu * vehicle_from_imu_.transpose());
+    sink.put({NavKind::Attitude, t, {rpy.x(), rpy.y(), rpy.z()}, c_.sigma_tilt_deg * kDeg,
+              c_.sigma_yaw_deg > 0.0 ? c_.sigma_yaw_deg * kDeg : 0.0});
+    used = true;
+  }
+  if (c_.gnss && d.lat_lon.present) {
+    const bool h = d.altitude_ellipsoid.present;
+    sink.put({NavKind::Fix, t, {d.lat_lon.v[0], d.lat_lon.v[1], h ? d.altitude_ellipsoid.v[0] : NAN},
+              c_.sigma_gnss_m, h ? 2.0 * c_.sigma_gnss_m : 0.0});
+    used = true;
+  }
+  if (!used) m.unused.add();
+}
+
+GpsDecoder::GpsDecoder(const config::GpsConfig& c) : c_(c), clock_(kDayNs) {}
+
+void GpsDecoder::feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
+                      NavSensorMetrics& m) {
+  m.bytes.add(bytes.size());
+  for (const std::uint8_t b : bytes) {
+    if (!lines_.push(b)) continue;
+    switch (nmea::parse_sentence(lines_.data(), lines_.size(), s_)) {
+      case nmea::Status::Ok:
+        m.messages.add();
+        sentence(arrival_ns, sink, m);
+        break;
+      case nmea::Status::Unsupported: m.unused.add(); break;  // GSV, GSA, VTG, ...
+      case nmea::Status::BadChecksum:
+      case nmea::Status::NoChecksum:
+      case nmea::Status::Malformed: m.bad.add(); break;
+    }
+  }
+  const std::uint64_t lost = lines_.overlong() + lines_.cut_lines();
+  if (lost != overlong_ + cut_) {
+    m.bad.add(lost - overlong_ - cut_);
+    overlong_ = lines_.overlong();
+    cut_ = lines_.cut_lines();
+  }
+}
+
+void GpsDecoder::sentence(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m) {
+  const auto stamp = [&](const nmea::UtcTime& u) {
+    if (!u.present) return arrival_ns;
+    const std::uint64_t restarts = clock_.restarts();
+    const std::int64_t t = clock_.host_time(u.ns_of_day(), arrival_ns);
+    if (clock_.restarts() != restarts) m.clock_restarts.add();
+    return t;
+  };
+  if (s_.kind == nmea::Formatter::Gga) {
+    const nmea::Gga& g = s_.gga;
+    // Quality 0: no fix; 7: entered by hand; 8: the receiver's simulator. None is a measurement.
+    if (!g.has_position || g.quality == 0 || g.quality == 7 || g.quality == 8) {
+      m.unused.add();
+      return;
+    }
+    const double sigma = c_.uere_m * (g.has_hdop && g.hdop > 0.0 ? g.hdop : 2.0);
+    const bool h = g.has_altitude;
+    const double height = h ? g.altitude_msl_m + (g.has_geoid_separation ? g.geoid_separation_m : 0.0) : NAN;
+    sink.put({NavKind::Fix, stamp(g.time), {g.lat_deg, g.lon_deg, height}, sigma, h ? 2.0 * sigma : 0.0});
+    return;
+  }
+  if (s_.kind == nmea::Formatter::Rmc) {
+    const nmea::Rmc& r = s_.rmc;
+    if (!r.valid || !r.has_speed) {
+      m.unused.add();  // receiver warning: no fix
+      return;
+    }
+    const std::int64_t t = stamp(r.time);
+    // Speed over ground is a magnitude: taken as the forward speed (a reversing vehicle
+    // needs odometry for its sign).
+    sink.put({NavKind::Speed, t, {r.speed_mps, 0.0, 0.0}, c_.sigma_speed_mps, 0.0});
+    if (r.has_course && r.speed_mps >= c_.min_course_speed_mps) {
+      sink.put({NavKind::Course, t, {egomotion::nwu_yaw_from_course_deg(r.course_deg), 0.0, 0.0},
+                c_.sigma_course_deg * kDeg, 0.0});
+    }
+    return;
+  }
+  m.unused.add();
+}
+
+NavReader::NavReader(std::unique_ptr<hal::SerialPort> port, NavSensor which, const config::Config& c,
+                     NavRing& ring, NavSensorMetrics& m, RtLog& log)
+    : port_(std::move(port)), which_(which), ring_(ring), m_(m), log_(log) {
+  if (which == NavSensor::Imu) {
+    imu_ = std::make_unique<ImuDecoder>(c.egomotion.imu);
+  } else {
+    gps_ = std::make_unique<GpsDecoder>(c.egomotion.gps);
+  }
+  thread_ = std::thread([this] { run(); });
+}
+
+NavReader::~NavReader() { stop(); }
+
+void NavReader::stop() {
+  stop_.store(true, std::memory_order_relaxed);
+  if (thread_.joinable()) thread_.join();
+}
+
+void NavReader::put(const NavMeasurement& meas) {
+  if (ring_.try_push(meas)) {
+    m_.measurements.add();
+  } else {
+    m_.ring_full.add();  // the egomotion thread is behind: the newest is dropped
+  }
+}
+
+void NavReader::run() {
+  ::pthread_setname_np(::pthread_self(), which_ == NavSensor::Imu ? "terraind-imu" : "terraind-gps");
+  constexpr std::int64_t kPollNs = 50'000'000;  // sees stop() within 50 ms
+  const std::string_view name = nav_sensor_name(which_);
+  const int n = static_cast<int>(name.size());
+  std::array<std::uint8_t, 512> buf{};
+  while (!stop_.load(std::memory_order_relaxed)) {
+    const hal::SerialRead r = port_->read(buf, kPollNs);
+    if (r.status == hal::ReadStatus::Ok) {
+      const std::span<const std::uint8_t> bytes(buf.data(), r.bytes);
+      if (imu_) imu_->feed(bytes, r.arrival_ns, *this, m_);
+      if (gps_) gps_->feed(bytes, r.arrival_ns, *this, m_);
+    } else if (r.status == hal::ReadStatus::End) {
+      log_.log(LogLevel::Warn, "%.*s: end of input", n, name.data());
+      return;
+    } else if (r.status == hal::ReadStatus::Error) {
+      // Said on the first failure and every 100th after it; counted every time.
+      if (m_.read_errors.get() % 100 == 0) {
+        log_.log(LogLevel::Error, "%.*s port: %s", n, name.data(), port_->error().c_str());
+      }
+      m_.read_errors.add();
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a failing port does not spin
+    }
+  }
+}
+
+}  // namespace terraind::daemon

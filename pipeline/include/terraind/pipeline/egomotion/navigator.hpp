@@ -1,0 +1,102 @@
+// The EKF (ekf.hpp) as the daemon runs it: measurements from the IMU and GPS readers, stamped
+// on the host clock, go in; at each scan stamp the sensor's motion since the previous scan
+// comes out, as the guess the scan matcher's ICP starts from (thesis 4.5: "the extended Kalman
+// filter prediction ... further refined" by ICP).
+//
+// Plain values only: the readers (daemon) turn Xbus and NMEA messages into NavMeasurements
+// and pass them through SPSC rings; the consumer feeds them here in time order.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "terraind/pipeline/egomotion/ekf.hpp"
+#include "terraind/pipeline/egomotion/geodetic.hpp"
+#include "terraind/pipeline/egomotion/icp2d.hpp"
+
+namespace terraind::egomotion {
+
+enum class NavKind : std::uint8_t {
+  Rates,     ///< v: body rates of turn (rad/s, x forward y left z up)
+  Attitude,  ///< v: roll, pitch, yaw (rad, NWU); sigma: tilt; sigma2: yaw (<= 0: yaw unused)
+  Speed,     ///< v[0]: ground speed (m/s); sigma
+  Course,    ///< v[0]: course over ground as an NWU yaw (rad); sigma
+  Fix,       ///< v: latitude, longitude (deg), height (m); sigma: horizontal; sigma2: vertical (<= 0: unused)
+};
+const char* to_string(NavKind k);
+
+struct NavMeasurement {
+  NavKind kind = NavKind::Rates;
+  std::int64_t t_ns = 0;  ///< host clock (CLOCK_MONOTONIC in the daemon), as ClockAnchor maps it
+  std::array<double, 3> v{};
+  double sigma = 0.0;
+  double sigma2 = 0.0;
+};
+
+/// Maps a device's own clock (an IMU's sample counter, a GPS fix's time of day) onto the host
+/// clock from the arrival times of its messages. A message never arrives before it was made,
+/// so host - device is least for the least delayed message: the offset is the running minimum
+/// of arrival - device time, allowed to rise by `drift` (seconds per second: the two crystals'
+/// difference) so that it follows a slow drift. The device's steps between messages are kept
+/// exactly, whatever bursts the serial driver delivers them in. A device clock that wraps
+/// (`period_ns`: 2^32 ticks of a counter, a day for a time of day) is unwrapped. A sample
+/// stamped up to `max_back_ns` before the last one is mapped as it is (out of order); one
+/// further back (a device reset) starts the anchor again.
+class ClockAnchor {
+ public:
+  explicit ClockAnchor(std::int64_t period_ns = 0, double drift = 1e-4, std::int64_t max_back_ns = 1'000'000'000)
+      : period_ns_(period_ns), drift_(drift), max_back_ns_(max_back_ns) {}
+  /// The host time of a device time that arrived at `arrival_ns`; never later than arrival.
+  [[nodiscard]] std::int64_t host_time(std::int64_t device_ns, std::int64_t arrival_ns);
+  [[nodiscard]] std::uint64_t restarts() const { return restarts_; }
+
+ private:
+  std::int64_t period_ns_;
+  double drift_;
+  std::int64_t max_back_ns_;
+  bool started_ = false;
+  std::int64_t last_raw_ = 0, device_ = 0, offset_ = 0;
+  std::uint64_t restarts_ = 0;
+};
+
+struct NavigatorConfig {
+  EkfConfig ekf;
+  /// The sensor's planar pose on the vehicle (lidar.mount x, y, yaw): the vehicle's motion is
+  /// turned into the sensor's.
+  Pose2d mount;
+  /// The guess is given only while the filter's newest input is at most this old at the scan
+  /// stamp (a silent IMU or GPS: back to the scan matcher's own guess).
+  double max_input_age_s = 0.5;
+};
+
+class Navigator {
+ public:
+  explicit Navigator(const NavigatorConfig& config);
+
+  /// One measurement, in time order (older than the filter: Stale, counted by the filter).
+  EkfStatus feed(const NavMeasurement& m);
+  /// Predicts (a copy of the filter) to the scan stamp; true and the sensor's motion since the previous scan's stamp
+  /// (previous_from_current, as the scan matcher takes it) where the filter can tell it: it has
+  /// a speed (a speed measurement, or two fixes), fresh input, and a previous scan stamp.
+  bool motion_to_scan(std::int64_t scan_ns, Pose2d& previous_from_current);
+  /// Forgets the previous scan stamp (after a gap in the scans); the filter goes on.
+  void forget_scan() { have_scan_pose_ = false; }
+
+  [[nodiscard]] const Ekf& ekf() const { return ekf_; }
+  [[nodiscard]] std::uint64_t guesses() const { return guesses_; }
+
+ private:
+  NavigatorConfig config_;
+  Ekf ekf_;
+  Ekf ahead_;  ///< the filter predicted to the scan (a copy: no allocation)
+  LocalFrame frame_;
+  std::int64_t last_input_ns_ = 0;
+  bool have_input_ = false;
+  int fixes_ = 0;
+  bool have_speed_ = false;
+  Pose2d scan_pose_;
+  bool have_scan_pose_ = false;
+  std::uint64_t guesses_ = 0;
+};
+
+}  // namespace terraind::egomotion

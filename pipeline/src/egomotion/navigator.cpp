@@ -1,0 +1,103 @@
+// The EKF fed from the navigation readers, and its motion between scans.
+#include "terraind/pipeline/egomotion/navigator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace terraind::egomotion {
+
+const char* to_string(NavKind k) {
+  switch (k) {
+    case NavKind::Rates: return "rates";
+    case NavKind::Attitude: return "attitude";
+    case NavKind::Speed: return "speed";
+    case NavKind::Course: return "course";
+    case NavKind::Fix: return "fix";
+  }
+  return "?";
+}
+
+std::int64_t ClockAnchor::host_time(std::int64_t raw, std::int64_t arrival_ns) {
+  if (started_) {
+    std::int64_t step = raw - last_raw_;
+    if (period_ns_ > 0) {
+      step %= period_ns_;
+      if (step < 0) step += period_ns_;
+      if (step > period_ns_ / 2) step -= period_ns_;  // backwards
+    }
+    if (step < 0 && -step <= max_back_ns_) {
+      // A sample made before the last one (an MTi stamps its GNSS message with the GNSS
+      // epoch, 40 ms behind its inertial samples): mapped, the anchor left as it is.
+      return device_ + step + offset_;
+    }
+    if (step < 0) {
+      started_ = false;  // the device clock went back: a reset, start again
+      ++restarts_;
+    } else {
+      device_ += step;
+      offset_ += static_cast<std::int64_t>(drift_ * static_cast<double>(step));
+    }
+  }
+  last_raw_ = raw;
+  if (!started_) {
+    started_ = true;
+    device_ = 0;
+    offset_ = arrival_ns;
+  }
+  offset_ = std::min(offset_, arrival_ns - device_);
+  return device_ + offset_;
+}
+
+Navigator::Navigator(const NavigatorConfig& config) : config_(config), ekf_(config.ekf), ahead_(config.ekf) {}
+
+EkfStatus Navigator::feed(const NavMeasurement& m) {
+  EkfStatus s = EkfStatus::Invalid;
+  switch (m.kind) {
+    case NavKind::Rates: s = ekf_.rates(m.t_ns, {m.v[0], m.v[1], m.v[2]}); break;
+    case NavKind::Attitude: s = ekf_.attitude(m.t_ns, m.v[0], m.v[1], m.v[2], m.sigma, m.sigma2); break;
+    case NavKind::Speed:
+      s = ekf_.speed(m.t_ns, m.v[0], m.sigma);
+      if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised) have_speed_ = true;
+      break;
+    case NavKind::Course: s = ekf_.course(m.t_ns, m.v[0], m.sigma); break;
+    case NavKind::Fix: {
+      if (!frame_.valid()) frame_ = LocalFrame(m.v[0], m.v[1], std::isfinite(m.v[2]) ? m.v[2] : 0.0);
+      if (!frame_.valid()) {  // not a place on earth: the filter counts it as invalid
+        s = ekf_.position(m.t_ns, {NAN, NAN, NAN}, m.sigma, m.sigma2);
+        break;
+      }
+      const Eigen::Vector3d p = frame_.to_nwu(m.v[0], m.v[1], std::isfinite(m.v[2]) ? m.v[2] : 0.0);
+      s = ekf_.position(m.t_ns, p, m.sigma, m.sigma2);
+      if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised) ++fixes_;
+      break;
+    }
+  }
+  if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised || s == EkfStatus::Gated) {
+    last_input_ns_ = std::max(last_input_ns_, m.t_ns);
+    have_input_ = true;
+  }
+  return s;
+}
+
+bool Navigator::motion_to_scan(std::int64_t scan_ns, Pose2d& out) {
+  // Predicted on a copy: measurements stamped before the scan may still be on their way (a
+  // serial line's latency), and the filter must stay able to take them.
+  ahead_ = ekf_;
+  if (!have_input_ || ahead_.predict_to(scan_ns) != EkfStatus::Accepted) {
+    have_scan_pose_ = false;  // nothing to tell, or a scan older than the filter
+    return false;
+  }
+  const bool fresh = static_cast<double>(scan_ns - last_input_ns_) * 1e-9 <= config_.max_input_age_s;
+  const bool speed = have_speed_ || fixes_ >= 2;
+  const Pose2d now = ahead_.planar_pose();
+  const bool told = fresh && speed && have_scan_pose_;
+  if (told) {
+    out = sensor_motion(scan_pose_, now, config_.mount);
+    ++guesses_;
+  }
+  scan_pose_ = now;
+  have_scan_pose_ = fresh && speed;
+  return told;
+}
+
+}  // namespace terraind::egomotion

@@ -1,0 +1,92 @@
+// End to end: `terraind run` with the EKF's IMU input on a pseudo-terminal. The real Xsens
+// MTi-G captures 1-4 (four consecutive seconds of one unit) stream into the tty at the device's
+// pace while a real HDL-32E capture arrives over UDP; /metrics must show every message read,
+// the EKF fed, and the ICP started from the EKF's motion (egomotion.guess ekf).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iterator>
+#include <thread>
+
+#include "daemon_test_util.hpp"
+#include "pty_test_util.hpp"
+
+using namespace std::chrono_literals;
+namespace t = terraind::test;
+
+TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
+  t::Pty pty;
+  REQUIRE_PTY(pty);
+  const t::TempDir tmp("nav");
+  const auto& dir = tmp.path();
+  const auto model = t::model_file(dir);
+  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  t::NotifySocket notify(dir / "notify.sock");
+  t::Child d({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
+              "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
+              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
+              "can.log_path=" + (dir / "commands.log").string(), "--set", "model.path=" + model.string(), "--set",
+              "egomotion.source=icp", "--set", "egomotion.guess=ekf", "--set", "egomotion.imu.device=" + pty.slave(),
+              "--set", "egomotion.imu.gnss=true"},
+             {notify.env()}, dir / "terraind.log");
+  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+
+  std::vector<std::uint8_t> imu;
+  for (int k = 1; k <= 4; ++k) {
+    std::ifstream in(t::data("imu-xsens-mtdata2/" + std::to_string(k) + "/output.bin"), std::ios::binary);
+    imu.insert(imu.end(), std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // About 150 bytes (one to two messages) every 12 ms: the unit's 100 Hz, a little slower.
+  std::thread device([&] {
+    for (std::size_t i = 0; i < imu.size(); i += 150) {
+      pty.write_all(imu.data() + i, std::min<std::size_t>(150, imu.size() - i));
+      std::this_thread::sleep_for(12ms);
+    }
+  });
+  std::this_thread::sleep_for(500ms);  // the EKF has its first fixes before the first scan
+  const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), lidar_port, 1.0);
+  device.join();
+  EXPECT_EQ(sent, 2702U);
+
+  std::map<std::string, double> m;
+  const auto end = std::chrono::steady_clock::now() + 20s;
+  for (;;) {
+    m = t::parse_metrics(t::http_get(status_port, "/metrics"));
+    if (m["terraind_nav_bytes_total{sensor=\"imu\"}"] >= static_cast<double>(imu.size()) &&
+        m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0 && m["terraind_scans_total"] >= 5) {
+      break;
+    }
+    ASSERT_LT(std::chrono::steady_clock::now(), end) << "the daemon never read the whole capture";
+    std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_EQ(m["terraind_nav_bytes_total{sensor=\"imu\"}"], static_cast<double>(imu.size()));
+  EXPECT_EQ(m["terraind_nav_messages_total{sensor=\"imu\"}"], 400.0);
+  EXPECT_EQ(m["terraind_nav_bad_total{sensor=\"imu\"}"], 0.0);
+  EXPECT_EQ(m["terraind_nav_dropped_total{sensor=\"imu\"}"], 0.0);
+  EXPECT_EQ(m["terraind_nav_messages_total{sensor=\"gps\"}"], 0.0);
+  EXPECT_GT(m["terraind_ring_fill_ratio{ring=\"nav_imu\"}"] + 1.0, 0.0);  // the ring is reported
+  // The EKF took the unit's rates, attitude and fixes up to the last scan.
+  EXPECT_GT(m["terraind_ekf_inputs_total{input=\"rates\",outcome=\"accepted\"}"], 50.0);
+  EXPECT_GT(m["terraind_ekf_inputs_total{input=\"attitude\",outcome=\"accepted\"}"], 50.0);
+  EXPECT_GT(m["terraind_ekf_inputs_total{input=\"position\",outcome=\"accepted\"}"], 20.0);
+  EXPECT_EQ(m["terraind_ekf_inputs_total{input=\"rates\",outcome=\"invalid\"}"], 0.0);
+  // Nothing came too late for the filter (it predicts a copy to each scan), and the unit's
+  // GNSS messages, stamped 40 ms behind its inertial ones, did not restart its clock anchor.
+  EXPECT_EQ(m["terraind_ekf_inputs_total{input=\"rates\",outcome=\"stale\"}"], 0.0);
+  EXPECT_EQ(m["terraind_ekf_inputs_total{input=\"position\",outcome=\"stale\"}"], 0.0);
+  EXPECT_EQ(m["terraind_nav_clock_restarts_total{sensor=\"imu\"}"], 0.0);
+  EXPECT_EQ(m["terraind_nav_unused_total{sensor=\"imu\"}"], 16.0);  // the GNSS PVT messages
+  // Scans registered from the EKF's guess: all but the first while the unit streamed.
+  EXPECT_GE(m["terraind_egomotion_ekf_guesses_total"], 3.0);
+  EXPECT_LE(m["terraind_egomotion_ekf_guesses_total"], m["terraind_scans_total"]);
+  EXPECT_GE(m["terraind_egomotion_matched_total"], 3.0);
+  const std::string json = t::http_get(status_port, "/metrics.json");
+  EXPECT_NE(json.find("\"ekf_inputs\": {\"rates\": {\"accepted\": "), std::string::npos) << json;
+  EXPECT_NE(json.find("\"nav\": {\"imu\": {\"bytes\": " + std::to_string(imu.size())), std::string::npos);
+
+  d.terminate();
+  EXPECT_EQ(d.wait(10s), 0) << t::slurp(dir / "terraind.log");
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("egomotion: imu on " + pty.slave()), std::string::npos) << log;
+}
