@@ -69,6 +69,11 @@ egomotion:
   carry_over: true
   carry_weight: 2.0
   carry_max_age_scans: 5
+  # The ICP starts from the previous scan pair's motion; with an IMU and / or GPS on a serial
+  # port, `guess: ekf` starts it from the EKF's motion instead (docs/egomotion.md):
+  guess: previous
+  # imu: {device: /dev/serial/by-id/usb-Xsens_MTi-G-710-if00, baud: 115200, mount_rpy_deg: [0, 0, 0]}
+  # gps: {device: /dev/ttyUSB1, baud: 9600, uere_m: 3.0}
 
 pipeline:
   deadline_ms: 67
