@@ -1,8 +1,9 @@
 // Zero heap allocations per scan in steady state (DESIGN.md "Budgets"): global operator new /
 // delete are replaced by counting versions; the real pipeline (Velodyne decoder, scan
-// assembler, terrain classifier, DriveCommand frames to the CAN log back-end, the grid hand-over
-// to telemetry, the real-time log ring) runs the real HDL-32E capture three times over; after a
-// warm-up of a few scans, not one allocation may happen on any thread.
+// assembler, terrain classifier with the ICP and the EKF fed from a ring of real Xsens
+// measurements, DriveCommand frames to the CAN log back-end, the grid hand-over to telemetry,
+// the real-time log ring) runs the real HDL-32E capture three times over; after a warm-up of a
+// few scans, not one allocation may happen on any thread.
 // Own executable (tests/cmake/daemon.cmake): the replaced operators must not disturb the other
 // tests. Usage: terraind_alloc_test MODEL_FILE OUT_DIR
 #include <atomic>
@@ -10,9 +11,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <new>
+#include <span>
+#include <string>
 #include <vector>
 
 #include "terraind/config/config.hpp"
+#include "terraind/daemon/nav_readers.hpp"
 #include "terraind/daemon/perception.hpp"
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/hal/pcap_source.hpp"
@@ -66,17 +70,13 @@ int main(int argc, char** argv) {
   }
   const std::filesystem::path out = argv[2];
   std::filesystem::create_directories(out);
+  // The EKF's IMU input as the daemon has it: a ring filled by the reader's decoder (here in
+  // advance, with the real MTi-G captures 1-4 stamped on the capture's clock; the device is
+  // named but not opened: make_stages opens no port).
   const config::Config cfg = config::load_file(
       test::source_dir() / "config/examples/hdl32e.yaml",
-      {std::string("model.path=") + argv[1]});
-  daemon::StageOptions so;
-  so.replay = true;
-  so.command_log = out / "commands.log";
-  daemon::Stages stages = daemon::make_stages(cfg, so);
-  if (!stages.front_end || !stages.terrain || !stages.command) {
-    std::fprintf(stderr, "FAIL: a stage this test needs is absent\n");
-    return 1;
-  }
+      {std::string("model.path=") + argv[1], "egomotion.guess=ekf", "egomotion.imu.device=not-opened",
+       "egomotion.imu.gnss=true"});
 
   // The capture, preloaded (reading the file is not the pipeline's work).
   std::vector<hal::Datagram> packets;
@@ -85,6 +85,42 @@ int main(int argc, char** argv) {
     hal::Datagram d;
     while (src.next(d, 0) == hal::ReadStatus::Ok) packets.push_back(d);
   }
+  daemon::NavRing imu_ring(4096);
+  {
+    struct ToRing final : daemon::NavSink {
+      daemon::NavRing* ring = nullptr;
+      void put(const egomotion::NavMeasurement& m) override { (void)ring->try_push(m); }
+    } sink;
+    sink.ring = &imu_ring;
+    daemon::ImuDecoder dec(cfg.egomotion.imu);
+    NavSensorMetrics nm;
+    std::int64_t t = packets.front().arrival_ns - 500'000'000;
+    for (int k = 1; k <= 4; ++k) {
+      std::FILE* f = std::fopen((test::data("imu-xsens-mtdata2/" + std::to_string(k) + "/output.bin")).c_str(), "rb");
+      if (f == nullptr) {
+        std::fprintf(stderr, "FAIL: no IMU capture %d\n", k);
+        return 1;
+      }
+      std::uint8_t buf[150];
+      std::size_t n = 0;
+      while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) {
+        dec.feed(std::span<const std::uint8_t>(buf, n), t, sink, nm);
+        t += 12'000'000;
+      }
+      std::fclose(f);
+    }
+    std::printf("IMU ring: %zu measurements\n", imu_ring.size());
+  }
+  daemon::StageOptions so;
+  so.replay = true;
+  so.command_log = out / "commands.log";
+  so.nav_rings = {&imu_ring};
+  daemon::Stages stages = daemon::make_stages(cfg, so);
+  if (!stages.front_end || !stages.terrain || !stages.command) {
+    std::fprintf(stderr, "FAIL: a stage this test needs is absent\n");
+    return 1;
+  }
+
   PipelineMetrics metrics;
   RtLog log(1024, LogLevel::Info);
   TripleBuffer<daemon::GridSnapshot> grids(daemon::Perception::snapshot_prototype(cfg, stages));
@@ -127,6 +163,14 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(g_bytes.load()));
   if (scans < 40) {
     std::fprintf(stderr, "FAIL: only %llu scans in steady state\n", static_cast<unsigned long long>(scans));
+    return 1;
+  }
+  std::printf("EKF guesses: %llu of %llu scans; rates taken: %llu\n",
+              static_cast<unsigned long long>(metrics.egomotion_ekf_guesses.get()),
+              static_cast<unsigned long long>(metrics.scans_total.get()),
+              static_cast<unsigned long long>(metrics.ekf_inputs[0][0].get()));
+  if (metrics.egomotion_ekf_guesses.get() == 0 || metrics.ekf_inputs[0][0].get() == 0) {
+    std::fprintf(stderr, "FAIL: the EKF did not run (no guess, no rates taken)\n");
     return 1;
   }
   if (g_allocations.load() != 0) {
