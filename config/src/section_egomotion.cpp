@@ -38,6 +38,7 @@ void parse_egomotion(MapReader& root, Config& c) {
   if (e.band_max_m <= e.band_min_m) r.fail("band_max_m", "must exceed band_min_m");
   r.get_enum("guess", e.guess, {"previous", "ekf"});
   r.get("ring_slots", e.ring_slots, 16, 1 << 20);
+  r.get("lidar_gps", e.lidar_gps);
   {
     MapReader m = r.sub("imu");
     m.get("device", e.imu.device);
@@ -71,9 +72,12 @@ void parse_egomotion(MapReader& root, Config& c) {
   }
   if (e.guess == "ekf") {
     if (e.source != "icp") r.fail("guess", "ekf needs source: icp (the EKF's guess is where the ICP starts)");
-    if (e.imu.device.empty() && e.gps.device.empty()) {
-      r.fail("guess", "ekf needs an input: set imu.device or gps.device");
+    if (e.imu.device.empty() && e.gps.device.empty() && !e.lidar_gps) {
+      r.fail("guess", "ekf needs an input: set imu.device, gps.device or lidar_gps");
     }
+  }
+  if (e.lidar_gps && c.lidar.position_port == 0) {
+    r.fail("lidar_gps", "needs lidar.position_port (the position packets' port; 0 turns them off)");
   }
   r.finish();
 }

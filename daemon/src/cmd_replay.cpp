@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <iostream>
 #include <span>
 #include <thread>
@@ -115,6 +116,13 @@ int replay(int argc, char** argv) {
   if (args.has("pcap") && cfg.lidar.sensor == "auto") {
     so.detected_model = detect_sensor(args.get("pcap"), cfg.lidar.port);
   }
+  // The lidar's own GPS (egomotion.lidar_gps): the capture's position packets.
+  const bool lidar_gps = cfg.egomotion.lidar_gps && cfg.egomotion.source == "icp" && args.has("pcap");
+  std::unique_ptr<daemon::NavRing> lidar_gps_ring;
+  if (lidar_gps) {
+    lidar_gps_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
+    so.nav_rings.push_back(lidar_gps_ring.get());
+  }
   daemon::Stages stages = daemon::make_stages(cfg, so);
   daemon::log_stages(*logger, stages);
 
@@ -123,11 +131,13 @@ int replay(int argc, char** argv) {
   FileWriter writer(out);
   daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, &writer,
                                 /*capture_clock=*/true);
+  if (lidar_gps_ring) perception.set_lidar_gps(*lidar_gps_ring, cfg);
 
   std::string source_note;
   const auto t_start = std::chrono::steady_clock::now();
   if (args.has("pcap")) {
-    hal::PcapSource src({.file = args.get("pcap"), .dst_port = cfg.lidar.port});
+    hal::PcapSource src({.file = args.get("pcap"), .dst_port = cfg.lidar.port,
+                         .also_port = lidar_gps ? cfg.lidar.position_port : std::uint16_t{0}});
     hal::Datagram d;
     std::int64_t first_capture_ns = -1;
     hal::ReadStatus st = hal::ReadStatus::Ok;
@@ -180,7 +190,9 @@ int replay(int argc, char** argv) {
   }
   const StageStats& e2e = metrics.stage(Stage::EndToEnd);
   std::cout << "replay: " << metrics.packets_received.get() << " packets, "
-            << metrics.packets_decoded.get() << " decoded, " << metrics.dropped_total()
+            << metrics.packets_decoded.get() << " decoded, "
+            << (lidar_gps ? std::to_string(metrics.packets_position.get()) + " position, " : std::string())
+            << metrics.dropped_total()
             << " dropped; " << metrics.scans_total.get() << " scans, " << writer.written()
             << " grids written, " << metrics.commands_total.get() << " commands; CPU per scan p99 "
             << static_cast<double>(e2e.cpu.quantile_ns(0.99)) * 1e-6 << " ms; outputs in "

@@ -125,7 +125,8 @@ class RxThread {
     hal::UdpSourceConfig u;
     u.bind_address = cfg.lidar.address;
     u.data_port = cfg.lidar.port;
-    u.with_position = false;
+    u.with_position = cfg.egomotion.lidar_gps && cfg.egomotion.source == "icp";  // the lidar's own GPS
+    u.position_port = cfg.lidar.position_port;
     u.source_address = cfg.lidar.source_address;
     u.rcvbuf_bytes = cfg.lidar.rcvbuf_bytes;
     u.kernel_timestamps = true;
@@ -216,9 +217,17 @@ int run(int argc, char** argv) {
   open_nav(NavSensor::Imu, cfg.egomotion.imu.device, cfg.egomotion.imu.baud);
   open_nav(NavSensor::Gps, cfg.egomotion.gps.device, cfg.egomotion.gps.baud);
 
+  // The lidar's own GPS (egomotion.lidar_gps): position packets, decoded on the perception
+  // thread into a ring of their own.
+  std::unique_ptr<daemon::NavRing> lidar_gps_ring;
+  if (cfg.egomotion.lidar_gps && cfg.egomotion.source == "icp") {
+    lidar_gps_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
+  }
+
   daemon::StageOptions so;
   so.seed = cfg.mrf.seed;
   for (NavInput& n : nav) so.nav_rings.push_back(n.ring.get());
+  if (lidar_gps_ring) so.nav_rings.push_back(lidar_gps_ring.get());
   daemon::Stages stages = daemon::make_stages(cfg, so);
   daemon::log_stages(*logger, stages);
 
@@ -228,6 +237,7 @@ int run(int argc, char** argv) {
   PacketRing ring(static_cast<std::size_t>(cfg.pipeline.packet_ring_slots));
   TripleBuffer<daemon::GridSnapshot> grids(Perception::snapshot_prototype(cfg, stages));
   Perception perception(cfg, std::move(stages), metrics, perception_log, &grids);
+  if (lidar_gps_ring) perception.set_lidar_gps(*lidar_gps_ring, cfg);
   Wakeup wake;
   std::atomic<bool> perception_stop{false};
   RxThread rx(cfg, ring, metrics, rx_log, wake);
@@ -249,6 +259,7 @@ int run(int argc, char** argv) {
     for (const NavInput& n : nav) {
       r.push_back({n.which == NavSensor::Imu ? "nav_imu" : "nav_gps", n.ring->fill_ratio()});
     }
+    if (lidar_gps_ring) r.push_back({"nav_lidar", lidar_gps_ring->fill_ratio()});
     return r;
   };
   ti.logger = logger;

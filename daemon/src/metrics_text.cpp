@@ -88,6 +88,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           m.packets_received.get());
   counter(o, "terraind_packets_decoded_total", "Lidar datagrams decoded into points.",
           m.packets_decoded.get());
+  counter(o, "terraind_packets_position_total",
+          "Position packets taken as GPS input (egomotion.lidar_gps); received = decoded + position + dropped.",
+          m.packets_position.get());
   o << "# HELP terraind_packets_dropped_total Lidar datagrams dropped, by reason.\n"
        "# TYPE terraind_packets_dropped_total counter\n";
   for (int i = 0; i < kNumDropReasons; ++i) {
@@ -166,7 +169,8 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
                          const Stages& stages) {
   std::ostringstream o;
   o << "{\n  \"packets_received\": " << m.packets_received.get()
-    << ",\n  \"packets_decoded\": " << m.packets_decoded.get() << ",\n  \"packets_dropped\": {";
+    << ",\n  \"packets_decoded\": " << m.packets_decoded.get()
+    << ",\n  \"packets_position\": " << m.packets_position.get() << ",\n  \"packets_dropped\": {";
   for (int i = 0; i < kNumDropReasons; ++i) {
     o << (i ? ", " : "") << '"' << drop_reason_name(static_cast<DropReason>(i))
       << "\": " << m.packets_dropped[static_cast<std::size_t>(i)].get();

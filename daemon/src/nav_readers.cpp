@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <string_view>
@@ -119,6 +120,50 @@ void ImuDecoder::message(std::int64_t arrival_ns, NavSink& sink, NavSensorMetric
   if (!used) m.unused.add();
 }
 
+bool rmc_measurements(const nmea::Rmc& r, std::int64_t t, const config::GpsConfig& c, bool with_fix, NavSink& sink) {
+  if (!r.valid) return false;  // status V: the receiver has no fix
+  if (r.has_speed) {
+    // Speed over ground is a magnitude: taken as the forward speed (a reversing vehicle
+    // needs odometry for its sign).
+    sink.put({NavKind::Speed, t, {r.speed_mps, 0.0, 0.0}, c.sigma_speed_mps, 0.0});
+    if (r.has_course && r.speed_mps >= c.min_course_speed_mps) {
+      sink.put({NavKind::Course, t, {egomotion::nwu_yaw_from_course_deg(r.course_deg), 0.0, 0.0},
+                c.sigma_course_deg * kDeg, 0.0});
+    }
+  }
+  if (with_fix && r.has_position) {
+    sink.put({NavKind::Fix, t, {r.lat_deg, r.lon_deg, NAN}, 2.0 * c.uere_m, 0.0});
+  }
+  return true;
+}
+
+void LidarGpsDecoder::feed(const hal::Datagram& d, NavSink& sink, NavSensorMetrics& m) {
+  m.bytes.add(d.size);
+  if (hal::parse_position_packet(d.bytes.data(), d.size, packet_) != hal::PositionStatus::Ok) {
+    m.bad.add();
+    return;
+  }
+  if (!packet_.has_nmea) {
+    m.unused.add();  // no receiver attached
+    return;
+  }
+  if (packet_.nmea_size == last_size_ && std::equal(last_.begin(), last_.begin() + static_cast<std::ptrdiff_t>(last_size_),
+                                                    packet_.nmea_text.begin())) {
+    m.unused.add();  // the sentence of the packets before: already taken
+    return;
+  }
+  last_ = packet_.nmea_text;
+  last_size_ = packet_.nmea_size;
+  if (packet_.nmea_status != nmea::Status::Ok) {
+    m.bad.add();
+    return;
+  }
+  m.messages.add();
+  if (packet_.nmea.kind != nmea::Formatter::Rmc || !rmc_measurements(packet_.nmea.rmc, d.arrival_ns, c_, true, sink)) {
+    m.unused.add();
+  }
+}
+
 GpsDecoder::GpsDecoder(const config::GpsConfig& c) : c_(c), clock_(kDayNs) {}
 
 void GpsDecoder::feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
@@ -168,18 +213,8 @@ void GpsDecoder::sentence(std::int64_t arrival_ns, NavSink& sink, NavSensorMetri
   }
   if (s_.kind == nmea::Formatter::Rmc) {
     const nmea::Rmc& r = s_.rmc;
-    if (!r.valid || !r.has_speed) {
-      m.unused.add();  // receiver warning: no fix
-      return;
-    }
-    const std::int64_t t = stamp(r.time);
-    // Speed over ground is a magnitude: taken as the forward speed (a reversing vehicle
-    // needs odometry for its sign).
-    sink.put({NavKind::Speed, t, {r.speed_mps, 0.0, 0.0}, c_.sigma_speed_mps, 0.0});
-    if (r.has_course && r.speed_mps >= c_.min_course_speed_mps) {
-      sink.put({NavKind::Course, t, {egomotion::nwu_yaw_from_course_deg(r.course_deg), 0.0, 0.0},
-                c_.sigma_course_deg * kDeg, 0.0});
-    }
+    // GGA gives the fixes (with HDOP); RMC adds speed and course.
+    if (!r.has_speed || !rmc_measurements(r, stamp(r.time), c_, false, sink)) m.unused.add();
     return;
   }
   m.unused.add();
@@ -187,7 +222,7 @@ void GpsDecoder::sentence(std::int64_t arrival_ns, NavSink& sink, NavSensorMetri
 
 NavReader::NavReader(std::unique_ptr<hal::SerialPort> port, NavSensor which, const config::Config& c,
                      NavRing& ring, NavSensorMetrics& m, RtLog& log)
-    : port_(std::move(port)), which_(which), ring_(ring), m_(m), log_(log) {
+    : port_(std::move(port)), which_(which), m_(m), sink_(ring, m), log_(log) {
   if (which == NavSensor::Imu) {
     imu_ = std::make_unique<ImuDecoder>(c.egomotion.imu);
   } else {
@@ -203,14 +238,6 @@ void NavReader::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-void NavReader::put(const NavMeasurement& meas) {
-  if (ring_.try_push(meas)) {
-    m_.measurements.add();
-  } else {
-    m_.ring_full.add();  // the egomotion thread is behind: the newest is dropped
-  }
-}
-
 void NavReader::run() {
   ::pthread_setname_np(::pthread_self(), which_ == NavSensor::Imu ? "terraind-imu" : "terraind-gps");
   constexpr std::int64_t kPollNs = 50'000'000;  // sees stop() within 50 ms
@@ -221,8 +248,8 @@ void NavReader::run() {
     const hal::SerialRead r = port_->read(buf, kPollNs);
     if (r.status == hal::ReadStatus::Ok) {
       const std::span<const std::uint8_t> bytes(buf.data(), r.bytes);
-      if (imu_) imu_->feed(bytes, r.arrival_ns, *this, m_);
-      if (gps_) gps_->feed(bytes, r.arrival_ns, *this, m_);
+      if (imu_) imu_->feed(bytes, r.arrival_ns, sink_, m_);
+      if (gps_) gps_->feed(bytes, r.arrival_ns, sink_, m_);
     } else if (r.status == hal::ReadStatus::End) {
       log_.log(LogLevel::Warn, "%.*s: end of input", n, name.data());
       return;

@@ -49,8 +49,19 @@ Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics
   m_.stage(Stage::EndToEnd).present = true;
 }
 
+void Perception::set_lidar_gps(NavRing& ring, const config::Config& cfg) {
+  lidar_gps_ = std::make_unique<LidarGpsDecoder>(cfg.egomotion.gps);
+  lidar_gps_sink_ = std::make_unique<RingSink>(ring, m_.nav[static_cast<std::size_t>(NavSensor::Lidar)]);
+  position_port_ = cfg.lidar.position_port;
+}
+
 void Perception::on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns,
                            std::size_t backlog_packets) {
+  if (lidar_gps_ && d.dst_port == position_port_ && d.size == hal::kPositionPacketBytes) {
+    lidar_gps_->feed(d, *lidar_gps_sink_, m_.nav[static_cast<std::size_t>(NavSensor::Lidar)]);
+    m_.packets_position.add();
+    return;
+  }
   LidarFrontEnd* fe = stages_.front_end.get();
   if (fe == nullptr) {
     // Without a decoder no datagram becomes points; each is counted, none is faked.

@@ -90,6 +90,7 @@ std::string_view nav_sensor_name(NavSensor s) noexcept {
   switch (s) {
     case NavSensor::Imu: return "imu";
     case NavSensor::Gps: return "gps";
+    case NavSensor::Lidar: return "lidar";
   }
   return "?";
 }

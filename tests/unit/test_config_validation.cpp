@@ -101,13 +101,15 @@ const std::vector<BadCase>& bad_cases() {
       {"set_egomotion_age_out_of_range", "", {"egomotion.carry_max_age_scans=0"},
        {"(--set)", "key 'egomotion.carry_max_age_scans'", "out of range [1, 250]"}},
       {"egomotion_ekf_guess_without_inputs", "egomotion:\n  source: icp\n  guess: ekf\n", {},
-       {"bad.yaml:3", "key 'egomotion.guess'", "set imu.device or gps.device"}},
+       {"bad.yaml:3", "key 'egomotion.guess'", "set imu.device, gps.device or lidar_gps"}},
       {"egomotion_ekf_guess_without_icp", "egomotion:\n  guess: ekf\n  gps:\n    device: /dev/ttyUSB1\n", {},
        {"key 'egomotion.guess'", "needs source: icp"}},
       {"egomotion_imu_bad_baud", "egomotion:\n  imu:\n    baud: 100000\n", {},
        {"bad.yaml:3", "key 'egomotion.imu.baud'", "not a rate a serial port can be set to"}},
       {"egomotion_imu_mount_needs_three", "egomotion:\n  imu:\n    mount_rpy_deg: [0, 90]\n", {},
        {"bad.yaml:3", "key 'egomotion.imu.mount_rpy_deg'", "3 numbers"}},
+      {"egomotion_lidar_gps_without_position_port", "lidar:\n  position_port: 0\negomotion:\n  lidar_gps: true\n", {},
+       {"bad.yaml:4", "key 'egomotion.lidar_gps'", "needs lidar.position_port"}},
       {"egomotion_gps_unknown_key", "egomotion:\n  gps:\n    hdop_scale: 2\n", {},
        {"bad.yaml:3", "unknown key 'egomotion.gps.hdop_scale'"}},
       {"set_egomotion_gps_uere_out_of_range", "", {"egomotion.gps.uere_m=0"},
@@ -174,8 +176,11 @@ TEST(ConfigValidation, EgomotionEkfInputsAreRead) {
   EXPECT_EQ(c.egomotion.gps.baud, 38400);
   EXPECT_DOUBLE_EQ(c.egomotion.gps.uere_m, 2.5);
   EXPECT_DOUBLE_EQ(c.egomotion.ekf.gyro_noise_rad_s, 0.01);
+  const Config l = terraind::config::load_string("egomotion:\n  source: icp\n  guess: ekf\n  lidar_gps: true\n", "ok", ".");
+  EXPECT_TRUE(l.egomotion.lidar_gps);  // the lidar's own GPS is input enough for guess: ekf
   const Config d = terraind::config::load_string("", "empty", ".");
   EXPECT_EQ(d.egomotion.guess, "previous");
+  EXPECT_FALSE(d.egomotion.lidar_gps);
   EXPECT_TRUE(d.egomotion.imu.device.empty());
 }
 

@@ -28,7 +28,10 @@ TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
               "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
               "can.log_path=" + (dir / "commands.log").string(), "--set", "model.path=" + model.string(), "--set",
               "egomotion.source=icp", "--set", "egomotion.guess=ekf", "--set", "egomotion.imu.device=" + pty.slave(),
-              "--set", "egomotion.imu.gnss=true"},
+              "--set", "egomotion.imu.gnss=true", "--set",
+              // Room for all of the capture's 1,095 measurements: the ring is drained at each
+              // scan, and a loaded machine may process few scans.
+              "egomotion.ring_slots=4096"},
              {notify.env()}, dir / "terraind.log");
   ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
 
@@ -60,6 +63,14 @@ TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
     ASSERT_LT(std::chrono::steady_clock::now(), end) << "the daemon never read the whole capture";
     std::this_thread::sleep_for(100ms);
   }
+  std::string seen;  // what a failure shows
+  for (const auto& [k, v] : m) {
+    if (k.find("nav_") != std::string::npos || k.find("ekf") != std::string::npos || k.find("egomotion") != std::string::npos ||
+        k.find("scans_") != std::string::npos) {
+      seen += k + " " + std::to_string(v) + "\n";
+    }
+  }
+  SCOPED_TRACE(seen);
   EXPECT_EQ(m["terraind_nav_bytes_total{sensor=\"imu\"}"], static_cast<double>(imu.size()));
   EXPECT_EQ(m["terraind_nav_messages_total{sensor=\"imu\"}"], 400.0);
   EXPECT_EQ(m["terraind_nav_bad_total{sensor=\"imu\"}"], 0.0);
@@ -89,4 +100,40 @@ TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
   EXPECT_EQ(d.wait(10s), 0) << t::slurp(dir / "terraind.log");
   const std::string log = t::slurp(dir / "terraind.log");
   EXPECT_NE(log.find("egomotion: imu on " + pty.slave()), std::string::npos) << log;
+}
+
+TEST(DaemonNav, ReplayTakesTheLidarsOwnGpsFromItsPositionPackets) {
+  // hdl32e-example.pcap: a car at 15 m/s with a GPS receiver on the HDL-32E. With
+  // egomotion.lidar_gps the position packets' $GPRMC feed the EKF, and every revolution after
+  // the first is registered from its motion, none refused.
+  const t::TempDir tmp("nav-replay");
+  const auto out = tmp.path() / "out";
+  const auto model = t::model_file(tmp.path());
+  const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
+                          (t::source_dir() / "config/examples/hdl32e.yaml").string() + " --pcap " +
+                          t::data("velodyne/pcap/hdl32e-example.pcap").string() +
+                          " --set egomotion.guess=ekf --set egomotion.lidar_gps=true --set model.path=" +
+                          model.string() + " --out " + out.string() + " > " + (tmp.path() / "replay.log").string() +
+                          " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << t::slurp(tmp.path() / "replay.log");
+  const std::string json = t::slurp(out / "metrics.json");
+  auto number = [&](const std::string& key) {
+    const std::size_t at = json.find("\"" + key + "\": ");
+    EXPECT_NE(at, std::string::npos) << key;
+    return at == std::string::npos ? -1.0 : std::stod(json.substr(at + key.size() + 4));
+  };
+  // received = decoded + position + dropped, the 100 position packets taken, not dropped.
+  EXPECT_EQ(number("packets_received"), 976.0);
+  EXPECT_EQ(number("packets_decoded"), 876.0);
+  EXPECT_EQ(number("packets_position"), 100.0);
+  EXPECT_NE(json.find("\"not_lidar\": 0"), std::string::npos);
+  // Two distinct sentences (the receiver's 1 Hz); the other 98 packets repeat them.
+  EXPECT_NE(json.find("\"lidar\": {\"bytes\": 51200, \"messages\": 2, \"measurements\": 6, \"dropped\": 0, "
+                      "\"bad\": 0, \"unused\": 98"),
+            std::string::npos)
+      << json;
+  EXPECT_EQ(number("egomotion_ekf_guesses"), 6.0);
+  EXPECT_EQ(number("egomotion_matched"), 6.0);
+  EXPECT_EQ(number("egomotion_lost"), 0.0);
+  EXPECT_NE(t::slurp(tmp.path() / "replay.log").find("100 position"), std::string::npos);
 }

@@ -396,3 +396,28 @@ TEST(EgomotionEkf, NavigatorGivesTheSensorMotionBetweenScansAndStillTakesLateInp
   // A fix that is no place on earth is counted by the filter as invalid.
   EXPECT_EQ(nav.feed({K::Fix, at(0.8), {95.0, 0.0, 0.0}, 1.0, 0.0}), ego::EkfStatus::Invalid);
 }
+
+TEST(EgomotionEkf, AFixThatPullsThePoseIsNoMotionBetweenScans) {
+  // Driving at 10 m/s, scans 0.1 s apart; a fix 5 m off to the side arrives between two scans
+  // and pulls the filter's pose. The motion between the scans stays the 1 m driven.
+  ego::Navigator nav(ego::NavigatorConfig{});
+  using K = ego::NavKind;
+  ASSERT_EQ(nav.feed({K::Attitude, 0, {0.0, 0.0, 0.0}, 0.01, 0.01}), ego::EkfStatus::Accepted);
+  ASSERT_EQ(nav.feed({K::Speed, 0, {10.0, 0.0, 0.0}, 0.1, 0.0}), ego::EkfStatus::Accepted);
+  ASSERT_EQ(nav.feed({K::Fix, 0, {57.68, 11.88, NAN}, 5.0, 0.0}), ego::EkfStatus::Accepted);
+  ego::Pose2d m;
+  EXPECT_FALSE(nav.motion_to_scan(at(0.1), m));
+  const ego::LocalFrame lf(57.68, 11.88, 0.0);
+  // 5 m west of where the filter has the vehicle at 0.15 s (1.5 m north of the start).
+  double lat = 57.68, lon = 11.88;
+  for (int i = 0; i < 50; ++i) {  // find the geodetic point 1.5 m north, 5 m west
+    const Eigen::Vector3d p = lf.to_nwu(lat, lon, 0.0);
+    lat += (1.5 - p.x()) / 111'000.0;
+    lon -= (5.0 - p.y()) / 59'600.0;
+  }
+  ASSERT_EQ(nav.feed({K::Fix, at(0.15), {lat, lon, NAN}, 5.0, 0.0}), ego::EkfStatus::Accepted);
+  EXPECT_GT(std::abs(nav.ekf().state()[ego::kY]), 1.0);  // the state was pulled west
+  ASSERT_TRUE(nav.motion_to_scan(at(0.2), m));
+  EXPECT_NEAR(m.x_m, 1.0, 1e-6);
+  EXPECT_NEAR(m.y_m, 0.0, 1e-6);
+}

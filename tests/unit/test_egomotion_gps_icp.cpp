@@ -99,6 +99,9 @@ TEST(EgomotionGpsIcp, TheEkfsMotionFromTheSensorsOwnGpsAgreesWithTheIcp) {
       ASSERT_EQ(nav.feed({ego::NavKind::Course, g.t_ns, {ego::nwu_yaw_from_course_deg(g.rmc.course_deg), 0, 0},
                           3.0 * std::numbers::pi / 180.0, 0}),
                 ego::EkfStatus::Accepted);
+      // Its position too: a fix pulls the filter's pose by metres (the second by about 4.6 m),
+      // which must not show in the motion between revolutions.
+      ASSERT_EQ(nav.feed({ego::NavKind::Fix, g.t_ns, {g.rmc.lat_deg, g.rmc.lon_deg, NAN}, 6.0, 0}), ego::EkfStatus::Accepted);
     }
     ego::Pose2d guess;
     const bool told = nav.motion_to_scan(r.stamp_ns, guess);

@@ -178,7 +178,8 @@ ReadStatus PcapSource::next(Datagram& out, std::int64_t /*timeout_ns*/) {
       }
       continue;
     }
-    if (s.cfg.dst_port != 0 && v.dst_port != s.cfg.dst_port) {
+    if (s.cfg.dst_port != 0 && v.dst_port != s.cfg.dst_port &&
+        (s.cfg.also_port == 0 || v.dst_port != s.cfg.also_port)) {
       ++s.stats.filtered;
       continue;
     }

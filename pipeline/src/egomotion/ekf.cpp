@@ -66,6 +66,7 @@ void Ekf::reset() {
   p_(kV, kV) = config_.initial_speed_sigma_mps * config_.initial_speed_sigma_mps;
   for (int i : {kRoll, kPitch, kYaw}) p_(i, i) = kInitialAngleSigmaRad * kInitialAngleSigmaRad;
   t_ns_ = 0;
+  odometry_ = Pose2d{};
   started_ = position_known_ = speed_known_ = tilt_known_ = yaw_known_ = false;
   omega_.setZero();
   omega_t_ns_ = 0;
@@ -138,6 +139,11 @@ void Ekf::predict(double dt) {
   x_.segment<3>(kX) += v * dt * d;
   x_.segment<3>(kRoll) += dt * ar;
   wrap_angles();
+  // The same step on the odometry: its own heading, turned by the rates alone.
+  const double om = odometry_.yaw_rad + 0.5 * dt * ar.z();
+  odometry_.x_m += v * dt * cp * std::cos(om);
+  odometry_.y_m += v * dt * cp * std::sin(om);
+  odometry_.yaw_rad = wrap(odometry_.yaw_rad + dt * ar.z());
 
   EkfCovariance q = EkfCovariance::Zero();
   const double qp = config_.position_noise_m * config_.position_noise_m * dt;

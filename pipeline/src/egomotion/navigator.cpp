@@ -89,7 +89,7 @@ bool Navigator::motion_to_scan(std::int64_t scan_ns, Pose2d& out) {
   }
   const bool fresh = static_cast<double>(scan_ns - last_input_ns_) * 1e-9 <= config_.max_input_age_s;
   const bool speed = have_speed_ || fixes_ >= 2;
-  const Pose2d now = ahead_.planar_pose();
+  const Pose2d now = ahead_.odometry();  // not the corrected pose: fixes would jump it
   const bool told = fresh && speed && have_scan_pose_;
   if (told) {
     out = sensor_motion(scan_pose_, now, config_.mount);

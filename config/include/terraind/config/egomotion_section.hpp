@@ -64,6 +64,10 @@ struct EgomotionConfig {
   std::string guess = "previous";
   ImuConfig imu;
   GpsConfig gps;
+  /// The $GPRMC sentences in the lidar's position packets (an HDL-32E or VLP-16 with a GPS
+  /// receiver attached, lidar.position_port) as GPS input: speed, course and position, with
+  /// gps.* sigmas. Live (run) and from captures (replay --pcap).
+  bool lidar_gps = false;
   EkfSectionConfig ekf;
   int ring_slots = 1024;  ///< measurements from each serial reader to the egomotion thread
 };

@@ -18,6 +18,8 @@
 
 #include "terraind/config/config.hpp"
 #include "terraind/hal/nmea.hpp"
+#include "terraind/hal/packet_source.hpp"
+#include "terraind/hal/velodyne_position.hpp"
 #include "terraind/hal/serial_port.hpp"
 #include "terraind/hal/xbus.hpp"
 #include "terraind/pipeline/egomotion/navigator.hpp"
@@ -34,6 +36,44 @@ class NavSink {
  public:
   virtual ~NavSink() = default;
   virtual void put(const egomotion::NavMeasurement& m) = 0;
+};
+
+/// A sink that pushes into a ring, counting what went in and what a full ring dropped.
+class RingSink final : public NavSink {
+ public:
+  RingSink(NavRing& ring, NavSensorMetrics& m) : ring_(&ring), m_(&m) {}
+  void put(const egomotion::NavMeasurement& meas) override {
+    if (ring_->try_push(meas)) {
+      m_->measurements.add();
+    } else {
+      m_->ring_full.add();  // the egomotion thread is behind: the newest is dropped
+    }
+  }
+
+ private:
+  NavRing* ring_;
+  NavSensorMetrics* m_;
+};
+
+/// An RMC sentence with status A (valid) -> speed over ground (taken as the forward speed),
+/// course over ground above gps.min_course_speed_mps and, with `with_fix`, its position as a
+/// fix (sigma 2 x gps.uere_m: RMC has no HDOP). False for an RMC that is not valid.
+bool rmc_measurements(const hal::nmea::Rmc& r, std::int64_t t_ns, const config::GpsConfig& c, bool with_fix,
+                      NavSink& sink);
+
+/// The lidar's position packets as GPS input (egomotion.lidar_gps): each new $GPRMC sentence
+/// (the packets repeat the last one until the receiver sends the next) becomes measurements
+/// stamped with the packet's arrival, the clock of the scans.
+class LidarGpsDecoder {
+ public:
+  explicit LidarGpsDecoder(const config::GpsConfig& c) : c_(c) {}
+  void feed(const hal::Datagram& d, NavSink& sink, NavSensorMetrics& m);
+
+ private:
+  config::GpsConfig c_;
+  hal::PositionPacket packet_;
+  std::array<char, hal::nmea::kMaxSentenceBytes + 1> last_{};
+  std::size_t last_size_ = 0;
 };
 
 /// Xbus bytes -> rates of turn, attitude (EulerAngles or Quaternion, in whatever frame the
@@ -75,23 +115,22 @@ class GpsDecoder {
 
 /// One device's reader thread: its port, its decoder, its ring. Started at construction,
 /// stopped and joined by stop() or the destructor.
-class NavReader : private NavSink {
+class NavReader {
  public:
   /// `port` opened already (start-up tier); `ring`, `m` and `log` outlive the reader.
   NavReader(std::unique_ptr<hal::SerialPort> port, NavSensor which, const config::Config& c, NavRing& ring,
             NavSensorMetrics& m, RtLog& log);
-  ~NavReader() override;
+  ~NavReader();
   NavReader(const NavReader&) = delete;
   NavReader& operator=(const NavReader&) = delete;
   void stop();
 
  private:
   void run();
-  void put(const egomotion::NavMeasurement& meas) override;
   std::unique_ptr<hal::SerialPort> port_;
   NavSensor which_;
-  NavRing& ring_;
   NavSensorMetrics& m_;
+  RingSink sink_;
   RtLog& log_;
   std::unique_ptr<ImuDecoder> imu_;
   std::unique_ptr<GpsDecoder> gps_;

@@ -11,9 +11,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "terraind/config/config.hpp"
+#include "terraind/daemon/nav_readers.hpp"
 #include "terraind/daemon/stages.hpp"
 #include "terraind/hal/packet_source.hpp"
 #include "terraind/pipeline/rt_log.hpp"
@@ -70,6 +72,10 @@ class Perception {
   void on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns, std::size_t backlog_packets);
   /// A whole scan given as points (replay of a scan folder): skips decoding and assembly.
   void on_scan(const ScanView& scan, std::int64_t arrival_mono_ns);
+  /// egomotion.lidar_gps: position packets (to lidar.position_port) become GPS measurements
+  /// in `ring` (drained by the egomotion thread, StageOptions::nav_rings) instead of being
+  /// dropped as not lidar data; counted in packets_position. Call before the first packet.
+  void set_lidar_gps(NavRing& ring, const config::Config& cfg);
   /// End of input: processes the final partial revolution, if the front end holds one.
   void finish(std::int64_t now_mono_ns);
   /// Live only: call when no datagram came for a while; sends a command period's stop /
@@ -111,6 +117,9 @@ class Perception {
   std::uint64_t packets_in_scan_ = 0;
   std::uint64_t last_scan_packets_ = 0;
   std::uint64_t scan_drops_logged_ = 0;
+  std::unique_ptr<LidarGpsDecoder> lidar_gps_;
+  std::unique_ptr<RingSink> lidar_gps_sink_;
+  std::uint16_t position_port_ = 0;
 };
 
 }  // namespace terraind::daemon

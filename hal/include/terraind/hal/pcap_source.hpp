@@ -15,6 +15,7 @@ namespace terraind::hal {
 struct PcapSourceConfig {
   std::filesystem::path file;
   std::uint16_t dst_port = 0;  ///< only datagrams to this UDP port (0: every port)
+  std::uint16_t also_port = 0; ///< ... and to this one (position packets; 0: none)
 };
 
 class PcapSource final : public PacketSource {

@@ -152,8 +152,8 @@ inline constexpr int kNumDropReasons = 5;
 [[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
 
 /// The egomotion EKF's serial inputs (docs/egomotion.md "In the daemon").
-enum class NavSensor : int { Imu = 0, Gps };
-inline constexpr int kNumNavSensors = 2;
+enum class NavSensor : int { Imu = 0, Gps, Lidar };  ///< Lidar: its position packets' $GPRMC
+inline constexpr int kNumNavSensors = 3;
 [[nodiscard]] std::string_view nav_sensor_name(NavSensor s) noexcept;
 
 /// One serial reader's counts, written by its thread alone. Nothing is lost uncounted:
@@ -184,6 +184,8 @@ struct PipelineMetrics {
                                 ///< never received, so outside received = decoded + dropped
   // perception thread writes the rest.
   Counter packets_decoded;
+  Counter packets_position;     ///< position packets taken as GPS input (egomotion.lidar_gps):
+                                ///< received = decoded + position + dropped
   Counter scans_total;          ///< scans that completed the pipeline
   Counter scans_dropped;        ///< whole scans skipped because work piled up
   Counter commands_total;       ///< drive commands that left

@@ -107,8 +107,14 @@ class Ekf {
   [[nodiscard]] std::int64_t time_ns() const { return t_ns_; }
   [[nodiscard]] const EkfState& state() const { return x_; }
   [[nodiscard]] const EkfCovariance& covariance() const { return p_; }
-  /// The planar pose (x, y, yaw) in the local frame: what the scan-to-scan motion is made of.
+  /// The planar pose (x, y, yaw) in the local frame.
   [[nodiscard]] Pose2d planar_pose() const { return {x_[kX], x_[kY], x_[kYaw]}; }
+  /// The dead-reckoned pose: the predictions alone (eq. 4.7) added up in a frame of their own,
+  /// each step along the odometry's own heading, which only the rates turn. Updates change the
+  /// speed and rates the next steps use, but never move it: a GPS fix that pulls the state 4 m
+  /// does not appear as 4 m of motion between two scans. What the scan-to-scan motion is made of
+  /// (the thesis' "estimate of the robot's motion between two subsequent time steps").
+  [[nodiscard]] const Pose2d& odometry() const { return odometry_; }
   [[nodiscard]] const EkfInputCounts& counts(EkfInput k) const {
     return counts_[static_cast<std::size_t>(k)];
   }
@@ -134,6 +140,7 @@ class Ekf {
   EkfState x_;
   EkfCovariance p_;
   std::int64_t t_ns_ = 0;
+  Pose2d odometry_;
   bool started_ = false;
   bool position_known_ = false, speed_known_ = false, tilt_known_ = false, yaw_known_ = false;
   Eigen::Vector3d omega_ = Eigen::Vector3d::Zero();
@@ -147,7 +154,7 @@ class Ekf {
 /// (roll, pitch): the kinematics behind eq. 4.7's angle rows.
 [[nodiscard]] Eigen::Vector3d euler_rates(double roll_rad, double pitch_rad, const Eigen::Vector3d& omega_body);
 
-/// The motion of the sensor between two vehicle poses of the filter, as the scan matcher
+/// The motion of the sensor between two vehicle poses (Ekf::odometry()), as the scan matcher
 /// takes it: maps a point of the current scan's (levelled) sensor frame into the previous
 /// scan's. `mount` is the sensor's planar pose on the vehicle (lidar.mount x, y, yaw).
 [[nodiscard]] Pose2d sensor_motion(const Pose2d& previous_vehicle, const Pose2d& current_vehicle,
