@@ -195,9 +195,15 @@ TEST(EgomotionEkf, RefusesStaleAndInvalidInputsAndCountsThem) {
   EXPECT_EQ(f.counts(ego::EkfInput::Position).invalid, 1U);
   EXPECT_EQ(f.counts(ego::EkfInput::Position).stale, 1U);
   EXPECT_EQ(f.counts(ego::EkfInput::Position).accepted, 1U);
-  // Without fresh rates the yaw is held and its uncertainty grows at the unmeasured turn rate.
+  // The last rates (0.1 rad/s at 1.0 s) hold for rate_timeout_s (0.2 s), no further: from 1.1 s
+  // they turn the yaw 0.01 rad more, then it is held and its uncertainty grows at the
+  // unmeasured turn rate.
+  const double yaw = f.state()[ego::kYaw];
+  ASSERT_EQ(f.predict_to(at(1.2)), ego::EkfStatus::Accepted);
+  EXPECT_NEAR(f.state()[ego::kYaw] - yaw, 0.01, 1e-9);
   const double before = f.covariance()(ego::kYaw, ego::kYaw);
-  ASSERT_EQ(f.predict_to(at(3.1)), ego::EkfStatus::Accepted);
+  ASSERT_EQ(f.predict_to(at(3.2)), ego::EkfStatus::Accepted);
+  EXPECT_NEAR(f.state()[ego::kYaw] - yaw, 0.01, 1e-9);
   EXPECT_NEAR(f.covariance()(ego::kYaw, ego::kYaw) - before, 0.5 * 0.5 * 2.0, 1e-9);
 }
 

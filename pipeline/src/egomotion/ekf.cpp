@@ -95,9 +95,21 @@ EkfStatus Ekf::advance(std::int64_t t_ns) {
   }
   if (t_ns < t_ns_) return EkfStatus::Stale;
   if (t_ns > t_ns_) {
-    const bool fresh = have_omega_ && static_cast<double>(t_ns - omega_t_ns_) * 1e-9 <= config_.rate_timeout_s;
-    if (!fresh) omega_.setZero();
-    have_omega_ = have_omega_ && fresh;
+    if (have_omega_) {
+      // The rates hold until rate_timeout_s after their sample, no further.
+      const std::int64_t hold_end = omega_t_ns_ + static_cast<std::int64_t>(config_.rate_timeout_s * 1e9);
+      if (t_ns <= hold_end) {
+        predict(static_cast<double>(t_ns - t_ns_) * 1e-9);
+        t_ns_ = t_ns;
+        return EkfStatus::Accepted;
+      }
+      if (hold_end > t_ns_) {
+        predict(static_cast<double>(hold_end - t_ns_) * 1e-9);
+        t_ns_ = hold_end;
+      }
+      omega_.setZero();
+      have_omega_ = false;
+    }
     predict(static_cast<double>(t_ns - t_ns_) * 1e-9);
     t_ns_ = t_ns;
   }
