@@ -241,14 +241,18 @@ EkfStatus Ekf::rates(std::int64_t t_ns, const Eigen::Vector3d& w) {
   return count(EkfInput::Rates, EkfStatus::Accepted);
 }
 
-EkfStatus Ekf::speed(std::int64_t t_ns, double v, double sigma) {
-  if (!finite(v) || !finite(sigma) || !(sigma > 0.0)) return count(EkfInput::Speed, EkfStatus::Invalid);
+EkfStatus Ekf::scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known) {
+  if (!finite(z) || !finite(sigma) || !(sigma > 0.0)) return count(kind, EkfStatus::Invalid);
   const EkfStatus s = advance(t_ns);
-  if (s != EkfStatus::Accepted) return count(EkfInput::Speed, s);
-  const EkfStatus out = measure<1>(EkfInput::Speed, {kV}, Eigen::Matrix<double, 1, 1>(v),
-                                   Eigen::Matrix<double, 1, 1>(sigma), speed_known_);
-  speed_known_ = true;
-  return count(EkfInput::Speed, out);
+  if (s != EkfStatus::Accepted) return count(kind, s);
+  const EkfStatus out =
+      measure<1>(kind, {index}, Eigen::Matrix<double, 1, 1>(z), Eigen::Matrix<double, 1, 1>(sigma), known);
+  known = true;
+  return count(kind, out);
+}
+
+EkfStatus Ekf::speed(std::int64_t t_ns, double v, double sigma) {
+  return scalar(EkfInput::Speed, kV, t_ns, v, sigma, speed_known_);
 }
 
 EkfStatus Ekf::attitude(std::int64_t t_ns, double roll, double pitch, double yaw, double sigma_tilt,
@@ -274,13 +278,7 @@ EkfStatus Ekf::attitude(std::int64_t t_ns, double roll, double pitch, double yaw
 }
 
 EkfStatus Ekf::course(std::int64_t t_ns, double yaw, double sigma) {
-  if (!finite(yaw) || !finite(sigma) || !(sigma > 0.0)) return count(EkfInput::Course, EkfStatus::Invalid);
-  const EkfStatus s = advance(t_ns);
-  if (s != EkfStatus::Accepted) return count(EkfInput::Course, s);
-  const EkfStatus out = measure<1>(EkfInput::Course, {kYaw}, Eigen::Matrix<double, 1, 1>(yaw),
-                                   Eigen::Matrix<double, 1, 1>(sigma), yaw_known_);
-  yaw_known_ = true;
-  return count(EkfInput::Course, out);
+  return scalar(EkfInput::Course, kYaw, t_ns, yaw, sigma, yaw_known_);
 }
 
 EkfStatus Ekf::position(std::int64_t t_ns, const Eigen::Vector3d& p, double sigma_h, double sigma_v) {

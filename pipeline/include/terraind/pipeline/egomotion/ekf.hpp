@@ -133,6 +133,8 @@ class Ekf {
   template <int M>
   void initialise(const std::array<int, static_cast<std::size_t>(M)>& idx, const Eigen::Matrix<double, M, 1>& z,
                   const Eigen::Matrix<double, M, 1>& sigma);
+  /// A measurement of one state component (speed, course): checked, then measure<1>.
+  EkfStatus scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known);
   void wrap_angles();
   EkfStatus count(EkfInput kind, EkfStatus s);
 
