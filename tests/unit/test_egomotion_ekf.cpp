@@ -396,11 +396,13 @@ TEST(EgomotionEkf, NavigatorGivesTheSensorMotionBetweenScansAndStillTakesLateInp
   EXPECT_NEAR(m.y_m, -1.0, 1e-9);
   EXPECT_NEAR(m.yaw_rad, 0.0, 1e-12);
   EXPECT_EQ(nav.ekf().counts(ego::EkfInput::Rates).stale, 0U);
-  // The inputs stop: 0.5 s later the navigator no longer tells (the scan matcher's own guess).
-  EXPECT_FALSE(nav.motion_to_scan(at(0.75), m));
-  EXPECT_EQ(nav.guesses(), 1U);
+  // The inputs stop: more than max_input_age_s (1.5 s) later the navigator no longer tells
+  // (the scan matcher's own guess).
+  EXPECT_TRUE(nav.motion_to_scan(at(1.55), m));
+  EXPECT_FALSE(nav.motion_to_scan(at(1.65), m));
+  EXPECT_EQ(nav.guesses(), 2U);
   // A fix that is no place on earth is counted by the filter as invalid.
-  EXPECT_EQ(nav.feed({K::Fix, at(0.8), {95.0, 0.0, 0.0}, 1.0, 0.0}), ego::EkfStatus::Invalid);
+  EXPECT_EQ(nav.feed({K::Fix, at(1.8), {95.0, 0.0, 0.0}, 1.0, 0.0}), ego::EkfStatus::Invalid);
 }
 
 TEST(EgomotionEkf, AFixThatPullsThePoseIsNoMotionBetweenScans) {

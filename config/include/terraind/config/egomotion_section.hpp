@@ -35,7 +35,7 @@ struct EkfSectionConfig {
   double position_noise_m = 0.05;
   double accel_noise_mps2 = 1.0;
   double gyro_noise_rad_s = 0.005;
-  double max_input_age_s = 0.5;  ///< newest input older than this at a scan: no EKF guess
+  double max_input_age_s = 1.5;  ///< newest input older than this at a scan: no EKF guess (a 1 Hz GPS alone: 1 s)
 };
 
 struct EgomotionConfig {

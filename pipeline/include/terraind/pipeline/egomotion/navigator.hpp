@@ -66,7 +66,7 @@ struct NavigatorConfig {
   Pose2d mount;
   /// The guess is given only while the filter's newest input is at most this old at the scan
   /// stamp (a silent IMU or GPS: back to the scan matcher's own guess).
-  double max_input_age_s = 0.5;
+  double max_input_age_s = 1.5;
 };
 
 class Navigator {
