@@ -150,6 +150,10 @@ TEST(EgomotionEkf, SmoothsNoisyGpsOnACurvedDriveAndStaysConsistent) {
   EXPECT_GE(inside, 97) << "of " << fixes << " errors inside the filter's own 99.9 % ellipse";
   EXPECT_EQ(f.counts(ego::EkfInput::Position).gated, 0U);
   EXPECT_EQ(f.counts(ego::EkfInput::Speed).gated, 0U);
+  // After 12,000 predictions and 1,500 updates the covariance is exactly symmetric.
+  const ego::EkfCovariance p = f.covariance();
+  EXPECT_TRUE(p == p.transpose());
+  EXPECT_GT(p.diagonal().minCoeff(), 0.0);
 }
 
 TEST(EgomotionEkf, RefusesAnOutlierFixAndReinitialisesAfterAJump) {
@@ -187,12 +191,19 @@ TEST(EgomotionEkf, RefusesStaleAndInvalidInputsAndCountsThem) {
   EXPECT_EQ(f.position(at(1.1), {NAN, 0.0, 0.0}, 1.0, 0.0), ego::EkfStatus::Invalid);
   EXPECT_EQ(f.position(at(1.1), {0.0, 0.0, NAN}, 1.0, 0.0), ego::EkfStatus::Accepted);  // height unused
   EXPECT_EQ(f.position(at(0.9), {0.0, 0.0, 0.0}, 1.0, 0.0), ego::EkfStatus::Stale);
+  // Values no ground vehicle reports (a corrupted input that passed its checksum).
+  EXPECT_EQ(f.rates(at(1.1), {0.0, 0.0, 40.0}), ego::EkfStatus::Invalid);
+  EXPECT_EQ(f.speed(at(1.1), 200.0, 0.1), ego::EkfStatus::Invalid);
+  EXPECT_EQ(f.speed(at(1.1), 3.0, 1e7), ego::EkfStatus::Invalid);
+  EXPECT_EQ(f.position(at(1.1), {2e7, 0.0, 0.0}, 1.0, 0.0), ego::EkfStatus::Invalid);
+  EXPECT_EQ(f.course(at(1.1), 1e30, 0.1), ego::EkfStatus::Invalid);
   EXPECT_EQ(f.time_ns(), at(1.1));
   EXPECT_EQ(f.counts(ego::EkfInput::Rates).stale, 1U);
-  EXPECT_EQ(f.counts(ego::EkfInput::Rates).invalid, 1U);
-  EXPECT_EQ(f.counts(ego::EkfInput::Speed).invalid, 2U);
+  EXPECT_EQ(f.counts(ego::EkfInput::Rates).invalid, 2U);
+  EXPECT_EQ(f.counts(ego::EkfInput::Speed).invalid, 4U);
   EXPECT_EQ(f.counts(ego::EkfInput::Attitude).invalid, 1U);
-  EXPECT_EQ(f.counts(ego::EkfInput::Position).invalid, 1U);
+  EXPECT_EQ(f.counts(ego::EkfInput::Position).invalid, 2U);
+  EXPECT_EQ(f.counts(ego::EkfInput::Course).invalid, 1U);
   EXPECT_EQ(f.counts(ego::EkfInput::Position).stale, 1U);
   EXPECT_EQ(f.counts(ego::EkfInput::Position).accepted, 1U);
   // The last rates (0.1 rad/s at 1.0 s) hold for rate_timeout_s (0.2 s), no further: from 1.1 s
@@ -205,6 +216,13 @@ TEST(EgomotionEkf, RefusesStaleAndInvalidInputsAndCountsThem) {
   ASSERT_EQ(f.predict_to(at(3.2)), ego::EkfStatus::Accepted);
   EXPECT_NEAR(f.state()[ego::kYaw] - yaw, 0.01, 1e-9);
   EXPECT_NEAR(f.covariance()(ego::kYaw, ego::kYaw) - before, 0.5 * 0.5 * 2.0, 1e-9);
+  // Silent for longer than max_gap_s (10 s): the next input starts the filter again.
+  ASSERT_TRUE(f.position_known());
+  EXPECT_EQ(f.speed(at(14.0), 2.0, 0.1), ego::EkfStatus::Accepted);
+  EXPECT_EQ(f.restarts(), 1U);
+  EXPECT_FALSE(f.position_known());
+  EXPECT_DOUBLE_EQ(f.state()[ego::kV], 2.0);
+  EXPECT_EQ(f.time_ns(), at(14.0));
 }
 
 TEST(EgomotionEkf, AnglesWrapTheShortWayRound) {

@@ -75,6 +75,8 @@ void Ekf::reset() {
   // counts_ are kept: they count over the filter's life, across resets.
 }
 
+bool Ekf::sigma_ok(double sigma) const { return finite(sigma) && sigma > 0.0 && sigma <= config_.max_sigma; }
+
 EkfStatus Ekf::count(EkfInput kind, EkfStatus s) {
   EkfInputCounts& c = counts_[static_cast<std::size_t>(kind)];
   switch (s) {
@@ -94,6 +96,13 @@ EkfStatus Ekf::advance(std::int64_t t_ns) {
     return EkfStatus::Accepted;
   }
   if (t_ns < t_ns_) return EkfStatus::Stale;
+  if (static_cast<double>(t_ns - t_ns_) * 1e-9 > config_.max_gap_s) {
+    reset();  // too long silent: start again from this input
+    ++restarts_;
+    started_ = true;
+    t_ns_ = t_ns;
+    return EkfStatus::Accepted;
+  }
   if (t_ns > t_ns_) {
     if (have_omega_) {
       // The rates hold until rate_timeout_s after their sample, no further.
@@ -174,7 +183,7 @@ void Ekf::predict(double dt) {
     q(kYaw, kYaw) = turn * turn * dt;
   }
   p_ = f * p_ * f.transpose() + q;
-  p_ = 0.5 * (p_ + p_.transpose());
+  p_ = (0.5 * (p_ + p_.transpose())).eval();  // eval: p_ is read while written (aliasing)
 }
 
 void Ekf::wrap_angles() {
@@ -227,12 +236,12 @@ EkfStatus Ekf::measure(EkfInput kind, const std::array<int, static_cast<std::siz
   wrap_angles();
   const EkfCovariance a = EkfCovariance::Identity() - k * h;
   p_ = a * p_ * a.transpose() + k * r * k.transpose();  // Joseph form: stays symmetric, positive
-  p_ = 0.5 * (p_ + p_.transpose());
+  p_ = (0.5 * (p_ + p_.transpose())).eval();  // eval: p_ is read while written (aliasing)
   return EkfStatus::Accepted;
 }
 
 EkfStatus Ekf::rates(std::int64_t t_ns, const Eigen::Vector3d& w) {
-  if (!w.allFinite()) return count(EkfInput::Rates, EkfStatus::Invalid);
+  if (!w.allFinite() || w.cwiseAbs().maxCoeff() > config_.max_rate_rad_s) return count(EkfInput::Rates, EkfStatus::Invalid);
   const EkfStatus s = advance(t_ns);
   if (s != EkfStatus::Accepted) return count(EkfInput::Rates, s);
   omega_ = w;
@@ -242,7 +251,8 @@ EkfStatus Ekf::rates(std::int64_t t_ns, const Eigen::Vector3d& w) {
 }
 
 EkfStatus Ekf::scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known) {
-  if (!finite(z) || !finite(sigma) || !(sigma > 0.0)) return count(kind, EkfStatus::Invalid);
+  const double limit = index == kV ? config_.max_speed_mps : 4.0 * std::numbers::pi;
+  if (!finite(z) || std::abs(z) > limit || !sigma_ok(sigma)) return count(kind, EkfStatus::Invalid);
   const EkfStatus s = advance(t_ns);
   if (s != EkfStatus::Accepted) return count(kind, s);
   const EkfStatus out =
@@ -258,8 +268,10 @@ EkfStatus Ekf::speed(std::int64_t t_ns, double v, double sigma) {
 EkfStatus Ekf::attitude(std::int64_t t_ns, double roll, double pitch, double yaw, double sigma_tilt,
                         double sigma_yaw) {
   const bool use_yaw = sigma_yaw > 0.0;
-  if (!finite(roll) || !finite(pitch) || !finite(sigma_tilt) || !(sigma_tilt > 0.0) ||
-      (use_yaw && (!finite(yaw) || !finite(sigma_yaw))) || std::abs(pitch) > config_.max_pitch_rad) {
+  constexpr double kTurns = 4.0 * std::numbers::pi;  // an angle given as more than two turns is not one
+  if (!finite(roll) || std::abs(roll) > kTurns || !finite(pitch) || !sigma_ok(sigma_tilt) ||
+      (use_yaw && (!finite(yaw) || std::abs(yaw) > kTurns || !sigma_ok(sigma_yaw))) ||
+      std::abs(pitch) > config_.max_pitch_rad) {
     return count(EkfInput::Attitude, EkfStatus::Invalid);
   }
   const EkfStatus s = advance(t_ns);
@@ -283,8 +295,9 @@ EkfStatus Ekf::course(std::int64_t t_ns, double yaw, double sigma) {
 
 EkfStatus Ekf::position(std::int64_t t_ns, const Eigen::Vector3d& p, double sigma_h, double sigma_v) {
   const bool use_z = sigma_v > 0.0;
-  if (!finite(p.x()) || !finite(p.y()) || !finite(sigma_h) || !(sigma_h > 0.0) ||
-      (use_z && (!finite(p.z()) || !finite(sigma_v)))) {
+  const double lim = config_.max_position_m;
+  if (!finite(p.x()) || !finite(p.y()) || std::abs(p.x()) > lim || std::abs(p.y()) > lim || !sigma_ok(sigma_h) ||
+      (use_z && (!finite(p.z()) || std::abs(p.z()) > lim || !sigma_ok(sigma_v)))) {
     return count(EkfInput::Position, EkfStatus::Invalid);
   }
   const EkfStatus s = advance(t_ns);

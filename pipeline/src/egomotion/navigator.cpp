@@ -51,6 +51,23 @@ std::int64_t ClockAnchor::host_time(std::int64_t raw, std::int64_t arrival_ns) {
 Navigator::Navigator(const NavigatorConfig& config) : config_(config), ekf_(config.ekf), ahead_(config.ekf) {}
 
 EkfStatus Navigator::feed(const NavMeasurement& m) {
+  const EkfStatus s = feed_filter(m);
+  if (ekf_.restarts() != ekf_restarts_) {  // a long silence started the filter again
+    ekf_restarts_ = ekf_.restarts();
+    fixes_ = 0;
+    have_speed_ = false;
+    have_scan_pose_ = false;
+    if (m.kind == NavKind::Speed && s == EkfStatus::Accepted) have_speed_ = true;
+    if (m.kind == NavKind::Fix && s == EkfStatus::Accepted) fixes_ = 1;
+  }
+  if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised || s == EkfStatus::Gated) {
+    last_input_ns_ = std::max(last_input_ns_, m.t_ns);
+    have_input_ = true;
+  }
+  return s;
+}
+
+EkfStatus Navigator::feed_filter(const NavMeasurement& m) {
   EkfStatus s = EkfStatus::Invalid;
   switch (m.kind) {
     case NavKind::Rates: s = ekf_.rates(m.t_ns, {m.v[0], m.v[1], m.v[2]}); break;
@@ -71,10 +88,6 @@ EkfStatus Navigator::feed(const NavMeasurement& m) {
       if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised) ++fixes_;
       break;
     }
-  }
-  if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised || s == EkfStatus::Gated) {
-    last_input_ns_ = std::max(last_input_ns_, m.t_ns);
-    have_input_ = true;
   }
   return s;
 }

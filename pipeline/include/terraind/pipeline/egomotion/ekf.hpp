@@ -49,6 +49,16 @@ struct EkfConfig {
   int reinitialise_after = 5;
   /// Pitch beyond this (from level) is refused: the Euler rates are singular at 90 deg.
   double max_pitch_rad = 1.2;
+  /// Inputs beyond what a ground vehicle and its sensors can report are refused as Invalid (a
+  /// corrupted value that passed its checksum must not overflow the state): rates of turn
+  /// (a gyro's range: 2000 deg/s), speeds, positions from the local origin, sigmas.
+  double max_rate_rad_s = 35.0;
+  double max_speed_mps = 150.0;
+  double max_position_m = 1e7;
+  double max_sigma = 1e6;
+  /// A silence longer than this between inputs starts the filter again (reset, counts kept):
+  /// what it held is too old to predict from.
+  double max_gap_s = 10.0;
 };
 
 /// What became of one input.
@@ -57,7 +67,7 @@ enum class EkfStatus : std::uint8_t {
   Reinitialised,  ///< used to re-initialise its part after reinitialise_after refusals
   Gated,          ///< innovation beyond the chi-square gate: not used
   Stale,          ///< older than the filter's time: not used (the filter does not go back)
-  Invalid,        ///< not finite, a sigma not positive, or a pitch beyond max_pitch_rad
+  Invalid,        ///< not finite, a sigma not positive, beyond the limits of EkfConfig
 };
 const char* to_string(EkfStatus s);
 
@@ -119,6 +129,8 @@ class Ekf {
     return counts_[static_cast<std::size_t>(k)];
   }
   [[nodiscard]] const EkfConfig& config() const { return config_; }
+  /// Times a silence longer than max_gap_s started the filter again.
+  [[nodiscard]] std::uint64_t restarts() const { return restarts_; }
 
  private:
   /// Starts the clock at t (the first input), or predicts to t; Stale if t is older.
@@ -136,6 +148,7 @@ class Ekf {
   /// A measurement of one state component (speed, course): checked, then measure<1>.
   EkfStatus scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known);
   void wrap_angles();
+  [[nodiscard]] bool sigma_ok(double sigma) const;
   EkfStatus count(EkfInput kind, EkfStatus s);
 
   EkfConfig config_;
@@ -150,6 +163,7 @@ class Ekf {
   bool have_omega_ = false;
   std::array<int, static_cast<std::size_t>(EkfInput::kCount)> refused_in_a_row_{};
   std::array<EkfInputCounts, static_cast<std::size_t>(EkfInput::kCount)> counts_{};
+  std::uint64_t restarts_ = 0;
 };
 
 /// ZYX Euler angle rates (roll, pitch, yaw per second) of body rates omega at attitude

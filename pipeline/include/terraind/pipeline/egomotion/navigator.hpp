@@ -86,8 +86,10 @@ class Navigator {
   [[nodiscard]] std::uint64_t guesses() const { return guesses_; }
 
  private:
+  EkfStatus feed_filter(const NavMeasurement& m);
   NavigatorConfig config_;
   Ekf ekf_;
+  std::uint64_t ekf_restarts_ = 0;
   Ekf ahead_;  ///< the filter predicted to the scan (a copy: no allocation)
   LocalFrame frame_;
   std::int64_t last_input_ns_ = 0;
