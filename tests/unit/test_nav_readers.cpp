@@ -17,6 +17,7 @@
 #include "terraind/config/config.hpp"
 #include "terraind/daemon/nav_readers.hpp"
 #include "terraind/hal/serial_port.hpp"
+#include "terraind/pipeline/egomotion/geodetic.hpp"
 #include "terraind/pipeline/egomotion/navigator.hpp"
 #include "test_data.hpp"
 
@@ -233,4 +234,44 @@ TEST(NavReaders, ReaderThreadCarriesARealCaptureFromAPtyIntoItsRing) {
   ego::NavMeasurement first;
   ASSERT_TRUE(ring.try_pop(first));
   EXPECT_EQ(first.kind, ego::NavKind::Rates);
+}
+
+TEST(NavReaders, ImuDecoderTakesTheQuaternionWhereTheUnitSendsNoEulerAngles) {
+  // Capture 5 (an MTi set up for quaternion and rotation matrix output, no Euler angles, no
+  // rates): the attitude comes from the quaternion, and equals the one the unit's own rotation
+  // matrix of the same message gives (ENU, read column by column).
+  const auto bytes = read_bytes(data("imu-xsens-mtdata2/5/output.bin"));
+  td::ImuDecoder d{terraind::config::ImuConfig{}};
+  Collect out;
+  NavSensorMetrics m;
+  feed(d, bytes, 128, 10'000'000, out, m);
+  const auto att = out.of(ego::NavKind::Attitude);
+  EXPECT_EQ(att.size(), 92U);
+  EXPECT_TRUE(out.of(ego::NavKind::Rates).empty());
+  // The matrices, parsed on their own.
+  terraind::hal::xbus::Framer f;
+  std::vector<Eigen::Vector3d> from_matrix;
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    done += f.write(bytes.data() + done, bytes.size() - done);
+    terraind::hal::xbus::Message msg;
+    while (f.next(msg)) {
+      terraind::hal::xbus::MtData2 md;
+      if (terraind::hal::xbus::parse_mtdata2(msg.payload, md).status != terraind::hal::xbus::Status::Ok) continue;
+      if (!md.rotation_matrix.present || !md.quaternion.present) continue;
+      Eigen::Matrix3d r;
+      for (int row = 0; row < 3; ++row) {
+        for (int col = 0; col < 3; ++col) r(row, col) = md.rotation_matrix.v[static_cast<std::size_t>(3 * col + row)];
+      }
+      Eigen::Matrix3d nwu_from_enu;
+      nwu_from_enu << 0, 1, 0, -1, 0, 0, 0, 0, 1;
+      from_matrix.push_back(ego::euler_from_rotation(nwu_from_enu * r));
+    }
+  }
+  ASSERT_EQ(from_matrix.size(), att.size());
+  for (std::size_t k = 0; k < att.size(); ++k) {
+    EXPECT_NEAR(wrap(att[k].v[0] - from_matrix[k].x()), 0.0, 1e-4) << k;
+    EXPECT_NEAR(att[k].v[1] - from_matrix[k].y(), 0.0, 1e-4) << k;
+    EXPECT_NEAR(wrap(att[k].v[2] - from_matrix[k].z()), 0.0, 1e-4) << k;
+  }
 }
