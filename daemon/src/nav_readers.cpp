@@ -8,9 +8,9 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <string_view>
 #include <cmath>
 #include <numbers>
+#include <string_view>
 
 #include "terraind/pipeline/egomotion/geodetic.hpp"
 
@@ -28,7 +28,9 @@ constexpr std::int64_t kTickNs = 100'000;
 constexpr std::int64_t kTickPeriodNs = (std::int64_t{1} << 32) * kTickNs;
 constexpr std::int64_t kDayNs = 86'400LL * 1'000'000'000LL;
 
-/// The local frame an Xsens output is given in, as a rotation into NWU.
+/// The local frame an Xsens output is given in, as a rotation into NWU. The orientation is taken
+/// as that of the unit's own axes (as mounted, imu.mount_rpy_deg) in that frame; the real
+/// captures are ENU, so only that case is checked on real data.
 bool nwu_from(xbus::Frame f, Eigen::Matrix3d& out) {
   switch (f) {
     case xbus::Frame::EastNorthUp: out << 0, 1, 0, -1, 0, 0, 0, 0, 1; return true;
