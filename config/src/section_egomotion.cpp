@@ -39,6 +39,9 @@ void parse_egomotion(MapReader& root, Config& c) {
   r.get_enum("guess", e.guess, {"previous", "ekf"});
   r.get("ring_slots", e.ring_slots, 16, 1 << 20);
   r.get("lidar_gps", e.lidar_gps);
+  r.get("radar_pulses_per_m", e.radar_pulses_per_m, 0.0, 1e6);
+  r.get("radar_window_s", e.radar_window_s, 0.01, 10.0);
+  r.get("radar_sigma_mps", e.radar_sigma_mps, 0.001, 100.0);
   {
     MapReader m = r.sub("imu");
     m.get("device", e.imu.device);
@@ -72,9 +75,12 @@ void parse_egomotion(MapReader& root, Config& c) {
   }
   if (e.guess == "ekf") {
     if (e.source != "icp") r.fail("guess", "ekf needs source: icp (the EKF's guess is where the ICP starts)");
-    if (e.imu.device.empty() && e.gps.device.empty() && !e.lidar_gps) {
-      r.fail("guess", "ekf needs an input: set imu.device, gps.device or lidar_gps");
+    if (e.imu.device.empty() && e.gps.device.empty() && !e.lidar_gps && e.radar_pulses_per_m <= 0.0) {
+      r.fail("guess", "ekf needs an input: set imu.device, gps.device, lidar_gps or radar_pulses_per_m");
     }
+  }
+  if (e.radar_pulses_per_m > 0.0 && (c.gpio.speed_pulse_line.empty() || c.gpio.backend == "none")) {
+    r.fail("radar_pulses_per_m", "needs the pulses: gpio.backend and gpio.speed_pulse_line");
   }
   if (e.lidar_gps && c.lidar.position_port == 0) {
     r.fail("lidar_gps", "needs lidar.position_port (the position packets' port; 0 turns them off)");

@@ -118,10 +118,10 @@ int replay(int argc, char** argv) {
   }
   // The lidar's own GPS (egomotion.lidar_gps): the capture's position packets.
   const bool lidar_gps = cfg.egomotion.lidar_gps && cfg.egomotion.source == "icp" && args.has("pcap");
-  std::unique_ptr<daemon::NavRing> lidar_gps_ring;
+  std::unique_ptr<daemon::NavRing> perception_nav_ring;
   if (lidar_gps) {
-    lidar_gps_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
-    so.nav_rings.push_back(lidar_gps_ring.get());
+    perception_nav_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
+    so.nav_rings.push_back(perception_nav_ring.get());
   }
   daemon::Stages stages = daemon::make_stages(cfg, so);
   daemon::log_stages(*logger, stages);
@@ -131,7 +131,7 @@ int replay(int argc, char** argv) {
   FileWriter writer(out);
   daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, &writer,
                                 /*capture_clock=*/true);
-  if (lidar_gps_ring) perception.set_lidar_gps(*lidar_gps_ring, cfg);
+  if (perception_nav_ring) perception.set_nav_ring(*perception_nav_ring, cfg);
 
   std::string source_note;
   const auto t_start = std::chrono::steady_clock::now();

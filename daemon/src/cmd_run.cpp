@@ -217,17 +217,17 @@ int run(int argc, char** argv) {
   open_nav(NavSensor::Imu, cfg.egomotion.imu.device, cfg.egomotion.imu.baud);
   open_nav(NavSensor::Gps, cfg.egomotion.gps.device, cfg.egomotion.gps.baud);
 
-  // The lidar's own GPS (egomotion.lidar_gps): position packets, decoded on the perception
-  // thread into a ring of their own.
-  std::unique_ptr<daemon::NavRing> lidar_gps_ring;
-  if (cfg.egomotion.lidar_gps && cfg.egomotion.source == "icp") {
-    lidar_gps_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
+  // The perception thread's navigation inputs (egomotion.lidar_gps: the position packets;
+  // egomotion.radar_pulses_per_m: the ground-speed pulses), into a ring of their own.
+  std::unique_ptr<daemon::NavRing> perception_nav_ring;
+  if ((cfg.egomotion.lidar_gps || cfg.egomotion.radar_pulses_per_m > 0.0) && cfg.egomotion.source == "icp") {
+    perception_nav_ring = std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots));
   }
 
   daemon::StageOptions so;
   so.seed = cfg.mrf.seed;
   for (NavInput& n : nav) so.nav_rings.push_back(n.ring.get());
-  if (lidar_gps_ring) so.nav_rings.push_back(lidar_gps_ring.get());
+  if (perception_nav_ring) so.nav_rings.push_back(perception_nav_ring.get());
   daemon::Stages stages = daemon::make_stages(cfg, so);
   daemon::log_stages(*logger, stages);
 
@@ -237,7 +237,7 @@ int run(int argc, char** argv) {
   PacketRing ring(static_cast<std::size_t>(cfg.pipeline.packet_ring_slots));
   TripleBuffer<daemon::GridSnapshot> grids(Perception::snapshot_prototype(cfg, stages));
   Perception perception(cfg, std::move(stages), metrics, perception_log, &grids);
-  if (lidar_gps_ring) perception.set_lidar_gps(*lidar_gps_ring, cfg);
+  if (perception_nav_ring) perception.set_nav_ring(*perception_nav_ring, cfg);
   Wakeup wake;
   std::atomic<bool> perception_stop{false};
   RxThread rx(cfg, ring, metrics, rx_log, wake);
@@ -259,7 +259,7 @@ int run(int argc, char** argv) {
     for (const NavInput& n : nav) {
       r.push_back({n.which == NavSensor::Imu ? "nav_imu" : "nav_gps", n.ring->fill_ratio()});
     }
-    if (lidar_gps_ring) r.push_back({"nav_lidar", lidar_gps_ring->fill_ratio()});
+    if (perception_nav_ring) r.push_back({"nav_perception", perception_nav_ring->fill_ratio()});
     return r;
   };
   ti.logger = logger;

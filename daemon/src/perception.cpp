@@ -49,10 +49,28 @@ Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics
   m_.stage(Stage::EndToEnd).present = true;
 }
 
-void Perception::set_lidar_gps(NavRing& ring, const config::Config& cfg) {
-  lidar_gps_ = std::make_unique<LidarGpsDecoder>(cfg.egomotion.gps);
-  lidar_gps_sink_ = std::make_unique<RingSink>(ring, m_.nav[static_cast<std::size_t>(NavSensor::Lidar)]);
-  position_port_ = cfg.lidar.position_port;
+void Perception::set_nav_ring(NavRing& ring, const config::Config& cfg) {
+  if (cfg.egomotion.lidar_gps) {
+    lidar_gps_ = std::make_unique<LidarGpsDecoder>(cfg.egomotion.gps);
+    lidar_gps_sink_ = std::make_unique<RingSink>(ring, m_.nav[static_cast<std::size_t>(NavSensor::Lidar)]);
+    position_port_ = cfg.lidar.position_port;
+  }
+  if (cfg.egomotion.radar_pulses_per_m > 0.0) {
+    radar_ = std::make_unique<egomotion::PulseSpeed>(cfg.egomotion.radar_pulses_per_m, cfg.egomotion.radar_window_s);
+    radar_sink_ = std::make_unique<RingSink>(ring, m_.nav[static_cast<std::size_t>(NavSensor::Radar)]);
+    radar_sigma_mps_ = cfg.egomotion.radar_sigma_mps;
+  }
+}
+
+void Perception::poll_radar() {
+  std::uint64_t edges = 0;
+  std::int64_t t = 0;
+  double v = 0.0;
+  if (!radar_ || !stages_.command || !stages_.command->speed_pulses(edges, t)) return;
+  if (radar_->update(edges, t, v)) {
+    m_.nav[static_cast<std::size_t>(NavSensor::Radar)].messages.add();
+    radar_sink_->put({egomotion::NavKind::Speed, t, {v, 0.0, 0.0}, radar_sigma_mps_, 0.0});
+  }
 }
 
 void Perception::on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns,
@@ -130,6 +148,7 @@ std::int64_t Perception::idle(std::int64_t now_mono_ns) {
     // Not timed into the per-scan stage histograms: no scan goes with it.
     if (stages_.command->idle(now_mono_ns, 0) >= 0) m_.commands_total.add();
     else m_.commands_failed.add();
+    poll_radar();
     last_command_mono_ns_ = now_mono_ns;
   }
   return last_command_mono_ns_ + period;
@@ -216,6 +235,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     in.deadline_missed = !capture_clock_ && now - arrival_mono_ns > deadline_ns_;
     in.plan_time_ms = static_cast<double>(now - arrival_mono_ns) * 1e-6;
     res.command_bytes = stages_.command->send(in, payload_);
+    poll_radar();
     res.command_payload = payload_;
     res.command_stamp_ns = scan.stamp_ns;
     if (res.command_bytes >= 0) m_.commands_total.add();

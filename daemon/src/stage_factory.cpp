@@ -343,12 +343,13 @@ class VehicleCommand final : public CommandStage {
  public:
   VehicleCommand(std::unique_ptr<hal::CanBus> bus, std::unique_ptr<hal::VehicleGpio> gpio,
                  const vehicle::ControllerParams& cp, const config::CanConfig& can,
-                 double period_ms)
+                 double period_ms, bool has_pulse_line)
       : bus_(std::move(bus)),
         gpio_(std::move(gpio)),
         controller_(cp),
         link_(*bus_, gpio_.get(), controller_, can.drive_command_id, can.status_id),
-        period_ns_(static_cast<std::int64_t>(period_ms * 1e6)) {}
+        period_ns_(static_cast<std::int64_t>(period_ms * 1e6)),
+        has_pulse_line_(has_pulse_line && gpio_ != nullptr) {}
 
   int send(const CommandInput& in, std::uint8_t* payload) override {
     const PlanResult& p = *in.plan;
@@ -371,6 +372,9 @@ class VehicleCommand final : public CommandStage {
     link_.shutdown(now_ns, stamp_ns);
     return link_.stats().drive_frames > before ? static_cast<int>(vehicle::kFrameBytes) : -1;
   }
+  [[nodiscard]] bool speed_pulses(std::uint64_t& edges, std::int64_t& polled_ns) const override {
+    return has_pulse_line_ && link_.speed_pulses(edges, polled_ns);
+  }
   [[nodiscard]] std::int64_t period_ns() const override { return period_ns_; }
 
  private:
@@ -385,6 +389,7 @@ class VehicleCommand final : public CommandStage {
   vehicle::VehicleController controller_;
   hal::VehicleLink link_;
   std::int64_t period_ns_;
+  bool has_pulse_line_;
 };
 
 planner::PlannerParams planner_params(const config::PlannerConfig& p) {
@@ -515,7 +520,8 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     // Command period between scans: can.period_ms, 0 = the scan period (60 / lidar.rpm s).
     const double period_ms = c.can.period_ms > 0.0 ? c.can.period_ms : 60000.0 / c.lidar.rpm;
     s.command =
-        std::make_unique<VehicleCommand>(std::move(bus), std::move(gpio), cp, c.can, period_ms);
+        std::make_unique<VehicleCommand>(std::move(bus), std::move(gpio), cp, c.can, period_ms,
+                                         !c.gpio.speed_pulse_line.empty());
     s.present.push_back(std::string("command (safety monitor, ") + ids + " on " + name +
                         (c.gpio.backend != "none" && !opt.replay ? ", GPIO " + c.gpio.backend : "") +
                         ")");

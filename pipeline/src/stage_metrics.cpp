@@ -91,6 +91,7 @@ std::string_view nav_sensor_name(NavSensor s) noexcept {
     case NavSensor::Imu: return "imu";
     case NavSensor::Gps: return "gps";
     case NavSensor::Lidar: return "lidar";
+    case NavSensor::Radar: return "radar";
   }
   return "?";
 }

@@ -4,6 +4,8 @@
 // the EKF fed, and the ICP started from the EKF's motion (egomotion.guess ekf).
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <thread>
@@ -136,4 +138,69 @@ TEST(DaemonNav, ReplayTakesTheLidarsOwnGpsFromItsPositionPackets) {
   EXPECT_EQ(number("egomotion_matched"), 6.0);
   EXPECT_EQ(number("egomotion_lost"), 0.0);
   EXPECT_NE(t::slurp(tmp.path() / "replay.log").find("100 position"), std::string::npos);
+}
+
+TEST(DaemonNav, GroundSpeedPulsesOnAGpioLineFeedTheEkf) {
+  // The radar's pulse line through the file GPIO back-end: the test toggles the line's file
+  // every 120 ms (one edge each: 4.2 pulses a second at 1 pulse a metre, about 4 m/s) while a
+  // real HDL-32E capture arrives. The daemon polls the line at each command tick, turns the
+  // edges into speeds over 0.3 s and feeds the EKF, whose motion then starts the ICP.
+  const t::TempDir tmp("nav-radar");
+  const auto& dir = tmp.path();
+  const auto gpio = dir / "gpio";
+  std::filesystem::create_directories(gpio);
+  { std::ofstream(gpio / "speed") << "0\n"; }
+  const auto model = t::model_file(dir);
+  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  t::NotifySocket notify(dir / "notify.sock");
+  t::Child d({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
+              "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
+              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
+              "can.log_path=" + (dir / "commands.log").string(), "--set", "model.path=" + model.string(), "--set",
+              "gpio.backend=file", "--set", "gpio.file_dir=" + gpio.string(), "--set", "gpio.speed_pulse_line=speed",
+              "--set", "egomotion.source=icp", "--set", "egomotion.guess=ekf", "--set",
+              "egomotion.radar_pulses_per_m=1", "--set", "egomotion.radar_window_s=0.3"},
+             {notify.env()}, dir / "terraind.log");
+  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  std::atomic<bool> stop{false};
+  std::thread radar([&] {
+    int level = 0;
+    while (!stop.load()) {
+      level ^= 1;
+      {
+        std::ofstream f(gpio / "speed.tmp");
+        f << level << "\n";
+      }
+      std::filesystem::rename(gpio / "speed.tmp", gpio / "speed");  // replaced whole, as writers do
+      std::this_thread::sleep_for(120ms);
+    }
+  });
+  std::this_thread::sleep_for(1s);  // speeds before the first scan
+  const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), lidar_port, 1.0);
+  stop = true;
+  radar.join();
+  EXPECT_EQ(sent, 2702U);
+  std::map<std::string, double> m;
+  const auto end = std::chrono::steady_clock::now() + 20s;
+  for (;;) {
+    m = t::parse_metrics(t::http_get(status_port, "/metrics"));
+    if (m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0 && m["terraind_scans_total"] >= 5) break;
+    ASSERT_LT(std::chrono::steady_clock::now(), end) << "scans never settled";
+    std::this_thread::sleep_for(100ms);
+  }
+  std::string seen;
+  for (const auto& [k, v] : m) {
+    if (k.find("nav_") != std::string::npos || k.find("ekf") != std::string::npos || k.find("egomotion") != std::string::npos) {
+      seen += k + " " + std::to_string(v) + "\n";
+    }
+  }
+  SCOPED_TRACE(seen);
+  // A speed every 0.3 s or so over the 2.5 s (measured: 7).
+  EXPECT_GE(m["terraind_nav_messages_total{sensor=\"radar\"}"], 4.0);
+  EXPECT_EQ(m["terraind_nav_dropped_total{sensor=\"radar\"}"], 0.0);
+  EXPECT_GE(m["terraind_ekf_inputs_total{input=\"speed\",outcome=\"accepted\"}"], 2.0);
+  EXPECT_GE(m["terraind_egomotion_ekf_guesses_total"], 3.0);
+  d.terminate();
+  EXPECT_EQ(d.wait(10s), 0) << t::slurp(dir / "terraind.log");
 }

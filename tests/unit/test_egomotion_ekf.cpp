@@ -447,3 +447,18 @@ TEST(EgomotionEkf, AFixThatPullsThePoseIsNoMotionBetweenScans) {
   EXPECT_NEAR(m.x_m, 1.0, 1e-6);
   EXPECT_NEAR(m.y_m, 0.0, 1e-6);
 }
+
+TEST(EgomotionEkf, PulsesOfAGroundSpeedRadarBecomeSpeeds) {
+  // 40 pulses a metre, two edges a pulse: 5 m/s is 400 edges a second. Windows of 0.2 s.
+  ego::PulseSpeed p(40.0, 0.2);
+  double v = 0.0;
+  EXPECT_FALSE(p.update(1000, at(1.0), v));  // the first poll starts the count
+  EXPECT_FALSE(p.update(1040, at(1.1), v));  // the window is not full yet
+  ASSERT_TRUE(p.update(1080, at(1.2), v));
+  EXPECT_NEAR(v, 80.0 / 2.0 / 40.0 / 0.2, 1e-12);  // 5 m/s
+  ASSERT_TRUE(p.update(1080, at(1.5), v));
+  EXPECT_DOUBLE_EQ(v, 0.0);  // standing
+  EXPECT_FALSE(p.update(10, at(1.8), v));  // the counter went back (a re-opened line): start again
+  ASSERT_TRUE(p.update(170, at(2.0), v));
+  EXPECT_NEAR(v, 160.0 / 2.0 / 40.0 / 0.2, 1e-12);  // 10 m/s
+}

@@ -40,6 +40,8 @@ const vehicle::ControllerOutput& VehicleLink::tick(std::int64_t now_ns, std::int
     const int e = gpio_->read_estop();
     if (e < 0) ++stats_.estop_read_errors;
     controller_.set_estop(e != 0);  // unreadable = active (fail-safe)
+    pulse_edges_ = gpio_->poll_speed_pulses();  // 0 without a pulse line
+    pulse_polled_ns_ = now_ns;
   }
   const vehicle::ControllerOutput& out = controller_.step(now_ns);
   send(out, stamp_ns);

@@ -48,6 +48,21 @@ std::int64_t ClockAnchor::host_time(std::int64_t raw, std::int64_t arrival_ns) {
   return device_ + offset_;
 }
 
+bool PulseSpeed::update(std::uint64_t edges, std::int64_t t_ns, double& speed_mps) {
+  if (!started_ || edges < edges0_ || t_ns < t0_ns_) {
+    started_ = true;
+    edges0_ = edges;
+    t0_ns_ = t_ns;
+    return false;
+  }
+  const std::int64_t dt = t_ns - t0_ns_;
+  if (dt < window_ns_ || dt <= 0) return false;
+  speed_mps = static_cast<double>(edges - edges0_) / 2.0 / pulses_per_m_ / (static_cast<double>(dt) * 1e-9);
+  edges0_ = edges;
+  t0_ns_ = t_ns;
+  return true;
+}
+
 Navigator::Navigator(const NavigatorConfig& config) : config_(config), ekf_(config.ekf), ahead_(config.ekf) {}
 
 EkfStatus Navigator::feed(const NavMeasurement& m) {

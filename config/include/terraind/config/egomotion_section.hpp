@@ -68,6 +68,11 @@ struct EgomotionConfig {
   /// receiver attached, lidar.position_port) as GPS input: speed, course and position, with
   /// gps.* sigmas. Live (run) and from captures (replay --pcap).
   bool lidar_gps = false;
+  /// The ground-speed radar's pulses on gpio.speed_pulse_line as speed input (run only):
+  /// pulses per metre (0: not used), the window they are counted over, the speed's sigma.
+  double radar_pulses_per_m = 0.0;
+  double radar_window_s = 0.2;
+  double radar_sigma_mps = 0.1;
   EkfSectionConfig ekf;
   int ring_slots = 1024;  ///< measurements from each serial reader to the egomotion thread
 };

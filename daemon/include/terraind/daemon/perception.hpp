@@ -72,10 +72,12 @@ class Perception {
   void on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns, std::size_t backlog_packets);
   /// A whole scan given as points (replay of a scan folder): skips decoding and assembly.
   void on_scan(const ScanView& scan, std::int64_t arrival_mono_ns);
-  /// egomotion.lidar_gps: position packets (to lidar.position_port) become GPS measurements
-  /// in `ring` (drained by the egomotion thread, StageOptions::nav_rings) instead of being
-  /// dropped as not lidar data; counted in packets_position. Call before the first packet.
-  void set_lidar_gps(NavRing& ring, const config::Config& cfg);
+  /// The perception thread's own navigation inputs, into `ring` (drained by the egomotion
+  /// thread, StageOptions::nav_rings). egomotion.lidar_gps: position packets (to
+  /// lidar.position_port) become GPS measurements instead of being dropped as not lidar data,
+  /// counted in packets_position. egomotion.radar_pulses_per_m: after each command tick the
+  /// ground-speed pulses become speed measurements. Call before the first packet.
+  void set_nav_ring(NavRing& ring, const config::Config& cfg);
   /// End of input: processes the final partial revolution, if the front end holds one.
   void finish(std::int64_t now_mono_ns);
   /// Live only: call when no datagram came for a while; sends a command period's stop /
@@ -98,6 +100,7 @@ class Perception {
  private:
   void scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog_packets);
   void run_scan(const ScanView& scan, std::int64_t arrival_mono_ns, std::int64_t front_cpu_ns);
+  void poll_radar();
 
   Stages stages_;
   PipelineMetrics& m_;
@@ -120,6 +123,9 @@ class Perception {
   std::unique_ptr<LidarGpsDecoder> lidar_gps_;
   std::unique_ptr<RingSink> lidar_gps_sink_;
   std::uint16_t position_port_ = 0;
+  std::unique_ptr<egomotion::PulseSpeed> radar_;
+  std::unique_ptr<RingSink> radar_sink_;
+  double radar_sigma_mps_ = 0.1;
 };
 
 }  // namespace terraind::daemon

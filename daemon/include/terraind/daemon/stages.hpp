@@ -127,6 +127,11 @@ class CommandStage {
   virtual int shutdown(std::int64_t now_ns, std::int64_t stamp_ns) = 0;
   /// Command period (can.period_ms), ns.
   [[nodiscard]] virtual std::int64_t period_ns() const = 0;
+  /// The ground-speed pulse line (gpio.speed_pulse_line) as polled by the last send / idle:
+  /// edges counted so far and when; false without one.
+  [[nodiscard]] virtual bool speed_pulses(std::uint64_t& /*edges*/, std::int64_t& /*polled_ns*/) const {
+    return false;
+  }
 };
 
 struct Stages {

@@ -38,6 +38,14 @@ class VehicleLink {
   void shutdown(std::int64_t now_ns, std::int64_t stamp_ns = 0);
 
   [[nodiscard]] const VehicleLinkStats& stats() const { return stats_; }
+  /// The ground-speed pulse line's edges counted so far and the tick (now_ns) that polled
+  /// them last; false without GPIO or before the first tick.
+  [[nodiscard]] bool speed_pulses(std::uint64_t& edges, std::int64_t& polled_ns) const {
+    if (gpio_ == nullptr || pulse_polled_ns_ == 0) return false;
+    edges = pulse_edges_;
+    polled_ns = pulse_polled_ns_;
+    return true;
+  }
 
  private:
   void send(const vehicle::ControllerOutput& out, std::int64_t stamp_ns);
@@ -48,6 +56,8 @@ class VehicleLink {
   std::uint32_t status_id_;
   VehicleLinkStats stats_;
   bool shut_down_ = false;
+  std::uint64_t pulse_edges_ = 0;
+  std::int64_t pulse_polled_ns_ = 0;
 };
 
 }  // namespace terraind::hal

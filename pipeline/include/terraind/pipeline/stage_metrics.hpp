@@ -152,8 +152,9 @@ inline constexpr int kNumDropReasons = 5;
 [[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
 
 /// The egomotion EKF's serial inputs (docs/egomotion.md "In the daemon").
-enum class NavSensor : int { Imu = 0, Gps, Lidar };  ///< Lidar: its position packets' $GPRMC
-inline constexpr int kNumNavSensors = 3;
+/// Lidar: its position packets' $GPRMC; Radar: the ground-speed pulses (gpio.speed_pulse_line).
+enum class NavSensor : int { Imu = 0, Gps, Lidar, Radar };
+inline constexpr int kNumNavSensors = 4;
 [[nodiscard]] std::string_view nav_sensor_name(NavSensor s) noexcept;
 
 /// One serial reader's counts, written by its thread alone. Nothing is lost uncounted:

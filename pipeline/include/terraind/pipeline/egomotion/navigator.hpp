@@ -59,6 +59,23 @@ class ClockAnchor {
   std::uint64_t restarts_ = 0;
 };
 
+/// A ground-speed sensor's pulses (a radar such as the thesis' Speed Wedge SW01, on a GPIO line
+/// whose edges the back-end counts) -> speed: the pulses over a window of at least `window_s`,
+/// `pulses_per_m` of them a metre, two edges a pulse. A counter that goes back starts again.
+class PulseSpeed {
+ public:
+  PulseSpeed(double pulses_per_m, double window_s) : pulses_per_m_(pulses_per_m), window_ns_(static_cast<std::int64_t>(window_s * 1e9)) {}
+  /// The edges counted so far at `t_ns`; true and the speed when a window is complete.
+  bool update(std::uint64_t edges, std::int64_t t_ns, double& speed_mps);
+
+ private:
+  double pulses_per_m_;
+  std::int64_t window_ns_;
+  bool started_ = false;
+  std::uint64_t edges0_ = 0;
+  std::int64_t t0_ns_ = 0;
+};
+
 struct NavigatorConfig {
   EkfConfig ekf;
   /// The sensor's planar pose on the vehicle (lidar.mount x, y, yaw): the vehicle's motion is
