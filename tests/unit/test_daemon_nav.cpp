@@ -16,26 +16,59 @@
 using namespace std::chrono_literals;
 namespace t = terraind::test;
 
+namespace {
+
+/// `terraind run` on loopback.yaml with its lidar, status and CAN log on free ports / in
+/// `dir`, plus `sets` (KEY=VALUE); waits for READY=1.
+struct NavDaemon {
+  std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  t::NotifySocket notify;
+  t::Child child;
+  NavDaemon(const std::filesystem::path& dir, const std::vector<std::string>& sets)
+      : notify(dir / "notify.sock"), child(args(dir, sets), {notify.env()}, dir / "terraind.log") {}
+  std::vector<std::string> args(const std::filesystem::path& dir, const std::vector<std::string>& sets) const {
+    std::vector<std::string> a{TERRAIND_BINARY, "run", "--config",
+                               (t::source_dir() / "config/examples/loopback.yaml").string(),
+                               "--set", "lidar.port=" + std::to_string(lidar_port),
+                               "--set", "status.address=127.0.0.1:" + std::to_string(status_port),
+                               "--set", "can.log_path=" + (dir / "commands.log").string(),
+                               "--set", "model.path=" + t::model_file(dir).string()};
+    for (const std::string& s : sets) {
+      a.push_back("--set");
+      a.push_back(s);
+    }
+    return a;
+  }
+};
+
+/// The navigation, EKF and egomotion metrics, for a failure to show.
+std::string nav_metrics(const std::map<std::string, double>& m) {
+  std::string seen;
+  for (const auto& [k, v] : m) {
+    if (k.find("nav_") != std::string::npos || k.find("ekf") != std::string::npos || k.find("egomotion") != std::string::npos ||
+        k.find("scans_") != std::string::npos) {
+      seen += k + " " + std::to_string(v) + "\n";
+    }
+  }
+  return seen;
+}
+
+}  // namespace
+
 TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
   t::Pty pty;
   REQUIRE_PTY(pty);
   const t::TempDir tmp("nav");
   const auto& dir = tmp.path();
-  const auto model = t::model_file(dir);
-  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
-  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
-  t::NotifySocket notify(dir / "notify.sock");
-  t::Child d({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
-              "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
-              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
-              "can.log_path=" + (dir / "commands.log").string(), "--set", "model.path=" + model.string(), "--set",
-              "egomotion.source=icp", "--set", "egomotion.guess=ekf", "--set", "egomotion.imu.device=" + pty.slave(),
-              "--set", "egomotion.imu.gnss=true", "--set",
-              // Room for all of the capture's 1,095 measurements: the ring is drained at each
-              // scan, and a loaded machine may process few scans.
-              "egomotion.ring_slots=4096"},
-             {notify.env()}, dir / "terraind.log");
-  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  NavDaemon nd(dir, {"egomotion.source=icp", "egomotion.guess=ekf", "egomotion.imu.device=" + pty.slave(),
+                     "egomotion.imu.gnss=true",
+                     // Room for all of the capture's 1,095 measurements: the ring is drained at
+                     // each scan, and a loaded machine may process few scans.
+                     "egomotion.ring_slots=4096"});
+  ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  t::Child& d = nd.child;
+  const std::uint16_t lidar_port = nd.lidar_port, status_port = nd.status_port;
 
   std::vector<std::uint8_t> imu;
   for (int k = 1; k <= 4; ++k) {
@@ -65,13 +98,7 @@ TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
     ASSERT_LT(std::chrono::steady_clock::now(), end) << "the daemon never read the whole capture";
     std::this_thread::sleep_for(100ms);
   }
-  std::string seen;  // what a failure shows
-  for (const auto& [k, v] : m) {
-    if (k.find("nav_") != std::string::npos || k.find("ekf") != std::string::npos || k.find("egomotion") != std::string::npos ||
-        k.find("scans_") != std::string::npos) {
-      seen += k + " " + std::to_string(v) + "\n";
-    }
-  }
+  const std::string seen = nav_metrics(m);  // what a failure shows
   SCOPED_TRACE(seen);
   EXPECT_EQ(m["terraind_nav_bytes_total{sensor=\"imu\"}"], static_cast<double>(imu.size()));
   EXPECT_EQ(m["terraind_nav_messages_total{sensor=\"imu\"}"], 400.0);
@@ -150,19 +177,12 @@ TEST(DaemonNav, GroundSpeedPulsesOnAGpioLineFeedTheEkf) {
   const auto gpio = dir / "gpio";
   std::filesystem::create_directories(gpio);
   { std::ofstream(gpio / "speed") << "0\n"; }
-  const auto model = t::model_file(dir);
-  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
-  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
-  t::NotifySocket notify(dir / "notify.sock");
-  t::Child d({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
-              "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
-              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
-              "can.log_path=" + (dir / "commands.log").string(), "--set", "model.path=" + model.string(), "--set",
-              "gpio.backend=file", "--set", "gpio.file_dir=" + gpio.string(), "--set", "gpio.speed_pulse_line=speed",
-              "--set", "egomotion.source=icp", "--set", "egomotion.guess=ekf", "--set",
-              "egomotion.radar_pulses_per_m=1", "--set", "egomotion.radar_window_s=0.3"},
-             {notify.env()}, dir / "terraind.log");
-  ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  NavDaemon nd(dir, {"gpio.backend=file", "gpio.file_dir=" + gpio.string(), "gpio.speed_pulse_line=speed",
+                     "egomotion.source=icp", "egomotion.guess=ekf", "egomotion.radar_pulses_per_m=1",
+                     "egomotion.radar_window_s=0.3"});
+  ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  t::Child& d = nd.child;
+  const std::uint16_t lidar_port = nd.lidar_port, status_port = nd.status_port;
   std::atomic<bool> stop{false};
   std::thread radar([&] {
     int level = 0;
@@ -189,12 +209,7 @@ TEST(DaemonNav, GroundSpeedPulsesOnAGpioLineFeedTheEkf) {
     ASSERT_LT(std::chrono::steady_clock::now(), end) << "scans never settled";
     std::this_thread::sleep_for(100ms);
   }
-  std::string seen;
-  for (const auto& [k, v] : m) {
-    if (k.find("nav_") != std::string::npos || k.find("ekf") != std::string::npos || k.find("egomotion") != std::string::npos) {
-      seen += k + " " + std::to_string(v) + "\n";
-    }
-  }
+  const std::string seen = nav_metrics(m);
   SCOPED_TRACE(seen);
   // A speed every 0.3 s or so over the 2.5 s (measured: 7).
   EXPECT_GE(m["terraind_nav_messages_total{sensor=\"radar\"}"], 4.0);
