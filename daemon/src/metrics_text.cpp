@@ -126,7 +126,7 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           m.egomotion_ekf_guesses.get());
   o << "# HELP terraind_ekf_inputs_total EKF inputs by kind and outcome (docs/egomotion.md).\n"
        "# TYPE terraind_ekf_inputs_total counter\n";
-  for (int k = 0; k < kNumNavKinds; ++k) {
+  for (int k = 0; k < kNumEkfInputs; ++k) {
     for (int r = 0; r < kNumEkfOutcomes; ++r) {
       o << "terraind_ekf_inputs_total{input=\"" << egomotion::to_string(static_cast<egomotion::EkfInput>(k))
         << "\",outcome=\"" << egomotion::to_string(static_cast<egomotion::EkfStatus>(r)) << "\"} "
@@ -187,7 +187,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"carried_cells\": " << m.carried_cells.get()
     << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get();
   o << ",\n  \"ekf_inputs\": {";
-  for (int k = 0; k < kNumNavKinds; ++k) {
+  for (int k = 0; k < kNumEkfInputs; ++k) {
     o << (k ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfInput>(k)) << "\": {";
     for (int r = 0; r < kNumEkfOutcomes; ++r) {
       o << (r ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfStatus>(r)) << "\": "

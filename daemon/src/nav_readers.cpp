@@ -5,7 +5,6 @@
 
 #include <Eigen/Geometry>
 
-#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -41,6 +40,15 @@ bool nwu_from(xbus::Frame f, Eigen::Matrix3d& out) {
   return false;
 }
 
+/// The host time of a device time (ClockAnchor), counting the anchor's restarts.
+std::int64_t anchored(egomotion::ClockAnchor& clock, std::int64_t device_ns, std::int64_t arrival_ns,
+                      NavSensorMetrics& m) {
+  const std::uint64_t restarts = clock.restarts();
+  const std::int64_t t = clock.host_time(device_ns, arrival_ns);
+  if (clock.restarts() != restarts) m.clock_restarts.add();
+  return t;
+}
+
 }  // namespace
 
 ImuDecoder::ImuDecoder(const config::ImuConfig& c) : c_(c), clock_(kTickPeriodNs) {
@@ -70,20 +78,16 @@ void ImuDecoder::feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_
   }
   const xbus::FramerCounters& fc = framer_.counters();
   const std::uint64_t bad = fc.bad_checksum + fc.oversize;
-  if (bad != framer_bad_) {
-    m.bad.add(bad - framer_bad_);
-    framer_bad_ = bad;
-  }
+  m.bad.add(bad - framer_bad_);
+  framer_bad_ = bad;
 }
 
 void ImuDecoder::message(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m) {
   const xbus::MtData2& d = data_;
-  std::int64_t t = arrival_ns;
-  if (d.has_sample_time_fine) {
-    const std::uint64_t restarts = clock_.restarts();
-    t = clock_.host_time(static_cast<std::int64_t>(d.sample_time_fine) * kTickNs, arrival_ns);
-    if (clock_.restarts() != restarts) m.clock_restarts.add();
-  }
+  const std::int64_t t =
+      d.has_sample_time_fine
+          ? anchored(clock_, static_cast<std::int64_t>(d.sample_time_fine) * kTickNs, arrival_ns, m)
+          : arrival_ns;
   bool used = false;
   if (d.rate_of_turn.present) {
     const Eigen::Vector3d w = vehicle_from_imu_ * Eigen::Vector3d(d.rate_of_turn.v[0], d.rate_of_turn.v[1], d.rate_of_turn.v[2]);
@@ -149,8 +153,7 @@ void LidarGpsDecoder::feed(const hal::Datagram& d, NavSink& sink, NavSensorMetri
     m.unused.add();  // no receiver attached
     return;
   }
-  if (packet_.nmea_size == last_size_ && std::equal(last_.begin(), last_.begin() + static_cast<std::ptrdiff_t>(last_size_),
-                                                    packet_.nmea_text.begin())) {
+  if (std::string_view(packet_.nmea_text.data(), packet_.nmea_size) == std::string_view(last_.data(), last_size_)) {
     m.unused.add();  // the sentence of the packets before: already taken
     return;
   }
@@ -185,20 +188,13 @@ void GpsDecoder::feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_
     }
   }
   const std::uint64_t lost = lines_.overlong() + lines_.cut_lines();
-  if (lost != overlong_ + cut_) {
-    m.bad.add(lost - overlong_ - cut_);
-    overlong_ = lines_.overlong();
-    cut_ = lines_.cut_lines();
-  }
+  m.bad.add(lost - lines_lost_);
+  lines_lost_ = lost;
 }
 
 void GpsDecoder::sentence(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m) {
   const auto stamp = [&](const nmea::UtcTime& u) {
-    if (!u.present) return arrival_ns;
-    const std::uint64_t restarts = clock_.restarts();
-    const std::int64_t t = clock_.host_time(u.ns_of_day(), arrival_ns);
-    if (clock_.restarts() != restarts) m.clock_restarts.add();
-    return t;
+    return u.present ? anchored(clock_, u.ns_of_day(), arrival_ns, m) : arrival_ns;
   };
   if (s_.kind == nmea::Formatter::Gga) {
     const nmea::Gga& g = s_.gga;
@@ -226,9 +222,9 @@ NavReader::NavReader(std::unique_ptr<hal::SerialPort> port, NavSensor which, con
                      NavRing& ring, NavSensorMetrics& m, RtLog& log)
     : port_(std::move(port)), which_(which), m_(m), sink_(ring, m), log_(log) {
   if (which == NavSensor::Imu) {
-    imu_ = std::make_unique<ImuDecoder>(c.egomotion.imu);
+    decoder_ = std::make_unique<ImuDecoder>(c.egomotion.imu);
   } else {
-    gps_ = std::make_unique<GpsDecoder>(c.egomotion.gps);
+    decoder_ = std::make_unique<GpsDecoder>(c.egomotion.gps);
   }
   thread_ = std::thread([this] { run(); });
 }
@@ -249,9 +245,7 @@ void NavReader::run() {
   while (!stop_.load(std::memory_order_relaxed)) {
     const hal::SerialRead r = port_->read(buf, kPollNs);
     if (r.status == hal::ReadStatus::Ok) {
-      const std::span<const std::uint8_t> bytes(buf.data(), r.bytes);
-      if (imu_) imu_->feed(bytes, r.arrival_ns, sink_, m_);
-      if (gps_) gps_->feed(bytes, r.arrival_ns, sink_, m_);
+      decoder_->feed(std::span<const std::uint8_t>(buf.data(), r.bytes), r.arrival_ns, sink_, m_);
     } else if (r.status == hal::ReadStatus::End) {
       log_.log(LogLevel::Warn, "%.*s: end of input", n, name.data());
       return;

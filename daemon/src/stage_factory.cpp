@@ -216,6 +216,9 @@ class EgomotionWorker {
   std::thread thread_;  // last: starts once everything above exists
 };
 
+static_assert(kNumEkfInputs == static_cast<int>(egomotion::EkfInput::kCount));
+static_assert(kNumEkfOutcomes == static_cast<int>(egomotion::EkfStatus::Invalid) + 1);
+
 /// Terrain classifier (pipeline/terrain): grid, features, MRF, per-point labels.
 /// With egomotion.source icp, each scan is registered against the previous one (beside the
 /// binning, EgomotionWorker) and the label memory moved by that motion before the MRF is
@@ -273,7 +276,9 @@ class TerrainAdapter final : public TerrainStage {
         t.has_ekf = true;
         for (std::size_t k = 0; k < t.ekf_inputs.size(); ++k) {
           const egomotion::EkfInputCounts& e = n->ekf().counts(static_cast<egomotion::EkfInput>(k));
-          t.ekf_inputs[k] = {e.accepted, e.reinitialised, e.gated, e.stale, e.invalid};
+          for (std::size_t o = 0; o < t.ekf_inputs[k].size(); ++o) {
+            t.ekf_inputs[k][o] = e.of(static_cast<egomotion::EkfStatus>(o));
+          }
         }
       }
     }

@@ -18,7 +18,8 @@ constexpr std::array<double, 4> kGate = {0.0, 10.828, 13.816, 16.266};
 constexpr double kInitialPositionSigmaM = 1e4;  // before the first fix: anywhere near
 constexpr double kInitialAngleSigmaRad = std::numbers::pi;
 
-bool finite(double v) { return std::isfinite(v); }
+/// |v| <= limit, and so finite (false for NaN and infinities).
+bool within(double v, double limit) { return std::abs(v) <= limit; }
 
 }  // namespace
 
@@ -32,6 +33,25 @@ const char* to_string(EkfStatus s) {
   }
   return "?";
 }
+
+namespace {
+
+template <typename Counts>  // EkfInputCounts, const or not
+auto& outcome(Counts& c, EkfStatus s) {
+  switch (s) {
+    case EkfStatus::Accepted: return c.accepted;
+    case EkfStatus::Reinitialised: return c.reinitialised;
+    case EkfStatus::Gated: return c.gated;
+    case EkfStatus::Stale: return c.stale;
+    case EkfStatus::Invalid: break;
+  }
+  return c.invalid;
+}
+
+}  // namespace
+
+std::uint64_t& EkfInputCounts::of(EkfStatus s) { return outcome(*this, s); }
+std::uint64_t EkfInputCounts::of(EkfStatus s) const { return outcome(*this, s); }
 
 const char* to_string(EkfInput k) {
   switch (k) {
@@ -68,6 +88,7 @@ void Ekf::reset() {
   t_ns_ = 0;
   odometry_ = Pose2d{};
   started_ = position_known_ = speed_known_ = tilt_known_ = yaw_known_ = false;
+  fixes_ = 0;
   omega_.setZero();
   omega_t_ns_ = 0;
   have_omega_ = false;
@@ -75,19 +96,7 @@ void Ekf::reset() {
   // counts_ are kept: they count over the filter's life, across resets.
 }
 
-bool Ekf::sigma_ok(double sigma) const { return finite(sigma) && sigma > 0.0 && sigma <= config_.max_sigma; }
-
-EkfStatus Ekf::count(EkfInput kind, EkfStatus s) {
-  EkfInputCounts& c = counts_[static_cast<std::size_t>(kind)];
-  switch (s) {
-    case EkfStatus::Accepted: ++c.accepted; break;
-    case EkfStatus::Reinitialised: ++c.reinitialised; break;
-    case EkfStatus::Gated: ++c.gated; break;
-    case EkfStatus::Stale: ++c.stale; break;
-    case EkfStatus::Invalid: ++c.invalid; break;
-  }
-  return s;
-}
+bool Ekf::sigma_ok(double sigma) const { return sigma > 0.0 && sigma <= config_.max_sigma; }
 
 EkfStatus Ekf::advance(std::int64_t t_ns) {
   if (!started_) {
@@ -252,7 +261,7 @@ EkfStatus Ekf::rates(std::int64_t t_ns, const Eigen::Vector3d& w) {
 
 EkfStatus Ekf::scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known) {
   const double limit = index == kV ? config_.max_speed_mps : 4.0 * std::numbers::pi;
-  if (!finite(z) || std::abs(z) > limit || !sigma_ok(sigma)) return count(kind, EkfStatus::Invalid);
+  if (!within(z, limit) || !sigma_ok(sigma)) return count(kind, EkfStatus::Invalid);
   const EkfStatus s = advance(t_ns);
   if (s != EkfStatus::Accepted) return count(kind, s);
   const EkfStatus out =
@@ -269,9 +278,8 @@ EkfStatus Ekf::attitude(std::int64_t t_ns, double roll, double pitch, double yaw
                         double sigma_yaw) {
   const bool use_yaw = sigma_yaw > 0.0;
   constexpr double kTurns = 4.0 * std::numbers::pi;  // an angle given as more than two turns is not one
-  if (!finite(roll) || std::abs(roll) > kTurns || !finite(pitch) || !sigma_ok(sigma_tilt) ||
-      (use_yaw && (!finite(yaw) || std::abs(yaw) > kTurns || !sigma_ok(sigma_yaw))) ||
-      std::abs(pitch) > config_.max_pitch_rad) {
+  if (!within(roll, kTurns) || !within(pitch, config_.max_pitch_rad) || !sigma_ok(sigma_tilt) ||
+      (use_yaw && (!within(yaw, kTurns) || !sigma_ok(sigma_yaw)))) {
     return count(EkfInput::Attitude, EkfStatus::Invalid);
   }
   const EkfStatus s = advance(t_ns);
@@ -296,8 +304,8 @@ EkfStatus Ekf::course(std::int64_t t_ns, double yaw, double sigma) {
 EkfStatus Ekf::position(std::int64_t t_ns, const Eigen::Vector3d& p, double sigma_h, double sigma_v) {
   const bool use_z = sigma_v > 0.0;
   const double lim = config_.max_position_m;
-  if (!finite(p.x()) || !finite(p.y()) || std::abs(p.x()) > lim || std::abs(p.y()) > lim || !sigma_ok(sigma_h) ||
-      (use_z && (!finite(p.z()) || std::abs(p.z()) > lim || !sigma_ok(sigma_v)))) {
+  if (!within(p.x(), lim) || !within(p.y(), lim) || !sigma_ok(sigma_h) ||
+      (use_z && (!within(p.z(), lim) || !sigma_ok(sigma_v)))) {
     return count(EkfInput::Position, EkfStatus::Invalid);
   }
   const EkfStatus s = advance(t_ns);
@@ -308,6 +316,7 @@ EkfStatus Ekf::position(std::int64_t t_ns, const Eigen::Vector3d& p, double sigm
             : measure<2>(EkfInput::Position, {kX, kY}, Eigen::Vector2d(p.x(), p.y()),
                          Eigen::Vector2d(sigma_h, sigma_h), position_known_);
   position_known_ = true;
+  if (out != EkfStatus::Gated) ++fixes_;
   return count(EkfInput::Position, out);
 }
 

@@ -66,43 +66,27 @@ bool PulseSpeed::update(std::uint64_t edges, std::int64_t t_ns, double& speed_mp
 Navigator::Navigator(const NavigatorConfig& config) : config_(config), ekf_(config.ekf), ahead_(config.ekf) {}
 
 EkfStatus Navigator::feed(const NavMeasurement& m) {
-  const EkfStatus s = feed_filter(m);
-  if (ekf_.restarts() != ekf_restarts_) {  // a long silence started the filter again
-    ekf_restarts_ = ekf_.restarts();
-    fixes_ = 0;
-    have_speed_ = false;
-    have_scan_pose_ = false;
-    if (m.kind == NavKind::Speed && s == EkfStatus::Accepted) have_speed_ = true;
-    if (m.kind == NavKind::Fix && s == EkfStatus::Accepted) fixes_ = 1;
-  }
-  if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised || s == EkfStatus::Gated) {
-    last_input_ns_ = std::max(last_input_ns_, m.t_ns);
-    have_input_ = true;
-  }
-  return s;
-}
-
-EkfStatus Navigator::feed_filter(const NavMeasurement& m) {
   EkfStatus s = EkfStatus::Invalid;
   switch (m.kind) {
     case NavKind::Rates: s = ekf_.rates(m.t_ns, {m.v[0], m.v[1], m.v[2]}); break;
     case NavKind::Attitude: s = ekf_.attitude(m.t_ns, m.v[0], m.v[1], m.v[2], m.sigma, m.sigma2); break;
-    case NavKind::Speed:
-      s = ekf_.speed(m.t_ns, m.v[0], m.sigma);
-      if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised) have_speed_ = true;
-      break;
+    case NavKind::Speed: s = ekf_.speed(m.t_ns, m.v[0], m.sigma); break;
     case NavKind::Course: s = ekf_.course(m.t_ns, m.v[0], m.sigma); break;
     case NavKind::Fix: {
-      if (!frame_.valid()) frame_ = LocalFrame(m.v[0], m.v[1], std::isfinite(m.v[2]) ? m.v[2] : 0.0);
+      const double height = std::isfinite(m.v[2]) ? m.v[2] : 0.0;  // NaN: a fix without one
+      if (!frame_.valid()) frame_ = LocalFrame(m.v[0], m.v[1], height);
       if (!frame_.valid()) {  // not a place on earth: the filter counts it as invalid
         s = ekf_.position(m.t_ns, {NAN, NAN, NAN}, m.sigma, m.sigma2);
         break;
       }
-      const Eigen::Vector3d p = frame_.to_nwu(m.v[0], m.v[1], std::isfinite(m.v[2]) ? m.v[2] : 0.0);
+      const Eigen::Vector3d p = frame_.to_nwu(m.v[0], m.v[1], height);
       s = ekf_.position(m.t_ns, p, m.sigma, m.sigma2);
-      if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised) ++fixes_;
       break;
     }
+  }
+  if (s == EkfStatus::Accepted || s == EkfStatus::Reinitialised || s == EkfStatus::Gated) {
+    last_input_ns_ = std::max(last_input_ns_, m.t_ns);
+    have_input_ = true;
   }
   return s;
 }
@@ -116,14 +100,16 @@ bool Navigator::motion_to_scan(std::int64_t scan_ns, Pose2d& out) {
     return false;
   }
   const bool fresh = static_cast<double>(scan_ns - last_input_ns_) * 1e-9 <= config_.max_input_age_s;
-  const bool speed = have_speed_ || fixes_ >= 2;
+  const bool speed = ahead_.speed_known() || ahead_.fixes() >= 2;
   const Pose2d now = ahead_.odometry();  // not the corrected pose: fixes would jump it
-  const bool told = fresh && speed && have_scan_pose_;
+  // A filter that restarted since the previous scan (a long silence) has a new odometry frame.
+  const bool told = fresh && speed && have_scan_pose_ && ahead_.restarts() == scan_pose_restarts_;
   if (told) {
     out = sensor_motion(scan_pose_, now, config_.mount);
     ++guesses_;
   }
   scan_pose_ = now;
+  scan_pose_restarts_ = ahead_.restarts();
   have_scan_pose_ = fresh && speed;
   return told;
 }

@@ -76,14 +76,23 @@ class LidarGpsDecoder {
   std::size_t last_size_ = 0;
 };
 
+/// A serial device's byte stream -> measurements (what a NavReader runs).
+class ByteDecoder {
+ public:
+  virtual ~ByteDecoder() = default;
+  virtual void feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
+                    NavSensorMetrics& m) = 0;
+};
+
 /// Xbus bytes -> rates of turn, attitude (EulerAngles or Quaternion, in whatever frame the
 /// device reports: ENU, NED or NWU) and, with imu.gnss, an MTi-G's fixes. The device's sample
 /// time (SampleTimeFine, 10 kHz) is mapped onto the host clock (ClockAnchor); rates and
 /// attitude are turned from the IMU's axes into the vehicle's by imu.mount_rpy_deg.
-class ImuDecoder {
+class ImuDecoder final : public ByteDecoder {
  public:
   explicit ImuDecoder(const config::ImuConfig& c);
-  void feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m);
+  void feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
+            NavSensorMetrics& m) override;
 
  private:
   void message(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m);
@@ -99,10 +108,11 @@ class ImuDecoder {
 /// gps.min_course_speed_mps, course over ground. The sentence's UTC time of day is mapped onto
 /// the host clock (ClockAnchor, one day's period). GGA without a fix (quality 0), entered by
 /// hand (7) or simulated (8), and RMC with status V are counted as unused.
-class GpsDecoder {
+class GpsDecoder final : public ByteDecoder {
  public:
   explicit GpsDecoder(const config::GpsConfig& c);
-  void feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m);
+  void feed(std::span<const std::uint8_t> bytes, std::int64_t arrival_ns, NavSink& sink,
+            NavSensorMetrics& m) override;
 
  private:
   void sentence(std::int64_t arrival_ns, NavSink& sink, NavSensorMetrics& m);
@@ -110,7 +120,7 @@ class GpsDecoder {
   hal::nmea::LineAssembler lines_;
   hal::nmea::Sentence s_;
   egomotion::ClockAnchor clock_;
-  std::uint64_t overlong_ = 0, cut_ = 0;
+  std::uint64_t lines_lost_ = 0;  ///< overlong and cut lines already counted
 };
 
 /// One device's reader thread: its port, its decoder, its ring. Started at construction,
@@ -132,8 +142,7 @@ class NavReader {
   NavSensorMetrics& m_;
   RingSink sink_;
   RtLog& log_;
-  std::unique_ptr<ImuDecoder> imu_;
-  std::unique_ptr<GpsDecoder> gps_;
+  std::unique_ptr<ByteDecoder> decoder_;
   std::atomic<bool> stop_{false};
   std::thread thread_;  // last: starts once everything above exists
 };

@@ -20,6 +20,7 @@
 #include "terraind/hal/packet_source.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/point.hpp"
+#include "terraind/pipeline/stage_metrics.hpp"
 #include "terraind/pipeline/terrain.hpp"
 #include "terraind/pipeline/vehicle/frames.hpp"
 
@@ -47,7 +48,7 @@ struct TerrainScanCounts {
   bool ekf_guess = false;           ///< the registration started from the EKF's motion
   bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
   /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).
-  std::array<std::array<std::uint64_t, 5>, 5> ekf_inputs{};
+  std::array<std::array<std::uint64_t, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).

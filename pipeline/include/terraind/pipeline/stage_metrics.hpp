@@ -171,9 +171,9 @@ struct NavSensorMetrics {
   Counter clock_restarts; ///< the device's clock went back (ClockAnchor)
 };
 
-/// The EKF's input outcomes by kind (egomotion::NavKind x EkfStatus), mirrored from the
+/// The EKF's input outcomes by kind (egomotion::EkfInput x EkfStatus), mirrored from the
 /// filter's own counts by the perception thread after each scan.
-inline constexpr int kNumNavKinds = 5;
+inline constexpr int kNumEkfInputs = 5;
 inline constexpr int kNumEkfOutcomes = 5;
 
 /// Everything the status endpoint, metrics.json and the watchdog read.
@@ -198,7 +198,7 @@ struct PipelineMetrics {
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
   Counter egomotion_ekf_guesses;  ///< scans whose ICP started from the EKF's prediction
-  std::array<std::array<Counter, kNumEkfOutcomes>, kNumNavKinds> ekf_inputs{};
+  std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one

@@ -45,7 +45,7 @@ struct EkfConfig {
   double initial_speed_sigma_mps = 10.0;
   /// After this many fixes in a row refused by the gate, a measurement kind re-initialises its
   /// part of the state from the next one (a GPS that jumped back after an outage, an
-  /// attitude reference realigned), counted in EkfCounts::reinitialised.
+  /// attitude reference realigned), counted in EkfInputCounts::reinitialised.
   int reinitialise_after = 5;
   /// Pitch beyond this (from level) is refused: the Euler rates are singular at 90 deg.
   double max_pitch_rad = 1.2;
@@ -81,6 +81,9 @@ struct EkfInputCounts {
   std::uint64_t gated = 0;
   std::uint64_t stale = 0;
   std::uint64_t invalid = 0;
+  /// The count of one outcome.
+  [[nodiscard]] std::uint64_t& of(EkfStatus s);
+  [[nodiscard]] std::uint64_t of(EkfStatus s) const;
 };
 
 class Ekf {
@@ -109,16 +112,14 @@ class Ekf {
   /// Predicts to t with the rates held (what a scan stamp asks for); Stale if t is older.
   EkfStatus predict_to(std::int64_t t_ns);
 
-  /// Whether the filter has started (its first input), and which parts of the state have been
-  /// measured since: until then those parts carry their initial uncertainty.
-  [[nodiscard]] bool started() const { return started_; }
+  /// Which parts of the state have been measured since the filter (re)started: until then
+  /// those parts carry their initial uncertainty. fixes(): position fixes taken since.
   [[nodiscard]] bool position_known() const { return position_known_; }
-  [[nodiscard]] bool attitude_known() const { return tilt_known_ && yaw_known_; }
+  [[nodiscard]] bool speed_known() const { return speed_known_; }
+  [[nodiscard]] int fixes() const { return fixes_; }
   [[nodiscard]] std::int64_t time_ns() const { return t_ns_; }
   [[nodiscard]] const EkfState& state() const { return x_; }
   [[nodiscard]] const EkfCovariance& covariance() const { return p_; }
-  /// The planar pose (x, y, yaw) in the local frame.
-  [[nodiscard]] Pose2d planar_pose() const { return {x_[kX], x_[kY], x_[kYaw]}; }
   /// The dead-reckoned pose: the predictions alone (eq. 4.7) added up in a frame of their own,
   /// each step along the odometry's own heading, which only the rates turn. Updates change the
   /// speed and rates the next steps use, but never move it: a GPS fix that pulls the state 4 m
@@ -149,7 +150,10 @@ class Ekf {
   EkfStatus scalar(EkfInput kind, int index, std::int64_t t_ns, double z, double sigma, bool& known);
   void wrap_angles();
   [[nodiscard]] bool sigma_ok(double sigma) const;
-  EkfStatus count(EkfInput kind, EkfStatus s);
+  EkfStatus count(EkfInput kind, EkfStatus s) {
+    ++counts_[static_cast<std::size_t>(kind)].of(s);
+    return s;
+  }
 
   EkfConfig config_;
   EkfState x_;
@@ -158,6 +162,7 @@ class Ekf {
   Pose2d odometry_;
   bool started_ = false;
   bool position_known_ = false, speed_known_ = false, tilt_known_ = false, yaw_known_ = false;
+  int fixes_ = 0;
   Eigen::Vector3d omega_ = Eigen::Vector3d::Zero();
   std::int64_t omega_t_ns_ = 0;
   bool have_omega_ = false;

@@ -103,17 +103,14 @@ class Navigator {
   [[nodiscard]] std::uint64_t guesses() const { return guesses_; }
 
  private:
-  EkfStatus feed_filter(const NavMeasurement& m);
   NavigatorConfig config_;
   Ekf ekf_;
-  std::uint64_t ekf_restarts_ = 0;
   Ekf ahead_;  ///< the filter predicted to the scan (a copy: no allocation)
   LocalFrame frame_;
   std::int64_t last_input_ns_ = 0;
   bool have_input_ = false;
-  int fixes_ = 0;
-  bool have_speed_ = false;
   Pose2d scan_pose_;
+  std::uint64_t scan_pose_restarts_ = 0;  ///< the filter's restarts when scan_pose_ was taken
   bool have_scan_pose_ = false;
   std::uint64_t guesses_ = 0;
 };
