@@ -177,6 +177,19 @@ class TerrainClassifier {
   [[nodiscard]] std::span<const std::int32_t> point_cells() const {
     return {point_cell_.data(), last_points_};
   }
+  /// After compute_features/classify: input point i in the levelled grid frame (valid where
+  /// point_cells()[i] >= 0).
+  void point_levelled(std::size_t i, float& x, float& y, float& z) const {
+    const int c = point_cell_[i];
+    const float cell = static_cast<float>(config_.geometry.cell_m);
+    const float origin = static_cast<float>(config_.geometry.origin_m());
+    x = origin + (static_cast<float>(c % n_) + 0.5F) * cell + point_z_[3 * i];
+    y = origin + (static_cast<float>(c / n_) + 0.5F) * cell + point_z_[3 * i + 1];
+    z = point_z_[3 * i + 2];
+  }
+  /// The ground elevation of a cell (levelled z) that the per-point rule measures heights from
+  /// (docs/terrain.md, "Ground elevation"); +inf where no ground was found near it.
+  [[nodiscard]] float cell_ground(int cell) const { return cell_ground_[static_cast<std::size_t>(cell)]; }
   /// Number of points in a cell, and whether it has features.
   [[nodiscard]] int cell_count(int cell) const { return count_[static_cast<std::size_t>(cell)]; }
   [[nodiscard]] bool has_features(int cell) const {

@@ -1,0 +1,406 @@
+#include "terraind/pipeline/tracking/tracker.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <stdexcept>
+#include <string>
+
+namespace terraind::tracking {
+
+namespace {
+void require(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument("tracking.tracker: " + what);
+}
+bool positive(double v) { return std::isfinite(v) && v > 0.0; }
+
+struct Point2 {
+  double x, y;
+};
+Point2 apply(const egomotion::Pose2d& p, double x, double y) {
+  const double c = std::cos(p.yaw_rad), s = std::sin(p.yaw_rad);
+  return {p.x_m + c * x - s * y, p.y_m + s * x + c * y};
+}
+double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
+}  // namespace
+
+Tracker::Tracker(const TrackerConfig& config) : config_(config) {
+  require(config.max_tracks >= 1 && config.max_tracks <= 4096, "max_tracks must be 1..4096");
+  require(config.max_misses >= 0, "max_misses must be >= 0");
+  require(positive(config.max_gap_s), "max_gap_s must be > 0");
+  require(positive(config.gate_chi2), "gate_chi2 must be > 0");
+  require(positive(config.measurement_sigma_m), "measurement_sigma_m must be > 0");
+  require(positive(config.vehicle_accel_sigma_mps2) && positive(config.pedestrian_accel_sigma_mps2),
+          "the accel sigmas must be > 0");
+  require(positive(config.initial_speed_sigma_mps), "initial_speed_sigma_mps must be > 0");
+  require(config.min_hits >= 2, "min_hits must be >= 2 (a speed needs two detections)");
+  require(config.vehicle_min_speed_mps >= 0.0 && config.pedestrian_min_speed_mps >= 0.0 &&
+              config.min_speed_chi2 >= 0.0 && config.vehicle_min_travel_m >= 0.0 &&
+              config.pedestrian_min_travel_m >= 0.0,
+          "the minimum speeds, travels and min_speed_chi2 must be >= 0");
+  require(config.min_evidence_cells >= 0, "min_evidence_cells must be >= 0");
+  require(std::isfinite(config.min_evidence_per_scan) && config.min_evidence_per_scan >= 0.0,
+          "min_evidence_per_scan must be >= 0");
+  require(config.trail_capacity >= 2, "trail_capacity must be >= 2");
+  require(positive(config.trail_spacing_m), "trail_spacing_m must be > 0");
+  require(config.max_lost_trails >= 0, "max_lost_trails must be >= 0");
+  require(positive(config.trail_max_age_s), "trail_max_age_s must be > 0");
+  require(std::isfinite(config.max_prediction_s) && config.max_prediction_s >= 0.0,
+          "max_prediction_s must be >= 0");
+  require(positive(config.prediction_step_s), "prediction_step_s must be > 0");
+  require(std::isfinite(config.max_turn_rate_rps) && config.max_turn_rate_rps >= 0.0,
+          "max_turn_rate_rps must be >= 0");
+  steps_ = static_cast<int>(std::floor(config.max_prediction_s / config.prediction_step_s + 1e-9));
+  require(steps_ <= 1000, "max_prediction_s / prediction_step_s must be at most 1000 steps");
+  tracks_.resize(static_cast<std::size_t>(config.max_tracks));
+  trails_.resize(static_cast<std::size_t>(config.max_tracks + config.max_lost_trails));
+  for (Trail& t : trails_) t.entries.resize(static_cast<std::size_t>(config.trail_capacity));
+  require(config.max_detections >= 1 && config.max_detections <= 4096, "max_detections must be 1..4096");
+  track_used_.assign(static_cast<std::size_t>(config.max_tracks), 0);
+  det_used_.assign(static_cast<std::size_t>(config.max_detections), 0);
+  pairs_.reserve(static_cast<std::size_t>(config.max_tracks) * static_cast<std::size_t>(config.max_detections));
+  prediction_.resize(static_cast<std::size_t>(std::max(steps_, 1)));
+}
+
+void Tracker::reset() {
+  active_ = 0;
+  for (Trail& t : trails_) {
+    t.in_use = false;
+    t.count = 0;
+  }
+  odometry_ = {};
+  started_ = false;
+  ++stats_.resets;
+  stats_.active = stats_.moving = stats_.lost_trails = 0;
+}
+
+int Tracker::take_trail_slot(std::int64_t now_ns) {
+  int oldest = -1;
+  for (std::size_t i = 0; i < trails_.size(); ++i) {
+    Trail& t = trails_[i];
+    if (t.in_use && !t.alive &&
+        static_cast<double>(now_ns - t.last_ns) * 1e-9 > config_.trail_max_age_s) {
+      t.in_use = false;  // aged out
+    }
+    if (!t.in_use) return static_cast<int>(i);
+    if (!t.alive && (oldest < 0 || t.last_ns < trails_[static_cast<std::size_t>(oldest)].last_ns)) {
+      oldest = static_cast<int>(i);
+    }
+  }
+  return oldest;  // the oldest lost trail gives its slot (-1: all held by tracks)
+}
+
+void Tracker::append_trail(Track& t, std::int64_t now_ns) {
+  if (t.trail < 0) return;
+  Trail& tr = trails_[static_cast<std::size_t>(t.trail)];
+  TrailEntry e;
+  e.x_m = t.x(0);
+  e.y_m = t.x(1);
+  e.yaw_rad = t.heading_known ? t.heading : t.box_yaw;
+  e.speed_mps = static_cast<float>(t.speed());
+  e.length_m = t.length_m;
+  e.width_m = t.width_m;
+  tr.cls = t.cls;
+  tr.moving = t.moving;
+  tr.last_ns = now_ns;
+  if (tr.count > 0) {
+    TrailEntry& last = tr.entries[static_cast<std::size_t>(tr.count - 1)];
+    if (std::hypot(e.x_m - last.x_m, e.y_m - last.y_m) < config_.trail_spacing_m) {
+      // not far enough for a new entry: keep the newest size, which only grows
+      last.length_m = e.length_m;
+      last.width_m = e.width_m;
+      return;
+    }
+  }
+  if (tr.count == config_.trail_capacity) {
+    // full: drop every other entry of the older half, keeping the whole trail's extent
+    int w = 1;
+    const int half = tr.count / 2;
+    for (int r = 2; r < half; r += 2) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
+    for (int r = half; r < tr.count; ++r) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
+    tr.count = w;
+  }
+  tr.entries[static_cast<std::size_t>(tr.count++)] = e;
+}
+
+void Tracker::release_track(int index, std::int64_t now_ns) {
+  Track& t = tracks_[static_cast<std::size_t>(index)];
+  if (t.trail >= 0) {
+    Trail& tr = trails_[static_cast<std::size_t>(t.trail)];
+    tr.alive = false;
+    tr.last_ns = now_ns;
+    // only a moving object's trail says where traffic goes
+    if (!t.moving || config_.max_lost_trails == 0) tr.in_use = false;
+  }
+  if (t.moving) ++stats_.tracks_lost;
+  tracks_[static_cast<std::size_t>(index)] = tracks_[static_cast<std::size_t>(active_ - 1)];
+  --active_;
+}
+
+void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_ns,
+                     const egomotion::Pose2d* previous_from_current, const ObjectExtractor* objects,
+                     const ChangeMaps* change) {
+  const bool evidence = objects != nullptr && change != nullptr;
+  double dt = static_cast<double>(stamp_ns - last_ns_) * 1e-9;
+  if (started_ && (previous_from_current == nullptr || !(dt > 0.0) || dt > config_.max_gap_s)) reset();
+  if (!started_) {
+    started_ = true;
+    odometry_ = {};
+    dt = 0.0;
+  } else {
+    odometry_ = egomotion::compose(odometry_, *previous_from_current);
+  }
+  last_ns_ = stamp_ns;
+  stats_.detections += detections.size();
+  if (detections.size() > static_cast<std::size_t>(config_.max_detections)) {
+    stats_.detections_ignored += detections.size() - static_cast<std::size_t>(config_.max_detections);
+    detections = detections.first(static_cast<std::size_t>(config_.max_detections));
+  }
+
+  // predict
+  for (int i = 0; i < active_; ++i) {
+    Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (dt <= 0.0) continue;
+    Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
+    F(0, 2) = F(1, 3) = dt;
+    const double q = t.cls == ObjectClass::Pedestrian ? config_.pedestrian_accel_sigma_mps2
+                                                      : config_.vehicle_accel_sigma_mps2;
+    const double q2 = q * q, dt2 = dt * dt;
+    Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
+    Q(0, 0) = Q(1, 1) = q2 * dt2 * dt2 / 4.0;
+    Q(0, 2) = Q(2, 0) = Q(1, 3) = Q(3, 1) = q2 * dt2 * dt / 2.0;
+    Q(2, 2) = Q(3, 3) = q2 * dt2;
+    t.x = F * t.x;
+    t.P = (F * t.P * F.transpose() + Q).eval();
+  }
+
+  // gate and associate: global nearest neighbour, greedy over the pairs by distance
+  const auto nd = detections.size();
+  std::fill(det_used_.begin(), det_used_.begin() + static_cast<std::ptrdiff_t>(nd), std::uint8_t{0});
+  std::fill(track_used_.begin(), track_used_.end(), std::uint8_t{0});
+  pairs_.clear();
+  const double r2 = config_.measurement_sigma_m * config_.measurement_sigma_m;
+  for (int i = 0; i < active_; ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
+    S(0, 0) += r2;
+    S(1, 1) += r2;
+    const Eigen::Matrix2d Si = S.inverse();
+    for (std::size_t j = 0; j < nd; ++j) {
+      const Point2 z = apply(odometry_, detections[j].x_m, detections[j].y_m);
+      const Eigen::Vector2d y(z.x - t.x(0), z.y - t.x(1));
+      const double d2 = y.dot(Si * y);
+      if (d2 <= config_.gate_chi2) pairs_.push_back({d2, i, static_cast<int>(j)});  // reserved
+    }
+  }
+  std::sort(pairs_.begin(), pairs_.end(), [](const Pair& a, const Pair& b) {
+    return a.d2 < b.d2 || (a.d2 == b.d2 && (a.track < b.track || (a.track == b.track && a.det < b.det)));
+  });
+  for (const Pair& p : pairs_) {
+    if (track_used_[static_cast<std::size_t>(p.track)] != 0 || det_used_[static_cast<std::size_t>(p.det)] != 0) continue;
+    track_used_[static_cast<std::size_t>(p.track)] = 1;
+    det_used_[static_cast<std::size_t>(p.det)] = 1;
+    ++stats_.associated;
+    Track& t = tracks_[static_cast<std::size_t>(p.track)];
+    const Detection& d = detections[static_cast<std::size_t>(p.det)];
+    const Point2 z = apply(odometry_, d.x_m, d.y_m);
+    Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
+    S(0, 0) += r2;
+    S(1, 1) += r2;
+    const Eigen::Matrix<double, 4, 2> K = t.P.leftCols<2>() * S.inverse();
+    const Eigen::Vector2d y(z.x - t.x(0), z.y - t.x(1));
+    t.x += K * y;
+    Eigen::Matrix4d IKH = Eigen::Matrix4d::Identity();
+    IKH.leftCols<2>() -= K;
+    Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
+    R(0, 0) = R(1, 1) = r2;
+    // Joseph form, symmetrised through a temporary (Eigen aliases P = 0.5 (P + P^T))
+    t.P = (IKH * t.P * IKH.transpose() + K * R.topLeftCorner<2, 2>() * K.transpose()).eval();
+    t.P = (0.5 * (t.P + t.P.transpose())).eval();
+    if (evidence) {
+      // the previous box, moved into this scan's frame
+      const egomotion::Pose2d to_cur = current_from_odometry();
+      const Point2 b = apply(to_cur, t.box_x, t.box_y);
+      t.evidence += change->newly_occupied(*objects, d) +
+                    change->vacated(b.x, b.y, t.box_yaw + to_cur.yaw_rad, t.length_m, t.width_m);
+    }
+    ++t.hits;
+    t.misses = 0;
+    ++t.votes[static_cast<std::size_t>(d.cls)];
+    t.cls = t.votes[1] >= t.votes[2] ? ObjectClass::Vehicle : ObjectClass::Pedestrian;
+    t.length_m = std::max(t.length_m, d.length_m);
+    t.width_m = std::max(t.width_m, d.width_m);
+    t.box_yaw = static_cast<float>(wrap(d.yaw_rad + odometry_.yaw_rad));
+    t.box_x = z.x;
+    t.box_y = z.y;
+    const double v = t.speed();
+    if (v > 0.5) {
+      const double h = std::atan2(t.x(3), t.x(2));
+      if (t.heading_known && dt > 0.0) {
+        const double rate = std::clamp(wrap(h - t.heading) / dt, -config_.max_turn_rate_rps, config_.max_turn_rate_rps);
+        t.turn_rate = 0.7 * t.turn_rate + 0.3 * rate;
+      }
+      t.heading = h;
+      t.heading_known = true;
+    }
+    if (!t.moving && t.hits >= config_.min_hits) {
+      const bool ped = t.cls == ObjectClass::Pedestrian;
+      const double vmin = ped ? config_.pedestrian_min_speed_mps : config_.vehicle_min_speed_mps;
+      const double travel_min = ped ? config_.pedestrian_min_travel_m : config_.vehicle_min_travel_m;
+      const Eigen::Vector2d vel = t.x.tail<2>();
+      const double chi2 = vel.dot(t.P.bottomRightCorner<2, 2>().inverse() * vel);
+      const double travel = std::hypot(t.x(0) - t.birth_x, t.x(1) - t.birth_y);
+      if (v >= vmin && chi2 >= config_.min_speed_chi2 && travel >= travel_min &&
+          (!evidence || (t.evidence >= config_.min_evidence_cells &&
+                         t.evidence >= config_.min_evidence_per_scan * (t.hits - 1)))) {
+        t.moving = true;
+        t.confirmed_ns = stamp_ns;
+        ++stats_.tracks_confirmed;
+      }
+    }
+    append_trail(t, stamp_ns);
+  }
+
+  // unseen tracks age out (iterate down: release moves the last track into the gap)
+  for (int i = active_ - 1; i >= 0; --i) {
+    if (track_used_[static_cast<std::size_t>(i)] != 0) continue;
+    Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (dt > 0.0 && ++t.misses > config_.max_misses) release_track(i, stamp_ns);
+  }
+
+  // new tracks from the unassociated detections
+  const double v2 = config_.initial_speed_sigma_mps * config_.initial_speed_sigma_mps;
+  for (std::size_t j = 0; j < nd; ++j) {
+    if (det_used_[j] != 0) continue;
+    const Detection& d = detections[j];
+    if (d.cls == ObjectClass::Other) continue;
+    if (active_ >= config_.max_tracks) {
+      ++stats_.tracks_refused;
+      continue;
+    }
+    const int slot = take_trail_slot(stamp_ns);
+    if (slot < 0) {
+      ++stats_.tracks_refused;
+      continue;
+    }
+    Track& t = tracks_[static_cast<std::size_t>(active_++)];
+    t = Track{};
+    t.id = next_id_++;
+    const Point2 z = apply(odometry_, d.x_m, d.y_m);
+    t.x << z.x, z.y, 0.0, 0.0;
+    t.P = Eigen::Matrix4d::Zero();
+    t.P(0, 0) = t.P(1, 1) = r2;
+    t.P(2, 2) = t.P(3, 3) = v2;
+    t.hits = 1;
+    t.votes[static_cast<std::size_t>(d.cls)] = 1;
+    t.cls = d.cls;
+    t.birth_x = z.x;
+    t.birth_y = z.y;
+    t.length_m = d.length_m;
+    t.width_m = d.width_m;
+    t.box_yaw = static_cast<float>(wrap(d.yaw_rad + odometry_.yaw_rad));
+    t.box_x = z.x;
+    t.box_y = z.y;
+    t.first_ns = stamp_ns;
+    t.trail = slot;
+    Trail& tr = trails_[static_cast<std::size_t>(slot)];
+    tr.in_use = true;
+    tr.alive = true;
+    tr.moving = false;
+    tr.track_id = t.id;
+    tr.count = 0;
+    append_trail(t, stamp_ns);
+    ++stats_.tracks_started;
+  }
+
+  stats_.active = active_;
+  stats_.moving = 0;
+  for (int i = 0; i < active_; ++i) stats_.moving += tracks_[static_cast<std::size_t>(i)].moving ? 1 : 0;
+  stats_.lost_trails = 0;
+  for (const Trail& t : trails_) stats_.lost_trails += (t.in_use && !t.alive) ? 1 : 0;
+}
+
+int Tracker::predict(const Track& t, std::span<TrailEntry> out) const {
+  if (!t.moving || t.cls != ObjectClass::Vehicle) return 0;
+  const int n = std::min(steps_, static_cast<int>(out.size()));
+  const double v = t.speed();
+  const double dt = config_.prediction_step_s;
+  double x = t.x(0), y = t.x(1), th = t.heading_known ? t.heading : std::atan2(t.x(3), t.x(2));
+  for (int k = 0; k < n; ++k) {
+    // eq. 6.4: each step moves dt * v along the heading, which turns by dt * turn rate
+    x += dt * v * std::cos(th);
+    y += dt * v * std::sin(th);
+    th = wrap(th + dt * t.turn_rate);
+    TrailEntry& e = out[static_cast<std::size_t>(k)];
+    e.x_m = x;
+    e.y_m = y;
+    e.yaw_rad = th;
+    e.speed_mps = static_cast<float>(v);
+    e.length_m = t.length_m;
+    e.width_m = t.width_m;
+    e.u = static_cast<float>(std::max(1.0 - (k + 1) * dt / config_.max_prediction_s, 0.0));
+  }
+  return n;
+}
+
+void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
+  const auto cells = static_cast<std::size_t>(geometry.num_cells());
+  if (out.size() != cells) throw std::invalid_argument("tracking.tracker: trail_prior needs one value per cell");
+  if (stamp_.size() != cells) {  // first call with this geometry (start-up)
+    stamp_.assign(cells, 0);
+    best_u_.assign(cells, 0.0F);
+    stamp_serial_ = 0;
+  }
+  std::fill(out.begin(), out.end(), 0.0F);
+  const egomotion::Pose2d to_current = current_from_odometry();
+  auto next_serial = [this]() {
+    if (++stamp_serial_ == std::numeric_limits<std::int32_t>::max()) {
+      std::fill(stamp_.begin(), stamp_.end(), 0);
+      stamp_serial_ = 1;
+    }
+    return stamp_serial_;
+  };
+  auto draw = [&](ObjectClass cls, const TrailEntry& e, std::int32_t serial, bool prediction) {
+    const Point2 p = apply(to_current, e.x_m, e.y_m);
+    const double yaw = e.yaw_rad + to_current.yaw_rad;
+    for_each_covered_cell(geometry, cls, p.x, p.y, yaw, e.length_m, e.width_m, [&](int c) {
+      const auto cu = static_cast<std::size_t>(c);
+      if (stamp_[cu] != serial) {
+        stamp_[cu] = serial;
+        if (prediction) best_u_[cu] = e.u;
+        else out[cu] += 1.0F;  // i() of eq. 6.7: once per trail
+      } else if (prediction) {
+        best_u_[cu] = std::max(best_u_[cu], e.u);
+      }
+    });
+  };
+  for (const Trail& t : trails_) {
+    if (!t.in_use || !t.moving || t.count == 0) continue;
+    const std::int32_t serial = next_serial();
+    for (int k = 0; k < t.count; ++k) draw(t.cls, t.entries[static_cast<std::size_t>(k)], serial, false);
+  }
+  for (int i = 0; i < active_; ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    const int n = predict(t, prediction_);
+    if (n == 0) continue;
+    const std::int32_t serial = next_serial();
+    for (int k = 0; k < n; ++k) draw(t.cls, prediction_[static_cast<std::size_t>(k)], serial, true);
+    // add each cell's weight once: the earliest (largest u) step over it
+    for (int k = 0; k < n; ++k) {
+      const TrailEntry& e = prediction_[static_cast<std::size_t>(k)];
+      const Point2 p = apply(to_current, e.x_m, e.y_m);
+      for_each_covered_cell(geometry, t.cls, p.x, p.y, e.yaw_rad + to_current.yaw_rad, e.length_m, e.width_m,
+                            [&](int c) {
+                              const auto cu = static_cast<std::size_t>(c);
+                              if (stamp_[cu] == serial) {
+                                out[cu] += best_u_[cu];
+                                stamp_[cu] = -serial;  // added
+                              }
+                            });
+    }
+  }
+}
+
+}  // namespace terraind::tracking
