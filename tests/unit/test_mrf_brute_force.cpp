@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <string>
 #include <cmath>
+#include <limits>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -75,6 +76,16 @@ Problem carried_problem(bool with_fixed) {
   p.carried[6] = Terrain::Rough;
   p.carried[1] = Terrain::Obstacle;  // a Data cell: its features decide, not the memory
   p.carry_weight = 0.9F;
+  return p;
+}
+
+// The same with trails of moving objects (Problem::trail_prior, eq. 6.6-6.7): values on most
+// cells, large enough to turn Rough pairs repulsive (I > 1) in places.
+Problem trail_problem(bool with_fixed) {
+  Problem p = small_problem(with_fixed);
+  p.beta = 0.6F;
+  p.beta_diag = 0.6F / 1.41421356F;
+  p.trail_prior = {0.0F, 1.5F, 0.7F, 2.0F, 0.0F, 1.0F, 0.3F, 0.0F, 2.5F};
   return p;
 }
 
@@ -313,6 +324,55 @@ TEST(MrfBruteForce, CarriedLabelsChangeTheDistributionOnlyThroughNoDataCells) {
   bad = carried_problem(false);
   bad.carried[3] = static_cast<Terrain>(7);
   EXPECT_EQ(validate(bad, 9), ProblemStatus::BadCarried);
+}
+
+TEST(MrfBruteForce, BasicSamplesGibbsDistributionWithTrails) {
+  BasicSampler s;
+  check_sampler(s, false, 1.0, kSamples, false, trail_problem);
+}
+
+TEST(MrfBruteForce, FeatureSamplesGibbsDistributionWithTrails) {
+  FeatureSampler s;
+  check_sampler(s, true, 1.0, kSamples, false, trail_problem);
+}
+
+TEST(MrfBruteForce, ProductionSamplesGibbsDistributionWithTrails) {
+  SamplerConfig c;
+  c.threads = 1;
+  ProductionSampler s(c);
+  check_sampler(s, false, 1.0, kSamples, false, trail_problem);
+  check_sampler(s, true, 1.0, kSamples, false, trail_problem);
+}
+
+TEST(MrfBruteForce, TrailsFavourStreetPairsAndPartRoughOnes) {
+  const Problem with = trail_problem(false);
+  Problem without = with;
+  without.trail_prior.clear();
+  // eq. 6.6 with the pair's mean: cells 0 and 1 (I 0 and 1.5), a 4-neighbour pair
+  std::vector<Terrain> a(9, Terrain::Obstacle), b(9, Terrain::Obstacle);
+  a[0] = a[1] = Terrain::Street;
+  b[0] = b[1] = Terrain::Rough;
+  const double w = with.beta;
+  const double street_gain = (total_energy(with, a) - total_energy(without, a));
+  const double rough_gain = (total_energy(with, b) - total_energy(without, b));
+  EXPECT_NEAR(street_gain, -w * 0.75, 1e-6);  // -w (1 + 0.75) instead of -w
+  EXPECT_NEAR(rough_gain, w * 0.75, 1e-6);    // -w (1 - 0.75)
+  std::vector<Terrain> obstacle(9, Terrain::Obstacle);
+  EXPECT_DOUBLE_EQ(total_energy(with, obstacle), total_energy(without, obstacle));
+  // the distribution moves measurably
+  const Enumeration e = enumerate(with);
+  const double tv = total_variation(exact(with, e, 1.0, 1.0), exact(without, e, 1.0, 1.0));
+  EXPECT_GT(tv, 2.0 * 1.3 * iid_total_variation(exact(with, e, 1.0, 1.0), kSamples));
+  // bad priors are refused
+  Problem bad = with;
+  bad.trail_prior.resize(8);
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadPrior);
+  bad = with;
+  bad.trail_prior[2] = -0.5F;
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadPrior);
+  bad = with;
+  bad.trail_prior[2] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(validate(bad, 9), ProblemStatus::BadPrior);
 }
 
 }  // namespace

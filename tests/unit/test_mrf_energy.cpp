@@ -171,6 +171,36 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergies) {
   }
 }
 
+// The same with a trail prior (Problem::trail_prior, eq. 6.6) on a random share of the cells:
+// the production kernel's vector path for it against the plain site energy; and the site
+// energies still are the total energy's differences (each pair once, the pair's mean).
+TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithTrails) {
+  std::mt19937 rng(13);
+  const auto samplers = all_variants();
+  std::uniform_real_distribution<float> value(0.0F, 3.0F);
+  std::bernoulli_distribution on(0.4);
+  for (const auto& [w, h, nf] : {std::tuple{1, 1, 1}, {3, 3, 2}, {17, 9, 3}, {40, 33, 2}, {64, 64, 4}}) {
+    Problem p = random_problem(rng, w, h, nf);
+    p.trail_prior.resize(p.state.size());
+    for (float& v : p.trail_prior) v = on(rng) ? value(rng) : 0.0F;
+    std::vector<Terrain> labels = random_labels(rng, p);
+    expect_same_conditionals(samplers, p, labels);
+    for (int i = 0; i < w * h; ++i) {
+      const auto iu = static_cast<std::size_t>(i);
+      if (p.state[iu] == CellState::Fixed) continue;
+      const int ix = i % w, iy = i / w;
+      const Terrain keep = labels[iu];
+      labels[iu] = Terrain::Street;
+      const double total_street = total_energy(p, labels);
+      labels[iu] = Terrain::Rough;
+      const double total_rough = total_energy(p, labels);
+      labels[iu] = keep;
+      EXPECT_NEAR(total_rough - total_street,
+                  site_energy(p, labels, ix, iy, Terrain::Rough) - site_energy(p, labels, ix, iy, Terrain::Street), 1e-6);
+    }
+  }
+}
+
 // The same with carried labels (Problem::carried) on a random share of the cells.
 TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithCarriedLabels) {
   std::mt19937 rng(12);

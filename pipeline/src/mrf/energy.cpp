@@ -26,6 +26,7 @@ const char* to_string(ProblemStatus status) {
     case ProblemStatus::BadWeights: return "alpha, beta or beta_diag is not finite";
     case ProblemStatus::BadCarried:
       return "carried labels not one valid code per cell, or carry weight not finite and >= 0";
+    case ProblemStatus::BadPrior: return "trail prior not one finite value >= 0 per cell";
     case ProblemStatus::BadSchedule:
       return "schedule: sweeps < 0, or t_start, t_end, cooling not finite and > 0";
   }
@@ -51,6 +52,12 @@ ProblemStatus validate(const Problem& p, std::size_t labels_size) {
     }
     for (const Terrain t : p.carried) {
       if (static_cast<unsigned>(t) >= kNumTerrain) return ProblemStatus::BadCarried;
+    }
+  }
+  if (!p.trail_prior.empty()) {
+    if (p.trail_prior.size() != cells) return ProblemStatus::BadPrior;
+    for (const float v : p.trail_prior) {
+      if (!std::isfinite(v) || v < 0.0F) return ProblemStatus::BadPrior;
     }
   }
   // Finite means, finite positive stddevs over the first nf features.
@@ -121,7 +128,7 @@ double total_energy(const Problem& p, std::span<const Terrain> labels) {
         const auto j = static_cast<std::size_t>(jy * p.width + jx);
         if (p.state[j] == CellState::Fixed) continue;
         const double w = n.diagonal ? p.beta_diag : p.beta;
-        e += (labels[j] == li) ? -w : w;
+        e += (labels[j] == li) ? w * equal_pair_delta(p, li, static_cast<std::size_t>(i), j) : w;
       }
       if (si == CellState::Data) e += p.alpha * feature_energy(p, i, li);
       if (si == CellState::NoData) e += carried_energy(p, i, li);

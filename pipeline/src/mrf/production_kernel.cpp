@@ -91,6 +91,74 @@ HWY_INLINE void neighbour_sums(DF df, const NeighbourRows& n, std::ptrdiff_t xp,
   s2 = hn::MulAdd(a2, beta, hn::Mul(d2, beta_diag));
 }
 
+// With a trail prior (energy.hpp, eq. 6.6): Q_l = sum_j w_j [l_j == l] I_j for Street and
+// Rough, the neighbours' prior values weighted like S_l.
+struct NeighbourPriorRows {
+  const float* west;
+  const float* south;
+  const float* north;
+  const float* diag_south;
+  const float* diag_north;
+};
+
+HWY_INLINE NeighbourPriorRows neighbour_prior_rows(const PlaneSet& ps, int plane, int r) {
+  const int px = plane & 1;
+  const int py = plane >> 1;
+  const int horizontal = (1 - px) + 2 * py;
+  const int vertical = px + 2 * (1 - py);
+  const int diagonal = (1 - px) + 2 * (1 - py);
+  const int off_south = py == 0 ? -1 : 0;
+  const int off_north = py == 0 ? 0 : 1;
+  return {ps.prior_row(horizontal, r), ps.prior_row(vertical, r + off_south),
+          ps.prior_row(vertical, r + off_north), ps.prior_row(diagonal, r + off_south),
+          ps.prior_row(diagonal, r + off_north)};
+}
+
+template <class DF>
+HWY_INLINE void neighbour_prior_sums(DF df, const NeighbourRows& n, const NeighbourPriorRows& p,
+                                     std::ptrdiff_t xp, hn::Vec<DF> beta, hn::Vec<DF> beta_diag,
+                                     hn::Vec<DF>& q0, hn::Vec<DF>& q1) {
+  const hn::RebindToUnsigned<DF> du;
+  const hn::RebindToSigned<DF> di;
+  const auto byte = hn::Set(du, 0xFFU);
+  const std::ptrdiff_t w = xp + n.off_west;
+  const std::ptrdiff_t e = xp + n.off_east;
+  auto acc = hn::Zero(df);
+  auto acc_a0 = acc, acc_a1 = acc, acc_d0 = acc, acc_d1 = acc;
+  const auto add = [&](const std::uint32_t* codes, const float* prior, std::ptrdiff_t at, hn::Vec<DF>& s0,
+                       hn::Vec<DF>& s1) {
+    const auto code = hn::LoadU(du, codes + at);
+    const auto value = hn::LoadU(df, prior + at);
+    const auto street = hn::ConvertTo(df, hn::BitCast(di, hn::And(code, byte)));
+    const auto rough = hn::ConvertTo(df, hn::BitCast(di, hn::And(hn::ShiftRight<8>(code), byte)));
+    s0 = hn::MulAdd(street, value, s0);
+    s1 = hn::MulAdd(rough, value, s1);
+  };
+  add(n.west, p.west, w, acc_a0, acc_a1);
+  add(n.east, p.west, e, acc_a0, acc_a1);
+  add(n.south, p.south, xp, acc_a0, acc_a1);
+  add(n.north, p.north, xp, acc_a0, acc_a1);
+  add(n.diag_south, p.diag_south, w, acc_d0, acc_d1);
+  add(n.diag_south, p.diag_south, e, acc_d0, acc_d1);
+  add(n.diag_north, p.diag_north, w, acc_d0, acc_d1);
+  add(n.diag_north, p.diag_north, e, acc_d0, acc_d1);
+  q0 = hn::MulAdd(acc_a0, beta, hn::Mul(acc_d0, beta_diag));
+  q1 = hn::MulAdd(acc_a1, beta, hn::Mul(acc_d1, beta_diag));
+}
+
+// -E_l / T in log2 units for Street and Rough with the trail prior (relative, as x_l):
+//   x0 = ((2 + I_i / 2) S_0 + Q_0 / 2 - U_0) log2(e) / T
+//   x1 = ((2 - I_i / 2) S_1 - Q_1 / 2 - U_1) log2(e) / T
+template <class DF>
+HWY_INLINE void prior_terms(DF df, hn::Vec<DF> own, hn::Vec<DF> s0, hn::Vec<DF> s1, hn::Vec<DF> q0,
+                            hn::Vec<DF> q1, hn::Vec<DF>& e0, hn::Vec<DF>& e1) {
+  const auto half = hn::Set(df, 0.5F);
+  const auto two = hn::Set(df, 2.0F);
+  const auto half_own = hn::Mul(own, half);
+  e0 = hn::MulAdd(s0, hn::Add(two, half_own), hn::Mul(q0, half));
+  e1 = hn::NegMulAdd(q1, half, hn::Mul(s1, hn::Sub(two, half_own)));
+}
+
 // 2^y for y <= 0, relative error below 2e-7 (the polynomial of Cephes' exp2f on [-1/2, 1/2]
 // after y = n + f with n integer). Below 2^-126 the result is 2^-126 instead of smaller: the
 // largest of the three weights is 1, so that changes no probability measurably.
@@ -175,6 +243,13 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
     const std::size_t changes_before = changes;
     const std::size_t frozen_before = frozen;
     const NeighbourRows n = neighbour_rows(ps, plane, r);
+    const bool with_prior = ps.prior != nullptr;
+    NeighbourPriorRows np{};
+    const float* own_prior = nullptr;
+    if (with_prior) {
+      np = neighbour_prior_rows(ps, plane, r);
+      own_prior = ps.prior_row(plane, r);
+    }
     std::uint32_t* cur = ps.codes_row(plane, r);
     const std::uint32_t* act = ps.active_row(plane, r);
     const float* u0 = ps.unary_row(plane, 0, r);
@@ -189,8 +264,15 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
       if (hn::AllFalse(du, hn::Ne(mask, zero))) continue;  // only Fixed cells here
       hn::Vec<decltype(df)> s0, s1, s2;
       neighbour_sums(df, n, xp, beta, beta_diag, s0, s1, s2);
-      const auto x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
-      const auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
+      auto x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
+      auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
+      if (with_prior) {
+        hn::Vec<decltype(df)> q0, q1, e0, e1;
+        neighbour_prior_sums(df, n, np, xp, beta, beta_diag, q0, q1);
+        prior_terms(df, hn::LoadU(df, own_prior + xp), s0, s1, q0, q1, e0, e1);
+        x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(e0, inv_t));
+        x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(e1, inv_t));
+      }
       const auto x2 = hn::NegMulAdd(hn::LoadU(df, u2 + xp), inv_t, hn::Mul(s2, two_inv_t));
       const auto xmax = hn::Max(hn::Max(x0, x1), x2);
       const auto old = hn::LoadU(du, cur + xp);
@@ -242,17 +324,22 @@ void PlaneEnergies(const PlaneSet& ps, int plane, int row_begin, int row_end, fl
   const std::ptrdiff_t plane_width = ps.plane_width[px];
   const auto beta = hn::Set(df, beta_f);
   const auto beta_diag = hn::Set(df, beta_diag_f);
-  const auto minus_two = hn::Set(df, -2.0F);
   for (int y = row_begin; y < row_end; ++y) {
     const int r = y + 1;
     const NeighbourRows n = neighbour_rows(ps, plane, r);
     for (std::ptrdiff_t xp = 1; xp <= plane_width; xp += lanes) {
       hn::Vec<decltype(df)> s[3];
       neighbour_sums(df, n, xp, beta, beta_diag, s[0], s[1], s[2]);
+      hn::Vec<decltype(df)> e[3] = {hn::Mul(s[0], hn::Set(df, 2.0F)), hn::Mul(s[1], hn::Set(df, 2.0F)),
+                                    hn::Mul(s[2], hn::Set(df, 2.0F))};
+      if (ps.prior != nullptr) {
+        hn::Vec<decltype(df)> q0, q1;
+        neighbour_prior_sums(df, n, neighbour_prior_rows(ps, plane, r), xp, beta, beta_diag, q0, q1);
+        prior_terms(df, hn::LoadU(df, ps.prior_row(plane, r) + xp), s[0], s[1], q0, q1, e[0], e[1]);
+      }
       for (int li = 0; li < 3; ++li) {
         const std::ptrdiff_t at = (plane * 3 + li) * ps.plane_size + r * ps.stride + xp;
-        hn::StoreU(hn::MulAdd(s[li], minus_two, hn::LoadU(df, ps.unary_row(plane, li, r) + xp)),
-                   df, out + at);
+        hn::StoreU(hn::Sub(hn::LoadU(df, ps.unary_row(plane, li, r) + xp), e[li]), df, out + at);
       }
     }
   }

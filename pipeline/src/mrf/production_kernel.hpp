@@ -41,6 +41,9 @@ struct PlaneSet {
   std::uint32_t* codes = nullptr;   ///< [4][plane_size]
   std::uint32_t* active = nullptr;  ///< [4][plane_size]: ~0 for a sampled cell, 0 otherwise
   float* unary = nullptr;           ///< [4 * 3][plane_size]: alpha * E_f per label
+  /// [4][plane_size]: Problem::trail_prior per cell, 0 in the border; nullptr where the
+  /// problem has none (or only zeros): the kernel's plain Potts path.
+  float* prior = nullptr;
   /// Per plane and padded row: padded columns [span_begin, span_end) hold every sampled cell
   /// of the row (empty when begin >= end); the kernel skips the rest (Fixed cells far from
   /// data fill a large part of the bigger grids). [4][span_stride].
@@ -55,6 +58,9 @@ struct PlaneSet {
   }
   [[nodiscard]] std::uint32_t* active_row(int plane, int padded_row) const {
     return active + plane * plane_size + padded_row * stride;
+  }
+  [[nodiscard]] float* prior_row(int plane, int padded_row) const {
+    return prior + plane * plane_size + padded_row * stride;
   }
   [[nodiscard]] float* unary_row(int plane, int label_index, int padded_row) const {
     return unary + (plane * 3 + label_index) * plane_size + padded_row * stride;
@@ -97,8 +103,9 @@ SweepCounts sweep_plane_rows(const PlaneSet& planes, int plane, int row_begin, i
                              const SweepParams& params);
 
 /// For tests: the kernel's conditional energies of the sites of plane rows [row_begin,
-/// row_end), relative per cell (alpha * E_f(l) - 2 * sum_j w_j [l_j == l]), written like the
-/// unary planes into out ([4 * 3][plane_size]).
+/// row_end), relative per cell (alpha * E_f(l) - 2 * sum_j w_j [l_j == l], with the trail
+/// prior's terms where there is one), written like the unary planes into out
+/// ([4 * 3][plane_size]).
 void plane_energies(const PlaneSet& planes, int plane, int row_begin, int row_end, float beta,
                     float beta_diag, float* out);
 

@@ -96,6 +96,7 @@ struct ProductionSampler::Impl {
   AlignedArray<std::uint32_t> codes;
   AlignedArray<std::uint32_t> active;
   AlignedArray<float> unary;
+  AlignedArray<float> prior;  ///< [4][plane_size], used where the problem has a trail prior
   std::vector<int> span_begin;  ///< [4][max plane rows + 2]
   std::vector<int> span_end;
   std::ptrdiff_t span_stride = 0;
@@ -129,6 +130,9 @@ struct ProductionSampler::Impl {
     ps.codes = codes.get();
     ps.active = active.get();
     ps.unary = unary.get();
+    ps.prior = std::any_of(p.trail_prior.begin(), p.trail_prior.end(), [](float v) { return v != 0.0F; })
+                   ? prior.get()
+                   : nullptr;
     ps.span_begin = span_begin.data();
     ps.span_end = span_end.data();
     ps.span_stride = span_stride;
@@ -155,6 +159,7 @@ struct ProductionSampler::Impl {
         for (const int r : {0, ps.plane_height[plane >> 1] + 1}) {
           std::fill_n(ps.codes_row(plane, r), columns, 0U);
           std::fill_n(ps.active_row(plane, r), columns, 0U);
+          if (ps.prior != nullptr) std::fill_n(ps.prior_row(plane, r), columns, 0.0F);
           const std::ptrdiff_t i = plane * ps.span_stride + r;
           ps.span_begin[i] = 0;
           ps.span_end[i] = 0;
@@ -178,6 +183,12 @@ struct ProductionSampler::Impl {
         for (int li = 0; li < 3; ++li) u[px][li] = ps.unary_row(plane, li, r);
         std::fill_n(code[px], columns, 0U);
         std::fill_n(act[px], columns, 0U);
+        if (ps.prior != nullptr) std::fill_n(ps.prior_row(plane, r), columns, 0.0F);
+      }
+      if (ps.prior != nullptr) {
+        // every cell's value (a Fixed cell's is never read: its code 0 matches no label)
+        const float* row = p.trail_prior.data() + static_cast<std::ptrdiff_t>(iy) * width;
+        for (int ix = 0; ix < width; ++ix) ps.prior_row((ix & 1) + 2 * py, r)[(ix >> 1) + 1] = row[ix];
       }
       const CellState* state = p.state.data() + static_cast<std::ptrdiff_t>(iy) * width;
       const float* features = p.features.data() + static_cast<std::ptrdiff_t>(iy) * width * nf;
@@ -251,6 +262,7 @@ ProductionSampler::ProductionSampler(const SamplerConfig& config, WorkerPool* po
   m.codes = make_aligned<std::uint32_t>(n);
   m.active = make_aligned<std::uint32_t>(n);
   m.unary = make_aligned<float>(3 * n);
+  m.prior = make_aligned<float>(n);
   m.span_stride = max_ph + 2;
   m.span_begin.assign(static_cast<std::size_t>(4 * m.span_stride), 0);
   m.span_end.assign(static_cast<std::size_t>(4 * m.span_stride), 0);

@@ -20,6 +20,16 @@
 // so a cell the lidar does not see this scan keeps what was seen there before unless its
 // neighbours outweigh it.
 //
+// With trails of moving objects (Problem::trail_prior, thesis 6.2), delta becomes the delta' of
+// eq. 6.6 with I of eq. 6.7: for two neighbours with the same label,
+//
+//   delta'(Street, Street) = -1 - (I_i + I_j) / 2,   delta'(Rough, Rough) = -1 + (I_i + I_j) / 2,
+//
+// Obstacle and unequal pairs as before. The thesis writes I of the site alone (I_i); the mean
+// of the pair's two values keeps each pair's term symmetric, so exp(-E/T) is still a Gibbs
+// distribution that the samplers sample exactly (it is the thesis' value wherever I is the same
+// on both sides).
+//
 // Neighbours outside the grid do not exist (no term). Fixed cells keep the label Unknown, are
 // never sampled, and as neighbours are "different" from every sampled label (+w_ij for all l),
 // so they add the same constant to every label's energy and change no conditional.
@@ -94,6 +104,7 @@ enum class ProblemStatus : std::uint8_t {
   BadSchedule,       ///< sweeps < 0, temperatures not finite and > 0, cooling <= 0
   BadCarried,        ///< carried not empty and not width * height codes 0-3, or carry_weight
                      ///< not finite and >= 0
+  BadPrior,          ///< trail_prior not empty and not width * height finite values >= 0
 };
 const char* to_string(ProblemStatus status);
 
@@ -156,17 +167,31 @@ inline double carried_energy(const Problem& problem, int cell, Terrain label) {
   return k == label ? 0.0 : static_cast<double>(problem.carry_weight);
 }
 
-/// The neighbourhood term of eq. 4.3 at (ix, iy) for label l, each neighbour once.
+/// delta' of eq. 6.6 (top of this file) for two equal labels `label` at cells i and j; -1
+/// without a trail prior.
+inline double equal_pair_delta(const Problem& problem, Terrain label, std::size_t i, std::size_t j) {
+  if (problem.trail_prior.empty()) return -1.0;
+  const double half = 0.5 * (static_cast<double>(problem.trail_prior[i]) + problem.trail_prior[j]);
+  if (label == Terrain::Street) return -1.0 - half;
+  if (label == Terrain::Rough) return -1.0 + half;
+  return -1.0;
+}
+
+/// The neighbourhood term of eq. 4.3 at (ix, iy) for label l, each neighbour once (with the
+/// trail prior of eq. 6.6 where the problem has one).
 inline double neighbour_energy(const Problem& problem, std::span<const Terrain> labels, int ix,
                                int iy, Terrain label) {
   double e = 0.0;
+  const auto i = static_cast<std::size_t>(iy * problem.width + ix);
   for (const Neighbour& n : kNeighbours) {
     const int jx = ix + n.dx;
     const int jy = iy + n.dy;
     if (jx < 0 || jy < 0 || jx >= problem.width || jy >= problem.height) continue;
     const double w = n.diagonal ? problem.beta_diag : problem.beta;
-    const Terrain lj = labels[static_cast<std::size_t>(jy * problem.width + jx)];
-    e += (lj == label) ? -w : w;  // delta of eq. 2.37; a Fixed neighbour is Unknown: +w
+    const auto j = static_cast<std::size_t>(jy * problem.width + jx);
+    const Terrain lj = labels[j];
+    // delta of eq. 2.37 (6.6 with trails); a Fixed neighbour is Unknown: +w
+    e += (lj == label) ? w * equal_pair_delta(problem, label, i, j) : w;
   }
   return e;
 }

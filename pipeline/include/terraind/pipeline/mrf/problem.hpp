@@ -74,6 +74,11 @@ struct Problem {
   /// Fixed cells, have none.
   std::vector<Terrain> carried;
   float carry_weight = 0.0F;
+  /// Trails and predictions of moving vehicles and pedestrians (thesis 6.2, eq. 6.6-6.7):
+  /// empty (none), or width * height values I_i >= 0. Two neighbours i, j both Street have the
+  /// pair term -w_ij (1 + (I_i + I_j) / 2) in place of -w_ij, both Rough -w_ij (1 - (I_i +
+  /// I_j) / 2); Obstacle pairs and unequal pairs are unchanged (energy.hpp).
+  std::vector<float> trail_prior;
 };
 
 /// Annealing schedule (thesis 2.9 / 4.4.1): T_s = max(t_end, t_start * cooling^s) for sweep s.
