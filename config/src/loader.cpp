@@ -99,6 +99,7 @@ Config parse(YAML::Node root, const Context& ctx, const std::vector<std::string>
   detail::parse_vehicle(r, c);
   detail::parse_daemon(r, c);
   detail::parse_egomotion(r, c);
+  detail::parse_tracking(r, c);
   r.finish();
   detail::validate(ctx, c);
   return c;

@@ -66,6 +66,7 @@ void parse_terrain(MapReader& root, Config& c);
 void parse_vehicle(MapReader& root, Config& c);
 void parse_daemon(MapReader& root, Config& c);
 void parse_egomotion(MapReader& root, Config& c);
+void parse_tracking(MapReader& root, Config& c);  // after parse_egomotion
 /// lidar.self_filter (section_terrain.cpp: the terrain grid applies it).
 void parse_self_filter(MapReader& lidar, SelfFilterConfig& out);
 /// Cross-section checks after everything is read (e.g. deadline vs. scan period).

@@ -51,7 +51,15 @@ class FileWriter final : public daemon::ScanObserver {
     ++scans_;
     if (r.grid == nullptr) return;
     const std::string n = scan_name(r.scan->index);
-    files::write_grid_files(out_ / "grids" / n, *r.grid);
+    if (r.tracker != nullptr) {
+      // tracking.enabled: the moving objects into the picture and into tracks.csv
+      overlay_.resize(r.grid->labels.size());
+      r.tracker->overlay(r.grid->geometry, overlay_);
+      files::write_grid_files(out_ / "grids" / n, *r.grid, overlay_);
+      write_tracks(r.scan->index, *r.tracker);
+    } else {
+      files::write_grid_files(out_ / "grids" / n, *r.grid);
+    }
     files::write_point_labels(out_ / "points" / (n + ".u8"),
                               std::span<const std::uint8_t>(r.point_labels, r.scan->count));
     ++written_;
@@ -59,7 +67,29 @@ class FileWriter final : public daemon::ScanObserver {
   [[nodiscard]] std::uint64_t written() const { return written_; }
 
  private:
+  /// tracks.csv (docs/tracking.md "Outputs"): one line per moving track per scan, in the
+  /// scan's levelled grid frame.
+  void write_tracks(std::uint64_t scan, const tracking::Tracker& t) {
+    if (!tracks_.is_open()) {
+      tracks_.open(out_ / "tracks.csv");
+      if (!tracks_) throw std::runtime_error("cannot write " + (out_ / "tracks.csv").string());
+      tracks_ << "scan,track,class,x_m,y_m,yaw_deg,speed_mps,length_m,width_m,detections,scans_unseen\n";
+    }
+    for (const tracking::Track& k : t.tracks()) {
+      if (!k.moving) continue;
+      const egomotion::Pose2d p = t.current_pose(k);
+      char line[256];
+      std::snprintf(line, sizeof line, "%llu,%u,%s,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%d,%d\n",
+                    static_cast<unsigned long long>(scan), k.id, tracking::to_string(k.cls), p.x_m, p.y_m,
+                    p.yaw_rad * 180.0 / 3.14159265358979, k.speed(), k.length_m, k.width_m, k.hits, k.misses);
+      tracks_ << line;
+    }
+    tracks_.flush();
+  }
+
   fs::path out_;
+  std::ofstream tracks_;
+  std::vector<terrain::Overlay> overlay_;
   std::uint64_t scans_ = 0;
   std::uint64_t written_ = 0;
 };

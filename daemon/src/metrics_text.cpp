@@ -124,6 +124,24 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_egomotion_ekf_guesses_total",
           "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
           m.egomotion_ekf_guesses.get());
+  counter(o, "terraind_detections_total", "Object candidates shaped like a vehicle or a pedestrian (tracking.enabled).",
+          m.detections.get());
+  o << "# HELP terraind_tracks_total Moving-object tracks by event (docs/tracking.md).\n"
+       "# TYPE terraind_tracks_total counter\n"
+       "terraind_tracks_total{event=\"started\"} " << m.tracks_started.get() << "\n"
+       "terraind_tracks_total{event=\"confirmed\"} " << m.tracks_confirmed.get() << "\n"
+       "terraind_tracks_total{event=\"lost\"} " << m.tracks_lost.get() << "\n"
+       "terraind_tracks_total{event=\"refused\"} " << m.tracks_refused.get() << '\n';
+  counter(o, "terraind_tracking_resets_total",
+          "Times the tracker forgot every track and trail (egomotion lost, a gap in the scans).",
+          m.tracking_resets.get());
+  o << "# HELP terraind_tracks Tracks after the last scan: all, and those shown to move.\n"
+       "# TYPE terraind_tracks gauge\n"
+       "terraind_tracks{state=\"active\"} " << m.tracks_active.get() << "\n"
+       "terraind_tracks{state=\"moving\"} " << m.tracks_moving.get() << "\n"
+       "# HELP terraind_trails_lost Trails of lost moving tracks kept for the trail prior.\n"
+       "# TYPE terraind_trails_lost gauge\n"
+       "terraind_trails_lost " << m.trails_lost.get() << '\n';
   o << "# HELP terraind_ekf_inputs_total EKF inputs by kind and outcome (docs/egomotion.md).\n"
        "# TYPE terraind_ekf_inputs_total counter\n";
   for (int k = 0; k < kNumEkfInputs; ++k) {
@@ -185,7 +203,12 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()
-    << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get();
+    << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get()
+    << ",\n  \"detections\": " << m.detections.get()
+    << ",\n  \"tracks\": {\"started\": " << m.tracks_started.get() << ", \"confirmed\": " << m.tracks_confirmed.get()
+    << ", \"lost\": " << m.tracks_lost.get() << ", \"refused\": " << m.tracks_refused.get()
+    << ", \"active\": " << m.tracks_active.get() << ", \"moving\": " << m.tracks_moving.get()
+    << ", \"trails_lost\": " << m.trails_lost.get() << ", \"resets\": " << m.tracking_resets.get() << "}";
   o << ",\n  \"ekf_inputs\": {";
   for (int k = 0; k < kNumEkfInputs; ++k) {
     o << (k ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfInput>(k)) << "\": {";

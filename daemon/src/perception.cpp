@@ -195,6 +195,18 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     }
     m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));
     if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
+    if (counts.tracking) {
+      const tracking::TrackerStats& t = *counts.tracking;
+      m_.detections.add(static_cast<std::uint64_t>(counts.detections));
+      m_.tracks_started.set(t.tracks_started);
+      m_.tracks_confirmed.set(t.tracks_confirmed);
+      m_.tracks_lost.set(t.tracks_lost);
+      m_.tracks_refused.set(t.tracks_refused);
+      m_.tracking_resets.set(t.resets);
+      m_.tracks_active.set(static_cast<std::uint64_t>(t.active));
+      m_.tracks_moving.set(static_cast<std::uint64_t>(t.moving));
+      m_.trails_lost.set(static_cast<std::uint64_t>(t.lost_trails));
+    }
     if (counts.has_ekf) {
       for (std::size_t k = 0; k < counts.ekf_inputs.size(); ++k) {
         for (std::size_t o = 0; o < counts.ekf_inputs[k].size(); ++o) m_.ekf_inputs[k][o].set(counts.ekf_inputs[k][o]);
@@ -214,6 +226,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     }
     res.grid = &grid_;
     res.point_labels = point_labels_.data();
+    res.tracker = stages_.terrain->tracker();
     if (stages_.planner) {
       ScopeTimer t(m_.stage(Stage::Plan));
       stages_.planner->plan(grid_, scan, cmd);

@@ -237,15 +237,35 @@ class TerrainAdapter final : public TerrainStage {
         memory_ = std::make_unique<egomotion::LabelMemory>(k.geometry, setup::label_memory_config(c));
         carry_weight_ = static_cast<float>(c.egomotion.carry_weight);
       }
+      if (c.tracking.enabled) {
+        objects_ = std::make_unique<tracking::ObjectExtractor>(k.geometry, setup::object_config(c), k.max_points);
+        change_ = std::make_unique<tracking::ChangeMaps>(k.geometry);
+        tracker_ = std::make_unique<tracking::Tracker>(setup::tracker_config(c));
+        if (c.tracking.prior) prior_.assign(static_cast<std::size_t>(k.geometry.num_cells()), 0.0F);
+      }
       before_problem_ = [this] {
         const egomotion::MotionEstimate& e = matcher_->wait();
-        if (!memory_) return;
-        if (e.status == egomotion::MotionStatus::Ok) {
-          memory_->advance(e.previous_from_current);
-        } else {
-          memory_->reset();
+        const bool ok = e.status == egomotion::MotionStatus::Ok;
+        if (memory_) {
+          if (ok) {
+            memory_->advance(e.previous_from_current);
+          } else {
+            memory_->reset();
+          }
+          c_.set_carried(memory_->carried(), carry_weight_);
         }
-        c_.set_carried(memory_->carried(), carry_weight_);
+        if (tracker_) {
+          // thesis ch. 5-6: this scan's objects, tracked with this scan's motion; the trails
+          // and predictions shape this scan's MRF
+          const egomotion::Pose2d* motion = ok ? &e.previous_from_current : nullptr;
+          const std::span<const tracking::Detection> d = objects_->extract(points_, c_);
+          change_->update(*objects_, c_, motion);
+          tracker_->update(d, stamp_ns_, motion, objects_.get(), change_.get());
+          if (!prior_.empty()) {
+            tracker_->trail_prior(c_.config().geometry, prior_);
+            c_.set_trail_prior(prior_);
+          }
+        }
       };
     }
   }
@@ -258,6 +278,8 @@ class TerrainAdapter final : public TerrainStage {
       last_stamp_ns_ = scan.stamp_ns;
       have_stamp_ = true;
       matcher_->post(points, gap, scan.stamp_ns);
+      points_ = points;
+      stamp_ns_ = scan.stamp_ns;
     }
     (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
                       matcher_ ? &before_problem_ : nullptr);
@@ -283,8 +305,13 @@ class TerrainAdapter final : public TerrainStage {
       }
     }
     if (memory_) t.carried_cells = memory_->carried_cells();
+    if (tracker_) {
+      t.tracking = tracker_->stats();
+      t.detections = objects_->stats().detections;
+    }
     return t;
   }
+  [[nodiscard]] const tracking::Tracker* tracker() const override { return tracker_.get(); }
   void on_worker_threads(const std::function<void(int)>& fn) override {
     c_.on_sampler_threads(fn);
     if (matcher_) matcher_->on_thread(fn, c_.config().threads + 1);  // after the sampler's
@@ -298,6 +325,13 @@ class TerrainAdapter final : public TerrainStage {
   bool have_stamp_ = false;
   std::unique_ptr<egomotion::LabelMemory> memory_;
   float carry_weight_ = 0.0F;
+  // tracking.enabled (thesis ch. 5-6)
+  std::unique_ptr<tracking::ObjectExtractor> objects_;
+  std::unique_ptr<tracking::ChangeMaps> change_;
+  std::unique_ptr<tracking::Tracker> tracker_;
+  std::vector<float> prior_;  // eq. 6.7 per cell (empty: tracking.prior false)
+  std::span<const Point> points_;
+  std::int64_t stamp_ns_ = 0;
 };
 
 /// Spline-template planner (pipeline/planner, thesis 4.7).
@@ -468,7 +502,9 @@ Stages make_stages(const config::Config& c, const StageOptions& opt) {
     s.terrain = std::make_unique<TerrainAdapter>(k, m, c, opt.nav_rings);
     s.present.push_back("classify (model " + c.model.path.filename().string() +
                         (c.egomotion.source == "icp"
-                             ? std::string(c.egomotion.carry_over ? ", egomotion icp, carry-over" : ", egomotion icp")
+                             ? std::string(c.egomotion.carry_over ? ", egomotion icp, carry-over" : ", egomotion icp") +
+                                   (c.tracking.enabled ? (c.tracking.prior ? ", tracking with trail prior" : ", tracking")
+                                                       : "")
                              : std::string()) +
                         ")");
   }

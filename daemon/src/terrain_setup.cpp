@@ -105,4 +105,30 @@ egomotion::LabelMemoryConfig label_memory_config(const config::Config& c) {
   return {.max_age_scans = c.egomotion.carry_max_age_scans};
 }
 
+tracking::ObjectConfig object_config(const config::Config& c) {
+  tracking::ObjectConfig o;
+  o.min_height_m = c.tracking.min_height_m;
+  o.max_height_m = c.tracking.max_height_m;
+  o.min_points = c.tracking.min_points;
+  o.max_extent_m = c.tracking.max_extent_m;
+  return o;
+}
+
+tracking::TrackerConfig tracker_config(const config::Config& c) {
+  tracking::TrackerConfig t;
+  const auto& k = c.tracking;
+  t.max_tracks = k.max_tracks;
+  t.max_misses = k.max_misses;
+  t.min_hits = k.min_hits;
+  t.vehicle_min_speed_mps = k.vehicle_min_speed_mps;
+  t.pedestrian_min_speed_mps = k.pedestrian_min_speed_mps;
+  t.min_evidence_cells = k.min_evidence_cells;
+  t.max_lost_trails = k.max_lost_trails;
+  t.trail_max_age_s = k.trail_max_age_s;
+  t.max_prediction_s = k.max_prediction_s;
+  t.prediction_step_s = k.prediction_step_s;
+  t.max_gap_s = c.egomotion.max_gap_s;
+  return t;
+}
+
 }  // namespace terraind::setup

@@ -201,6 +201,7 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   problem_.beta_diag = config.beta / std::sqrt(2.0F);
   problem_.state.assign(cells, mrf::CellState::Fixed);
   problem_.carried.reserve(cells);
+  problem_.trail_prior.reserve(cells);
   problem_.features.assign(cells * static_cast<std::size_t>(model.num_features), 0.0F);
   energy_.assign(cells * 3, 0.0F);
   grid_ = LabelGrid(config.geometry);
@@ -560,6 +561,7 @@ void TerrainClassifier::build_problem() {
     }
   }
   const bool carry = !problem_.carried.empty();
+  const bool trails = !problem_.trail_prior.empty();
   int data = 0;
   for (std::size_t c = 0; c < cells; ++c) {
     if (count_[c] >= config_.min_points) {
@@ -574,7 +576,10 @@ void TerrainClassifier::build_problem() {
                                              : neutral_[static_cast<std::size_t>(j)];
       }
     } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c)) ||
-               (carry && problem_.carried[c] != Terrain::Unknown)) {
+               (carry && problem_.carried[c] != Terrain::Unknown) ||
+               (trails && problem_.trail_prior[c] > 0.0F)) {
+      // a cell a moving object drove or walked over is ground the MRF decides on, with or
+      // without data (thesis Figure 6.1: the road behind the bush)
       problem_.state[c] = mrf::CellState::NoData;
     } else {
       problem_.state[c] = mrf::CellState::Fixed;
@@ -691,6 +696,18 @@ void TerrainClassifier::set_carried(std::span<const Terrain> carried, float weig
   carry_pending_ = true;
 }
 
+void TerrainClassifier::set_trail_prior(std::span<const float> prior) {
+  if (prior.size() != static_cast<std::size_t>(n_) * static_cast<std::size_t>(n_)) {
+    throw std::invalid_argument("trail prior: " + std::to_string(prior.size()) + " values for a grid of " +
+                                std::to_string(n_ * n_) + " cells");
+  }
+  for (const float v : prior) {
+    if (!std::isfinite(v) || v < 0.0F) throw std::invalid_argument("trail prior: values must be finite and >= 0");
+  }
+  problem_.trail_prior.assign(prior.begin(), prior.end());  // capacity reserved: no allocation
+  prior_pending_ = true;
+}
+
 const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
                                              std::span<std::uint8_t> point_labels,
                                              const std::function<void()>* before_problem) {
@@ -714,6 +731,8 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   if (before_problem != nullptr && *before_problem) (*before_problem)();
   if (!carry_pending_) problem_.carried.clear();  // set_carried() holds for one scan
   carry_pending_ = false;
+  if (!prior_pending_) problem_.trail_prior.clear();  // so does set_trail_prior()
+  prior_pending_ = false;
   build_problem();
   feature_energies(problem_, energy_);
   // Start: Data cells at their cheapest label, others at the most frequent label of their

@@ -403,4 +403,49 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
   }
 }
 
+egomotion::Pose2d Tracker::current_pose(const Track& t) const {
+  const egomotion::Pose2d to_current = current_from_odometry();
+  const Point2 p = apply(to_current, t.x(0), t.x(1));
+  const double yaw = (t.heading_known ? t.heading : static_cast<double>(t.box_yaw)) + to_current.yaw_rad;
+  return {p.x, p.y, wrap(yaw)};
+}
+
+void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> out) const {
+  if (out.size() != static_cast<std::size_t>(geometry.num_cells())) {
+    throw std::invalid_argument("tracking.tracker: overlay needs one code per cell");
+  }
+  std::fill(out.begin(), out.end(), terrain::Overlay::None);
+  const egomotion::Pose2d to_current = current_from_odometry();
+  auto paint = [&](ObjectClass cls, const TrailEntry& e, terrain::Overlay code) {
+    const Point2 p = apply(to_current, e.x_m, e.y_m);
+    for_each_covered_cell(geometry, cls, p.x, p.y, e.yaw_rad + to_current.yaw_rad, e.length_m, e.width_m,
+                          [&](int c) { out[static_cast<std::size_t>(c)] = code; });
+  };
+  for (int i = 0; i < active_; ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    const int n = predict(t, prediction_);
+    for (int k = 0; k < n; ++k) paint(t.cls, prediction_[static_cast<std::size_t>(k)], terrain::Overlay::Prediction);
+  }
+  for (const Trail& t : trails_) {
+    if (!t.in_use || !t.moving) continue;
+    for (int k = 0; k < t.count; ++k) {
+      // a trail is drawn as its path (a cell wide), the object itself as its box
+      TrailEntry e = t.entries[static_cast<std::size_t>(k)];
+      e.length_m = e.width_m = 0.0F;
+      paint(ObjectClass::Pedestrian, e, terrain::Overlay::Track);
+    }
+  }
+  for (int i = 0; i < active_; ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (!t.moving) continue;
+    TrailEntry e;
+    e.x_m = t.x(0);
+    e.y_m = t.x(1);
+    e.yaw_rad = t.heading_known ? t.heading : t.box_yaw;
+    e.length_m = t.length_m;
+    e.width_m = t.width_m;
+    paint(t.cls, e, terrain::Overlay::Track);
+  }
+}
+
 }  // namespace terraind::tracking

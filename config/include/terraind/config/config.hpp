@@ -12,6 +12,7 @@
 #include "terraind/config/egomotion_section.hpp"
 #include "terraind/config/lidar_section.hpp"
 #include "terraind/config/terrain_section.hpp"
+#include "terraind/config/tracking_section.hpp"
 #include "terraind/config/vehicle_section.hpp"
 
 namespace terraind::config {
@@ -28,6 +29,7 @@ struct Config {
   FeaturesConfig features;           ///< features: per-cell feature extraction (4.3.2)
   MrfConfig mrf;                     ///< mrf: energy weights and sampler schedule (4.3.4, 4.4.1)
   EgomotionConfig egomotion;         ///< egomotion: motion between scans, carry-over (4.5)
+  TrackingConfig tracking;           ///< tracking: moving objects, trails, their prior (ch. 5-6)
   ModelConfig model;                 ///< model: the trained feature model file
   PlannerConfig planner;             ///< planner: robot geometry, templates, goal (4.7)
   CanConfig can;                     ///< can: vehicle bus back-end and frame ids

@@ -14,6 +14,8 @@
 #include <functional>
 #include <memory>
 #include <optional>
+
+#include "terraind/pipeline/tracking/tracker.hpp"
 #include <string>
 #include <vector>
 
@@ -49,6 +51,9 @@ struct TerrainScanCounts {
   bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
   /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).
   std::array<std::array<std::uint64_t, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
+  /// The moving-object tracker (tracking.enabled): its counts so far; none when off.
+  std::optional<tracking::TrackerStats> tracking;
+  int detections = 0;               ///< object candidates of the last scan
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).
@@ -79,6 +84,9 @@ class TerrainStage {
   [[nodiscard]] virtual GridGeometry geometry() const = 0;
   /// What the last scan left out or did not fit (for the pipeline's counters).
   [[nodiscard]] virtual TerrainScanCounts last_counts() const { return {}; }
+  /// The moving-object tracker after the last scan (tracking.enabled), else nullptr: its
+  /// tracks, trails and predictions for the outputs (valid until the next classify()).
+  [[nodiscard]] virtual const tracking::Tracker* tracker() const { return nullptr; }
   /// fn(index) once on each helper thread the stage started (the sampler's workers), so that
   /// they can take the real-time settings of the thread that runs the stage.
   virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }

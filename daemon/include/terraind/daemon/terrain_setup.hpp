@@ -6,6 +6,8 @@
 #include "terraind/pipeline/egomotion/navigator.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
+#include "terraind/pipeline/tracking/objects.hpp"
+#include "terraind/pipeline/tracking/tracker.hpp"
 
 namespace terraind::setup {
 
@@ -18,6 +20,10 @@ egomotion::ScanMatcherConfig scan_matcher_config(const config::Config& c);
 egomotion::LabelMemoryConfig label_memory_config(const config::Config& c);
 /// The EKF of the egomotion thread (egomotion.ekf, the lidar's mounting on the vehicle).
 egomotion::NavigatorConfig navigator_config(const config::Config& c);
+
+/// The moving-object detector and tracker of tracking: (docs/tracking.md).
+tracking::ObjectConfig object_config(const config::Config& c);
+tracking::TrackerConfig tracker_config(const config::Config& c);
 
 /// The feature set of features.set (for training); throws config::ConfigError on an
 /// unknown name.

@@ -198,6 +198,16 @@ struct PipelineMetrics {
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
   Counter egomotion_ekf_guesses;  ///< scans whose ICP started from the EKF's prediction
+  // tracking.enabled (set from the tracker's own counts after each scan)
+  Counter detections;           ///< object candidates (vehicle / pedestrian shaped) seen
+  Counter tracks_started;
+  Counter tracks_confirmed;     ///< tracks shown to move (thesis 5.1.4)
+  Counter tracks_lost;          ///< moving tracks no longer seen (their trails kept)
+  Counter tracks_refused;       ///< candidates not tracked: no slot (tracking.max_tracks)
+  Counter tracking_resets;      ///< everything forgotten: egomotion lost or a gap
+  Counter tracks_active;        ///< gauge: tracks now
+  Counter tracks_moving;        ///< gauge: of which moving
+  Counter trails_lost;          ///< gauge: trails of lost moving tracks kept
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry

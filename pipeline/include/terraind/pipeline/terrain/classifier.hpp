@@ -162,6 +162,13 @@ class TerrainClassifier {
   /// wrong size or a weight that is not finite and >= 0.
   void set_carried(std::span<const Terrain> carried, float weight);
 
+  /// The trails and predictions of moving objects for the next classify() only (thesis 6.2:
+  /// I of eq. 6.7 per cell, tracking::Tracker::trail_prior; mrf::Problem::trail_prior). A cell
+  /// without data that a trail covers is sampled, also beyond the fill radius. Call it from
+  /// before_problem, or before classify(). Throws std::invalid_argument for a wrong size or a
+  /// value that is not finite and >= 0.
+  void set_trail_prior(std::span<const float> prior);
+
   [[nodiscard]] const LabelGrid& grid() const { return grid_; }
   [[nodiscard]] const ScanStats& stats() const { return stats_; }
   /// fn(index) once on each worker thread of the sampler (mrf::Sampler::on_worker_threads).
@@ -302,6 +309,7 @@ class TerrainClassifier {
   ScanStats stats_;
   std::uint64_t self_filtered_total_ = 0;
   bool carry_pending_ = false;  // set_carried() since the last classify()
+  bool prior_pending_ = false;  // set_trail_prior() since the last classify()
 };
 
 }  // namespace terraind::terrain

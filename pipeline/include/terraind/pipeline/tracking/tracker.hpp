@@ -36,6 +36,7 @@
 
 #include "terraind/pipeline/egomotion/icp2d.hpp"
 #include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/terrain/grid_image.hpp"
 #include "terraind/pipeline/tracking/objects.hpp"
 
 namespace terraind::tracking {
@@ -158,6 +159,15 @@ class Tracker {
   /// geometry.num_cells() entries and is overwritten.
   void trail_prior(const GridGeometry& geometry, std::span<float> out);
 
+  /// The picture's overlay on the current grid (DESIGN.md: tracks blue, predictions yellow):
+  /// the predictions of the moving vehicles, then over them the trails (moving tracks' and
+  /// lost ones) and the moving tracks' current boxes. `out` has geometry.num_cells() codes and
+  /// is overwritten.
+  void overlay(const GridGeometry& geometry, std::span<terrain::Overlay> out) const;
+
+  /// A moving track's pose in the current scan's levelled frame.
+  [[nodiscard]] egomotion::Pose2d current_pose(const Track& t) const;
+
   /// Predictions of a moving vehicle track (eq. 6.3-6.4), odometry frame, into `out`
   /// (at most prediction_steps() entries); returns how many.
   int predict(const Track& t, std::span<TrailEntry> out) const;
@@ -195,7 +205,7 @@ class Tracker {
   std::vector<std::uint8_t> det_used_, track_used_;
   std::vector<std::int32_t> stamp_;     // trail_prior: per cell, the last trail that marked it
   std::vector<float> best_u_;
-  std::vector<TrailEntry> prediction_;
+  mutable std::vector<TrailEntry> prediction_;  // scratch of trail_prior() and overlay()
   std::int32_t stamp_serial_ = 0;
   TrackerStats stats_;
 };
