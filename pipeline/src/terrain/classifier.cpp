@@ -577,9 +577,10 @@ void TerrainClassifier::build_problem() {
       }
     } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c)) ||
                (carry && problem_.carried[c] != Terrain::Unknown) ||
-               (trails && problem_.trail_prior[c] > 0.0F)) {
-      // a cell a moving object drove or walked over is ground the MRF decides on, with or
-      // without data (thesis Figure 6.1: the road behind the bush)
+               (trails && problem_.trail_prior[c] >= 1.0F)) {
+      // a cell a moving object drove or walked over (I >= 1: a trail, or predictions adding
+      // up to one) is ground the MRF decides on, with or without data (thesis Figure 6.1:
+      // the road behind the bush)
       problem_.state[c] = mrf::CellState::NoData;
     } else {
       problem_.state[c] = mrf::CellState::Fixed;

@@ -164,7 +164,8 @@ class TerrainClassifier {
 
   /// The trails and predictions of moving objects for the next classify() only (thesis 6.2:
   /// I of eq. 6.7 per cell, tracking::Tracker::trail_prior; mrf::Problem::trail_prior). A cell
-  /// without data that a trail covers is sampled, also beyond the fill radius. Call it from
+  /// without data whose value reaches 1 (a trail covers it) is sampled, also beyond the fill
+  /// radius. Call it from
   /// before_problem, or before classify(). Throws std::invalid_argument for a wrong size or a
   /// value that is not finite and >= 0.
   void set_trail_prior(std::span<const float> prior);

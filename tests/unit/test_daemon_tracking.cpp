@@ -1,0 +1,148 @@
+// terraind replay with tracking.enabled on SemanticKITTI sequence 04 (a straight road with
+// traffic both ways): tracks.csv names the labelled moving cars, the pictures show tracks blue
+// and predictions yellow, the metrics count the tracks, and the trail prior is what changes
+// the grids (with tracking.prior false they equal the grids without tracking).
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "daemon_test_util.hpp"
+#include "terraind/daemon/grid_files.hpp"
+#include "tools/moving_objects.hpp"
+
+namespace t = terraind::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+void replay(const fs::path& out, const std::string& sets) {
+  const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
+                          (t::source_dir() / "config/examples/hdl64e-kitti.yaml").string() + " --scans " +
+                          t::data("semantickitti/sequences/04/velodyne").string() + " " + sets + " --out " +
+                          out.string() + " > " + out.string() + ".log 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << t::slurp(out.string() + ".log");
+}
+
+std::size_t count_rgb(const std::string& png, std::array<std::uint8_t, 3> rgb) {
+  // the PNG's deflate blocks are stored, so its pixels appear as they are
+  const std::string needle(reinterpret_cast<const char*>(rgb.data()), 3);
+  std::size_t n = 0;
+  for (std::size_t at = png.find(needle); at != std::string::npos; at = png.find(needle, at + 3)) ++n;
+  return n;
+}
+
+struct Row {
+  int scan = 0;
+  unsigned track = 0;
+  std::string cls;
+  double x = 0, y = 0, speed = 0;
+};
+
+std::vector<Row> read_tracks(const fs::path& file) {
+  std::istringstream in(t::slurp(file));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "scan,track,class,x_m,y_m,yaw_deg,speed_mps,length_m,width_m,detections,scans_unseen");
+  std::vector<Row> rows;
+  while (std::getline(in, line)) {
+    Row r;
+    char cls[32] = {0};
+    double yaw = 0, len = 0, wid = 0;
+    int hits = 0, unseen = 0;
+    EXPECT_EQ(std::sscanf(line.c_str(), "%d,%u,%31[a-z],%lf,%lf,%lf,%lf,%lf,%lf,%d,%d", &r.scan, &r.track, cls, &r.x,
+                          &r.y, &yaw, &r.speed, &len, &wid, &hits, &unseen),
+              11)
+        << line;
+    r.cls = cls;
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
+  const t::TempDir tmp("replay-tracking");
+  const auto& dir = tmp.path();
+  replay(dir / "prior", "--set tracking.enabled=true");
+  replay(dir / "no-prior", "--set tracking.enabled=true --set tracking.prior=false");
+  replay(dir / "off", "");
+
+  const std::vector<Row> rows = read_tracks(dir / "prior" / "tracks.csv");
+  ASSERT_FALSE(rows.empty());
+  EXPECT_FALSE(fs::exists(dir / "off" / "tracks.csv"));
+  // every reported moving track is a labelled moving object of its scan (within 2.5 m)
+  const auto seq = t::data("semantickitti/sequences/04");
+  int matched = 0;
+  for (const Row& r : rows) {
+    char n[32];
+    std::snprintf(n, sizeof n, "%06d", r.scan);
+    const auto pts = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(n) + ".bin"));
+    const auto truth = t::moving_truth(pts, t::read_raw_labels(seq / "labels" / (std::string(n) + ".label")), 5, 40.0);
+    double best = 1e9;
+    for (const auto& o : truth) best = std::min(best, std::hypot(o.x - r.x, o.y - r.y));
+    if (best < 2.5) ++matched;
+    EXPECT_EQ(r.cls, "vehicle");
+    EXPECT_GT(r.speed, 5.0);  // traffic on a through road
+  }
+  std::printf("tracks.csv: %zu rows, %d on a labelled moving car\n", rows.size(), matched);
+  EXPECT_GE(matched, static_cast<int>(rows.size()) * 9 / 10);
+
+  // the pictures: blue tracks and yellow predictions only with tracking
+  const std::string last = "grids/000009.png";
+  const std::string with = t::slurp(dir / "prior" / last);
+  const std::string without = t::slurp(dir / "off" / last);
+  EXPECT_GT(count_rgb(with, terraind::terrain::overlay_rgb(terraind::terrain::Overlay::Track)), 20U);
+  EXPECT_GT(count_rgb(with, terraind::terrain::overlay_rgb(terraind::terrain::Overlay::Prediction)), 50U);
+  EXPECT_EQ(count_rgb(without, terraind::terrain::overlay_rgb(terraind::terrain::Overlay::Track)), 0U);
+
+  // metrics
+  const std::string mj = t::slurp(dir / "prior" / "metrics.json");
+  EXPECT_NE(mj.find("\"tracks\": {\"started\": "), std::string::npos) << mj;
+  EXPECT_EQ(mj.find("\"confirmed\": 0,"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"resets\": 0}"), std::string::npos) << mj;  // every scan registered: nothing forgotten
+
+  // the prior changes the grids, towards Street; without it tracking leaves them as they are
+  // ... and where the labels say what a changed cell is (the most frequent class of its
+  // labelled points), the change is mostly right: the road the cars drive on
+  int changed = 0, to_street = 0, labelled = 0, labelled_street = 0;
+  for (int k = 0; k < 10; ++k) {
+    char n[32];
+    std::snprintf(n, sizeof n, "grids/%06d", k);
+    const auto a = terraind::files::read_grid_files(dir / "prior" / n);
+    const auto b = terraind::files::read_grid_files(dir / "no-prior" / n);
+    const auto c = terraind::files::read_grid_files(dir / "off" / n);
+    EXPECT_EQ(b.labels, c.labels) << n;
+    std::snprintf(n, sizeof n, "%06d", k);
+    const auto pts = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(n) + ".bin"));
+    const auto labels = t::read_raw_labels(seq / "labels" / (std::string(n) + ".label"));
+    std::vector<std::array<int, 3>> votes(a.labels.size(), {0, 0, 0});  // street, rough, other
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      int ix = 0, iy = 0;
+      if (!a.geometry.cell_of(pts[i].x_m, pts[i].y_m, ix, iy)) continue;
+      const std::uint32_t cls = labels[i] & 0xFFFFU;
+      if (cls <= 1) continue;
+      const int kind = (cls == 40 || cls == 44 || cls == 48 || cls == 49 || cls == 60) ? 0 : cls == 72 ? 1 : 2;
+      ++votes[static_cast<std::size_t>(iy * a.geometry.cells + ix)][static_cast<std::size_t>(kind)];
+    }
+    for (std::size_t i = 0; i < a.labels.size(); ++i) {
+      if (a.labels[i] == b.labels[i]) continue;
+      ++changed;
+      to_street += a.labels[i] == terraind::Terrain::Street ? 1 : 0;
+      const auto& v = votes[i];
+      if (v[0] + v[1] + v[2] == 0) continue;
+      ++labelled;
+      labelled_street += (v[0] >= v[1] && v[0] >= v[2]) ? 1 : 0;
+    }
+  }
+  std::printf("trail prior: %d cells changed over 10 scans, %d of them to Street; of the %d holding labelled "
+              "points, %d are road\n", changed, to_street, labelled, labelled_street);
+  EXPECT_GT(changed, 10);
+  EXPECT_GT(to_street, changed * 3 / 4);
+  EXPECT_GT(labelled_street, labelled * 3 / 4);
+}
