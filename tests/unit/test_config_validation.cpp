@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "terraind/config/config.hpp"
+#include "terraind/daemon/terrain_setup.hpp"
 #include "test_data.hpp"
 
 using terraind::config::Config;
@@ -116,6 +117,15 @@ const std::vector<BadCase>& bad_cases() {
        {"bad.yaml:3", "unknown key 'egomotion.gps.hdop_scale'"}},
       {"set_egomotion_gps_uere_out_of_range", "", {"egomotion.gps.uere_m=0"},
        {"(--set)", "key 'egomotion.gps.uere_m'", "out of range"}},
+      {"tracking_without_icp", "egomotion:\n  source: none\ntracking:\n  enabled: true\n", {},
+       {"bad.yaml:4", "key 'tracking.enabled'", "needs egomotion.source: icp"}},
+      {"tracking_heights_inverted", "tracking:\n  min_height_m: 1.0\n  max_height_m: 0.5\n", {},
+       {"bad.yaml:3", "key 'tracking.max_height_m'", "must exceed min_height_m"}},
+      {"tracking_unknown_key", "tracking:\n  max_speed: 3\n", {}, {"bad.yaml:2", "unknown key 'tracking.max_speed'"}},
+      {"set_tracking_min_hits_out_of_range", "", {"tracking.min_hits=1"},
+       {"(--set)", "key 'tracking.min_hits'", "out of range [2, 1000]"}},
+      {"tracking_too_many_prediction_steps", "tracking:\n  max_prediction_s: 30\n  prediction_step_s: 0.01\n", {},
+       {"key 'tracking.prediction_step_s'", "at most 1000 steps"}},
   };
   return cases;
 }
@@ -184,6 +194,27 @@ TEST(ConfigValidation, EgomotionEkfInputsAreRead) {
   EXPECT_EQ(d.egomotion.guess, "previous");
   EXPECT_FALSE(d.egomotion.lidar_gps);
   EXPECT_TRUE(d.egomotion.imu.device.empty());
+}
+
+TEST(ConfigValidation, TrackingKeysAreRead) {
+  const Config c = terraind::config::load_string(
+      "egomotion:\n  source: icp\n  max_gap_s: 0.3\ntracking:\n  enabled: true\n  prior: false\n  min_points: 8\n"
+      "  max_tracks: 40\n  min_hits: 4\n  vehicle_min_speed_mps: 2.5\n  max_prediction_s: 2\n",
+      "ok", ".", {"tracking.min_evidence_cells=6"});
+  EXPECT_TRUE(c.tracking.enabled);
+  EXPECT_FALSE(c.tracking.prior);
+  const auto o = terraind::setup::object_config(c);
+  EXPECT_EQ(o.min_points, 8);
+  const auto t = terraind::setup::tracker_config(c);
+  EXPECT_EQ(t.max_tracks, 40);
+  EXPECT_EQ(t.min_hits, 4);
+  EXPECT_DOUBLE_EQ(t.vehicle_min_speed_mps, 2.5);
+  EXPECT_DOUBLE_EQ(t.max_prediction_s, 2.0);
+  EXPECT_EQ(t.min_evidence_cells, 6);
+  EXPECT_DOUBLE_EQ(t.max_gap_s, 0.3);  // the egomotion's: a gap it restarts on, the tracks restart on too
+  const Config d = terraind::config::load_string("", "empty", ".");
+  EXPECT_FALSE(d.tracking.enabled);
+  EXPECT_TRUE(d.tracking.prior);
 }
 
 TEST(ConfigValidation, DefaultsWhenSectionsAreAbsent) {
