@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
   const config::Config cfg = config::load_file(
       test::source_dir() / "config/examples/hdl32e.yaml",
       {std::string("model.path=") + argv[1], "egomotion.guess=ekf", "egomotion.imu.device=not-opened",
-       "egomotion.imu.gnss=true"});
+       "egomotion.imu.gnss=true", "tracking.enabled=true"});
 
   // The capture, preloaded (reading the file is not the pipeline's work).
   std::vector<hal::Datagram> packets;
@@ -171,6 +171,13 @@ int main(int argc, char** argv) {
               static_cast<unsigned long long>(metrics.ekf_inputs[0][0].get()));
   if (metrics.egomotion_ekf_guesses.get() == 0 || metrics.ekf_inputs[0][0].get() == 0) {
     std::fprintf(stderr, "FAIL: the EKF did not run (no guess, no rates taken)\n");
+    return 1;
+  }
+  std::printf("tracking: %llu detections, %llu tracks started\n",
+              static_cast<unsigned long long>(metrics.detections.get()),
+              static_cast<unsigned long long>(metrics.tracks_started.get()));
+  if (metrics.detections.get() == 0 || metrics.tracks_started.get() == 0) {
+    std::fprintf(stderr, "FAIL: the tracker did not run (no detections, no tracks)\n");
     return 1;
   }
   if (g_allocations.load() != 0) {
