@@ -6,6 +6,8 @@
 //                                 one scan in ten, the jump from scan 9 back to 0, is lost).
 //   BM_Pipeline_KittiHdl64eNoEgomotion  the same with egomotion.source none (what the
 //                                 egomotion costs, as a ratio in the same run).
+//   BM_Pipeline_KittiHdl64eTraffic / ...Tracking  sequence 04 (traffic) without and with
+//                                 tracking.enabled (moving objects and their trail prior).
 //   BM_Pipeline_Hdl32eRevolution  the real HDL-32E capture hdl32e-monterey.pcap, datagram by
 //                                 datagram: decode -> assemble -> classify -> plan -> command;
 //                                 one iteration is the whole capture (17 full revolutions).
@@ -15,6 +17,7 @@
 // worker pool) per scan, mean over the run.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <ctime>
 #include <filesystem>
 #include <string>
@@ -104,7 +107,8 @@ struct Rig {
   }
 };
 
-void kitti_pipeline(benchmark::State& state, const std::vector<std::string>& overrides) {
+void kitti_pipeline(benchmark::State& state, const std::vector<std::string>& overrides,
+                    const char* sequence = "00") {
   const fs::path model = model_file();
   if (model.empty()) {
     state.SkipWithError("no feature model (training failed)");
@@ -112,7 +116,7 @@ void kitti_pipeline(benchmark::State& state, const std::vector<std::string>& ove
   }
   Rig rig("hdl64e-kitti.yaml", model, overrides);
   std::vector<std::vector<Point>> scans;
-  const fs::path dir = test::data("semantickitti/sequences/00/velodyne");
+  const fs::path dir = test::data(std::string("semantickitti/sequences/") + sequence + "/velodyne");
   for (int i = 0; i < 10; ++i) {
     char n[16];
     std::snprintf(n, sizeof n, "%06d.bin", i);
@@ -135,6 +139,11 @@ void kitti_pipeline(benchmark::State& state, const std::vector<std::string>& ove
   state.counters["points"] = static_cast<double>(scans[0].size());
   state.counters["egomotion_matched"] = static_cast<double>(rig.metrics.egomotion_matched.get());
   state.counters["egomotion_lost"] = static_cast<double>(rig.metrics.egomotion_lost.get());
+  if (rig.cfg.tracking.enabled) {
+    state.counters["tracks_confirmed"] = static_cast<double>(rig.metrics.tracks_confirmed.get());
+    state.counters["detections_per_scan"] =
+        static_cast<double>(rig.metrics.detections.get()) / std::max(1.0, state.counters["scans"].value);
+  }
 }
 
 void BM_Pipeline_KittiHdl64e(benchmark::State& state) { kitti_pipeline(state, {}); }
@@ -144,6 +153,15 @@ void BM_Pipeline_KittiHdl64eNoEgomotion(benchmark::State& state) {
   kitti_pipeline(state, {"egomotion.source=none"});
 }
 BENCHMARK(BM_Pipeline_KittiHdl64eNoEgomotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// Sequence 04 (traffic both ways) without and with the moving-object tracker and its trail
+// prior (tracking.enabled): what detection, tracking and the prior cost, as a ratio in one run.
+void BM_Pipeline_KittiHdl64eTraffic(benchmark::State& state) { kitti_pipeline(state, {}, "04"); }
+BENCHMARK(BM_Pipeline_KittiHdl64eTraffic)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+void BM_Pipeline_KittiHdl64eTracking(benchmark::State& state) {
+  kitti_pipeline(state, {"tracking.enabled=true"}, "04");
+}
+BENCHMARK(BM_Pipeline_KittiHdl64eTracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
   // hdl32e.yaml's own model, as the daemon runs it (the HDL-64E model where it is missing)

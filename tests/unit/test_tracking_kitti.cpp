@@ -118,7 +118,7 @@ SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evid
 // Scored from each sequence's third scan on (a track needs three detections), inside the
 // 60x60 m grid, truth objects with 10 points or more, matched within 2.5 m. Measured: TP 40,
 // FP 18, FN 26 (P 0.690, R 0.606), 15 of the FP on the country road (03); without the motion
-// evidence TP 44, FP 264 (P 0.143): every
+// evidence TP 44, FP 275 (P 0.138): every
 // wobbling bush and wall "moves". Most misses are cars at the grid's edge that enter in the
 // last scans of a ten-scan sequence, or merge with the verge into a cluster over 12 m.
 TEST(TrackingKitti, MovingObjectsOfTheFiveSequences) {

@@ -54,14 +54,8 @@ ObjectExtractor::ObjectExtractor(const GridGeometry& geometry, const ObjectConfi
   cluster_top_.assign(cells, 0.0F);
   cluster_box_.assign(cells, {0, 0, -1, -1});
   xy_.assign(2 * max_points, 0.0F);
+  object_points_.assign(max_points, 0);
   fit_xy_.assign(2 * static_cast<std::size_t>(config.fit_max_points), 0.0F);
-  cos_.resize(static_cast<std::size_t>(config.fit_angles));
-  sin_.resize(static_cast<std::size_t>(config.fit_angles));
-  for (int k = 0; k < config.fit_angles; ++k) {
-    const double a = 0.5 * std::numbers::pi * k / config.fit_angles;
-    cos_[static_cast<std::size_t>(k)] = static_cast<float>(std::cos(a));
-    sin_[static_cast<std::size_t>(k)] = static_cast<float>(std::sin(a));
-  }
   detections_.resize(static_cast<std::size_t>(config.max_detections));
 }
 
@@ -70,13 +64,17 @@ void ObjectExtractor::fit_box(std::span<const float> xy, Detection& d) const {
   if (n == 0) return;
   // Closeness criterion: each point scores 1 / (its distance to the nearer box edge), so the
   // orientation whose box hugs the visible sides (one or two of a car's, thesis 5.1.3) wins.
+  // Searched over [0, 90) degrees in fit_angles coarse steps, then refined around the best
+  // in steps a sixth as large.
   constexpr float kMinDistance = 0.05F;
-  int best = 0;
-  float best_score = -1.0F;
-  float b1lo = 0, b1hi = 0, b2lo = 0, b2hi = 0;
-  for (int k = 0; k < config_.fit_angles; ++k) {
-    const float c = cos_[static_cast<std::size_t>(k)];
-    const float s = sin_[static_cast<std::size_t>(k)];
+  struct Fit {
+    float score = -1.0F;
+    float angle = 0.0F;
+    float lo1 = 0, hi1 = 0, lo2 = 0, hi2 = 0;
+  };
+  auto evaluate = [&](float a, Fit& best) {
+    const float c = std::cos(a);
+    const float s = std::sin(a);
     float lo1 = std::numeric_limits<float>::infinity(), hi1 = -lo1, lo2 = lo1, hi2 = -lo1;
     for (std::size_t i = 0; i < n; ++i) {
       const float p1 = c * xy[2 * i] + s * xy[2 * i + 1];
@@ -94,35 +92,30 @@ void ObjectExtractor::fit_box(std::span<const float> xy, Detection& d) const {
       const float d2 = std::min(hi2 - p2, p2 - lo2);
       score += 1.0F / std::max(std::min(d1, d2), kMinDistance);
     }
-    if (score > best_score) {
-      best_score = score;
-      best = k;
-      b1lo = lo1;
-      b1hi = hi1;
-      b2lo = lo2;
-      b2hi = hi2;
-    }
+    if (score > best.score) best = {score, a, lo1, hi1, lo2, hi2};
+  };
+  const float step = 0.5F * std::numbers::pi_v<float> / static_cast<float>(config_.fit_angles);
+  Fit best;
+  for (int k = 0; k < config_.fit_angles; ++k) evaluate(step * static_cast<float>(k), best);
+  const float centre = best.angle;
+  for (int k = -3; k <= 3; ++k) {
+    if (k != 0) evaluate(centre + step * static_cast<float>(k) / 6.0F, best);
   }
-  const float c = cos_[static_cast<std::size_t>(best)];
-  const float s = sin_[static_cast<std::size_t>(best)];
-  const float m1 = 0.5F * (b1lo + b1hi);
-  const float m2 = 0.5F * (b2lo + b2hi);
+  const float c = std::cos(best.angle);
+  const float s = std::sin(best.angle);
+  const float m1 = 0.5F * (best.lo1 + best.hi1);
+  const float m2 = 0.5F * (best.lo2 + best.hi2);
   d.x_m = c * m1 - s * m2;
   d.y_m = s * m1 + c * m2;
-  const float e1 = b1hi - b1lo;
-  const float e2 = b2hi - b2lo;
-  const float a = 0.5F * std::numbers::pi_v<float> * static_cast<float>(best) /
-                  static_cast<float>(config_.fit_angles);
-  if (e1 >= e2) {
-    d.length_m = e1;
-    d.width_m = e2;
-    d.yaw_rad = a;
-  } else {
-    d.length_m = e2;
-    d.width_m = e1;
-    d.yaw_rad = a + 0.5F * std::numbers::pi_v<float>;
-    if (d.yaw_rad > 0.5F * std::numbers::pi_v<float>) d.yaw_rad -= std::numbers::pi_v<float>;
-  }
+  const float e1 = best.hi1 - best.lo1;
+  const float e2 = best.hi2 - best.lo2;
+  // the length's direction, in (-pi/2, pi/2]
+  float yaw = e1 >= e2 ? best.angle : best.angle + 0.5F * std::numbers::pi_v<float>;
+  yaw = std::remainder(yaw, std::numbers::pi_v<float>);
+  if (yaw <= -0.5F * std::numbers::pi_v<float>) yaw += std::numbers::pi_v<float>;
+  d.length_m = std::max(e1, e2);
+  d.width_m = std::min(e1, e2);
+  d.yaw_rad = yaw;
 }
 
 ObjectClass ObjectExtractor::classify_box(const Detection& d) const {
@@ -165,8 +158,10 @@ std::span<const Detection> ObjectExtractor::extract(std::span<const Point> point
     if (object_cells_[cu] == 0) top_[cu] = h;
     else top_[cu] = std::max(top_[cu], h);
     if (object_cells_[cu] < 255) ++object_cells_[cu];
-    ++stats_.object_points;
+    object_points_[static_cast<std::size_t>(stats_.object_points++)] = static_cast<std::int32_t>(i);
   }
+  const std::span<const std::int32_t> object_points(object_points_.data(),
+                                                    static_cast<std::size_t>(stats_.object_points));
   // 8-connected clusters of object cells
   std::fill(component_.begin(), component_.end(), -1);
   const int n = geometry_.cells;
@@ -209,14 +204,8 @@ std::span<const Detection> ObjectExtractor::extract(std::span<const Point> point
   }
   stats_.clusters = clusters;
   // group the object points by cluster (counting sort)
-  for (std::size_t i = 0; i < n_points; ++i) {
-    const int c = cells_of[i];
-    if (c < 0 || object_cells_[static_cast<std::size_t>(c)] == 0) continue;
-    const float g = classifier.cell_ground(c);
-    float x = 0, y = 0, z = 0;
-    classifier.point_levelled(i, x, y, z);
-    const float h = z - g;
-    if (!(h >= lo && h <= hi)) continue;
+  for (const std::int32_t i : object_points) {
+    const int c = cells_of[static_cast<std::size_t>(i)];
     ++cluster_points_[static_cast<std::size_t>(component_[static_cast<std::size_t>(c)])];
   }
   cluster_start_[0] = 0;
@@ -229,16 +218,12 @@ std::span<const Detection> ObjectExtractor::extract(std::span<const Point> point
     cluster_start_[ku + 1] = cluster_start_[ku] + (cluster_ok_[ku] != 0 ? cluster_points_[ku] : 0);
     cluster_fill_[ku] = cluster_start_[ku];
   }
-  for (std::size_t i = 0; i < n_points; ++i) {
-    const int c = cells_of[i];
-    if (c < 0 || object_cells_[static_cast<std::size_t>(c)] == 0) continue;
+  for (const std::int32_t i : object_points) {
+    const int c = cells_of[static_cast<std::size_t>(i)];
     const auto k = static_cast<std::size_t>(component_[static_cast<std::size_t>(c)]);
     if (cluster_ok_[k] == 0) continue;
-    const float g = classifier.cell_ground(c);
     float x = 0, y = 0, z = 0;
-    classifier.point_levelled(i, x, y, z);
-    const float h = z - g;
-    if (!(h >= lo && h <= hi)) continue;
+    classifier.point_levelled(static_cast<std::size_t>(i), x, y, z);
     const auto at = static_cast<std::size_t>(cluster_fill_[k]++);
     xy_[2 * at] = x;
     xy_[2 * at + 1] = y;

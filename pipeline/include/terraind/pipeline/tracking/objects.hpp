@@ -52,8 +52,9 @@ struct ObjectConfig {
   /// ... and its shorter side at most this (a truck is 2.55 m wide; wider boxes were
   /// vegetation on the SemanticKITTI scans).
   double vehicle_max_width_m = 3.0;
-  /// Orientations the box fit tries over [0, 90) degrees.
-  int fit_angles = 30;
+  /// Orientations the box fit tries over [0, 90) degrees (then it refines around the best in
+  /// steps a sixth as large: 9 degrees, then 1.5).
+  int fit_angles = 10;
   /// Points per cluster the box fit uses (evenly thinned beyond).
   int fit_max_points = 256;
   /// Detections per scan; more are counted in ObjectStats::dropped.
@@ -94,7 +95,8 @@ class ObjectExtractor {
                                      const terrain::TerrainClassifier& classifier);
 
   /// Fits the oriented box of a set of points (levelled x, y) by the closeness criterion over
-  /// fit_angles orientations (search-based rectangle fitting); fills x, y, yaw, length, width.
+  /// fit_angles orientations and a refinement (search-based rectangle fitting); fills x, y,
+  /// yaw, length, width.
   void fit_box(std::span<const float> xy, Detection& d) const;
   /// The class of a fitted box by its size and top (ObjectConfig).
   [[nodiscard]] ObjectClass classify_box(const Detection& d) const;
@@ -122,8 +124,8 @@ class ObjectExtractor {
   std::vector<float> cluster_top_;
   std::vector<std::array<int, 4>> cluster_box_;  // min ix, min iy, max ix, max iy
   std::vector<float> xy_;                  // object points' x, y grouped by cluster
+  std::vector<std::int32_t> object_points_;  // indices of the scan's object points
   std::vector<float> fit_xy_;
-  std::vector<float> cos_, sin_;
   std::vector<Detection> detections_;
   ObjectStats stats_;
 };
