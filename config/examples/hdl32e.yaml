@@ -75,6 +75,13 @@ egomotion:
   # imu: {device: /dev/serial/by-id/usb-Xsens_MTi-G-710-if00, baud: 115200, mount_rpy_deg: [0, 0, 0]}
   # gps: {device: /dev/ttyUSB1, baud: 9600, uere_m: 3.0}
 
+# Moving vehicles and pedestrians (thesis ch. 5-6, docs/tracking.md): tracked in the frame the
+# egomotion carries on; their trails and predictions favour Street under them in the MRF
+# (eq. 6.6-6.7). Replays write tracks.csv and draw tracks blue, predictions yellow.
+tracking:
+  enabled: true
+  prior: true
+
 pipeline:
   deadline_ms: 67
 

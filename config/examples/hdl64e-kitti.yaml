@@ -92,6 +92,13 @@ egomotion:
   carry_weight: 2.0
   carry_max_age_scans: 5
 
+# Moving vehicles and pedestrians (thesis ch. 5-6, docs/tracking.md): tracked in the frame the
+# egomotion carries on; their trails and predictions favour Street under them in the MRF
+# (eq. 6.6-6.7). Replays write tracks.csv and draw tracks blue, predictions yellow.
+tracking:
+  enabled: true
+  prior: true
+
 pipeline:
   deadline_ms: 67
 

@@ -150,13 +150,15 @@ void BM_Pipeline_KittiHdl64e(benchmark::State& state) { kitti_pipeline(state, {}
 BENCHMARK(BM_Pipeline_KittiHdl64e)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 void BM_Pipeline_KittiHdl64eNoEgomotion(benchmark::State& state) {
-  kitti_pipeline(state, {"egomotion.source=none"});
+  kitti_pipeline(state, {"egomotion.source=none", "tracking.enabled=false"});
 }
 BENCHMARK(BM_Pipeline_KittiHdl64eNoEgomotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 // Sequence 04 (traffic both ways) without and with the moving-object tracker and its trail
 // prior (tracking.enabled): what detection, tracking and the prior cost, as a ratio in one run.
-void BM_Pipeline_KittiHdl64eTraffic(benchmark::State& state) { kitti_pipeline(state, {}, "04"); }
+void BM_Pipeline_KittiHdl64eTraffic(benchmark::State& state) {
+  kitti_pipeline(state, {"tracking.enabled=false"}, "04");
+}
 BENCHMARK(BM_Pipeline_KittiHdl64eTraffic)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 void BM_Pipeline_KittiHdl64eTracking(benchmark::State& state) {
   kitti_pipeline(state, {"tracking.enabled=true"}, "04");

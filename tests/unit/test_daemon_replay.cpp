@@ -130,7 +130,9 @@ TEST(DaemonReplay, EgomotionCarriesTheGridIntoTheBlindZone) {
     const std::string cmd = std::string(TERRAIND_BINARY) + " replay --config " +
                             (t::source_dir() / "config/examples/hdl64e-kitti.yaml").string() +
                             " --scans " + scans.string() + " --set model.path=" + model.string() +
-                            " --set egomotion.source=" + source + " --out " + (dir / source).string() +
+                            " --set egomotion.source=" + source +
+                            (std::string(source) == "none" ? " --set tracking.enabled=false" : "") +
+                            " --out " + (dir / source).string() +
                             " > " + (dir / source).string() + ".log 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir.string() + "/" + source + ".log");
   }

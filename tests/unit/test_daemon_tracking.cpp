@@ -71,7 +71,7 @@ TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
   const auto& dir = tmp.path();
   replay(dir / "prior", "--set tracking.enabled=true");
   replay(dir / "no-prior", "--set tracking.enabled=true --set tracking.prior=false");
-  replay(dir / "off", "");
+  replay(dir / "off", "--set tracking.enabled=false");
 
   const std::vector<Row> rows = read_tracks(dir / "prior" / "tracks.csv");
   ASSERT_FALSE(rows.empty());
