@@ -242,6 +242,7 @@ class TerrainAdapter final : public TerrainStage {
         change_ = std::make_unique<tracking::ChangeMaps>(k.geometry);
         tracker_ = std::make_unique<tracking::Tracker>(setup::tracker_config(c));
         if (c.tracking.prior) prior_.assign(static_cast<std::size_t>(k.geometry.num_cells()), 0.0F);
+        record_.assign(static_cast<std::size_t>(k.geometry.num_cells()), Terrain::Unknown);
       }
       before_problem_ = [this] {
         const egomotion::MotionEstimate& e = matcher_->wait();
@@ -283,7 +284,16 @@ class TerrainAdapter final : public TerrainStage {
     }
     (void)c_.classify(points, std::span<std::uint8_t>(point_labels, scan.count),
                       matcher_ ? &before_problem_ : nullptr);
-    if (memory_) memory_->record(c_.grid().labels, c_.problem().state);
+    if (memory_) {
+      if (tracker_) {
+        // a moving object's cells are not remembered: it will have left them
+        std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), record_.begin());
+        tracker_->mask_moving(c_.config().geometry, record_);
+        memory_->record(record_, c_.problem().state);
+      } else {
+        memory_->record(c_.grid().labels, c_.problem().state);
+      }
+    }
     // Same geometry, same size: a copy, no allocation.
     std::copy(c_.grid().labels.begin(), c_.grid().labels.end(), grid.labels.begin());
   }
@@ -330,6 +340,7 @@ class TerrainAdapter final : public TerrainStage {
   std::unique_ptr<tracking::ChangeMaps> change_;
   std::unique_ptr<tracking::Tracker> tracker_;
   std::vector<float> prior_;  // eq. 6.7 per cell (empty: tracking.prior false)
+  std::vector<Terrain> record_;  // the labels the memory records, moving objects taken out
   std::span<const Point> points_;
   std::int64_t stamp_ns_ = 0;
 };

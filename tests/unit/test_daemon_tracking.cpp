@@ -1,7 +1,7 @@
 // terraind replay with tracking.enabled on SemanticKITTI sequence 04 (a straight road with
 // traffic both ways): tracks.csv names the labelled moving cars, the pictures show tracks blue
-// and predictions yellow, the metrics count the tracks, and the trail prior is what changes
-// the grids (with tracking.prior false they equal the grids without tracking).
+// and predictions yellow, the metrics count the tracks, the trail prior turns road cells to
+// Street, and the label memory stops carrying the moving cars' cells (their shadows).
 #include <gtest/gtest.h>
 
 #include <array>
@@ -110,14 +110,20 @@ TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
   // the prior changes the grids, towards Street; without it tracking leaves them as they are
   // ... and where the labels say what a changed cell is (the most frequent class of its
   // labelled points), the change is mostly right: the road the cars drive on
-  int changed = 0, to_street = 0, labelled = 0, labelled_street = 0;
+  int changed = 0, to_street = 0, labelled = 0, labelled_street = 0, unmasked = 0, shadow_to_ground = 0;
   for (int k = 0; k < 10; ++k) {
     char n[32];
     std::snprintf(n, sizeof n, "grids/%06d", k);
     const auto a = terraind::files::read_grid_files(dir / "prior" / n);
     const auto b = terraind::files::read_grid_files(dir / "no-prior" / n);
     const auto c = terraind::files::read_grid_files(dir / "off" / n);
-    EXPECT_EQ(b.labels, c.labels) << n;
+    // tracking without the prior differs from no tracking only where the label memory did
+    // not carry a moving car's cells (its shadow is then ground, not Obstacle)
+    for (std::size_t i = 0; i < b.labels.size(); ++i) {
+      if (b.labels[i] == c.labels[i]) continue;
+      ++unmasked;
+      shadow_to_ground += (c.labels[i] == terraind::Terrain::Obstacle && b.labels[i] != terraind::Terrain::Obstacle) ? 1 : 0;
+    }
     std::snprintf(n, sizeof n, "%06d", k);
     const auto pts = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(n) + ".bin"));
     const auto labels = t::read_raw_labels(seq / "labels" / (std::string(n) + ".label"));
@@ -142,6 +148,9 @@ TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
   }
   std::printf("trail prior: %d cells changed over 10 scans, %d of them to Street; of the %d holding labelled "
               "points, %d are road\n", changed, to_street, labelled, labelled_street);
+  std::printf("moving cars not carried: %d cells differ from no tracking, %d of them Obstacle -> ground\n", unmasked,
+              shadow_to_ground);
+  EXPECT_GT(shadow_to_ground, unmasked * 3 / 4);
   EXPECT_GT(changed, 10);
   EXPECT_GT(to_street, changed * 3 / 4);
   EXPECT_GT(labelled_street, labelled * 3 / 4);

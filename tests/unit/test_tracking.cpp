@@ -161,6 +161,29 @@ TEST(TrackingTracker, AMovingCarIsConfirmedAndAParkedOneNot) {
   EXPECT_EQ(t.stats().tracks_confirmed, 1U);
 }
 
+// The label memory is not to carry a moving car's cells: mask_moving clears them, and only
+// them (the parked car's stay).
+TEST(TrackingTracker, MaskMovingClearsTheMovingCarsCellsOnly) {
+  tk::Tracker t({});
+  const ego::Pose2d still{};
+  for (int k = 0; k < 5; ++k) {
+    std::vector<tk::Detection> d = {vehicle_at(-10.0 + 1.2 * k, 4.0), vehicle_at(8.0, -6.0)};
+    t.update(d, k * kPeriod, k == 0 ? nullptr : &still);
+  }
+  const GridGeometry g = GridGeometry::from_size(40.0, 0.51282);
+  std::vector<terraind::Terrain> labels(static_cast<std::size_t>(g.num_cells()), terraind::Terrain::Obstacle);
+  t.mask_moving(g, labels);
+  int cleared = 0;
+  for (const auto l : labels) cleared += l == terraind::Terrain::Unknown ? 1 : 0;
+  EXPECT_GT(cleared, 20);   // a 4.4 x 1.8 m box grown by half a cell: about 45 cells
+  EXPECT_LT(cleared, 80);
+  int ix = 0, iy = 0;
+  ASSERT_TRUE(g.cell_of(-10.0 + 1.2 * 4, 4.0, ix, iy));
+  EXPECT_EQ(labels[static_cast<std::size_t>(iy * g.cells + ix)], terraind::Terrain::Unknown);
+  ASSERT_TRUE(g.cell_of(8.0, -6.0, ix, iy));
+  EXPECT_EQ(labels[static_cast<std::size_t>(iy * g.cells + ix)], terraind::Terrain::Obstacle);
+}
+
 TEST(TrackingTracker, JitterAloneNeverMoves) {
   tk::Tracker t({});
   std::uint64_t s = 1;

@@ -403,6 +403,20 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
   }
 }
 
+void Tracker::mask_moving(const GridGeometry& geometry, std::span<Terrain> labels) const {
+  if (labels.size() != static_cast<std::size_t>(geometry.num_cells())) {
+    throw std::invalid_argument("tracking.tracker: mask_moving needs one label per cell");
+  }
+  for (int i = 0; i < active_; ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (!t.moving || t.misses > 0) continue;  // where it was seen this scan
+    const egomotion::Pose2d p = current_pose(t);
+    for_each_covered_cell(geometry, t.cls, p.x_m, p.y_m, static_cast<double>(t.box_yaw) + current_from_odometry().yaw_rad,
+                          t.length_m, t.width_m,
+                          [&](int c) { labels[static_cast<std::size_t>(c)] = Terrain::Unknown; });
+  }
+}
+
 egomotion::Pose2d Tracker::current_pose(const Track& t) const {
   const egomotion::Pose2d to_current = current_from_odometry();
   const Point2 p = apply(to_current, t.x(0), t.x(1));

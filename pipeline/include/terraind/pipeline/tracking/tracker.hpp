@@ -165,6 +165,11 @@ class Tracker {
   /// is overwritten.
   void overlay(const GridGeometry& geometry, std::span<terrain::Overlay> out) const;
 
+  /// Sets the cells the moving tracks' boxes cover now to Unknown in `labels` (one code per
+  /// cell of `geometry`): what the label memory should not carry into the next scans, since
+  /// the object will have left (docs/egomotion.md "Moving objects").
+  void mask_moving(const GridGeometry& geometry, std::span<Terrain> labels) const;
+
   /// A moving track's pose in the current scan's levelled frame.
   [[nodiscard]] egomotion::Pose2d current_pose(const Track& t) const;
 
