@@ -32,19 +32,22 @@ target_include_directories(fuzz_parsers PUBLIC
 target_compile_options(fuzz_parsers PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_parsers PUBLIC PkgConfig::PCAP yaml-cpp)
 
-# The egomotion EKF (pure computation, Eigen only).
+# The egomotion EKF and the moving-object tracker (pure computation, Eigen only).
 find_package(Eigen3 REQUIRED)
 add_library(fuzz_egomotion STATIC
   ${TERRAIND_ROOT}/pipeline/src/egomotion/ekf.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/geodetic.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/navigator.cpp
-  ${TERRAIND_ROOT}/pipeline/src/egomotion/icp2d.cpp)
+  ${TERRAIND_ROOT}/pipeline/src/egomotion/icp2d.cpp
+  ${TERRAIND_ROOT}/pipeline/src/tracking/tracker.cpp
+  ${TERRAIND_ROOT}/pipeline/src/tracking/objects.cpp)
 target_include_directories(fuzz_egomotion PUBLIC ${TERRAIND_ROOT}/pipeline/include)
 target_compile_options(fuzz_egomotion PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_egomotion PUBLIC Eigen3::Eigen)
 target_link_libraries(fuzz_parsers PUBLIC fuzz_egomotion)
 
-foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf)
+foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
+        fuzz_tracking)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})

@@ -43,22 +43,29 @@ struct NeighbourRows {
   std::ptrdiff_t off_east;
 };
 
-HWY_INLINE NeighbourRows neighbour_rows(const PlaneSet& ps, int plane, int r) {
+// The planes holding a plane's neighbours, and the row offsets of its south / north ones.
+struct PlaneNeighbours {
+  int horizontal, vertical, diagonal;
+  int off_south, off_north;
+};
+
+HWY_INLINE PlaneNeighbours plane_neighbours(int plane) {
   const int px = plane & 1;
   const int py = plane >> 1;
-  const int horizontal = (1 - px) + 2 * py;
-  const int vertical = px + 2 * (1 - py);
-  const int diagonal = (1 - px) + 2 * (1 - py);
   // Cell 2x + px + dx lies in plane column x + (px + dx - qx) / 2 with qx = (px + dx) mod 2.
-  const int off_south = py == 0 ? -1 : 0;
-  const int off_north = py == 0 ? 0 : 1;
+  return {(1 - px) + 2 * py, px + 2 * (1 - py), (1 - px) + 2 * (1 - py), py == 0 ? -1 : 0, py == 0 ? 0 : 1};
+}
+
+HWY_INLINE NeighbourRows neighbour_rows(const PlaneSet& ps, int plane, int r) {
+  const int px = plane & 1;
+  const PlaneNeighbours pn = plane_neighbours(plane);
   NeighbourRows n{};
-  n.west = ps.codes_row(horizontal, r);
+  n.west = ps.codes_row(pn.horizontal, r);
   n.east = n.west;
-  n.south = ps.codes_row(vertical, r + off_south);
-  n.north = ps.codes_row(vertical, r + off_north);
-  n.diag_south = ps.codes_row(diagonal, r + off_south);
-  n.diag_north = ps.codes_row(diagonal, r + off_north);
+  n.south = ps.codes_row(pn.vertical, r + pn.off_south);
+  n.north = ps.codes_row(pn.vertical, r + pn.off_north);
+  n.diag_south = ps.codes_row(pn.diagonal, r + pn.off_south);
+  n.diag_north = ps.codes_row(pn.diagonal, r + pn.off_north);
   n.off_west = px == 0 ? -1 : 0;
   n.off_east = px == 0 ? 0 : 1;
   return n;
@@ -102,16 +109,10 @@ struct NeighbourPriorRows {
 };
 
 HWY_INLINE NeighbourPriorRows neighbour_prior_rows(const PlaneSet& ps, int plane, int r) {
-  const int px = plane & 1;
-  const int py = plane >> 1;
-  const int horizontal = (1 - px) + 2 * py;
-  const int vertical = px + 2 * (1 - py);
-  const int diagonal = (1 - px) + 2 * (1 - py);
-  const int off_south = py == 0 ? -1 : 0;
-  const int off_north = py == 0 ? 0 : 1;
-  return {ps.prior_row(horizontal, r), ps.prior_row(vertical, r + off_south),
-          ps.prior_row(vertical, r + off_north), ps.prior_row(diagonal, r + off_south),
-          ps.prior_row(diagonal, r + off_north)};
+  const PlaneNeighbours pn = plane_neighbours(plane);
+  return {ps.prior_row(pn.horizontal, r), ps.prior_row(pn.vertical, r + pn.off_south),
+          ps.prior_row(pn.vertical, r + pn.off_north), ps.prior_row(pn.diagonal, r + pn.off_south),
+          ps.prior_row(pn.diagonal, r + pn.off_north)};
 }
 
 template <class DF>
@@ -218,11 +219,9 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
   std::size_t changes = 0;
   std::size_t frozen = 0;
   // Rows of the other planes that hold the neighbours of padded row r (see neighbour_rows).
-  const int horizontal = (1 - px) + 2 * py;
-  const int vertical = px + 2 * (1 - py);
-  const int diagonal = (1 - px) + 2 * (1 - py);
-  const int off_south = py == 0 ? -1 : 0;
-  const int off_north = py == 0 ? 0 : 1;
+  const PlaneNeighbours pn = plane_neighbours(plane);
+  const int horizontal = pn.horizontal, vertical = pn.vertical, diagonal = pn.diagonal;
+  const int off_south = pn.off_south, off_north = pn.off_north;
   const auto at = [&ps](int p, int row) { return p * ps.span_stride + row; };
   for (int y = row_begin; y < row_end; ++y) {
     const int r = y + 1;

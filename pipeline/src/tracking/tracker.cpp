@@ -144,7 +144,9 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
                      const ChangeMaps* change) {
   const bool evidence = objects != nullptr && change != nullptr;
   double dt = static_cast<double>(stamp_ns - last_ns_) * 1e-9;
-  if (started_ && (previous_from_current == nullptr || !(dt > 0.0) || dt > config_.max_gap_s)) reset();
+  const bool motion_ok = previous_from_current != nullptr && std::isfinite(previous_from_current->x_m) &&
+                         std::isfinite(previous_from_current->y_m) && std::isfinite(previous_from_current->yaw_rad);
+  if (started_ && (!motion_ok || !(dt > 0.0) || dt > config_.max_gap_s)) reset();
   if (!started_) {
     started_ = true;
     odometry_ = {};
@@ -182,6 +184,18 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
   std::fill(track_used_.begin(), track_used_.end(), std::uint8_t{0});
   pairs_.clear();
   const double r2 = config_.measurement_sigma_m * config_.measurement_sigma_m;
+  for (std::size_t j = 0; j < nd; ++j) {
+    // a detection that is not a finite box of sensible size is not used (counted)
+    const Detection& d = detections[j];
+    const bool ok = std::isfinite(d.x_m) && std::isfinite(d.y_m) && std::isfinite(d.yaw_rad) &&
+                    std::isfinite(d.length_m) && std::isfinite(d.width_m) && std::abs(d.x_m) < 1e4F &&
+                    std::abs(d.y_m) < 1e4F && d.length_m >= 0.0F && d.width_m >= 0.0F && d.length_m < 100.0F &&
+                    d.width_m < 100.0F;
+    if (!ok || (d.cls != ObjectClass::Vehicle && d.cls != ObjectClass::Pedestrian)) {
+      det_used_[j] = 1;  // neither associated nor a new track
+      if (!ok) ++stats_.detections_ignored;
+    }
+  }
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
     Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
@@ -189,6 +203,7 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
     S(1, 1) += r2;
     const Eigen::Matrix2d Si = S.inverse();
     for (std::size_t j = 0; j < nd; ++j) {
+      if (det_used_[j] != 0) continue;
       const Point2 z = apply(odometry_, detections[j].x_m, detections[j].y_m);
       const Eigen::Vector2d y(z.x - t.x(0), z.y - t.x(1));
       const double d2 = y.dot(Si * y);

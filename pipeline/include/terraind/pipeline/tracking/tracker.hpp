@@ -124,7 +124,7 @@ struct Track {
 
 struct TrackerStats {
   std::uint64_t detections = 0;
-  std::uint64_t detections_ignored = 0; ///< beyond max_detections in a scan
+  std::uint64_t detections_ignored = 0; ///< beyond max_detections in a scan, or not a finite box
   std::uint64_t associated = 0;
   std::uint64_t tracks_started = 0;
   std::uint64_t tracks_refused = 0;   ///< no slot free (max_tracks)
@@ -148,7 +148,9 @@ class Tracker {
   /// egomotion::MotionEstimate holds); nullptr where there is none (the first scan, or the
   /// motion was lost): everything is forgotten and this scan starts afresh.
   /// `objects` and `change` (both or neither): the scan's extractor and change maps (already
-  /// updated for this scan), for the motion evidence; without them it is not required.
+  /// updated for this scan), for the motion evidence; without them it is not required. A
+  /// motion that is not finite counts as none; a detection that is not a finite box under
+  /// 100 m within 10 km is ignored (TrackerStats::detections_ignored).
   void update(std::span<const Detection> detections, std::int64_t stamp_ns,
               const egomotion::Pose2d* previous_from_current, const ObjectExtractor* objects = nullptr,
               const ChangeMaps* change = nullptr);
