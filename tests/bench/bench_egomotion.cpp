@@ -6,11 +6,13 @@
 #include <benchmark/benchmark.h>
 
 #include <string>
+#include <vector>
 
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/pipeline/egomotion/icp2d.hpp"
 #include "terraind/pipeline/egomotion/navigator.hpp"
 #include "terraind/pipeline/egomotion/virtual_scan.hpp"
+#include "terraind/pipeline/tracking/tracker.hpp"
 
 using namespace terraind;
 
@@ -78,3 +80,56 @@ void BM_Ekf_ScanOfImuAndGps(benchmark::State& state) {
   state.counters["told_share"] = static_cast<double>(told) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_Ekf_ScanOfImuAndGps)->Unit(benchmark::kMicrosecond);
+
+// BM_Tracking_FullTables: the tracker at its limits, as a bound for the deadline: 128 tracks
+// (max_tracks) all moving, 64 lost trails of 256 entries each inside the 60x60 m grid, 256
+// detections a scan (max_detections); one iteration is update + trail_prior + overlay.
+void BM_Tracking_FullTables(benchmark::State& state) {
+  namespace tk = terraind::tracking;
+  tk::TrackerConfig cfg;
+  cfg.min_evidence_cells = 0;
+  tk::Tracker t(cfg);
+  const terraind::GridGeometry g = terraind::GridGeometry::from_size(60.0, 0.51282);
+  std::vector<float> prior(static_cast<std::size_t>(g.num_cells()));
+  std::vector<terraind::terrain::Overlay> overlay(static_cast<std::size_t>(g.num_cells()));
+  auto det = [](double x, double y) {
+    tk::Detection d;
+    d.x_m = static_cast<float>(x);
+    d.y_m = static_cast<float>(y);
+    d.length_m = 4.4F;
+    d.width_m = 1.8F;
+    d.top_m = 1.5F;
+    d.cls = tk::ObjectClass::Vehicle;
+    return d;
+  };
+  const terraind::egomotion::Pose2d still{};
+  std::int64_t stamp = 0;
+  std::vector<tk::Detection> dets;
+  // 64 cars drive 25 m along rows of the grid and leave (their trails stay), then 128 drive on
+  for (int phase = 0; phase < 2; ++phase) {
+    const int n = phase == 0 ? 64 : 128;
+    for (int k = 0; k < 60; ++k) {
+      dets.clear();
+      for (int i = 0; i < n; ++i) dets.push_back(det(-25.0 + 0.45 * k + (i % 4) * 0.2, -28.0 + 0.44 * i));
+      t.update(dets, stamp += 100'000'000, &still);
+    }
+    if (phase == 0) {
+      for (int k = 0; k < 7; ++k) t.update({}, stamp += 100'000'000, &still);  // lost: trails kept
+    }
+  }
+  while (dets.size() < 256) dets.push_back(det(29.0, 29.0 - 0.1 * static_cast<double>(dets.size())));
+  int k = 60;
+  for (auto _ : state) {
+    for (int i = 0; i < 128; ++i) dets[static_cast<std::size_t>(i)] = det(-25.0 + 0.45 * k + (i % 4) * 0.2, -28.0 + 0.44 * i);
+    ++k;
+    t.update(dets, stamp += 100'000'000, &still);
+    t.trail_prior(g, prior);
+    t.overlay(g, overlay);
+    benchmark::DoNotOptimize(prior.data());
+  }
+  state.counters["tracks"] = static_cast<double>(t.stats().active);
+  state.counters["moving"] = static_cast<double>(t.stats().moving);
+  state.counters["lost_trails"] = static_cast<double>(t.stats().lost_trails);
+}
+// 50 iterations: the cars stay inside the grid (x from 2 to 25 m).
+BENCHMARK(BM_Tracking_FullTables)->Unit(benchmark::kMillisecond)->Iterations(50);

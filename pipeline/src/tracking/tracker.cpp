@@ -360,6 +360,25 @@ int Tracker::predict(const Track& t, std::span<TrailEntry> out) const {
   return n;
 }
 
+int Tracker::thinned_prediction(const Track& t) const {
+  const int n = predict(t, prediction_);
+  // Boxes less than half a length apart along a straight path overlap by more than half: of
+  // such a run the first (largest u) and the last are kept, so the union stays the same.
+  int kept = 0;
+  for (int k = 0; k < n; ++k) {
+    const TrailEntry& e = prediction_[static_cast<std::size_t>(k)];
+    if (kept > 0 && k + 1 < n) {
+      const TrailEntry& last = prediction_[static_cast<std::size_t>(kept - 1)];
+      if (std::hypot(e.x_m - last.x_m, e.y_m - last.y_m) < 0.5 * e.length_m &&
+          std::abs(std::remainder(e.yaw_rad - last.yaw_rad, 2.0 * std::numbers::pi)) < 0.1) {
+        continue;
+      }
+    }
+    prediction_[static_cast<std::size_t>(kept++)] = e;
+  }
+  return kept;
+}
+
 void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
   const auto cells = static_cast<std::size_t>(geometry.num_cells());
   if (out.size() != cells) throw std::invalid_argument("tracking.tracker: trail_prior needs one value per cell");
@@ -394,11 +413,23 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
   for (const Trail& t : trails_) {
     if (!t.in_use || !t.moving || t.count == 0) continue;
     const std::int32_t serial = next_serial();
-    for (int k = 0; k < t.count; ++k) draw(t.cls, t.entries[static_cast<std::size_t>(k)], serial, false);
+    // a vehicle's boxes half a length apart already cover its path: the entries between add
+    // (almost) no cell, so they are skipped (the last one is always drawn)
+    const TrailEntry* drawn = nullptr;
+    for (int k = 0; k < t.count; ++k) {
+      const TrailEntry& e = t.entries[static_cast<std::size_t>(k)];
+      if (drawn != nullptr && k + 1 < t.count && t.cls == ObjectClass::Vehicle &&
+          std::hypot(e.x_m - drawn->x_m, e.y_m - drawn->y_m) < 0.5 * e.length_m &&
+          std::abs(std::remainder(e.yaw_rad - drawn->yaw_rad, 2.0 * std::numbers::pi)) < 0.1) {
+        continue;
+      }
+      draw(t.cls, e, serial, false);
+      drawn = &e;
+    }
   }
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
-    const int n = predict(t, prediction_);
+    const int n = thinned_prediction(t);
     if (n == 0) continue;
     const std::int32_t serial = next_serial();
     for (int k = 0; k < n; ++k) draw(t.cls, prediction_[static_cast<std::size_t>(k)], serial, true);
@@ -452,7 +483,7 @@ void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> 
   };
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
-    const int n = predict(t, prediction_);
+    const int n = thinned_prediction(t);
     for (int k = 0; k < n; ++k) paint(t.cls, prediction_[static_cast<std::size_t>(k)], terrain::Overlay::Prediction);
   }
   for (const Trail& t : trails_) {

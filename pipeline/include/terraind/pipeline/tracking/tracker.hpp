@@ -193,6 +193,8 @@ class Tracker {
   int take_trail_slot(std::int64_t now_ns);
   void append_trail(Track& t, std::int64_t now_ns);
   void release_track(int index, std::int64_t now_ns);
+  /// predict() into prediction_, thinned to the steps that add cells; returns how many.
+  int thinned_prediction(const Track& t) const;
 
   TrackerConfig config_;
   int steps_ = 0;
