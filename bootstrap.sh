@@ -56,7 +56,7 @@ case "$job" in
     rm -rf "$out"
     "$BUILD_DIR/daemon/terraind" replay --config config/examples/hdl32e.yaml \
       --pcap "$DATA/velodyne/pcap/hdl32e-monterey.pcap" --out "$out"
-    echo "bootstrap: replay outputs are in $out (grids/, points/, commands.log, metrics.json)"
+    echo "bootstrap: replay outputs are in $out (grids/, points/, tracks.csv, commands.log, metrics.json)"
     ;;
   test)
     # shellcheck disable=SC2086
