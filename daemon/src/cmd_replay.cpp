@@ -124,7 +124,10 @@ int replay(int argc, char** argv) {
        {.name = "seed", .value_name = "N", .help = "sampler seed (default: mrf.seed)"},
        {.name = "set", .repeatable = true, .value_name = "KEY=VALUE",
         .help = "override a configuration key"},
-       {.name = "out", .required = true, .value_name = "DIR", .help = "output folder"}});
+       {.name = "out",
+        .required = true,
+        .value_name = "DIR",
+        .help = "output folder: grids/, points/, commands.log, metrics.json; tracks.csv with tracking.enabled"}});
   if (!args.parse(argc, argv, 2)) return 0;
   if (args.has("pcap") == args.has("scans")) {
     throw cli::UsageError("replay: give exactly one of --pcap FILE or --scans DIR");
