@@ -18,6 +18,7 @@ GridSnapshot Perception::snapshot_prototype(const config::Config& cfg, const Sta
   GridSnapshot s;
   s.geometry = geometry_of(cfg, stages);
   s.cells.assign(static_cast<std::size_t>(s.geometry.num_cells()), 0);
+  if (cfg.tracking.enabled) s.tracks.resize(static_cast<std::size_t>(cfg.tracking.max_tracks));
   return s;
 }
 
@@ -271,6 +272,17 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     std::transform(grid_.labels.begin(), grid_.labels.end(), s.cells.begin(),
                    [](Terrain t) { return static_cast<std::uint8_t>(t); });
     s.command = cmd;
+    s.has_tracks = res.tracker != nullptr;
+    s.track_count = 0;
+    if (res.tracker != nullptr) {
+      for (const tracking::Track& k : res.tracker->tracks()) {
+        if (!k.moving || s.track_count == s.tracks.size()) continue;
+        const egomotion::Pose2d p = res.tracker->current_pose(k);
+        s.tracks[s.track_count++] = {k.id, k.cls, static_cast<float>(p.x_m), static_cast<float>(p.y_m),
+                                     static_cast<float>(p.yaw_rad), static_cast<float>(k.speed()), k.length_m,
+                                     k.width_m};
+      }
+    }
     if (grids_->publish()) m_.grids_overwritten.add();
     m_.grids_published.add();
   }

@@ -59,6 +59,31 @@ spdlog::level::level_enum to_spd(LogLevel l) {
 
 }  // namespace
 
+std::size_t encode_tracks(const GridSnapshot& g, std::uint8_t* out) {
+  std::memset(out, 0, kTrackHeaderBytes);
+  put_u32(out + 0, kTrackMagic);
+  put_u16(out + 4, kTrackVersion);
+  put_u16(out + 6, static_cast<std::uint16_t>(kTrackHeaderBytes));
+  put_u64(out + 8, g.scan_index);
+  put_u64(out + 16, static_cast<std::uint64_t>(g.stamp_ns));
+  put_u32(out + 24, static_cast<std::uint32_t>(g.track_count));
+  put_u32(out + 28, static_cast<std::uint32_t>(kTrackRecordBytes));
+  for (std::size_t i = 0; i < g.track_count; ++i) {
+    const TrackSummary& t = g.tracks[i];
+    std::uint8_t* r = out + kTrackHeaderBytes + i * kTrackRecordBytes;
+    std::memset(r, 0, kTrackRecordBytes);
+    put_u32(r + 0, t.id);
+    r[4] = static_cast<std::uint8_t>(t.cls);
+    put_f32(r + 8, t.x_m);
+    put_f32(r + 12, t.y_m);
+    put_f32(r + 16, t.yaw_rad);
+    put_f32(r + 20, t.speed_mps);
+    put_f32(r + 24, t.length_m);
+    put_f32(r + 28, t.width_m);
+  }
+  return kTrackHeaderBytes + g.track_count * kTrackRecordBytes;
+}
+
 void encode_grid_header(const GridSnapshot& g, std::uint32_t chunk_offset,
                         std::uint32_t chunk_bytes, std::uint8_t* out) {
   std::memset(out, 0, kGridHeaderBytes);
@@ -196,6 +221,12 @@ struct Telemetry::Impl {
       grid_socket->send_to(asio::buffer(datagram), grid_dest, 0, ec);  // nobody listening: fine
       off += n;
     } while (off < total);
+    if (g.has_tracks) {
+      datagram.resize(kTrackHeaderBytes + g.track_count * kTrackRecordBytes);
+      (void)encode_tracks(g, datagram.data());
+      boost::system::error_code ec;
+      grid_socket->send_to(asio::buffer(datagram), grid_dest, 0, ec);
+    }
   }
 
   // --- status endpoint ---

@@ -126,8 +126,18 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   // Published grids: header as docs/monitoring.md describes, chunks cover the grid.
   const auto datagrams = grids.drain();
   ASSERT_FALSE(datagrams.empty());
-  std::size_t complete = 0;
+  std::size_t complete = 0, track_datagrams = 0;
   for (const auto& g : datagrams) {
+    if (g.size() >= 4 && le32(g.data()) == terraind::daemon::kTrackMagic) {
+      // tracking is on in loopback.yaml: a track datagram after each grid (docs/monitoring.md)
+      ASSERT_GE(g.size(), terraind::daemon::kTrackHeaderBytes);
+      EXPECT_EQ(g[4] | g[5] << 8, terraind::daemon::kTrackVersion);
+      EXPECT_EQ(g[6] | g[7] << 8, static_cast<int>(terraind::daemon::kTrackHeaderBytes));
+      EXPECT_EQ(le32(g.data() + 28), terraind::daemon::kTrackRecordBytes);
+      EXPECT_EQ(g.size(), terraind::daemon::kTrackHeaderBytes + le32(g.data() + 24) * terraind::daemon::kTrackRecordBytes);
+      ++track_datagrams;
+      continue;
+    }
     ASSERT_GE(g.size(), terraind::daemon::kGridHeaderBytes);
     EXPECT_EQ(le32(g.data()), terraind::daemon::kGridMagic);
     EXPECT_EQ(g[4] | g[5] << 8, terraind::daemon::kGridVersion);
@@ -143,6 +153,7 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
     if (off == 0 && n == w * h) ++complete;
   }
   EXPECT_GT(complete, 0U);
+  EXPECT_GT(track_datagrams, 0U);
 
   d.terminate();
   EXPECT_TRUE(notify.wait_for("STOPPING=1", 10s));

@@ -7,12 +7,14 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "daemon_test_util.hpp"
 #include "terraind/daemon/grid_files.hpp"
+#include "terraind/daemon/telemetry.hpp"
 #include "tools/moving_objects.hpp"
 
 namespace t = terraind::test;
@@ -154,4 +156,48 @@ TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
   EXPECT_GT(changed, 10);
   EXPECT_GT(to_street, changed * 3 / 4);
   EXPECT_GT(labelled_street, labelled * 3 / 4);
+}
+
+// The track datagram's layout (docs/monitoring.md "Track datagrams"), field by field.
+TEST(DaemonTracking, TrackDatagramLayout) {
+  terraind::daemon::GridSnapshot g;
+  g.scan_index = 77;
+  g.stamp_ns = 1'234'567'890'123;
+  g.has_tracks = true;
+  g.tracks.resize(4);
+  g.tracks[0] = {11, terraind::tracking::ObjectClass::Vehicle, 12.5F, -3.25F, 1.5F, 9.75F, 4.5F, 1.75F};
+  g.tracks[1] = {12, terraind::tracking::ObjectClass::Pedestrian, -4.0F, 2.0F, -0.5F, 1.25F, 0.6F, 0.4F};
+  g.track_count = 2;
+  std::vector<std::uint8_t> out(terraind::daemon::kTrackHeaderBytes + 4 * terraind::daemon::kTrackRecordBytes);
+  const std::size_t n = terraind::daemon::encode_tracks(g, out.data());
+  ASSERT_EQ(n, 32U + 2U * 32U);
+  auto u32 = [&](std::size_t at) {
+    return static_cast<std::uint32_t>(out[at]) | static_cast<std::uint32_t>(out[at + 1]) << 8 |
+           static_cast<std::uint32_t>(out[at + 2]) << 16 | static_cast<std::uint32_t>(out[at + 3]) << 24;
+  };
+  auto f32 = [&](std::size_t at) {
+    const std::uint32_t v = u32(at);
+    float f = 0.0F;
+    std::memcpy(&f, &v, 4);
+    return f;
+  };
+  EXPECT_EQ(u32(0), 0x544B5254U);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(out.data()), 4), "TRKT");
+  EXPECT_EQ(out[4] | out[5] << 8, 1);
+  EXPECT_EQ(out[6] | out[7] << 8, 32);
+  EXPECT_EQ(u32(8), 77U);
+  EXPECT_EQ(static_cast<std::uint64_t>(u32(16)) | static_cast<std::uint64_t>(u32(20)) << 32, 1'234'567'890'123ULL);
+  EXPECT_EQ(u32(24), 2U);
+  EXPECT_EQ(u32(28), 32U);
+  EXPECT_EQ(u32(32), 11U);
+  EXPECT_EQ(out[36], 1);  // vehicle
+  EXPECT_FLOAT_EQ(f32(40), 12.5F);
+  EXPECT_FLOAT_EQ(f32(44), -3.25F);
+  EXPECT_FLOAT_EQ(f32(48), 1.5F);
+  EXPECT_FLOAT_EQ(f32(52), 9.75F);
+  EXPECT_FLOAT_EQ(f32(56), 4.5F);
+  EXPECT_FLOAT_EQ(f32(60), 1.75F);
+  EXPECT_EQ(u32(64), 12U);
+  EXPECT_EQ(out[68], 2);  // pedestrian
+  EXPECT_FLOAT_EQ(f32(72), -4.0F);
 }

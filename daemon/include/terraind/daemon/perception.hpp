@@ -26,6 +26,14 @@
 namespace terraind::daemon {
 
 /// The latest classified grid, as telemetry receives it (status page, grid publisher).
+/// A moving track as the grid's consumers see it (docs/monitoring.md "Track datagrams"), in
+/// the scan's levelled grid frame.
+struct TrackSummary {
+  std::uint32_t id = 0;
+  tracking::ObjectClass cls = tracking::ObjectClass::Other;
+  float x_m = 0.0F, y_m = 0.0F, yaw_rad = 0.0F, speed_mps = 0.0F, length_m = 0.0F, width_m = 0.0F;
+};
+
 struct GridSnapshot {
   bool valid = false;
   std::uint64_t scan_index = 0;
@@ -33,6 +41,9 @@ struct GridSnapshot {
   GridGeometry geometry;
   std::vector<std::uint8_t> cells;  ///< iy * cells + ix, codes of DESIGN.md; sized once
   PlanResult command;
+  bool has_tracks = false;            ///< tracking.enabled
+  std::vector<TrackSummary> tracks;   ///< the moving tracks; capacity tracking.max_tracks, sized once
+  std::size_t track_count = 0;
 };
 
 /// Everything one processed scan produced, handed to an observer (replay writes it to files).

@@ -30,6 +30,17 @@ inline constexpr std::uint16_t kGridVersion = 1;
 inline constexpr std::size_t kGridHeaderBytes = 64;
 inline constexpr std::size_t kGridChunkBytes = 60000;    ///< cells per datagram at most
 
+/// Track datagram (docs/monitoring.md "Track datagrams"): sent after each grid's chunks with
+/// tracking.enabled; a header, then one record per moving track.
+inline constexpr std::uint32_t kTrackMagic = 0x544B5254;  ///< bytes "TRKT"
+inline constexpr std::uint16_t kTrackVersion = 1;
+inline constexpr std::size_t kTrackHeaderBytes = 32;
+inline constexpr std::size_t kTrackRecordBytes = 32;
+
+/// Encodes a snapshot's track datagram into `out` (kTrackHeaderBytes + track_count *
+/// kTrackRecordBytes); returns its size.
+std::size_t encode_tracks(const GridSnapshot& g, std::uint8_t* out);
+
 /// Encodes the header of one grid chunk into `out` (kGridHeaderBytes).
 void encode_grid_header(const GridSnapshot& g, std::uint32_t chunk_offset,
                         std::uint32_t chunk_bytes, std::uint8_t* out);
