@@ -19,6 +19,7 @@ void parse_tracking(MapReader& root, Config& c) {
   r.get("vehicle_min_speed_mps", t.vehicle_min_speed_mps, 0.0, 100.0);
   r.get("pedestrian_min_speed_mps", t.pedestrian_min_speed_mps, 0.0, 100.0);
   r.get("min_evidence_cells", t.min_evidence_cells, 0, 100000);
+  r.get("max_heading_offset_deg", t.max_heading_offset_deg, 0.0, 90.0);
   r.get("max_lost_trails", t.max_lost_trails, 0, 4096);
   r.get("trail_max_age_s", t.trail_max_age_s, 0.1, 86400.0);
   r.get("max_prediction_s", t.max_prediction_s, 0.0, 60.0);

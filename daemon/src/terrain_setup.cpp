@@ -123,6 +123,7 @@ tracking::TrackerConfig tracker_config(const config::Config& c) {
   t.vehicle_min_speed_mps = k.vehicle_min_speed_mps;
   t.pedestrian_min_speed_mps = k.pedestrian_min_speed_mps;
   t.min_evidence_cells = k.min_evidence_cells;
+  t.max_heading_offset_deg = k.max_heading_offset_deg;
   t.max_lost_trails = k.max_lost_trails;
   t.trail_max_age_s = k.trail_max_age_s;
   t.max_prediction_s = k.max_prediction_s;

@@ -200,7 +200,7 @@ TEST(ConfigValidation, TrackingKeysAreRead) {
   const Config c = terraind::config::load_string(
       "egomotion:\n  source: icp\n  max_gap_s: 0.3\ntracking:\n  enabled: true\n  prior: false\n  min_points: 8\n"
       "  max_tracks: 40\n  min_hits: 4\n  vehicle_min_speed_mps: 2.5\n  max_prediction_s: 2\n",
-      "ok", ".", {"tracking.min_evidence_cells=6"});
+      "ok", ".", {"tracking.min_evidence_cells=6", "tracking.max_heading_offset_deg=35"});
   EXPECT_TRUE(c.tracking.enabled);
   EXPECT_FALSE(c.tracking.prior);
   const auto o = terraind::setup::object_config(c);
@@ -211,6 +211,7 @@ TEST(ConfigValidation, TrackingKeysAreRead) {
   EXPECT_DOUBLE_EQ(t.vehicle_min_speed_mps, 2.5);
   EXPECT_DOUBLE_EQ(t.max_prediction_s, 2.0);
   EXPECT_EQ(t.min_evidence_cells, 6);
+  EXPECT_DOUBLE_EQ(t.max_heading_offset_deg, 35.0);
   EXPECT_DOUBLE_EQ(t.max_gap_s, 0.3);  // the egomotion's: a gap it restarts on, the tracks restart on too
   const Config d = terraind::config::load_string("", "empty", ".");
   EXPECT_FALSE(d.tracking.enabled);

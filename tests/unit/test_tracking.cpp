@@ -184,6 +184,24 @@ TEST(TrackingTracker, MaskMovingClearsTheMovingCarsCellsOnly) {
   EXPECT_EQ(labels[static_cast<std::size_t>(iy * g.cells + ix)], terraind::Terrain::Obstacle);
 }
 
+// Vehicles drive along their length: a long box sliding sideways (the outline of a hedge that
+// wanders with the segmentation) is not a moving car, unless the test is off.
+TEST(TrackingTracker, AnElongatedBoxMovingSidewaysIsNotAVehicle) {
+  for (const double tolerance : {20.0, 90.0}) {
+    tk::TrackerConfig cfg;
+    cfg.max_heading_offset_deg = tolerance;
+    tk::Tracker t(cfg);
+    const ego::Pose2d still{};
+    for (int k = 0; k < 8; ++k) {
+      std::vector<tk::Detection> d = {vehicle_at(10.0, -4.0 + 0.6 * k, 0.0)};  // length along x, moving along y
+      t.update(d, k * kPeriod, k == 0 ? nullptr : &still);
+    }
+    ASSERT_EQ(t.tracks().size(), 1U);
+    EXPECT_EQ(t.tracks()[0].moving, tolerance == 90.0) << tolerance;
+  }
+  EXPECT_THROW(tk::Tracker({.max_heading_offset_deg = 120.0}), std::invalid_argument);
+}
+
 TEST(TrackingTracker, JitterAloneNeverMoves) {
   tk::Tracker t({});
   std::uint64_t s = 1;

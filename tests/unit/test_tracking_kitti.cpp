@@ -117,10 +117,10 @@ SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evid
 
 // Scored from each sequence's third scan on (a track needs three detections), inside the
 // 60x60 m grid, truth objects with 10 points or more, matched within 2.5 m. Measured: TP 40,
-// FP 18, FN 26 (P 0.690, R 0.606), 15 of the FP on the country road (03); without the motion
-// evidence TP 44, FP 275 (P 0.138): every
-// wobbling bush and wall "moves". Most misses are cars at the grid's edge that enter in the
-// last scans of a ten-scan sequence, or merge with the verge into a cluster over 12 m.
+// FP 15, FN 26 (P 0.727, R 0.606), all 15 FP on the country road (03); without the motion
+// evidence TP 44, FP 229 (P 0.161): every wobbling bush and wall "moves". Most misses are cars
+// at the grid's edge that enter in the last scans of a ten-scan sequence, or merge with the
+// verge into a cluster over 12 m.
 TEST(TrackingKitti, MovingObjectsOfTheFiveSequences) {
   const bool verbose = std::getenv("TERRAIND_TRACK_VERBOSE") != nullptr;
   t::MovingScore all, bare;
@@ -145,7 +145,7 @@ TEST(TrackingKitti, MovingObjectsOfTheFiveSequences) {
               "evidence P %.3f R %.3f\n",
               all.tp, all.fp, all.fn, all.precision(), all.recall(),
               all.tp > 0 ? all.position_error_sum / static_cast<double>(all.tp) : 0.0, bare.precision(), bare.recall());
-  EXPECT_GE(all.precision(), 0.6);
+  EXPECT_GE(all.precision(), 0.65);
   EXPECT_GE(all.recall(), 0.55);
   EXPECT_LT(bare.precision(), all.precision() - 0.3);  // the evidence is what keeps clutter out
   EXPECT_LE(seq03_fp, 25);  // the country road: no moving object, vegetation all along

@@ -41,6 +41,9 @@ Tracker::Tracker(const TrackerConfig& config) : config_(config) {
               config.pedestrian_min_travel_m >= 0.0,
           "the minimum speeds, travels and min_speed_chi2 must be >= 0");
   require(config.min_evidence_cells >= 0, "min_evidence_cells must be >= 0");
+  require(std::isfinite(config.max_heading_offset_deg) && config.max_heading_offset_deg >= 0.0 &&
+              config.max_heading_offset_deg <= 90.0,
+          "max_heading_offset_deg must be 0..90");
   require(std::isfinite(config.min_evidence_per_scan) && config.min_evidence_per_scan >= 0.0,
           "min_evidence_per_scan must be >= 0");
   require(config.trail_capacity >= 2, "trail_capacity must be >= 2");
@@ -267,7 +270,12 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
       const Eigen::Vector2d vel = t.x.tail<2>();
       const double chi2 = vel.dot(t.P.bottomRightCorner<2, 2>().inverse() * vel);
       const double travel = std::hypot(t.x(0) - t.birth_x, t.x(1) - t.birth_y);
-      if (v >= vmin && chi2 >= config_.min_speed_chi2 && travel >= travel_min &&
+      // a vehicle drives along its length: a clearly elongated box moving across it is clutter
+      // whose outline wanders (a car seen from behind shows a short box: no test then)
+      const bool elongated = !ped && d.length_m >= 2.5F && d.length_m >= 1.5F * d.width_m;
+      const double offset = std::abs(std::remainder(std::atan2(t.x(3), t.x(2)) - t.box_yaw, std::numbers::pi));
+      const bool along = !elongated || offset <= config_.max_heading_offset_deg * std::numbers::pi / 180.0;
+      if (v >= vmin && chi2 >= config_.min_speed_chi2 && travel >= travel_min && along &&
           (!evidence || (t.evidence >= config_.min_evidence_cells &&
                          t.evidence >= config_.min_evidence_per_scan * (t.hits - 1)))) {
         t.moving = true;

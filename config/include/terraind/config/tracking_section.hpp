@@ -23,6 +23,7 @@ struct TrackingConfig {
   double vehicle_min_speed_mps = 1.5;
   double pedestrian_min_speed_mps = 0.5;
   int min_evidence_cells = 4;
+  double max_heading_offset_deg = 20.0;
   int max_lost_trails = 64;
   double trail_max_age_s = 60.0;
   double max_prediction_s = 3.0;

@@ -64,6 +64,9 @@ struct TrackerConfig {
   /// ... and at least this many per scan since its first detection on average: real motion
   /// changes cells every scan, a flickering bush now and then.
   double min_evidence_per_scan = 2.0;
+  /// ... and, for a vehicle whose box is clearly elongated (length >= 2.5 m and 1.5 times its
+  /// width), a velocity within this of the box's length (vehicles drive along it; 90: no test).
+  double max_heading_offset_deg = 20.0;
   // trails (eq. 6.1-6.2)
   int trail_capacity = 256;             ///< entries per trail (the oldest are thinned out beyond)
   double trail_spacing_m = 0.5;
