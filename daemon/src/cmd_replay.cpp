@@ -12,6 +12,7 @@
 #include <fstream>
 #include <memory>
 #include <iostream>
+#include <numbers>
 #include <span>
 #include <thread>
 
@@ -81,7 +82,7 @@ class FileWriter final : public daemon::ScanObserver {
       char line[256];
       std::snprintf(line, sizeof line, "%llu,%u,%s,%.3f,%.3f,%.1f,%.2f,%.2f,%.2f,%d,%d\n",
                     static_cast<unsigned long long>(scan), k.id, tracking::to_string(k.cls), p.x_m, p.y_m,
-                    p.yaw_rad * 180.0 / 3.14159265358979, k.speed(), k.length_m, k.width_m, k.hits, k.misses);
+                    p.yaw_rad * 180.0 / std::numbers::pi, k.speed(), k.length_m, k.width_m, k.hits, k.misses);
       tracks_ << line;
     }
     tracks_.flush();

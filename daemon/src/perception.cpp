@@ -198,7 +198,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
     if (counts.tracking) {
       const tracking::TrackerStats& t = *counts.tracking;
-      m_.detections.add(static_cast<std::uint64_t>(counts.detections));
+      m_.detections.set(t.detections);
       m_.tracks_started.set(t.tracks_started);
       m_.tracks_confirmed.set(t.tracks_confirmed);
       m_.tracks_lost.set(t.tracks_lost);

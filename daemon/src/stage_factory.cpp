@@ -315,10 +315,7 @@ class TerrainAdapter final : public TerrainStage {
       }
     }
     if (memory_) t.carried_cells = memory_->carried_cells();
-    if (tracker_) {
-      t.tracking = tracker_->stats();
-      t.detections = objects_->stats().detections;
-    }
+    if (tracker_) t.tracking = tracker_->stats();
     return t;
   }
   [[nodiscard]] const tracking::Tracker* tracker() const override { return tracker_.get(); }

@@ -79,7 +79,6 @@ struct MovingScore {
 /// greedily by distance up to match_m.
 inline void score_moving(const tracking::Tracker& tracker, const std::vector<TruthObject>& truth, double match_m,
                          double half_m, MovingScore& s, bool verbose = false, const char* tag = "") {
-  const egomotion::Pose2d to_cur = tracker.current_from_odometry();
   struct Cand {
     double x, y;
     std::uint32_t id;
@@ -87,10 +86,8 @@ inline void score_moving(const tracking::Tracker& tracker, const std::vector<Tru
   std::vector<Cand> moving;
   for (const tracking::Track& t : tracker.tracks()) {
     if (!t.moving) continue;
-    const double c = std::cos(to_cur.yaw_rad), sn = std::sin(to_cur.yaw_rad);
-    const double x = to_cur.x_m + c * t.x(0) - sn * t.x(1);
-    const double y = to_cur.y_m + sn * t.x(0) + c * t.x(1);
-    if (std::abs(x) < half_m && std::abs(y) < half_m) moving.push_back({x, y, t.id});
+    const egomotion::Pose2d p = tracker.current_pose(t);
+    if (std::abs(p.x_m) < half_m && std::abs(p.y_m) < half_m) moving.push_back({p.x_m, p.y_m, t.id});
   }
   struct P {
     double d;

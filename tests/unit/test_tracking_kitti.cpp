@@ -5,7 +5,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <string>
 #include <vector>
@@ -14,6 +13,7 @@
 #include "terraind/config/model_file.hpp"
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
+#include "terraind/hal/scan_folder_source.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 #include "terraind/pipeline/tracking/objects.hpp"
@@ -27,13 +27,6 @@ namespace t = terraind::test;
 namespace ego = terraind::egomotion;
 namespace tk = terraind::tracking;
 
-std::vector<double> read_times(const std::filesystem::path& f) {
-  std::ifstream in(f);
-  std::vector<double> out;
-  for (double v = 0; in >> v;) out.push_back(v);
-  return out;
-}
-
 struct SequenceResult {
   t::MovingScore score;
   long detections = 0;
@@ -45,7 +38,7 @@ SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evid
       terraind::setup::classifier_config(cfg),
       terraind::config::load_model_file(t::source_dir() / "config/models/hdl64e-semantickitti.yaml"));
   const auto dir = t::data("semantickitti/sequences/" + seq);
-  const auto times = read_times(dir / "times.txt");
+  const terraind::hal::ScanFolderSource folder({.path = dir});  // the scans' times.txt stamps
   ego::ScanMatcher matcher({}, 200000);
   tk::ObjectExtractor ex(c.config().geometry, {}, 200000);
   tk::Tracker tracker({});
@@ -58,17 +51,10 @@ SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evid
     std::snprintf(name, sizeof name, "labels/%06d.label", k);
     const auto labels = t::read_raw_labels(dir / name);
     const ego::MotionEstimate& m = matcher.match(pts);
-    if (verbose && k > 0) {
-      static std::vector<Eigen::Matrix4d> poses;
-      poses = t::lidar_poses(dir);
-      const Eigen::Matrix4d rel = poses[static_cast<std::size_t>(k - 1)].inverse() * poses[static_cast<std::size_t>(k)];
-      std::printf("seq %s scan %d icp %s (%.2f, %.2f, %.3f) truth (%.2f, %.2f)\n", seq.c_str(), k, ego::to_string(m.status),
-                  m.previous_from_current.x_m, m.previous_from_current.y_m, m.previous_from_current.yaw_rad, rel(0, 3), rel(1, 3));
-    }
     c.compute_features(pts);
     const auto dets = ex.extract(pts, c);
     r.detections += static_cast<long>(dets.size());
-    const auto stamp = static_cast<std::int64_t>(std::llround(times[static_cast<std::size_t>(k)] * 1e9));
+    const std::int64_t stamp = folder.info(static_cast<std::size_t>(k)).stamp_ns;
     const ego::Pose2d* motion = m.status == ego::MotionStatus::Ok ? &m.previous_from_current : nullptr;
     change.update(ex, c, motion);
     if (with_evidence) tracker.update(dets, stamp, motion, &ex, &change);
@@ -92,12 +78,10 @@ SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evid
       std::snprintf(tag, sizeof tag, "seq %s scan %d", seq.c_str(), k);
       t::score_moving(tracker, truth, 2.5, half, r.score, false, tag);
       if (verbose) {
-        const ego::Pose2d to_cur = tracker.current_from_odometry();
         for (const tk::Track& tr : tracker.tracks()) {
           if (!tr.moving) continue;
-          const double cc = std::cos(to_cur.yaw_rad), sn = std::sin(to_cur.yaw_rad);
-          const double x = to_cur.x_m + cc * tr.x(0) - sn * tr.x(1);
-          const double y = to_cur.y_m + sn * tr.x(0) + cc * tr.x(1);
+          const ego::Pose2d at = tracker.current_pose(tr);
+          const double x = at.x_m, y = at.y_m;
           std::map<unsigned, int> hist;
           for (std::size_t i = 0; i < pts.size(); ++i) {
             if (std::hypot(pts[i].x_m - x, pts[i].y_m - y) < 1.5 && pts[i].z_m > -1.4) ++hist[labels[i] & 0xFFFF];

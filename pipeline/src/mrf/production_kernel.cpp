@@ -263,14 +263,16 @@ SweepCounts SweepPlaneRows(const PlaneSet& ps, int plane, int row_begin, int row
       if (hn::AllFalse(du, hn::Ne(mask, zero))) continue;  // only Fixed cells here
       hn::Vec<decltype(df)> s0, s1, s2;
       neighbour_sums(df, n, xp, beta, beta_diag, s0, s1, s2);
-      auto x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
-      auto x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
+      hn::Vec<decltype(df)> x0, x1;
       if (with_prior) {
         hn::Vec<decltype(df)> q0, q1, e0, e1;
         neighbour_prior_sums(df, n, np, xp, beta, beta_diag, q0, q1);
         prior_terms(df, hn::LoadU(df, own_prior + xp), s0, s1, q0, q1, e0, e1);
         x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(e0, inv_t));
         x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(e1, inv_t));
+      } else {
+        x0 = hn::NegMulAdd(hn::LoadU(df, u0 + xp), inv_t, hn::Mul(s0, two_inv_t));
+        x1 = hn::NegMulAdd(hn::LoadU(df, u1 + xp), inv_t, hn::Mul(s1, two_inv_t));
       }
       const auto x2 = hn::NegMulAdd(hn::LoadU(df, u2 + xp), inv_t, hn::Mul(s2, two_inv_t));
       const auto xmax = hn::Max(hn::Max(x0, x1), x2);

@@ -274,7 +274,6 @@ ChangeMaps::ChangeMaps(const GridGeometry& geometry) : geometry_(geometry) {
   prev_free_.assign(cells, 0);
   object_.assign(cells, 0);
   prev_object_.assign(cells, 0);
-  scratch_.assign(cells, 0);
 }
 
 void ChangeMaps::update(const ObjectExtractor& objects, const terrain::TerrainClassifier& classifier,
@@ -289,25 +288,20 @@ void ChangeMaps::update(const ObjectExtractor& objects, const terrain::TerrainCl
   }
   const int n = geometry_.cells;
   const std::span<const std::uint8_t> obj = objects.object_cells();
-  for (int c = 0; c < n * n; ++c) {
-    const auto cu = static_cast<std::size_t>(c);
-    object_[cu] = obj[cu] != 0 ? 1 : 0;
-    scratch_[cu] = (classifier.cell_count(c) > 0 && obj[cu] == 0) ? 1 : 0;
-  }
+  for (std::size_t c = 0; c < obj.size(); ++c) object_[c] = obj[c] != 0 ? 1 : 0;
+  // seen free: points, and no object points in it or its 8 neighbours
   for (int iy = 0; iy < n; ++iy) {
     for (int ix = 0; ix < n; ++ix) {
-      std::uint8_t f = scratch_[static_cast<std::size_t>(iy * n + ix)];
-      for (int dy = -1; dy <= 1 && f != 0; ++dy) {
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int x = ix + dx, y = iy + dy;
-          if (x < 0 || y < 0 || x >= n || y >= n) continue;
+      bool f = classifier.cell_count(iy * n + ix) > 0;
+      for (int y = std::max(0, iy - 1); f && y <= std::min(n - 1, iy + 1); ++y) {
+        for (int x = std::max(0, ix - 1); x <= std::min(n - 1, ix + 1); ++x) {
           if (object_[static_cast<std::size_t>(y * n + x)] != 0) {
-            f = 0;
+            f = false;
             break;
           }
         }
       }
-      free_[static_cast<std::size_t>(iy * n + ix)] = f;
+      free_[static_cast<std::size_t>(iy * n + ix)] = f ? 1 : 0;
     }
   }
 }
@@ -339,26 +333,12 @@ int ChangeMaps::newly_occupied(const ObjectExtractor& objects, const Detection& 
 int ChangeMaps::vacated(double x, double y, double yaw, double length, double width) const {
   if (!has_previous_) return 0;
   int count = 0;
-  const double hl = 0.5 * length, hw = 0.5 * width;
-  const double reach = std::hypot(hl, hw) + geometry_.cell_m;
-  const int n = geometry_.cells;
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-  const double origin = geometry_.origin_m();
-  x0 = std::max(0, static_cast<int>(std::floor((x - reach - origin) / geometry_.cell_m)));
-  x1 = std::min(n - 1, static_cast<int>(std::floor((x + reach - origin) / geometry_.cell_m)));
-  y0 = std::max(0, static_cast<int>(std::floor((y - reach - origin) / geometry_.cell_m)));
-  y1 = std::min(n - 1, static_cast<int>(std::floor((y + reach - origin) / geometry_.cell_m)));
-  for (int iy = y0; iy <= y1; ++iy) {
-    for (int ix = x0; ix <= x1; ++ix) {
-      const double dx = geometry_.center_m(ix) - x, dy = geometry_.center_m(iy) - y;
-      if (std::abs(c * dx + s * dy) > hl || std::abs(-s * dx + c * dy) > hw) continue;
-      const int cell = iy * n + ix;
-      if (free_[static_cast<std::size_t>(cell)] == 0) continue;
-      const int p = previous_cell(cell);
-      if (p >= 0 && prev_object_[static_cast<std::size_t>(p)] != 0) ++count;
-    }
-  }
+  // the box itself (a rectangle, whatever the object), not grown
+  for_each_cell_in_shape(geometry_, ObjectClass::Vehicle, x, y, yaw, length, width, 0.0, [&](int cell) {
+    if (free_[static_cast<std::size_t>(cell)] == 0) return;
+    const int p = previous_cell(cell);
+    if (p >= 0 && prev_object_[static_cast<std::size_t>(p)] != 0) ++count;
+  });
   return count;
 }
 

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace terraind::tracking {
 
@@ -24,6 +25,35 @@ Point2 apply(const egomotion::Pose2d& p, double x, double y) {
   return {p.x_m + c * x - s * y, p.y_m + s * x + c * y};
 }
 double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
+
+/// A track now, as a trail entry: its position, heading (its box's orientation until it has
+/// one) and largest box.
+TrailEntry entry_of(const Track& t) {
+  TrailEntry e;
+  e.x_m = t.x(0);
+  e.y_m = t.x(1);
+  e.yaw_rad = t.heading_known ? t.heading : t.box_yaw;
+  e.speed_mps = static_cast<float>(t.speed());
+  e.length_m = t.length_m;
+  e.width_m = t.width_m;
+  return e;
+}
+
+/// Whether a vehicle box `e` adds (almost) no cell to `drawn`: less than half a length from it
+/// along the same heading, the two overlap by more than half.
+bool adds_nothing(const TrailEntry& drawn, const TrailEntry& e) {
+  return std::hypot(e.x_m - drawn.x_m, e.y_m - drawn.y_m) < 0.5 * e.length_m &&
+         std::abs(std::remainder(e.yaw_rad - drawn.yaw_rad, 2.0 * std::numbers::pi)) < 0.1;
+}
+
+/// fn(cell) for the cells of `geometry` an entry (odometry frame) covers.
+template <class Fn>
+void cover(const GridGeometry& geometry, const egomotion::Pose2d& current_from_odometry, ObjectClass cls,
+           const TrailEntry& e, Fn&& fn) {
+  const Point2 p = apply(current_from_odometry, e.x_m, e.y_m);
+  for_each_covered_cell(geometry, cls, p.x, p.y, e.yaw_rad + current_from_odometry.yaw_rad, e.length_m, e.width_m,
+                        std::forward<Fn>(fn));
+}
 }  // namespace
 
 Tracker::Tracker(const TrackerConfig& config) : config_(config) {
@@ -96,15 +126,8 @@ int Tracker::take_trail_slot(std::int64_t now_ns) {
 }
 
 void Tracker::append_trail(Track& t, std::int64_t now_ns) {
-  if (t.trail < 0) return;
   Trail& tr = trails_[static_cast<std::size_t>(t.trail)];
-  TrailEntry e;
-  e.x_m = t.x(0);
-  e.y_m = t.x(1);
-  e.yaw_rad = t.heading_known ? t.heading : t.box_yaw;
-  e.speed_mps = static_cast<float>(t.speed());
-  e.length_m = t.length_m;
-  e.width_m = t.width_m;
+  const TrailEntry e = entry_of(t);
   tr.cls = t.cls;
   tr.moving = t.moving;
   tr.last_ns = now_ns;
@@ -130,13 +153,11 @@ void Tracker::append_trail(Track& t, std::int64_t now_ns) {
 
 void Tracker::release_track(int index, std::int64_t now_ns) {
   Track& t = tracks_[static_cast<std::size_t>(index)];
-  if (t.trail >= 0) {
-    Trail& tr = trails_[static_cast<std::size_t>(t.trail)];
-    tr.alive = false;
-    tr.last_ns = now_ns;
-    // only a moving object's trail says where traffic goes
-    if (!t.moving || config_.max_lost_trails == 0) tr.in_use = false;
-  }
+  Trail& tr = trails_[static_cast<std::size_t>(t.trail)];
+  tr.alive = false;
+  tr.last_ns = now_ns;
+  // only a moving object's trail says where traffic goes
+  if (!t.moving || config_.max_lost_trails == 0) tr.in_use = false;
   if (t.moving) ++stats_.tracks_lost;
   tracks_[static_cast<std::size_t>(index)] = tracks_[static_cast<std::size_t>(active_ - 1)];
   --active_;
@@ -232,10 +253,8 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
     t.x += K * y;
     Eigen::Matrix4d IKH = Eigen::Matrix4d::Identity();
     IKH.leftCols<2>() -= K;
-    Eigen::Matrix4d R = Eigen::Matrix4d::Zero();
-    R(0, 0) = R(1, 1) = r2;
-    // Joseph form, symmetrised through a temporary (Eigen aliases P = 0.5 (P + P^T))
-    t.P = (IKH * t.P * IKH.transpose() + K * R.topLeftCorner<2, 2>() * K.transpose()).eval();
+    // Joseph form (R = r2 I), symmetrised through a temporary (Eigen aliases P = 0.5 (P + P^T))
+    t.P = (IKH * t.P * IKH.transpose() + (r2 * K) * K.transpose()).eval();
     t.P = (0.5 * (t.P + t.P.transpose())).eval();
     if (evidence) {
       // the previous box, moved into this scan's frame
@@ -279,7 +298,6 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
           (!evidence || (t.evidence >= config_.min_evidence_cells &&
                          t.evidence >= config_.min_evidence_per_scan * (t.hits - 1)))) {
         t.moving = true;
-        t.confirmed_ns = stamp_ns;
         ++stats_.tracks_confirmed;
       }
     }
@@ -297,8 +315,7 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
   const double v2 = config_.initial_speed_sigma_mps * config_.initial_speed_sigma_mps;
   for (std::size_t j = 0; j < nd; ++j) {
     if (det_used_[j] != 0) continue;
-    const Detection& d = detections[j];
-    if (d.cls == ObjectClass::Other) continue;
+    const Detection& d = detections[j];  // a vehicle or a pedestrian (others are marked used)
     if (active_ >= config_.max_tracks) {
       ++stats_.tracks_refused;
       continue;
@@ -326,7 +343,6 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
     t.box_yaw = static_cast<float>(wrap(d.yaw_rad + odometry_.yaw_rad));
     t.box_x = z.x;
     t.box_y = z.y;
-    t.first_ns = stamp_ns;
     t.trail = slot;
     Trail& tr = trails_[static_cast<std::size_t>(slot)];
     tr.in_use = true;
@@ -375,13 +391,7 @@ int Tracker::thinned_prediction(const Track& t) const {
   int kept = 0;
   for (int k = 0; k < n; ++k) {
     const TrailEntry& e = prediction_[static_cast<std::size_t>(k)];
-    if (kept > 0 && k + 1 < n) {
-      const TrailEntry& last = prediction_[static_cast<std::size_t>(kept - 1)];
-      if (std::hypot(e.x_m - last.x_m, e.y_m - last.y_m) < 0.5 * e.length_m &&
-          std::abs(std::remainder(e.yaw_rad - last.yaw_rad, 2.0 * std::numbers::pi)) < 0.1) {
-        continue;
-      }
-    }
+    if (kept > 0 && k + 1 < n && adds_nothing(prediction_[static_cast<std::size_t>(kept - 1)], e)) continue;
     prediction_[static_cast<std::size_t>(kept++)] = e;
   }
   return kept;
@@ -405,9 +415,7 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
     return stamp_serial_;
   };
   auto draw = [&](ObjectClass cls, const TrailEntry& e, std::int32_t serial, bool prediction) {
-    const Point2 p = apply(to_current, e.x_m, e.y_m);
-    const double yaw = e.yaw_rad + to_current.yaw_rad;
-    for_each_covered_cell(geometry, cls, p.x, p.y, yaw, e.length_m, e.width_m, [&](int c) {
+    cover(geometry, to_current, cls, e, [&](int c) {
       const auto cu = static_cast<std::size_t>(c);
       if (stamp_[cu] != serial) {
         stamp_[cu] = serial;
@@ -426,11 +434,7 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
     const TrailEntry* drawn = nullptr;
     for (int k = 0; k < t.count; ++k) {
       const TrailEntry& e = t.entries[static_cast<std::size_t>(k)];
-      if (drawn != nullptr && k + 1 < t.count && t.cls == ObjectClass::Vehicle &&
-          std::hypot(e.x_m - drawn->x_m, e.y_m - drawn->y_m) < 0.5 * e.length_m &&
-          std::abs(std::remainder(e.yaw_rad - drawn->yaw_rad, 2.0 * std::numbers::pi)) < 0.1) {
-        continue;
-      }
+      if (drawn != nullptr && k + 1 < t.count && t.cls == ObjectClass::Vehicle && adds_nothing(*drawn, e)) continue;
       draw(t.cls, e, serial, false);
       drawn = &e;
     }
@@ -443,16 +447,13 @@ void Tracker::trail_prior(const GridGeometry& geometry, std::span<float> out) {
     for (int k = 0; k < n; ++k) draw(t.cls, prediction_[static_cast<std::size_t>(k)], serial, true);
     // add each cell's weight once: the earliest (largest u) step over it
     for (int k = 0; k < n; ++k) {
-      const TrailEntry& e = prediction_[static_cast<std::size_t>(k)];
-      const Point2 p = apply(to_current, e.x_m, e.y_m);
-      for_each_covered_cell(geometry, t.cls, p.x, p.y, e.yaw_rad + to_current.yaw_rad, e.length_m, e.width_m,
-                            [&](int c) {
-                              const auto cu = static_cast<std::size_t>(c);
-                              if (stamp_[cu] == serial) {
-                                out[cu] += best_u_[cu];
-                                stamp_[cu] = -serial;  // added
-                              }
-                            });
+      cover(geometry, to_current, t.cls, prediction_[static_cast<std::size_t>(k)], [&](int c) {
+        const auto cu = static_cast<std::size_t>(c);
+        if (stamp_[cu] == serial) {
+          out[cu] += best_u_[cu];
+          stamp_[cu] = -serial;  // added
+        }
+      });
     }
   }
 }
@@ -461,21 +462,21 @@ void Tracker::mask_moving(const GridGeometry& geometry, std::span<Terrain> label
   if (labels.size() != static_cast<std::size_t>(geometry.num_cells())) {
     throw std::invalid_argument("tracking.tracker: mask_moving needs one label per cell");
   }
+  const egomotion::Pose2d to_current = current_from_odometry();
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
     if (!t.moving || t.misses > 0) continue;  // where it was seen this scan
-    const egomotion::Pose2d p = current_pose(t);
-    for_each_covered_cell(geometry, t.cls, p.x_m, p.y_m, static_cast<double>(t.box_yaw) + current_from_odometry().yaw_rad,
-                          t.length_m, t.width_m,
-                          [&](int c) { labels[static_cast<std::size_t>(c)] = Terrain::Unknown; });
+    TrailEntry e = entry_of(t);
+    e.yaw_rad = t.box_yaw;  // the cells it covers: its box as seen
+    cover(geometry, to_current, t.cls, e, [&](int c) { labels[static_cast<std::size_t>(c)] = Terrain::Unknown; });
   }
 }
 
 egomotion::Pose2d Tracker::current_pose(const Track& t) const {
   const egomotion::Pose2d to_current = current_from_odometry();
-  const Point2 p = apply(to_current, t.x(0), t.x(1));
-  const double yaw = (t.heading_known ? t.heading : static_cast<double>(t.box_yaw)) + to_current.yaw_rad;
-  return {p.x, p.y, wrap(yaw)};
+  const TrailEntry e = entry_of(t);
+  const Point2 p = apply(to_current, e.x_m, e.y_m);
+  return {p.x, p.y, wrap(e.yaw_rad + to_current.yaw_rad)};
 }
 
 void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> out) const {
@@ -485,9 +486,7 @@ void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> 
   std::fill(out.begin(), out.end(), terrain::Overlay::None);
   const egomotion::Pose2d to_current = current_from_odometry();
   auto paint = [&](ObjectClass cls, const TrailEntry& e, terrain::Overlay code) {
-    const Point2 p = apply(to_current, e.x_m, e.y_m);
-    for_each_covered_cell(geometry, cls, p.x, p.y, e.yaw_rad + to_current.yaw_rad, e.length_m, e.width_m,
-                          [&](int c) { out[static_cast<std::size_t>(c)] = code; });
+    cover(geometry, to_current, cls, e, [&](int c) { out[static_cast<std::size_t>(c)] = code; });
   };
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
@@ -505,14 +504,7 @@ void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> 
   }
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
-    if (!t.moving) continue;
-    TrailEntry e;
-    e.x_m = t.x(0);
-    e.y_m = t.x(1);
-    e.yaw_rad = t.heading_known ? t.heading : t.box_yaw;
-    e.length_m = t.length_m;
-    e.width_m = t.width_m;
-    paint(t.cls, e, terrain::Overlay::Track);
+    if (t.moving) paint(t.cls, entry_of(t), terrain::Overlay::Track);
   }
 }
 

@@ -53,7 +53,6 @@ struct TerrainScanCounts {
   std::array<std::array<std::uint64_t, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   /// The moving-object tracker (tracking.enabled): its counts so far; none when off.
   std::optional<tracking::TrackerStats> tracking;
-  int detections = 0;               ///< object candidates of the last scan
 };
 
 /// Decoding and scan assembly: datagrams in, revolutions out (Velodyne area).

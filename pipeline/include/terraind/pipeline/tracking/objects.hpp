@@ -7,10 +7,13 @@
 // construction; extract() allocates nothing.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 #include "terraind/pipeline/egomotion/icp2d.hpp"
@@ -130,6 +133,47 @@ class ObjectExtractor {
   ObjectStats stats_;
 };
 
+/// Cells of `geometry` whose centre lies inside a shape grown by `margin_m`: a vehicle is a
+/// rectangle (length along yaw, width across), a pedestrian a disc of diameter length. The
+/// pose is in the grid's frame. fn(cell index) for each.
+template <class Fn>
+void for_each_cell_in_shape(const GridGeometry& geometry, ObjectClass cls, double x, double y, double yaw,
+                            double length, double width, double margin_m, Fn&& fn) {
+  const double hl = 0.5 * length + margin_m;
+  const double hw = (cls == ObjectClass::Pedestrian ? 0.5 * length : 0.5 * width) + margin_m;
+  const double reach = cls == ObjectClass::Pedestrian ? hl : std::hypot(hl, hw);
+  const double origin = geometry.origin_m();
+  const int n = geometry.cells;
+  const int x0 = std::max(0, static_cast<int>(std::floor((x - reach - origin) / geometry.cell_m)));
+  const int x1 = std::min(n - 1, static_cast<int>(std::floor((x + reach - origin) / geometry.cell_m)));
+  const int y0 = std::max(0, static_cast<int>(std::floor((y - reach - origin) / geometry.cell_m)));
+  const int y1 = std::min(n - 1, static_cast<int>(std::floor((y + reach - origin) / geometry.cell_m)));
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  for (int iy = y0; iy <= y1; ++iy) {
+    const double dy = origin + (iy + 0.5) * geometry.cell_m - y;
+    for (int ix = x0; ix <= x1; ++ix) {
+      const double dx = origin + (ix + 0.5) * geometry.cell_m - x;
+      bool in = false;
+      if (cls == ObjectClass::Pedestrian) {
+        in = dx * dx + dy * dy <= hl * hl;
+      } else {
+        const double along = c * dx + s * dy;
+        const double across = -s * dx + c * dy;
+        in = std::abs(along) <= hl && std::abs(across) <= hw;
+      }
+      if (in) fn(iy * n + ix);
+    }
+  }
+}
+
+/// The cells a shape covers, for the prior and the pictures: those whose centre lies inside it
+/// grown by half a cell.
+template <class Fn>
+void for_each_covered_cell(const GridGeometry& geometry, ObjectClass cls, double x, double y, double yaw,
+                           double length, double width, Fn&& fn) {
+  for_each_cell_in_shape(geometry, cls, x, y, yaw, length, width, 0.5 * geometry.cell_m, std::forward<Fn>(fn));
+}
+
 /// Where the scene changed between two scans, the evidence of motion of thesis 5.1.4 (after
 /// Petrovskaya and Thrun): a moving object occupies space that was seen free in the scan before
 /// and frees space it held. A cell is seen free when it holds points, none of them object
@@ -153,7 +197,7 @@ class ChangeMaps {
   /// The previous scan's cell holding the centre of current cell c; -1 outside.
   [[nodiscard]] int previous_cell(int c) const;
   GridGeometry geometry_;
-  std::vector<std::uint8_t> free_, prev_free_, object_, prev_object_, scratch_;
+  std::vector<std::uint8_t> free_, prev_free_, object_, prev_object_;
   egomotion::Pose2d motion_;
   double cos_ = 1.0, sin_ = 0.0;
   bool has_previous_ = false;

@@ -120,8 +120,6 @@ struct Track {
   int trail = -1;            ///< slot in trails()
   int evidence = 0;          ///< cells of change seen so far (ChangeMaps)
   double box_x = 0.0, box_y = 0.0;  ///< the last detection's box centre (odometry frame)
-  std::int64_t first_ns = 0;
-  std::int64_t confirmed_ns = -1;  ///< when it was first shown to move
   [[nodiscard]] double speed() const { return std::hypot(x(2), x(3)); }
 };
 
@@ -221,40 +219,5 @@ class Tracker {
   std::int32_t stamp_serial_ = 0;
   TrackerStats stats_;
 };
-
-/// Cells of `geometry` that a shape covers, for the prior and the pictures: a vehicle entry
-/// is a rectangle (length along yaw, width across), a pedestrian a disc of diameter length;
-/// a cell is covered where the shape, grown by half a cell, holds its centre. The pose is in
-/// the grid's frame. fn(cell index) for each.
-template <class Fn>
-void for_each_covered_cell(const GridGeometry& geometry, ObjectClass cls, double x, double y,
-                           double yaw, double length, double width, Fn&& fn) {
-  const double half_cell = 0.5 * geometry.cell_m;
-  const double hl = 0.5 * length + half_cell;
-  const double hw = (cls == ObjectClass::Pedestrian ? 0.5 * length : 0.5 * width) + half_cell;
-  const double reach = cls == ObjectClass::Pedestrian ? hl : std::hypot(hl, hw);
-  const double origin = geometry.origin_m();
-  const int n = geometry.cells;
-  const int x0 = std::max(0, static_cast<int>(std::floor((x - reach - origin) / geometry.cell_m)));
-  const int x1 = std::min(n - 1, static_cast<int>(std::floor((x + reach - origin) / geometry.cell_m)));
-  const int y0 = std::max(0, static_cast<int>(std::floor((y - reach - origin) / geometry.cell_m)));
-  const int y1 = std::min(n - 1, static_cast<int>(std::floor((y + reach - origin) / geometry.cell_m)));
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  for (int iy = y0; iy <= y1; ++iy) {
-    const double dy = origin + (iy + 0.5) * geometry.cell_m - y;
-    for (int ix = x0; ix <= x1; ++ix) {
-      const double dx = origin + (ix + 0.5) * geometry.cell_m - x;
-      bool in = false;
-      if (cls == ObjectClass::Pedestrian) {
-        in = dx * dx + dy * dy <= hl * hl;
-      } else {
-        const double along = c * dx + s * dy;
-        const double across = -s * dx + c * dy;
-        in = std::abs(along) <= hl && std::abs(across) <= hw;
-      }
-      if (in) fn(iy * n + ix);
-    }
-  }
-}
 
 }  // namespace terraind::tracking
