@@ -54,6 +54,128 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   entry_next_.assign(entry_cell_.size(), -1);
   seeds_.reserve(4 * static_cast<std::size_t>(grid.cells) + 1);
   candidates_.reserve(static_cast<std::size_t>(templates_.size()));
+
+  const MovingParams& m = params.moving;
+  if (!(m.horizon_s >= 0.0) || !(m.time_margin_s >= 0.0) || !(m.sigmas >= 0.0) ||
+      !std::isfinite(m.horizon_s + m.time_margin_s + m.sigmas)) {
+    throw std::invalid_argument("planner: moving-object horizon, time margin and sigmas must be >= 0");
+  }
+  // The robot's footprint, widened by d, covered by circles along its length.
+  const RobotParams& rb = params.templates.robot;
+  robot_circles_ = std::clamp(static_cast<int>(std::ceil(rb.length_m / rb.width_m)), 1, kMaxObstacleCircles);
+  const double piece = rb.length_m / robot_circles_;
+  for (int i = 0; i < robot_circles_; ++i) {
+    robot_offsets_[static_cast<std::size_t>(i)] = -0.5 * rb.length_m + piece * (i + 0.5);
+  }
+  robot_radius_ = std::hypot(0.5 * piece, 0.5 * rb.width_m) + rb.safety_distance_m;
+  moving_.reserve(kMaxMovingObstacles);
+  circles_.reserve(static_cast<std::size_t>(kMaxMovingObstacles) * kMaxObstacleCircles);
+  near_.reserve(kMaxMovingObstacles);
+}
+
+int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored) {
+  moving_.clear();
+  circles_.clear();
+  ignored = 0;
+  if (!params_.moving.enabled) return 0;
+  const double H = params_.moving.horizon_s;
+  for (const MovingObstacle& o : moving) {
+    const bool finite = std::isfinite(o.x_m + o.y_m + o.vx_mps + o.vy_mps + o.yaw_rad + o.length_m + o.width_m +
+                                      o.position_sigma_m + o.velocity_sigma_mps + o.accel_sigma_mps2);
+    const bool sized = o.length_m > 0.0 && (o.cylinder || o.width_m > 0.0) && o.length_m < 100.0 &&
+                       o.width_m < 100.0 && o.position_sigma_m >= 0.0 && o.velocity_sigma_mps >= 0.0 &&
+                       o.accel_sigma_mps2 >= 0.0;
+    if (!finite || !sized || static_cast<int>(moving_.size()) == kMaxMovingObstacles) {
+      ++ignored;
+      continue;
+    }
+    MovingObject mo;
+    mo.first = static_cast<int>(circles_.size());
+    // a box: circles circumscribing equal pieces along its length; a cylinder: itself
+    const int n = o.cylinder ? 1 : std::clamp(static_cast<int>(std::ceil(o.length_m / o.width_m)), 1, kMaxObstacleCircles);
+    const double piece = o.length_m / n;
+    const double r = o.cylinder ? 0.5 * o.length_m : std::hypot(0.5 * piece, 0.5 * o.width_m);
+    const double c = std::cos(o.yaw_rad);
+    const double sn = std::sin(o.yaw_rad);
+    double reach = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double a = o.cylinder ? 0.0 : -0.5 * o.length_m + piece * (i + 0.5);
+      circles_.push_back({o.x_m + a * c, o.y_m + a * sn, o.vx_mps, o.vy_mps, r + robot_radius_});
+      reach = std::max(reach, std::abs(a));
+    }
+    mo.count = n;
+    mo.p2 = o.position_sigma_m * o.position_sigma_m;
+    mo.v2 = o.velocity_sigma_mps * o.velocity_sigma_mps;
+    mo.a2 = o.accel_sigma_mps2 * o.accel_sigma_mps2;
+    const double grow = params_.moving.sigmas * std::sqrt(mo.p2 + mo.v2 * H * H + 0.25 * mo.a2 * H * H * H * H);
+    mo.bx = o.x_m + 0.5 * H * o.vx_mps;
+    mo.by = o.y_m + 0.5 * H * o.vy_mps;
+    mo.br = 0.5 * H * std::hypot(o.vx_mps, o.vy_mps) + reach + r + robot_radius_ + grow;
+    moving_.push_back(mo);
+  }
+  return static_cast<int>(moving_.size());
+}
+
+bool Planner::meets_moving(int t, std::span<const MovingObstacle> moving) {
+  int ignored = 0;
+  prepare_moving(moving, ignored);
+  return meets_moving(t, 0.0, 0.0, 0.0, 0.0);
+}
+
+bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) {
+  const MovingParams& m = params_.moving;
+  const SplineTemplate& tp = templates_.at(t);
+  const double v = std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
+  if (moving_.empty() || t0_s - m.time_margin_s > m.horizon_s) return false;
+  // Every pose of a path of length L from A to B lies within L / 2 of the middle of AB.
+  const Pose2 e = templates_.end_pose(t, oh);
+  const double mx = ox + 0.5 * e.x_m;
+  const double my = oy + 0.5 * e.y_m;
+  const double rt = 0.5 * tp.length_m + std::abs(robot_offsets_[0]);
+  near_.clear();
+  for (std::size_t k = 0; k < moving_.size(); ++k) {
+    const MovingObject& mo = moving_[k];
+    if (std::hypot(mo.bx - mx, mo.by - my) < rt + mo.br) near_.push_back(static_cast<int>(k));
+  }
+  if (near_.empty()) return false;
+  const double c = std::cos(oh);
+  const double sn = std::sin(oh);
+  for (const PathPose& p : templates_.path_poses(t)) {
+    const double time = t0_s + p.s_m / v;
+    const double tau0 = std::max(0.0, time - m.time_margin_s);
+    const double tau1 = std::min(m.horizon_s, time + m.time_margin_s);
+    if (tau0 > tau1) break;  // later poses are later still
+    const double px = ox + c * p.x_m - sn * p.y_m;
+    const double py = oy + sn * p.x_m + c * p.y_m;
+    const double h = oh + p.heading_rad;
+    const double hc = std::cos(h);
+    const double hs = std::sin(h);
+    for (const int k : near_) {
+      const MovingObject& mo = moving_[static_cast<std::size_t>(k)];
+      const double grow =
+          m.sigmas * std::sqrt(mo.p2 + mo.v2 * tau1 * tau1 + 0.25 * mo.a2 * tau1 * tau1 * tau1 * tau1);
+      for (int ci = mo.first; ci < mo.first + mo.count; ++ci) {
+        const SweptCircle& sc = circles_[static_cast<std::size_t>(ci)];
+        // the segment the circle's centre sweeps over [tau0, tau1]
+        const double ax = sc.x + sc.vx * tau0;
+        const double ay = sc.y + sc.vy * tau0;
+        const double dx = sc.vx * (tau1 - tau0);
+        const double dy = sc.vy * (tau1 - tau0);
+        const double len2 = dx * dx + dy * dy;
+        const double reach = sc.r + grow;
+        for (int ri = 0; ri < robot_circles_; ++ri) {
+          const double off = robot_offsets_[static_cast<std::size_t>(ri)];
+          const double qx = px + off * hc - ax;
+          const double qy = py + off * hs - ay;
+          const double u = len2 > 0.0 ? std::clamp((qx * dx + qy * dy) / len2, 0.0, 1.0) : 0.0;
+          const double wx = qx - u * dx;
+          const double wy = qy - u * dy;
+          if (wx * wx + wy * wy < reach * reach) return true;
+        }
+      }
+    }
+  }
+  return false;
 }
 
 int Planner::band_of_speed(double speed_mps) const {
@@ -219,8 +341,12 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
   out.band = -1;
   out.cost = 0.0;
   out.admissible = 0;
+  out.moving_used = 0;
+  out.moving_ignored = 0;
+  out.moving_refused = 0;
   out.path_len = 0;
   if (grid.geometry.cells != grid_.cells || grid.labels.size() != ctg_.size()) return;
+  out.moving_used = prepare_moving(req.moving, out.moving_ignored);
 
   compute_cost_to_go(grid, req.goal);
 
@@ -241,6 +367,10 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
       sum += cell_cost_[static_cast<std::size_t>(l)];
     }
     if (blocked) continue;
+    if (meets_moving(t, 0.0, 0.0, 0.0, 0.0)) {
+      ++out.moving_refused;
+      continue;
+    }
     ++out.admissible;
     const double mean = cells.empty() ? 0.0 : sum / static_cast<double>(cells.size());
     if (mean > params_.band_max_mean_cost[static_cast<std::size_t>(tp.band)]) continue;
@@ -290,6 +420,9 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
           sum += cell_cost_[static_cast<std::size_t>(l)];
         }
         if (blocked) continue;
+        // it starts when the robot has driven the first template
+        const double t0 = tp.length_m / std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
+        if (meets_moving(j, tp.end.x_m, tp.end.y_m, tp.end.heading_rad, t0)) continue;
         // the end point from the exact first end pose (the corridor used the binned one)
         const Pose2 e = templates_.end_pose(j, tp.end.heading_rad);
         const auto nc = templates_.chained_corridor(j, bin).size();

@@ -120,7 +120,8 @@ TemplateSet::TemplateSet(const TemplateParams& params, const GridGeometry& grid)
     : params_(params), grid_(grid) {
   const RobotParams& rb = params.robot;
   if (params.templates_per_band < 1 || params.heading_bins < 4 || rb.wheelbase_m <= 0.0 ||
-      rb.max_steering_deg <= 0.0 || rb.max_steering_deg >= 89.0 || params.sample_step_m <= 0.0) {
+      rb.max_steering_deg <= 0.0 || rb.max_steering_deg >= 89.0 || params.sample_step_m <= 0.0 ||
+      !(params.pose_step_m > 0.0)) {
     throw std::invalid_argument("planner: invalid template parameters");
   }
   half_width_m_ = 0.5 * rb.width_m + rb.safety_distance_m;
@@ -150,6 +151,23 @@ TemplateSet::TemplateSet(const TemplateParams& params, const GridGeometry& grid)
           static_cast<std::size_t>(std::max(1, static_cast<int>(std::ceil(band.length_m / params.sample_step_m)))) + 1;
       t.end = samples[n_path - 1];
       templates_.push_back(t);
+      {
+        // every k-th centre-line sample, and the end
+        const auto k = static_cast<std::size_t>(
+            std::max(1L, std::lround(params.pose_step_m / params.sample_step_m)));
+        Range rg{static_cast<std::uint32_t>(poses_.size()), 0};
+        const double ds = band.length_m / static_cast<double>(n_path - 1);
+        for (std::size_t j = 0; j < n_path; j += k) {
+          poses_.push_back({static_cast<float>(samples[j].x_m), static_cast<float>(samples[j].y_m),
+                            static_cast<float>(samples[j].heading_rad), static_cast<float>(ds * static_cast<double>(j))});
+        }
+        if ((n_path - 1) % k != 0) {
+          poses_.push_back({static_cast<float>(t.end.x_m), static_cast<float>(t.end.y_m),
+                            static_cast<float>(t.end.heading_rad), static_cast<float>(band.length_m)});
+        }
+        rg.count = static_cast<std::uint32_t>(poses_.size() - rg.begin);
+        pose_ranges_.push_back(rg);
+      }
 
       auto add_first = [&](bool center, std::vector<Range>& ranges) {
         const auto cells = rasterize(samples, n_path, 0.0, fx0, fx0, grid.cell_m, half_width_m_, center);
@@ -211,6 +229,11 @@ std::span<const CellOffset> TemplateSet::chained_corridor(int t, int bin) const 
 std::span<const CellOffset> TemplateSet::chained_centerline(int t, int bin) const {
   const Range r = chained_center_[static_cast<std::size_t>(t * params_.heading_bins + bin)];
   return {chained_cells_.data() + r.begin, r.count};
+}
+
+std::span<const PathPose> TemplateSet::path_poses(int t) const {
+  const Range r = pose_ranges_[static_cast<std::size_t>(t)];
+  return {poses_.data() + r.begin, r.count};
 }
 
 Pose2 TemplateSet::end_pose(int t, double heading_rad) const {

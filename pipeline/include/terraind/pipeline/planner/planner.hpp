@@ -14,11 +14,20 @@
 //     becomes the best chain's;
 //  4. the cheapest wins: speed of its band, its steering angle, mode drive. None admissible:
 //     mode stop.
+// Moving objects (thesis 3.2: the planner "regards static obstacles and the terrain surface
+// as well as trajectories of other dynamic obstacles"): with PlanRequest::moving given, a
+// template (first-level or chained) is also refused when the robot, driving it at its band's
+// speed, would come within its corridor's margin of a moving object's predicted place at
+// about the same time (MovingParams). The objects move on at constant velocity up to the
+// prediction horizon; each is covered by circles along its length, swept over the time window
+// around the robot's passage and grown with the uncertainty of its predicted position. The
+// robot is covered likewise, by circles along its length widened by the safety distance d.
 // Everything is preallocated in the constructor; plan() does not allocate.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "terraind/pipeline/planner/goal.hpp"
@@ -27,6 +36,38 @@
 #include "terraind/pipeline/vehicle/frames.hpp"
 
 namespace terraind::planner {
+
+/// A moving object the planner keeps clear of: the plan's grid frame (sensor-centred,
+/// levelled, x forward) at the scan's time; it moves on at constant velocity. The caller
+/// converts the tracker's moving tracks (tracking::Tracker) into these.
+struct MovingObstacle {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double vx_mps = 0.0;
+  double vy_mps = 0.0;
+  double yaw_rad = 0.0;             ///< the box's orientation
+  double length_m = 0.0;            ///< along yaw; a cylinder's diameter
+  double width_m = 0.0;
+  bool cylinder = false;            ///< pedestrians: a cylinder of diameter length_m
+  double position_sigma_m = 0.0;    ///< standard deviation of the position estimate now
+  double velocity_sigma_mps = 0.0;  ///< ... of the velocity estimate
+  double accel_sigma_mps2 = 0.0;    ///< unmodelled acceleration (the tracker's process noise)
+};
+
+inline constexpr int kMaxMovingObstacles = 64;   ///< more are left out and counted
+inline constexpr int kMaxObstacleCircles = 8;    ///< covering circles per object
+
+struct MovingParams {
+  bool enabled = true;
+  /// Predictions are used this far ahead only (the tracker's MaxPrediction, thesis 6.1).
+  double horizon_s = 3.0;
+  /// The robot's passage and the object's are kept this far apart in time: the object is
+  /// swept over [t - margin, t + margin] around the time t the robot reaches a pose.
+  double time_margin_s = 0.5;
+  /// The object's circles grow by this many standard deviations of its predicted position:
+  /// sqrt(sigma_p^2 + (sigma_v tau)^2 + (sigma_a tau^2 / 2)^2) at tau ahead.
+  double sigmas = 1.0;
+};
 
 struct PlannerParams {
   TemplateParams templates;
@@ -41,12 +82,15 @@ struct PlannerParams {
   int chain_candidates = 8;
   double dead_end_penalty = 200.0;    ///< a first template without admissible continuation
   double unreachable_cost = 1000.0;   ///< cost-to-go of a cell the goal search never reached
+  MovingParams moving;
 };
 
 struct PlanRequest {
   Goal goal;
   double last_steering_deg = 0.0;  ///< the steering commanded last (smoothness)
   int current_band = 0;            ///< band of the current speed; +-1 band per plan
+  /// Moving objects to keep clear of (MovingParams); at most kMaxMovingObstacles are used.
+  std::span<const MovingObstacle> moving{};
 };
 
 inline constexpr int kMaxPathCells = 1024;
@@ -62,6 +106,11 @@ struct PlanResult {
   int band = -1;
   double cost = 0.0;
   int admissible = 0;               ///< first-level templates that were admissible
+  int moving_used = 0;              ///< moving objects taken into account
+  int moving_ignored = 0;           ///< beyond kMaxMovingObstacles or not finite: left out
+  /// First-level templates free of Obstacle cells but refused for a moving object's path
+  /// (not counted in `admissible`).
+  int moving_refused = 0;
   int path_len = 0;                 ///< path_cells used: centre-line cells of the chain
   std::array<std::int32_t, kMaxPathCells> path_cells{};  ///< iy * cells + ix
 };
@@ -76,7 +125,17 @@ class Planner {
   /// Whether first-level template `t` is admissible on `grid` (no Obstacle in its corridor).
   [[nodiscard]] bool admissible(const LabelGrid& grid, int t) const;
 
+  /// Whether first-level template `t`, driven from the sensor at its band's speed, meets one
+  /// of `moving` (the test plan() makes; tests). No allocation.
+  [[nodiscard]] bool meets_moving(int t, std::span<const MovingObstacle> moving);
+
   [[nodiscard]] const TemplateSet& templates() const { return templates_; }
+  /// The robot's covering circles (along its length, centre offsets) and their radius with
+  /// the safety distance (tests, docs).
+  [[nodiscard]] std::span<const double> robot_circle_offsets() const {
+    return {robot_offsets_.data(), static_cast<std::size_t>(robot_circles_)};
+  }
+  [[nodiscard]] double robot_circle_radius() const { return robot_radius_; }
   [[nodiscard]] const PlannerParams& params() const { return params_; }
   /// Cost-to-go of the last plan (tests, drawing).
   [[nodiscard]] double cost_to_go(int ix, int iy) const {
@@ -94,7 +153,21 @@ class Planner {
     int chained = -1;
     double total = 0.0;
   };
+  /// One covering circle of a moving object: centre now, velocity, radius with the robot's.
+  struct SweptCircle {
+    double x = 0.0, y = 0.0, vx = 0.0, vy = 0.0, r = 0.0;
+  };
+  struct MovingObject {
+    int first = 0, count = 0;          ///< its circles in circles_
+    double p2 = 0.0, v2 = 0.0, a2 = 0.0;  ///< variances: position, velocity, acceleration
+    double bx = 0.0, by = 0.0, br = 0.0;  ///< circle holding everything it sweeps in the horizon
+  };
   void compute_cost_to_go(const LabelGrid& grid, const Goal& goal);
+  /// Sets up the objects of `moving` for this plan (moving_, circles_); returns how many.
+  int prepare_moving(std::span<const MovingObstacle> moving, int& ignored);
+  /// Whether the robot driving template `t` from pose (ox, oy, oh), starting at time t0_s
+  /// after the scan, meets a moving object.
+  [[nodiscard]] bool meets_moving(int t, double ox, double oy, double oh, double t0_s);
   double ctg_at(double x_m, double y_m, const Goal& goal) const;
   double outside_cost(double x_m, double y_m, const Goal& goal) const;
 
@@ -113,6 +186,13 @@ class Planner {
   std::vector<std::pair<std::uint32_t, std::int32_t>> seeds_;
   std::array<std::uint32_t, 2 * kNumTerrain * kNumTerrain> edge_q_{};  ///< [diag][from][to]
   std::vector<Candidate> candidates_;
+  // moving objects (MovingParams)
+  std::vector<MovingObject> moving_;
+  std::vector<SweptCircle> circles_;
+  std::vector<int> near_;                  ///< scratch: the objects near one template
+  std::array<double, kMaxObstacleCircles> robot_offsets_{};  ///< robot circles along x
+  int robot_circles_ = 1;
+  double robot_radius_ = 0.0;              ///< each robot circle's radius, with d
 };
 
 }  // namespace terraind::planner

@@ -40,6 +40,9 @@ struct TemplateParams {
   double max_lateral_accel_mps2 = 2.0;  ///< bounds curvature of the faster bands
   double ramp_fraction = 0.3;           ///< share of the length spent ramping the curvature
   double sample_step_m = 0.1;           ///< centre-line sampling for the corridor raster
+  /// Centre-line poses kept for the moving-object test (Planner, MovingObstacle), this far
+  /// apart along the path: well under the robot's covering circles' radius.
+  double pose_step_m = 0.5;
   int heading_bins = 36;                ///< start headings of chained (second-level) templates
   /// First-level corridors leave out the cells the robot stands on now and those beside it
   /// inside the safety margin (centre within |x| <= length/2 of the sensor, square reaching
@@ -59,6 +62,14 @@ struct Pose2 {
   double x_m = 0.0;
   double y_m = 0.0;
   double heading_rad = 0.0;
+};
+
+/// A pose on a template's centre line at arc length s from its start (template frame).
+struct PathPose {
+  float x_m = 0.0F;
+  float y_m = 0.0F;
+  float heading_rad = 0.0F;
+  float s_m = 0.0F;
 };
 
 struct SplineTemplate {
@@ -93,6 +104,9 @@ class TemplateSet {
   /// with heading bin `bin`.
   [[nodiscard]] std::span<const CellOffset> chained_corridor(int t, int bin) const;
   [[nodiscard]] std::span<const CellOffset> chained_centerline(int t, int bin) const;
+  /// Centre-line poses of template `t` from its start (s = 0) to its end, pose_step_m apart,
+  /// in the template's own frame (start at the origin, heading +x).
+  [[nodiscard]] std::span<const PathPose> path_poses(int t) const;
   /// End pose of template `t` started at the origin with heading `heading_rad`.
   [[nodiscard]] Pose2 end_pose(int t, double heading_rad) const;
   /// Total number of stored corridor cells (memory, tests).
@@ -111,6 +125,8 @@ class TemplateSet {
   std::vector<Range> first_corridor_, first_center_;
   std::vector<CellOffset> chained_cells_;
   std::vector<Range> chained_corridor_, chained_center_;  ///< [t * bins + bin]
+  std::vector<PathPose> poses_;
+  std::vector<Range> pose_ranges_;
 };
 
 }  // namespace terraind::planner

@@ -1,0 +1,332 @@
+// The planner and moving objects (thesis 3.2: the planner regards "trajectories of other
+// dynamic obstacles"): templates are refused where the robot would meet a moving object's
+// predicted place at about the same time, and only there.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "terraind/pipeline/planner/planner.hpp"
+
+using namespace terraind;
+using namespace terraind::planner;
+
+namespace {
+
+LabelGrid street_grid(double size_m = 60.0) {
+  LabelGrid g(GridGeometry::from_size(size_m, 0.51282));
+  std::fill(g.labels.begin(), g.labels.end(), Terrain::Street);
+  return g;
+}
+
+int straight_index(const Planner& p, int band) { return band * p.templates().per_band() + p.templates().per_band() / 2; }
+
+MovingObstacle car(double x, double y, double vx, double vy) {
+  MovingObstacle o;
+  o.x_m = x;
+  o.y_m = y;
+  o.vx_mps = vx;
+  o.vy_mps = vy;
+  o.yaw_rad = std::atan2(vy, vx);
+  o.length_m = 4.5;
+  o.width_m = 1.8;
+  return o;
+}
+
+PlannerParams exact_params() {
+  PlannerParams p;
+  p.moving.time_margin_s = 0.0;  // the object where it is at the robot's own time
+  p.moving.sigmas = 0.0;
+  return p;
+}
+
+// --- exact geometry of two oriented rectangles, independent of the planner's circles -----
+
+struct V2 {
+  double x, y;
+};
+V2 sub(V2 a, V2 b) { return {a.x - b.x, a.y - b.y}; }
+double cross(V2 a, V2 b) { return a.x * b.y - a.y * b.x; }
+double dot(V2 a, V2 b) { return a.x * b.x + a.y * b.y; }
+
+std::array<V2, 4> corners(double cx, double cy, double yaw, double l, double w) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  std::array<V2, 4> out{};
+  const double u[4][2] = {{0.5, 0.5}, {-0.5, 0.5}, {-0.5, -0.5}, {0.5, -0.5}};
+  for (int i = 0; i < 4; ++i) {
+    const double a = u[i][0] * l, b = u[i][1] * w;
+    out[static_cast<std::size_t>(i)] = {cx + a * c - b * s, cy + a * s + b * c};
+  }
+  return out;
+}
+
+bool inside(const std::array<V2, 4>& r, V2 p) {
+  for (int i = 0; i < 4; ++i) {
+    if (cross(sub(r[static_cast<std::size_t>((i + 1) % 4)], r[static_cast<std::size_t>(i)]),
+              sub(p, r[static_cast<std::size_t>(i)])) < 0.0) {
+      return false;
+    }
+  }
+  return true;
+}
+
+double point_segment(V2 p, V2 a, V2 b) {
+  const V2 d = sub(b, a);
+  const double t = std::clamp(dot(sub(p, a), d) / dot(d, d), 0.0, 1.0);
+  return std::hypot(p.x - a.x - t * d.x, p.y - a.y - t * d.y);
+}
+
+/// Distance between two convex quadrilaterals (counter-clockwise corners); 0 when they meet.
+double rect_distance(const std::array<V2, 4>& a, const std::array<V2, 4>& b) {
+  for (const V2& p : a) {
+    if (inside(b, p)) return 0.0;
+  }
+  for (const V2& p : b) {
+    if (inside(a, p)) return 0.0;
+  }
+  double best = 1e9;
+  for (int i = 0; i < 4; ++i) {
+    const V2 a0 = a[static_cast<std::size_t>(i)], a1 = a[static_cast<std::size_t>((i + 1) % 4)];
+    for (int j = 0; j < 4; ++j) {
+      const V2 b0 = b[static_cast<std::size_t>(j)], b1 = b[static_cast<std::size_t>((j + 1) % 4)];
+      const double d1 = cross(sub(a1, a0), sub(b0, a0)), d2 = cross(sub(a1, a0), sub(b1, a0));
+      const double d3 = cross(sub(b1, b0), sub(a0, b0)), d4 = cross(sub(b1, b0), sub(a1, b0));
+      if (((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0))) return 0.0;
+      best = std::min({best, point_segment(a0, b0, b1), point_segment(a1, b0, b1), point_segment(b0, a0, a1),
+                       point_segment(b1, a0, a1)});
+    }
+  }
+  return best;
+}
+
+/// Smallest distance between the robot's box driving first-level template `t` at its band's
+/// speed and the object's box at the same instants (the template's poses, up to the
+/// horizon).
+double closest_approach(const Planner& p, int t, const MovingObstacle& o) {
+  const auto& rb = p.params().templates.robot;
+  const double v = p.params().templates.bands[static_cast<std::size_t>(p.templates().at(t).band)].speed_mps;
+  double best = 1e9;
+  for (const PathPose& q : p.templates().path_poses(t)) {
+    const double time = q.s_m / v;
+    if (time > p.params().moving.horizon_s) break;
+    const auto robot = corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m);
+    const auto obj = corners(o.x_m + o.vx_mps * time, o.y_m + o.vy_mps * time, o.yaw_rad, o.length_m, o.width_m);
+    best = std::min(best, rect_distance(robot, obj));
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST(PlannerMoving, ACarCrossingWhereTheRobotWillBeIsLetPass) {
+  const LabelGrid g = street_grid();
+  Planner p({}, g.geometry);
+  PlanResult free_run;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 2}, free_run);
+  ASSERT_TRUE(free_run.ok);
+  ASSERT_EQ(free_run.template_index, straight_index(p, 2));
+  EXPECT_EQ(free_run.moving_refused, 0);
+
+  // A car from the right crossing 10 m ahead at 10 m/s: it reaches the robot's lane at 1.5 s,
+  // when the robot at 5 m/s would be 7.5 m on.
+  const std::array<MovingObstacle, 1> crossing{car(10.0, -15.0, 0.0, 10.0)};
+  ASSERT_TRUE(p.meets_moving(straight_index(p, 2), crossing));
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 2, .moving = crossing}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.moving_used, 1);
+  EXPECT_GT(r.moving_refused, 0);
+  EXPECT_NE(r.template_index, straight_index(p, 2));
+  EXPECT_FALSE(p.meets_moving(r.template_index, crossing));
+  // the template taken keeps the robot's box clear of the car's, the safety distance included
+  EXPECT_GT(closest_approach(p, r.template_index, crossing[0]), p.params().templates.robot.safety_distance_m);
+  // and the one refused would not have
+  EXPECT_LT(closest_approach(p, straight_index(p, 2), crossing[0]), p.params().templates.robot.safety_distance_m);
+}
+
+TEST(PlannerMoving, OnlyTheSameTimeCounts) {
+  const LabelGrid g = street_grid();
+  Planner p({}, g.geometry);
+  const int straight = straight_index(p, 2);
+  // crossing 15 m ahead, but gone from the lane long before the robot arrives (3 s)
+  EXPECT_FALSE(p.meets_moving(straight, std::array{car(15.0, -3.0, 0.0, 12.0)}));
+  // the same car a little later meets the robot there
+  EXPECT_TRUE(p.meets_moving(straight, std::array{car(15.0, -30.0, 0.0, 10.0)}));
+  // a car in the next lane, same way or the other: passes beside
+  EXPECT_FALSE(p.meets_moving(straight, std::array{car(5.0, 3.5, 8.0, 0.0)}));
+  EXPECT_FALSE(p.meets_moving(straight, std::array{car(30.0, 3.5, -8.0, 0.0)}));
+  // an oncoming car in the robot's lane, a car ahead driving slower: met
+  EXPECT_TRUE(p.meets_moving(straight, std::array{car(35.0, 0.0, -8.0, 0.0)}));
+  EXPECT_TRUE(p.meets_moving(straight, std::array{car(9.0, 0.0, 2.0, 0.0)}));
+  // ... one driving away faster: not
+  EXPECT_FALSE(p.meets_moving(straight, std::array{car(9.0, 0.0, 9.0, 0.0)}));
+}
+
+TEST(PlannerMoving, PredictionsEndAtTheHorizon) {
+  const LabelGrid g = street_grid();
+  // The slow band's straight template: 8 m at 1.5 m/s, 5.3 s. A car reaching its end only
+  // after 4 s is beyond the default 3 s horizon (and its 0.5 s margin).
+  const std::array<MovingObstacle, 1> late{car(7.0, -45.0, 0.0, 10.0)};
+  Planner p3({}, g.geometry);
+  EXPECT_FALSE(p3.meets_moving(straight_index(p3, 0), late));
+  PlannerParams longer;
+  longer.moving.horizon_s = 6.0;
+  Planner p6(longer, g.geometry);
+  EXPECT_TRUE(p6.meets_moving(straight_index(p6, 0), late));
+  PlannerParams off;
+  off.moving.enabled = false;
+  Planner p0(off, g.geometry);
+  EXPECT_FALSE(p0.meets_moving(straight_index(p0, 0), std::array{car(10.0, 0.0, -5.0, 0.0)}));
+}
+
+TEST(PlannerMoving, UncertaintyWidensTheBerth) {
+  const LabelGrid g = street_grid();
+  // a pedestrian walking along 3.2 m to the left of the robot's path
+  MovingObstacle ped;
+  ped.x_m = 6.0;
+  ped.y_m = 3.2;
+  ped.vx_mps = 1.0;
+  ped.length_m = ped.width_m = 0.6;
+  ped.cylinder = true;
+  Planner exact(exact_params(), g.geometry);
+  const int straight = straight_index(exact, 1);
+  EXPECT_FALSE(exact.meets_moving(straight, std::array{ped}));
+  // a velocity that is uncertain by 1 m/s, at 1 sigma: it may come 2-3 m closer in time
+  ped.velocity_sigma_mps = 1.0;
+  PlannerParams one = exact_params();
+  one.moving.sigmas = 1.0;
+  Planner p1(one, g.geometry);
+  EXPECT_TRUE(p1.meets_moving(straight, std::array{ped}));
+  // and so may one walking steadily but able to turn (its class's acceleration)
+  ped.velocity_sigma_mps = 0.0;
+  ped.accel_sigma_mps2 = 1.5;
+  EXPECT_TRUE(p1.meets_moving(straight, std::array{ped}));
+}
+
+TEST(PlannerMoving, NoWayPastStops) {
+  const LabelGrid g = street_grid();
+  Planner p({}, g.geometry);
+  // a car 6 m ahead coming at the robot at 5 m/s: every template starts where it will be
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 1, .moving = std::array{car(6.0, 0.0, -5.0, 0.0)}}, r);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.mode, vehicle::DriveMode::Stop);
+  EXPECT_EQ(r.admissible, 0);
+  EXPECT_EQ(r.moving_refused, 3 * p.templates().per_band());  // every band considered from band 1
+}
+
+TEST(PlannerMoving, ChainedTemplatesAreCheckedAtTheirOwnTime) {
+  const LabelGrid g = street_grid();
+  PlannerParams prm;
+  prm.moving.horizon_s = 12.0;
+  Planner p(prm, g.geometry);
+  PlanResult free_run, r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 0}, free_run);
+  ASSERT_TRUE(free_run.ok);
+  ASSERT_GE(free_run.chained_index, 0);
+  EXPECT_EQ(p.templates().at(free_run.template_index).index_in_band, p.templates().per_band() / 2);
+  EXPECT_EQ(p.templates().at(free_run.chained_index).index_in_band, p.templates().per_band() / 2);
+  // Straight on, then straight on again. A car crossing half-way along the second template,
+  // when the robot is there, meets only the chained part: the first template stays free,
+  // but its straight continuation is not taken.
+  const SplineTemplate& first = p.templates().at(free_run.template_index);
+  const double v = prm.templates.bands[static_cast<std::size_t>(first.band)].speed_mps;
+  const double t_cross = 1.5 * first.length_m / v;
+  const std::array<MovingObstacle, 1> later{car(1.5 * first.length_m, -10.0 * t_cross, 0.0, 10.0)};
+  EXPECT_FALSE(p.meets_moving(free_run.template_index, later));
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 0, .moving = later}, r);
+  ASSERT_TRUE(r.ok);
+  ASSERT_EQ(free_run.template_index, r.template_index);
+  EXPECT_NE(r.chained_index, free_run.chained_index);  // another, or none (a dead end)
+  EXPECT_GT(r.cost, free_run.cost);
+}
+
+TEST(PlannerMoving, RefusesEveryTemplateThatTouchesAMovingBoxAndLittleMore) {
+  // Random cars and pedestrians around the robot; with no time margin and no uncertainty the
+  // planner's test must refuse every first-level template whose box comes within the safety
+  // distance of the object's box at the same instant (its circles cover both boxes), and it
+  // may refuse others only where they come close (the circles' excess over the boxes).
+  const LabelGrid g = street_grid();
+  Planner p(exact_params(), g.geometry);
+  const double d = p.params().templates.robot.safety_distance_m;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> pos(-5.0, 25.0), side(-12.0, 12.0), vel(-10.0, 10.0), yaw(-3.2, 3.2);
+  int met = 0, clear = 0;
+  for (int k = 0; k < 60; ++k) {
+    MovingObstacle o = car(pos(rng), side(rng), vel(rng), vel(rng));
+    if (k % 3 == 0) o.yaw_rad = yaw(rng);  // a box not along its motion
+    if (k % 4 == 0) {
+      o.length_m = o.width_m = 0.7;
+    }
+    for (int t = 0; t < p.templates().size(); t += 3) {
+      const double gap = closest_approach(p, t, o);
+      const bool refused = p.meets_moving(t, std::array{o});
+      if (gap < d - 1e-6) {
+        EXPECT_TRUE(refused) << "object " << k << " template " << t << " gap " << gap;
+      }
+      if (refused) {
+        ++met;
+        EXPECT_LT(gap, d + 1.2) << "object " << k << " template " << t;
+      } else {
+        ++clear;
+      }
+    }
+  }
+  EXPECT_GT(met, 50);
+  EXPECT_GT(clear, 50);
+}
+
+TEST(PlannerMoving, ObjectsThatAreNotFiniteOrTooManyAreCountedAndLeftOut) {
+  const LabelGrid g = street_grid();
+  Planner p({}, g.geometry);
+  std::vector<MovingObstacle> v(kMaxMovingObstacles + 3, car(40.0, 40.0, 0.0, 1.0));  // far off
+  v[0].x_m = std::nan("");
+  v[1].length_m = 0.0;
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 2, .moving = v}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.moving_used, kMaxMovingObstacles);
+  EXPECT_EQ(r.moving_ignored, 3);
+  EXPECT_EQ(r.template_index, straight_index(p, 2));
+  EXPECT_EQ(r.moving_refused, 0);
+}
+
+TEST(PlannerMoving, InvalidParametersAreRefused) {
+  const GridGeometry geo = GridGeometry::from_size(40.0, 0.51282);
+  for (const double bad : {-1.0, std::nan("")}) {
+    PlannerParams a;
+    a.moving.horizon_s = bad;
+    EXPECT_THROW(Planner(a, geo), std::invalid_argument);
+    PlannerParams b;
+    b.moving.time_margin_s = bad;
+    EXPECT_THROW(Planner(b, geo), std::invalid_argument);
+    PlannerParams c;
+    c.moving.sigmas = bad;
+    EXPECT_THROW(Planner(c, geo), std::invalid_argument);
+  }
+}
+
+TEST(PlannerMoving, RobotCirclesCoverTheRobotWithItsSafetyDistance) {
+  const GridGeometry geo = GridGeometry::from_size(40.0, 0.51282);
+  Planner p({}, geo);
+  const auto& rb = p.params().templates.robot;
+  const auto off = p.robot_circle_offsets();
+  ASSERT_EQ(off.size(), 3U);  // 4.5 m by 1.8 m
+  // every point within d of the box lies in some circle
+  const double hx = 0.5 * rb.length_m, hy = 0.5 * rb.width_m, d = rb.safety_distance_m;
+  int points = 0;
+  for (double x = -hx - d; x <= hx + d; x += 0.05) {
+    for (double y = -hy - d; y <= hy + d; y += 0.05) {
+      if (std::hypot(std::max(0.0, std::abs(x) - hx), std::max(0.0, std::abs(y) - hy)) > d) continue;
+      ++points;
+      bool covered = false;
+      for (const double o : off) covered = covered || std::hypot(x - o, y) <= p.robot_circle_radius() + 1e-9;
+      EXPECT_TRUE(covered) << x << " " << y;
+    }
+  }
+  EXPECT_GT(points, 4000);
+}
