@@ -34,6 +34,10 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("smoothness_per_deg", p.smoothness_per_deg, 0.0, 100.0);
     r.get("band_penalty", p.band_penalty, 0.0, 1000.0);
     r.get("inject_delay_ms", p.inject_delay_ms, 0.0, 10000.0);
+    r.get("avoid_moving", p.avoid_moving);
+    r.get("moving_horizon_s", p.moving_horizon_s, 0.0, 30.0);
+    r.get("moving_time_margin_s", p.moving_time_margin_s, 0.0, 10.0);
+    r.get("moving_sigmas", p.moving_sigmas, 0.0, 10.0);
     if (!(p.slow_speed_mps < p.medium_speed_mps)) r.fail("medium_speed_mps", "must exceed slow_speed_mps");
     if (!(p.medium_speed_mps < p.fast_speed_mps)) r.fail("fast_speed_mps", "must exceed medium_speed_mps");
     if (!(p.cost_street <= p.cost_rough)) r.fail("cost_rough", "must not be below cost_street");

@@ -142,6 +142,18 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
        "# HELP terraind_trails_lost Trails of lost moving tracks kept for the trail prior.\n"
        "# TYPE terraind_trails_lost gauge\n"
        "terraind_trails_lost " << m.trails_lost.get() << '\n';
+  o << "# HELP terraind_plan_moving_objects Moving tracks the last plan kept clear of (planner.avoid_moving).\n"
+       "# TYPE terraind_plan_moving_objects gauge\n"
+       "terraind_plan_moving_objects " << m.plan_moving_objects.get() << '\n';
+  counter(o, "terraind_plan_moving_ignored_total",
+          "Moving tracks beyond the planner's table of moving objects, left out of a plan.",
+          m.plan_moving_ignored.get());
+  counter(o, "terraind_plan_moving_refused_total",
+          "Templates free of Obstacle cells that a moving object's predicted path refused.",
+          m.plan_moving_refused.get());
+  counter(o, "terraind_plan_moving_stops_total",
+          "Plans that found no template, some of them refused for a moving object: the vehicle stopped.",
+          m.plan_moving_stops.get());
   o << "# HELP terraind_ekf_inputs_total EKF inputs by kind and outcome (docs/egomotion.md).\n"
        "# TYPE terraind_ekf_inputs_total counter\n";
   for (int k = 0; k < kNumEkfInputs; ++k) {
@@ -208,7 +220,10 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"tracks\": {\"started\": " << m.tracks_started.get() << ", \"confirmed\": " << m.tracks_confirmed.get()
     << ", \"lost\": " << m.tracks_lost.get() << ", \"refused\": " << m.tracks_refused.get()
     << ", \"active\": " << m.tracks_active.get() << ", \"moving\": " << m.tracks_moving.get()
-    << ", \"trails_lost\": " << m.trails_lost.get() << ", \"resets\": " << m.tracking_resets.get() << "}";
+    << ", \"trails_lost\": " << m.trails_lost.get() << ", \"resets\": " << m.tracking_resets.get() << "}"
+    << ",\n  \"plan_moving\": {\"objects\": " << m.plan_moving_objects.get()
+    << ", \"ignored\": " << m.plan_moving_ignored.get() << ", \"refused\": " << m.plan_moving_refused.get()
+    << ", \"stops\": " << m.plan_moving_stops.get() << "}";
   o << ",\n  \"ekf_inputs\": {";
   for (int k = 0; k < kNumEkfInputs; ++k) {
     o << (k ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfInput>(k)) << "\": {";

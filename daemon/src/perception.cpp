@@ -230,7 +230,11 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     res.tracker = stages_.terrain->tracker();
     if (stages_.planner) {
       ScopeTimer t(m_.stage(Stage::Plan));
-      stages_.planner->plan(grid_, scan, cmd);
+      stages_.planner->plan(grid_, scan, res.tracker, cmd);
+      m_.plan_moving_objects.set(static_cast<std::uint64_t>(cmd.moving_objects));
+      m_.plan_moving_ignored.add(static_cast<std::uint64_t>(cmd.moving_ignored));
+      m_.plan_moving_refused.add(static_cast<std::uint64_t>(cmd.moving_refused));
+      if (!cmd.ok && cmd.moving_refused > 0) m_.plan_moving_stops.add();
     }
   }
   // Without a planner (or without a grid to plan on) the plan is "no path": the safety

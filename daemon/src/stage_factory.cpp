@@ -349,11 +349,14 @@ class PlannerAdapter final : public PlannerStage {
                  double inject_delay_ms)
       : planner_(p, g), goal_(goal), result_(std::make_unique<planner::PlanResult>()),
         inject_delay_(std::chrono::microseconds(static_cast<std::int64_t>(inject_delay_ms * 1e3))) {}
-  void plan(const LabelGrid& grid, const ScanView& /*scan*/, PlanResult& out) override {
+  void plan(const LabelGrid& grid, const ScanView& /*scan*/, const tracking::Tracker* tracker,
+            PlanResult& out) override {
     planner::PlanRequest req;
     req.goal = goal_;
     req.last_steering_deg = last_steering_deg_;
     req.current_band = band_;
+    int extra = 0;
+    req.moving = moving_objects(tracker, extra);
     const auto t0 = std::chrono::steady_clock::now();
     planner_.plan(grid, req, *result_);
     if (inject_delay_.count() > 0) {
@@ -367,6 +370,9 @@ class PlannerAdapter final : public PlannerStage {
     out.speed_mps = static_cast<float>(r.speed_mps);
     out.steering_deg = static_cast<float>(r.steering_deg);
     out.template_index = r.template_index;
+    out.moving_objects = r.moving_used;
+    out.moving_ignored = r.moving_ignored + extra;
+    out.moving_refused = r.moving_refused;
     if (r.ok) {
       last_steering_deg_ = r.steering_deg;
       band_ = r.band;
@@ -376,7 +382,50 @@ class PlannerAdapter final : public PlannerStage {
   }
 
  private:
+  /// The tracker's moving tracks in the planner's terms: the scan's levelled frame (the
+  /// grid's), the filter's position and velocity with their largest standard deviations, the
+  /// class's acceleration noise. `extra`: moving tracks beyond the table.
+  std::span<const planner::MovingObstacle> moving_objects(const tracking::Tracker* tracker, int& extra) {
+    extra = 0;
+    if (tracker == nullptr || !planner_.params().moving.enabled) return {};
+    const egomotion::Pose2d to_current = tracker->current_from_odometry();
+    const double c = std::cos(to_current.yaw_rad);
+    const double sn = std::sin(to_current.yaw_rad);
+    const tracking::TrackerConfig& tc = tracker->config();
+    std::size_t n = 0;
+    for (const tracking::Track& t : tracker->tracks()) {
+      if (!t.moving) continue;
+      if (n == moving_.size()) {
+        ++extra;
+        continue;
+      }
+      const bool ped = t.cls == tracking::ObjectClass::Pedestrian;
+      const egomotion::Pose2d pose = tracker->current_pose(t);
+      planner::MovingObstacle& o = moving_[n++];
+      o.x_m = pose.x_m;
+      o.y_m = pose.y_m;
+      o.vx_mps = c * t.x(2) - sn * t.x(3);
+      o.vy_mps = sn * t.x(2) + c * t.x(3);
+      o.yaw_rad = pose.yaw_rad;
+      o.cylinder = ped;
+      o.length_m = t.length_m;
+      o.width_m = ped ? t.length_m : t.width_m;
+      o.position_sigma_m = std::sqrt(largest_eigenvalue(t.P(0, 0), t.P(0, 1), t.P(1, 1)));
+      o.velocity_sigma_mps = std::sqrt(largest_eigenvalue(t.P(2, 2), t.P(2, 3), t.P(3, 3)));
+      // A pedestrian may turn or stop at any time: its class's acceleration noise. A vehicle
+      // keeps to its heading over a few seconds, and the filter's velocity covers the rest
+      // (the tracker's vehicle process noise, 3 m/s^2, would grow it by 6 m in 2 s).
+      o.accel_sigma_mps2 = ped ? tc.pedestrian_accel_sigma_mps2 : 0.0;
+    }
+    return {moving_.data(), n};
+  }
+  /// Of the symmetric 2x2 matrix [a b; b d].
+  static double largest_eigenvalue(double a, double b, double d) {
+    return std::max(0.0, 0.5 * (a + d) + std::sqrt(0.25 * (a - d) * (a - d) + b * b));
+  }
+
   planner::Planner planner_;
+  std::array<planner::MovingObstacle, planner::kMaxMovingObstacles> moving_{};
   planner::Goal goal_;
   std::unique_ptr<planner::PlanResult> result_;  // holds a 4 kB path: on the heap, once
   std::chrono::microseconds inject_delay_;
@@ -458,6 +507,10 @@ planner::PlannerParams planner_params(const config::PlannerConfig& p) {
   k.smoothness_per_deg = p.smoothness_per_deg;
   k.band_penalty = p.band_penalty;
   k.chain_candidates = p.chain_candidates;
+  k.moving.enabled = p.avoid_moving;
+  k.moving.horizon_s = p.moving_horizon_s;
+  k.moving.time_margin_s = p.moving_time_margin_s;
+  k.moving.sigmas = p.moving_sigmas;
   return k;
 }
 

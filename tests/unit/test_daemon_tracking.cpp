@@ -4,7 +4,9 @@
 // Street, and the label memory stops carrying the moving cars' cells (their shadows).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <numbers>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -15,6 +17,10 @@
 #include "daemon_test_util.hpp"
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/daemon/telemetry.hpp"
+#include "terraind/hal/can_bus.hpp"
+#include "terraind/pipeline/planner/planner.hpp"
+#include "terraind/pipeline/vehicle/frames.hpp"
+#include "tools/box_geometry.hpp"
 #include "tools/moving_objects.hpp"
 
 namespace t = terraind::test;
@@ -42,7 +48,7 @@ struct Row {
   int scan = 0;
   unsigned track = 0;
   std::string cls;
-  double x = 0, y = 0, speed = 0;
+  double x = 0, y = 0, speed = 0, yaw_deg = 0, length = 0, width = 0;
 };
 
 std::vector<Row> read_tracks(const fs::path& file) {
@@ -54,10 +60,9 @@ std::vector<Row> read_tracks(const fs::path& file) {
   while (std::getline(in, line)) {
     Row r;
     char cls[32] = {0};
-    double yaw = 0, len = 0, wid = 0;
     int hits = 0, unseen = 0;
     EXPECT_EQ(std::sscanf(line.c_str(), "%d,%u,%31[a-z],%lf,%lf,%lf,%lf,%lf,%lf,%d,%d", &r.scan, &r.track, cls, &r.x,
-                          &r.y, &yaw, &r.speed, &len, &wid, &hits, &unseen),
+                          &r.y, &r.yaw_deg, &r.speed, &r.length, &r.width, &hits, &unseen),
               11)
         << line;
     r.cls = cls;
@@ -66,7 +71,105 @@ std::vector<Row> read_tracks(const fs::path& file) {
   return rows;
 }
 
+/// The DriveCommands of a replay's commands.log, in order.
+std::vector<terraind::vehicle::DriveCommand> read_commands(const fs::path& file) {
+  std::vector<terraind::vehicle::DriveCommand> v;
+  std::istringstream in(t::slurp(file));
+  for (std::string line; std::getline(in, line);) {
+    terraind::hal::CanFrame f;
+    EXPECT_EQ(terraind::hal::parse_can_log_line(line.data(), line.size(), f), terraind::hal::CanLogParse::Ok) << line;
+    if (f.id != terraind::vehicle::kDefaultDriveCommandId) continue;
+    terraind::vehicle::DriveCommand c;
+    EXPECT_EQ(terraind::vehicle::decode_drive_command(f.data.data(), f.dlc, 0x100, c), terraind::vehicle::FrameStatus::Ok);
+    v.push_back(c);
+  }
+  return v;
+}
+
+/// The integer after `"key": ` in `json` (the first one), -1 if absent.
+long json_int(const std::string& json, const std::string& key) {
+  const std::string k = "\"" + key + "\": ";
+  const auto at = json.find(k);
+  return at == std::string::npos ? -1 : std::strtol(json.c_str() + at + k.size(), nullptr, 10);
+}
+
 }  // namespace
+
+TEST(DaemonTracking, ThePlannerKeepsClearOfTheTrackedTraffic) {
+  // The planner is handed the moving tracks (planner.avoid_moving, docs/tracking.md "The
+  // planner"). On sequence 04 the traffic passes the slow robot by: nothing it would drive is
+  // met, so the commands are those of a planner that ignores the tracks, and every commanded
+  // template keeps the robot's box clear of every moving track's predicted box (the exact
+  // geometry, not the planner's circles).
+  const t::TempDir tmp("replay-plan-moving");
+  const auto& dir = tmp.path();
+  replay(dir / "on", "--set safety.resume_after_s=0");
+  replay(dir / "ignore", "--set safety.resume_after_s=0 --set planner.avoid_moving=false");
+  const std::vector<Row> rows = read_tracks(dir / "on" / "tracks.csv");
+  const std::string on = t::slurp(dir / "on" / "metrics.json");
+  const std::string ignore = t::slurp(dir / "ignore" / "metrics.json");
+  const auto last_scan = std::count_if(rows.begin(), rows.end(), [](const Row& r) { return r.scan == 9; });
+  ASSERT_GE(last_scan, 2);
+  EXPECT_EQ(json_int(on, "objects"), last_scan) << on;  // the last plan saw the last scan's moving tracks
+  EXPECT_EQ(json_int(on, "ignored"), 0);
+  EXPECT_EQ(json_int(on, "refused"), 0);
+  EXPECT_EQ(json_int(on, "stops"), 0);
+  EXPECT_EQ(json_int(ignore, "objects"), 0) << ignore;
+  const auto cmds = read_commands(dir / "on" / "commands.log");
+  const auto same = read_commands(dir / "ignore" / "commands.log");
+  ASSERT_EQ(cmds.size(), 11U);  // one per scan, then the last words
+  ASSERT_EQ(same.size(), cmds.size());
+  for (std::size_t i = 0; i < cmds.size(); ++i) {
+    EXPECT_EQ(cmds[i].mode, same[i].mode) << i;
+    EXPECT_EQ(cmds[i].speed_mps, same[i].speed_mps) << i;
+    EXPECT_EQ(cmds[i].steering_deg, same[i].steering_deg) << i;
+  }
+  const terraind::GridGeometry geo = terraind::GridGeometry::from_size(60.0, 0.51282);
+  const terraind::planner::Planner planner({}, geo);  // hdl64e-kitti.yaml keeps the planner's defaults
+  const auto& ts = planner.templates();
+  const auto& rb = planner.params().templates.robot;
+  int checked = 0, followers = 0;
+  for (int k = 0; k < 10; ++k) {
+    const auto& c = cmds[static_cast<std::size_t>(k)];
+    ASSERT_EQ(c.mode, terraind::vehicle::DriveMode::Drive) << k;
+    // the commanded template: its band's speed, its steering
+    int tpl = -1;
+    for (int i = 0; i < ts.size(); ++i) {
+      const auto& sp = ts.at(i);
+      if (std::abs(planner.params().templates.bands[static_cast<std::size_t>(sp.band)].speed_mps - c.speed_mps) < 0.05 &&
+          std::abs(sp.steering_deg - c.steering_deg) < 0.05) {
+        tpl = i;
+      }
+    }
+    ASSERT_GE(tpl, 0) << "scan " << k << ": no template drives " << c.speed_mps << " m/s at " << c.steering_deg << " deg";
+    const double v = planner.params().templates.bands[static_cast<std::size_t>(ts.at(tpl).band)].speed_mps;
+    for (const Row& r : rows) {
+      if (r.scan != k) continue;
+      const double yaw = r.yaw_deg * std::numbers::pi / 180.0;
+      // a follower (behind the robot in its lane, faster: the car 23 m behind) is its own
+      // driver's to avoid, by the planner's rule; it is counted apart
+      if (r.x < 0.0 && std::abs(r.y) < 0.5 * rb.width_m + rb.safety_distance_m + 0.5 * r.width &&
+          r.speed * std::cos(yaw) > v) {
+        ++followers;
+        continue;
+      }
+      double gap = 1e9;
+      for (const auto& q : ts.path_poses(tpl)) {
+        const double time = q.s_m / v;
+        if (time > planner.params().moving.horizon_s) break;
+        gap = std::min(gap, t::box_distance(t::box_corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m),
+                                            t::box_corners(r.x + r.speed * std::cos(yaw) * time,
+                                                           r.y + r.speed * std::sin(yaw) * time, yaw, r.length,
+                                                           r.width)));
+      }
+      EXPECT_GT(gap, rb.safety_distance_m) << "scan " << k << " track " << r.track;
+      ++checked;
+    }
+  }
+  std::printf("%d track rows checked against the commanded templates, %d followers\n", checked, followers);
+  EXPECT_GE(checked, 10);
+  EXPECT_GE(followers, 5);
+}
 
 TEST(DaemonTracking, ReplayTracksTheMovingCarsAndDrawsThem) {
   const t::TempDir tmp("replay-tracking");

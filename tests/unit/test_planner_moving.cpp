@@ -11,9 +11,12 @@
 #include <vector>
 
 #include "terraind/pipeline/planner/planner.hpp"
+#include "tools/box_geometry.hpp"
 
 using namespace terraind;
 using namespace terraind::planner;
+using terraind::test::box_corners;
+using terraind::test::box_distance;
 
 namespace {
 
@@ -44,78 +47,23 @@ PlannerParams exact_params() {
   return p;
 }
 
-// --- exact geometry of two oriented rectangles, independent of the planner's circles -----
-
-struct V2 {
-  double x, y;
-};
-V2 sub(V2 a, V2 b) { return {a.x - b.x, a.y - b.y}; }
-double cross(V2 a, V2 b) { return a.x * b.y - a.y * b.x; }
-double dot(V2 a, V2 b) { return a.x * b.x + a.y * b.y; }
-
-std::array<V2, 4> corners(double cx, double cy, double yaw, double l, double w) {
-  const double c = std::cos(yaw), s = std::sin(yaw);
-  std::array<V2, 4> out{};
-  const double u[4][2] = {{0.5, 0.5}, {-0.5, 0.5}, {-0.5, -0.5}, {0.5, -0.5}};
-  for (int i = 0; i < 4; ++i) {
-    const double a = u[i][0] * l, b = u[i][1] * w;
-    out[static_cast<std::size_t>(i)] = {cx + a * c - b * s, cy + a * s + b * c};
-  }
-  return out;
-}
-
-bool inside(const std::array<V2, 4>& r, V2 p) {
-  for (int i = 0; i < 4; ++i) {
-    if (cross(sub(r[static_cast<std::size_t>((i + 1) % 4)], r[static_cast<std::size_t>(i)]),
-              sub(p, r[static_cast<std::size_t>(i)])) < 0.0) {
-      return false;
-    }
-  }
-  return true;
-}
-
-double point_segment(V2 p, V2 a, V2 b) {
-  const V2 d = sub(b, a);
-  const double t = std::clamp(dot(sub(p, a), d) / dot(d, d), 0.0, 1.0);
-  return std::hypot(p.x - a.x - t * d.x, p.y - a.y - t * d.y);
-}
-
-/// Distance between two convex quadrilaterals (counter-clockwise corners); 0 when they meet.
-double rect_distance(const std::array<V2, 4>& a, const std::array<V2, 4>& b) {
-  for (const V2& p : a) {
-    if (inside(b, p)) return 0.0;
-  }
-  for (const V2& p : b) {
-    if (inside(a, p)) return 0.0;
-  }
-  double best = 1e9;
-  for (int i = 0; i < 4; ++i) {
-    const V2 a0 = a[static_cast<std::size_t>(i)], a1 = a[static_cast<std::size_t>((i + 1) % 4)];
-    for (int j = 0; j < 4; ++j) {
-      const V2 b0 = b[static_cast<std::size_t>(j)], b1 = b[static_cast<std::size_t>((j + 1) % 4)];
-      const double d1 = cross(sub(a1, a0), sub(b0, a0)), d2 = cross(sub(a1, a0), sub(b1, a0));
-      const double d3 = cross(sub(b1, b0), sub(a0, b0)), d4 = cross(sub(b1, b0), sub(a1, b0));
-      if (((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0))) return 0.0;
-      best = std::min({best, point_segment(a0, b0, b1), point_segment(a1, b0, b1), point_segment(b0, a0, a1),
-                       point_segment(b1, a0, a1)});
-    }
-  }
-  return best;
-}
-
 /// Smallest distance between the robot's box driving first-level template `t` at its band's
 /// speed and the object's box at the same instants (the template's poses, up to the
-/// horizon).
-double closest_approach(const Planner& p, int t, const MovingObstacle& o) {
+/// horizon); with `followers_too` false, 1e9 for a follower (behind the robot now in its lane,
+/// faster than the template: the planner's rule).
+double closest_approach(const Planner& p, int t, const MovingObstacle& o, bool followers_too = true) {
   const auto& rb = p.params().templates.robot;
   const double v = p.params().templates.bands[static_cast<std::size_t>(p.templates().at(t).band)].speed_mps;
   double best = 1e9;
+  const double lane = 0.5 * rb.width_m + rb.safety_distance_m + 0.5 * o.width_m;
+  if (!followers_too && o.x_m < 0.0 && std::abs(o.y_m) < lane && o.vx_mps > v) return best;
   for (const PathPose& q : p.templates().path_poses(t)) {
     const double time = q.s_m / v;
     if (time > p.params().moving.horizon_s) break;
-    const auto robot = corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m);
-    const auto obj = corners(o.x_m + o.vx_mps * time, o.y_m + o.vy_mps * time, o.yaw_rad, o.length_m, o.width_m);
-    best = std::min(best, rect_distance(robot, obj));
+    const double ox = o.x_m + o.vx_mps * time, oy = o.y_m + o.vy_mps * time;
+    const auto robot = box_corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m);
+    const auto obj = box_corners(ox, oy, o.yaw_rad, o.length_m, o.width_m);
+    best = std::min(best, box_distance(robot, obj));
   }
   return best;
 }
@@ -164,6 +112,29 @@ TEST(PlannerMoving, OnlyTheSameTimeCounts) {
   EXPECT_TRUE(p.meets_moving(straight, std::array{car(9.0, 0.0, 2.0, 0.0)}));
   // ... one driving away faster: not
   EXPECT_FALSE(p.meets_moving(straight, std::array{car(9.0, 0.0, 9.0, 0.0)}));
+}
+
+TEST(PlannerMoving, ACarClosingInFromBehindIsTheFollowersToAvoid) {
+  const LabelGrid g = street_grid();
+  Planner p({}, g.geometry);
+  // 10 m/s in the robot's lane, 9 m behind: it reaches the robot within a second whatever the
+  // robot does; stopping for it would not help
+  const std::array<MovingObstacle, 1> follower{car(-9.0, 0.0, 10.0, 0.0)};
+  EXPECT_LT(closest_approach(p, straight_index(p, 0), follower[0]), 0.1);
+  for (int band = 0; band < kNumBands; ++band) EXPECT_FALSE(p.meets_moving(straight_index(p, band), follower));
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 0, .moving = follower}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.moving_refused, 0);
+  // the same car coming from ahead is met
+  EXPECT_TRUE(p.meets_moving(straight_index(p, 0), std::array{car(9.0, 0.0, -10.0, 0.0)}));
+  // one behind but slower than the robot never reaches it; one behind crossing is met; so is
+  // one overtaking in the next lane where the robot would swerve into it
+  EXPECT_FALSE(p.meets_moving(straight_index(p, 2), std::array{car(-10.0, 0.0, 2.0, 0.0)}));
+  EXPECT_TRUE(p.meets_moving(straight_index(p, 0), std::array{car(-1.0, -8.0, 0.0, 8.0)}));
+  const std::array<MovingObstacle, 1> overtaking{car(-6.0, 3.5, 8.0, 0.0)};
+  EXPECT_FALSE(p.meets_moving(straight_index(p, 0), overtaking));
+  EXPECT_TRUE(p.meets_moving(0 * p.templates().per_band() + p.templates().per_band() - 1, overtaking));  // hard left
 }
 
 TEST(PlannerMoving, PredictionsEndAtTheHorizon) {
@@ -263,7 +234,7 @@ TEST(PlannerMoving, RefusesEveryTemplateThatTouchesAMovingBoxAndLittleMore) {
       o.length_m = o.width_m = 0.7;
     }
     for (int t = 0; t < p.templates().size(); t += 3) {
-      const double gap = closest_approach(p, t, o);
+      const double gap = closest_approach(p, t, o, false);
       const bool refused = p.meets_moving(t, std::array{o});
       if (gap < d - 1e-6) {
         EXPECT_TRUE(refused) << "object " << k << " template " << t << " gap " << gap;

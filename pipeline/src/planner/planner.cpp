@@ -104,6 +104,11 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
       reach = std::max(reach, std::abs(a));
     }
     mo.count = n;
+    // Behind the robot now and in its lane: a follower, whose speed along the robot's heading
+    // decides whether it closes in (MovingObject::follower_speed).
+    const double lane = 0.5 * params_.templates.robot.width_m + params_.templates.robot.safety_distance_m +
+                        0.5 * (o.cylinder ? o.length_m : o.width_m);
+    mo.follower_speed = o.x_m < 0.0 && std::abs(o.y_m) < lane ? o.vx_mps : -kInf;
     mo.p2 = o.position_sigma_m * o.position_sigma_m;
     mo.v2 = o.velocity_sigma_mps * o.velocity_sigma_mps;
     mo.a2 = o.accel_sigma_mps2 * o.accel_sigma_mps2;
@@ -135,6 +140,7 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
   near_.clear();
   for (std::size_t k = 0; k < moving_.size(); ++k) {
     const MovingObject& mo = moving_[k];
+    if (mo.follower_speed > v) continue;  // closing in from behind: the follower's to avoid
     if (std::hypot(mo.bx - mx, mo.by - my) < rt + mo.br) near_.push_back(static_cast<int>(k));
   }
   if (near_.empty()) return false;

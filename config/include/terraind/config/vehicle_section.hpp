@@ -31,6 +31,11 @@ struct PlannerConfig {
   double smoothness_per_deg = 0.1;
   double band_penalty = 2.0;
   double inject_delay_ms = 0.0;       ///< fault injection: extra time spent per plan (tests)
+  // moving objects (tracking.enabled): templates meeting their predicted paths are refused
+  bool avoid_moving = true;
+  double moving_horizon_s = 3.0;      ///< predictions used this far ahead
+  double moving_time_margin_s = 0.5;  ///< the robot's and the object's passage this far apart
+  double moving_sigmas = 0.0;         ///< objects grown by this many sd of their predicted place
 };
 
 struct CanConfig {

@@ -98,13 +98,19 @@ struct PlanResult {
   float steering_deg = 0.0F;
   vehicle::DriveMode mode = vehicle::DriveMode::Stop;  ///< default: stop the vehicle
   int template_index = -1;
+  int moving_objects = 0;   ///< moving tracks the planner kept clear of
+  int moving_ignored = 0;   ///< moving tracks beyond what it holds (counted, not used)
+  int moving_refused = 0;   ///< templates free of Obstacle cells refused for a moving object
 };
 
 /// Planner over the classified grid (vehicle area, thesis 4.7).
 class PlannerStage {
  public:
   virtual ~PlannerStage() = default;
-  virtual void plan(const LabelGrid& grid, const ScanView& scan, PlanResult& out) = 0;
+  /// `tracker`: the terrain stage's moving-object tracker after this scan (tracking.enabled),
+  /// else nullptr; its moving tracks' predicted paths are kept clear of (planner.avoid_moving).
+  virtual void plan(const LabelGrid& grid, const ScanView& scan, const tracking::Tracker* tracker,
+                    PlanResult& out) = 0;
 };
 
 /// Inputs of one command period.

@@ -208,6 +208,11 @@ struct PipelineMetrics {
   Counter tracks_active;        ///< gauge: tracks now
   Counter tracks_moving;        ///< gauge: of which moving
   Counter trails_lost;          ///< gauge: trails of lost moving tracks kept
+  // the planner and moving objects (planner.avoid_moving)
+  Counter plan_moving_objects;  ///< gauge: moving tracks the last plan kept clear of
+  Counter plan_moving_ignored;  ///< moving tracks beyond the planner's table, left out
+  Counter plan_moving_refused;  ///< templates free of Obstacle cells refused for a moving object
+  Counter plan_moving_stops;    ///< plans without a template where moving objects refused some
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry

@@ -22,6 +22,9 @@
 // prediction horizon; each is covered by circles along its length, swept over the time window
 // around the robot's passage and grown with the uncertainty of its predicted position. The
 // robot is covered likewise, by circles along its length widened by the safety distance d.
+// A follower does not count: an object now behind the robot in its lane, closing in along the
+// robot's heading faster than a template's speed, is the follower's to avoid on that template
+// (stopping for it would only make things worse). One overtaking in the next lane counts.
 // Everything is preallocated in the constructor; plan() does not allocate.
 #pragma once
 
@@ -66,7 +69,7 @@ struct MovingParams {
   double time_margin_s = 0.5;
   /// The object's circles grow by this many standard deviations of its predicted position:
   /// sqrt(sigma_p^2 + (sigma_v tau)^2 + (sigma_a tau^2 / 2)^2) at tau ahead.
-  double sigmas = 1.0;
+  double sigmas = 0.0;
 };
 
 struct PlannerParams {
@@ -161,6 +164,9 @@ class Planner {
     int first = 0, count = 0;          ///< its circles in circles_
     double p2 = 0.0, v2 = 0.0, a2 = 0.0;  ///< variances: position, velocity, acceleration
     double bx = 0.0, by = 0.0, br = 0.0;  ///< circle holding everything it sweeps in the horizon
+    /// Its speed along the robot's heading if it is behind the robot in its lane, else -inf:
+    /// it is left to follow (not met) on templates slower than that.
+    double follower_speed = 0.0;
   };
   void compute_cost_to_go(const LabelGrid& grid, const Goal& goal);
   /// Sets up the objects of `moving` for this plan (moving_, circles_); returns how many.
