@@ -40,14 +40,17 @@ add_library(fuzz_egomotion STATIC
   ${TERRAIND_ROOT}/pipeline/src/egomotion/navigator.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/icp2d.cpp
   ${TERRAIND_ROOT}/pipeline/src/tracking/tracker.cpp
-  ${TERRAIND_ROOT}/pipeline/src/tracking/objects.cpp)
+  ${TERRAIND_ROOT}/pipeline/src/tracking/objects.cpp
+  ${TERRAIND_ROOT}/pipeline/src/planner/planner.cpp
+  ${TERRAIND_ROOT}/pipeline/src/planner/templates.cpp
+  ${TERRAIND_ROOT}/pipeline/src/planner/goal.cpp)
 target_include_directories(fuzz_egomotion PUBLIC ${TERRAIND_ROOT}/pipeline/include)
 target_compile_options(fuzz_egomotion PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_egomotion PUBLIC Eigen3::Eigen)
 target_link_libraries(fuzz_parsers PUBLIC fuzz_egomotion)
 
 foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
-        fuzz_tracking)
+        fuzz_tracking fuzz_planner)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})

@@ -113,6 +113,11 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
     mo.v2 = o.velocity_sigma_mps * o.velocity_sigma_mps;
     mo.a2 = o.accel_sigma_mps2 * o.accel_sigma_mps2;
     const double grow = params_.moving.sigmas * std::sqrt(mo.p2 + mo.v2 * H * H + 0.25 * mo.a2 * H * H * H * H);
+    mo.x = o.x_m;
+    mo.y = o.y_m;
+    mo.vx = o.vx_mps;
+    mo.vy = o.vy_mps;
+    mo.extent = reach + r + robot_radius_ + std::abs(robot_offsets_[0]);
     mo.bx = o.x_m + 0.5 * H * o.vx_mps;
     mo.by = o.y_m + 0.5 * H * o.vy_mps;
     mo.br = 0.5 * H * std::hypot(o.vx_mps, o.vy_mps) + reach + r + robot_radius_ + grow;
@@ -160,6 +165,19 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
       const MovingObject& mo = moving_[static_cast<std::size_t>(k)];
       const double grow =
           m.sigmas * std::sqrt(mo.p2 + mo.v2 * tau1 * tau1 + 0.25 * mo.a2 * tau1 * tau1 * tau1 * tau1);
+      {
+        // the whole object against the whole robot first: its centre's segment over the window
+        const double ax = mo.x + mo.vx * tau0 - px;
+        const double ay = mo.y + mo.vy * tau0 - py;
+        const double dx = mo.vx * (tau1 - tau0);
+        const double dy = mo.vy * (tau1 - tau0);
+        const double len2 = dx * dx + dy * dy;
+        const double u = len2 > 0.0 ? std::clamp(-(ax * dx + ay * dy) / len2, 0.0, 1.0) : 0.0;
+        const double wx = ax + u * dx;
+        const double wy = ay + u * dy;
+        const double reach = mo.extent + grow;
+        if (wx * wx + wy * wy >= reach * reach) continue;
+      }
       for (int ci = mo.first; ci < mo.first + mo.count; ++ci) {
         const SweptCircle& sc = circles_[static_cast<std::size_t>(ci)];
         // the segment the circle's centre sweeps over [tau0, tau1]

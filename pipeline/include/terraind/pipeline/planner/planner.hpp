@@ -164,6 +164,10 @@ class Planner {
     int first = 0, count = 0;          ///< its circles in circles_
     double p2 = 0.0, v2 = 0.0, a2 = 0.0;  ///< variances: position, velocity, acceleration
     double bx = 0.0, by = 0.0, br = 0.0;  ///< circle holding everything it sweeps in the horizon
+    double x = 0.0, y = 0.0, vx = 0.0, vy = 0.0;  ///< its centre now and its velocity
+    /// Largest distance from its centre to a robot circle's centre that meets one of its
+    /// circles (before growing), the robot's own extent from its pose included.
+    double extent = 0.0;
     /// Its speed along the robot's heading if it is behind the robot in its lane, else -inf:
     /// it is left to follow (not met) on templates slower than that.
     double follower_speed = 0.0;
