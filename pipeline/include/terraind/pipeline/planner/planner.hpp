@@ -68,7 +68,9 @@ struct MovingParams {
   /// swept over [t - margin, t + margin] around the time t the robot reaches a pose.
   double time_margin_s = 0.5;
   /// The object's circles grow by this many standard deviations of its predicted position:
-  /// sqrt(sigma_p^2 + (sigma_v tau)^2 + (sigma_a tau^2 / 2)^2) at tau ahead.
+  /// sqrt(sigma_p^2 + (sigma_v tau)^2 + (sigma_a tau^2 / 2)^2) at tau ahead. 0: the predicted
+  /// boxes alone (a young false track, uncertain by metres per second, would otherwise stop the
+  /// robot; docs/tracking.md "The planner").
   double sigmas = 0.0;
 };
 
