@@ -129,13 +129,14 @@ void ImuDecoder::message(std::int64_t arrival_ns, NavSink& sink, NavSensorMetric
 bool rmc_measurements(const nmea::Rmc& r, std::int64_t t, const config::GpsConfig& c, bool with_fix, NavSink& sink) {
   if (!r.valid) return false;  // status V: the receiver has no fix
   if (r.has_speed) {
-    // Speed over ground is a magnitude: taken as the forward speed (a reversing vehicle
-    // needs odometry for its sign).
-    sink.put({NavKind::Speed, t, {r.speed_mps, 0.0, 0.0}, c.sigma_speed_mps, 0.0});
+    // Speed over ground is a magnitude and the course the direction of travel: the navigator
+    // tells forwards from backwards by the course against its heading, so the course goes
+    // first and the speed of the same stamp takes its direction (egomotion::Navigator).
     if (r.has_course && r.speed_mps >= c.min_course_speed_mps) {
       sink.put({NavKind::Course, t, {egomotion::nwu_yaw_from_course_deg(r.course_deg), 0.0, 0.0},
                 c.sigma_course_deg * kDeg, 0.0});
     }
+    sink.put({NavKind::Speed, t, {r.speed_mps, 0.0, 0.0}, c.sigma_speed_mps, 0.0});
   }
   if (with_fix && r.has_position) {
     sink.put({NavKind::Fix, t, {r.lat_deg, r.lon_deg, NAN}, 2.0 * c.uere_m, 0.0});

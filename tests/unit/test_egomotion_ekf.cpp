@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <numbers>
@@ -446,6 +447,109 @@ TEST(EgomotionEkf, AFixThatPullsThePoseIsNoMotionBetweenScans) {
   ASSERT_TRUE(nav.motion_to_scan(at(0.2), m));
   EXPECT_NEAR(m.x_m, 1.0, 1e-6);
   EXPECT_NEAR(m.y_m, 0.0, 1e-6);
+}
+
+namespace {
+
+/// An RMC sentence (status A, speed in knots, course clockwise from north) with its checksum,
+/// through the project's NMEA parser.
+nmea::Rmc rmc(double speed_mps, double course_deg) {
+  char body[128];
+  std::snprintf(body, sizeof body, "GPRMC,120000.00,A,5043.6000,N,00707.2000,E,%.3f,%.2f,181226,,,A",
+                speed_mps * 3600.0 / 1852.0, course_deg);
+  unsigned sum = 0;
+  for (const char* p = body; *p != 0; ++p) sum ^= static_cast<unsigned char>(*p);
+  char line[160];
+  const int n = std::snprintf(line, sizeof line, "$%s*%02X\r\n", body, sum);
+  nmea::Sentence s;
+  EXPECT_EQ(nmea::parse_sentence(reinterpret_cast<const std::uint8_t*>(line), static_cast<std::size_t>(n), s),
+            nmea::Status::Ok)
+      << line;
+  EXPECT_EQ(s.kind, nmea::Formatter::Rmc);
+  return s.rmc;
+}
+
+}  // namespace
+
+TEST(EgomotionEkf, NavigatorTellsReversingFromTheCourseAgainstItsHeading) {
+  // North at 3 m/s for 10 s, back south at 2 m/s for 10 s (the GPS course now points south),
+  // north again at 3 m/s for 5 s: gyro rates of a vehicle that never turns at 100 Hz, RMC at
+  // 1 Hz (course first, then speed, as the GPS reader puts them). The vehicle ends 30 - 20 +
+  // 15 = 25 m north of its start, still facing north. The plain filter, given the same
+  // measurements as they come, refuses the southward courses, then turns its yaw round and
+  // drives on north.
+  ego::Navigator nav(ego::NavigatorConfig{});
+  ego::Ekf plain{ego::EkfConfig{}};
+  std::int64_t t = 0;
+  auto phase = [&](double speed, double course_deg, double seconds) {
+    for (int k = 0; k < static_cast<int>(seconds * 100.0); ++k) {
+      t += kSecond / 100;
+      nav.feed({ego::NavKind::Rates, t, {0.0, 0.0, 0.0}, 0.0, 0.0});
+      plain.rates(t, Eigen::Vector3d::Zero());
+      if (k % 100 != 0) continue;
+      const nmea::Rmc r = rmc(speed, course_deg);
+      ASSERT_TRUE(r.has_speed && r.has_course);
+      const double yaw = ego::nwu_yaw_from_course_deg(r.course_deg);
+      nav.feed({ego::NavKind::Course, t, {yaw, 0, 0}, 3.0 * kDeg, 0.0});
+      nav.feed({ego::NavKind::Speed, t, {r.speed_mps, 0, 0}, 0.3, 0.0});
+      plain.course(t, yaw, 3.0 * kDeg);
+      plain.speed(t, r.speed_mps, 0.3);
+    }
+  };
+  phase(3.0, 0.0, 10.0);
+  EXPECT_FALSE(nav.reversing());
+  phase(2.0, 180.0, 10.0);
+  EXPECT_TRUE(nav.reversing());
+  EXPECT_LT(nav.ekf().state()(ego::kV), -1.5);
+  // 30 m forth, 20 m back (the step from +3 to -2 m/s between two sentences takes a second)
+  EXPECT_NEAR(nav.ekf().state()(ego::kX), 10.0, 3.0);
+  EXPECT_NEAR(wrap(nav.ekf().state()(ego::kYaw)), 0.0, 2.0 * kDeg);
+  // the plain filter faces south and drives forwards: the scan matcher would be told the
+  // sensor moves ahead while it backs away
+  EXPECT_NEAR(std::abs(wrap(plain.state()(ego::kYaw))), kPi, 5.0 * kDeg);
+  EXPECT_GT(plain.state()(ego::kV), 1.5);
+  phase(3.0, 0.0, 5.0);
+  EXPECT_FALSE(nav.reversing());
+  EXPECT_EQ(nav.direction_changes(), 2U);
+  EXPECT_NEAR(nav.ekf().state()(ego::kX), 25.0, 1.5);
+  EXPECT_NEAR(nav.ekf().state()(ego::kY), 0.0, 0.1);
+  EXPECT_NEAR(wrap(nav.ekf().state()(ego::kYaw)), 0.0, 2.0 * kDeg);  // never turned round
+  EXPECT_NEAR(nav.ekf().state()(ego::kV), 3.0, 0.3);
+  // every course agreed with the heading once its direction was known
+  EXPECT_EQ(nav.ekf().counts(ego::EkfInput::Course).gated, 0U);
+}
+
+TEST(EgomotionEkf, NavigatorTakesFirstCoursesAsForwardAndForgetsTheDirectionOnARestart) {
+  // Until the yaw is known, forwards: the first course sets it.
+  ego::Navigator nav(ego::NavigatorConfig{});
+  std::int64_t t = 0;
+  auto second = [&] {  // a second of gyro rates of a vehicle that does not turn
+    for (int k = 0; k < 100; ++k) {
+      t += kSecond / 100;
+      nav.feed({ego::NavKind::Rates, t, {0.0, 0.0, 0.0}, 0.0, 0.0});
+    }
+  };
+  second();
+  nav.feed({ego::NavKind::Course, t, {kPi, 0, 0}, 3.0 * kDeg, 0.0});
+  nav.feed({ego::NavKind::Speed, t, {2.0, 0, 0}, 0.3, 0.0});
+  EXPECT_FALSE(nav.reversing());
+  EXPECT_NEAR(nav.ekf().state()(ego::kV), 2.0, 1e-6);
+  // between 80 and 100 deg off the direction stays
+  second();
+  nav.feed({ego::NavKind::Course, t, {kPi - 95.0 * kDeg, 0, 0}, 3.0 * kDeg, 0.0});
+  EXPECT_FALSE(nav.reversing());
+  second();
+  nav.feed({ego::NavKind::Course, t, {0.0, 0, 0}, 3.0 * kDeg, 0.0});  // half a turn: backwards
+  EXPECT_TRUE(nav.reversing());
+  second();
+  nav.feed({ego::NavKind::Course, t, {-95.0 * kDeg, 0, 0}, 3.0 * kDeg, 0.0});
+  EXPECT_TRUE(nav.reversing());  // 85 deg from the reversed course: still backwards
+  // a silence longer than max_gap_s restarts the filter: the direction is forgotten too
+  t += 20 * kSecond;
+  nav.feed({ego::NavKind::Speed, t, {2.0, 0, 0}, 0.3, 0.0});
+  EXPECT_FALSE(nav.reversing());
+  EXPECT_EQ(nav.ekf().restarts(), 1U);
+  EXPECT_NEAR(nav.ekf().state()(ego::kV), 2.0, 1e-6);
 }
 
 TEST(EgomotionEkf, PulsesOfAGroundSpeedRadarBecomeSpeeds) {

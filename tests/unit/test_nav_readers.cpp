@@ -189,6 +189,16 @@ TEST(NavReaders, GpsDecoderTurnsARealDgpsDriveIntoFixesSpeedsAndCourses) {
   EXPECT_DOUBLE_EQ(fix.front().sigma, 2.0 * 1.0);  // uere x HDOP 1.0
   EXPECT_NEAR(speed.front().v[0], 9.415 * 1852.0 / 3600.0, 1e-9);
   EXPECT_NEAR(course.front().v[0], -21.404 * kDeg, 1e-9);  // clockwise from north -> NWU yaw
+  // each course goes in just before the speed of its sentence, which takes its direction
+  // (egomotion::Navigator: driving backwards)
+  int pairs = 0;
+  for (std::size_t k = 0; k + 1 < out.all.size(); ++k) {
+    if (out.all[k].kind != ego::NavKind::Course) continue;
+    EXPECT_EQ(out.all[k + 1].kind, ego::NavKind::Speed) << k;
+    EXPECT_EQ(out.all[k + 1].t_ns, out.all[k].t_ns) << k;
+    ++pairs;
+  }
+  EXPECT_EQ(pairs, 4);
 }
 
 TEST(NavReaders, GpsDecoderRefusesASimulatorsFixes) {

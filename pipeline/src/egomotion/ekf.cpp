@@ -105,7 +105,7 @@ EkfStatus Ekf::advance(std::int64_t t_ns) {
     return EkfStatus::Accepted;
   }
   if (t_ns < t_ns_) return EkfStatus::Stale;
-  if (static_cast<double>(t_ns - t_ns_) * 1e-9 > config_.max_gap_s) {
+  if (restarts_at(t_ns)) {
     reset();  // too long silent: start again from this input
     ++restarts_;
     started_ = true;

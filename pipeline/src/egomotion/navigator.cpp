@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace terraind::egomotion {
 
@@ -65,13 +66,27 @@ bool PulseSpeed::update(std::uint64_t edges, std::int64_t t_ns, double& speed_mp
 
 Navigator::Navigator(const NavigatorConfig& config) : config_(config), ekf_(config.ekf), ahead_(config.ekf) {}
 
+double Navigator::directed_course(double course_rad) {
+  if (ekf_.yaw_known() && std::isfinite(course_rad)) {
+    constexpr double kDeg = std::numbers::pi / 180.0;
+    const double off = std::abs(std::remainder(course_rad - ekf_.state()(kYaw), 2.0 * std::numbers::pi));
+    const bool backwards = reversing_ ? off > 80.0 * kDeg : off > 100.0 * kDeg;
+    if (backwards != reversing_) {
+      reversing_ = backwards;
+      ++direction_changes_;
+    }
+  }
+  return reversing_ ? std::remainder(course_rad + std::numbers::pi, 2.0 * std::numbers::pi) : course_rad;
+}
+
 EkfStatus Navigator::feed(const NavMeasurement& m) {
+  if (ekf_.restarts_at(m.t_ns)) reversing_ = false;  // it starts again: so does what it knew of the heading
   EkfStatus s = EkfStatus::Invalid;
   switch (m.kind) {
     case NavKind::Rates: s = ekf_.rates(m.t_ns, {m.v[0], m.v[1], m.v[2]}); break;
     case NavKind::Attitude: s = ekf_.attitude(m.t_ns, m.v[0], m.v[1], m.v[2], m.sigma, m.sigma2); break;
-    case NavKind::Speed: s = ekf_.speed(m.t_ns, m.v[0], m.sigma); break;
-    case NavKind::Course: s = ekf_.course(m.t_ns, m.v[0], m.sigma); break;
+    case NavKind::Speed: s = ekf_.speed(m.t_ns, reversing_ ? -std::abs(m.v[0]) : m.v[0], m.sigma); break;
+    case NavKind::Course: s = ekf_.course(m.t_ns, directed_course(m.v[0]), m.sigma); break;
     case NavKind::Fix: {
       const double height = std::isfinite(m.v[2]) ? m.v[2] : 0.0;  // NaN: a fix without one
       if (!frame_.valid()) frame_ = LocalFrame(m.v[0], m.v[1], height);

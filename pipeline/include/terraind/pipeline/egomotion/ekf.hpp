@@ -116,6 +116,7 @@ class Ekf {
   /// those parts carry their initial uncertainty. fixes(): position fixes taken since.
   [[nodiscard]] bool position_known() const { return position_known_; }
   [[nodiscard]] bool speed_known() const { return speed_known_; }
+  [[nodiscard]] bool yaw_known() const { return yaw_known_; }
   [[nodiscard]] int fixes() const { return fixes_; }
   [[nodiscard]] std::int64_t time_ns() const { return t_ns_; }
   [[nodiscard]] const EkfState& state() const { return x_; }
@@ -130,6 +131,10 @@ class Ekf {
     return counts_[static_cast<std::size_t>(k)];
   }
   [[nodiscard]] const EkfConfig& config() const { return config_; }
+  /// Whether an input at t would start the filter again (a silence longer than max_gap_s).
+  [[nodiscard]] bool restarts_at(std::int64_t t_ns) const {
+    return started_ && t_ns >= t_ns_ && static_cast<double>(t_ns - t_ns_) * 1e-9 > config_.max_gap_s;
+  }
   /// Times a silence longer than max_gap_s started the filter again.
   [[nodiscard]] std::uint64_t restarts() const { return restarts_; }
 

@@ -19,7 +19,7 @@ namespace terraind::egomotion {
 enum class NavKind : std::uint8_t {
   Rates,     ///< v: body rates of turn (rad/s, x forward y left z up)
   Attitude,  ///< v: roll, pitch, yaw (rad, NWU); sigma: tilt; sigma2: yaw (<= 0: yaw unused)
-  Speed,     ///< v[0]: ground speed (m/s); sigma
+  Speed,     ///< v[0]: ground speed (m/s, a magnitude: see Navigator); sigma
   Course,    ///< v[0]: course over ground as an NWU yaw (rad); sigma
   Fix,       ///< v: latitude, longitude (deg), height (m); sigma: horizontal; sigma2: vertical (<= 0: unused)
 };
@@ -86,11 +86,21 @@ struct NavigatorConfig {
   double max_input_age_s = 1.5;
 };
 
+/// Driving backwards. GPS speed over ground and a radar's pulses are magnitudes, and a GPS
+/// course is the direction of travel, not the vehicle's heading: reversing, it lies half a turn
+/// from the heading. Taken as they come, the filter would refuse the courses, then (after
+/// EkfConfig::reinitialise_after of them) turn its yaw half a turn, and drive on forwards. So a
+/// course more than 100 deg from the filter's yaw (known from an earlier course or the IMU, and
+/// carried by the gyro) says the vehicle reverses; one within 80 deg that it drives forwards;
+/// in between the direction stays. While reversing, courses go in turned by half a turn and
+/// speeds with a minus sign. A vehicle cannot turn round between two courses (1 Hz), so a jump
+/// of half a turn is a change of direction, not a turn. Until the yaw is known, forwards.
 class Navigator {
  public:
   explicit Navigator(const NavigatorConfig& config);
 
-  /// One measurement, in time order (older than the filter: Stale, counted by the filter).
+  /// One measurement, in time order (older than the filter: Stale, counted by the filter). A
+  /// course before the speed of the same stamp (so that the speed takes its direction).
   EkfStatus feed(const NavMeasurement& m);
   /// Predicts (a copy of the filter) to the scan stamp; true and the sensor's motion since the previous scan's stamp
   /// (previous_from_current, as the scan matcher takes it) where the filter can tell it: it has
@@ -101,8 +111,14 @@ class Navigator {
 
   [[nodiscard]] const Ekf& ekf() const { return ekf_; }
   [[nodiscard]] std::uint64_t guesses() const { return guesses_; }
+  /// Driving backwards, by the last decisive course; and how often the direction changed.
+  [[nodiscard]] bool reversing() const { return reversing_; }
+  [[nodiscard]] std::uint64_t direction_changes() const { return direction_changes_; }
 
  private:
+  /// Decides the direction of travel from a course (see above); the course as a yaw.
+  double directed_course(double course_rad);
+
   NavigatorConfig config_;
   Ekf ekf_;
   Ekf ahead_;  ///< the filter predicted to the scan (a copy: no allocation)
@@ -113,6 +129,8 @@ class Navigator {
   std::uint64_t scan_pose_restarts_ = 0;  ///< the filter's restarts when scan_pose_ was taken
   bool have_scan_pose_ = false;
   std::uint64_t guesses_ = 0;
+  bool reversing_ = false;
+  std::uint64_t direction_changes_ = 0;
 };
 
 }  // namespace terraind::egomotion
