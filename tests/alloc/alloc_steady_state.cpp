@@ -3,7 +3,9 @@
 // assembler, terrain classifier with the ICP and the EKF fed from a ring of real Xsens
 // measurements, DriveCommand frames to the CAN log back-end, the grid hand-over to telemetry,
 // the real-time log ring) runs the real HDL-32E capture three times over; after a warm-up of a
-// few scans, not one allocation may happen on any thread.
+// few scans, not one allocation may happen on any thread. Then SemanticKITTI sequence 04 runs
+// through the scan path with tracking, where cars are tracked as moving and handed to the
+// MRF prior and the planner: none there either.
 // Own executable (tests/cmake/daemon.cmake): the replaced operators must not disturb the other
 // tests. Usage: terraind_alloc_test MODEL_FILE OUT_DIR
 #include <atomic>
@@ -20,6 +22,7 @@
 #include "terraind/daemon/perception.hpp"
 #include "terraind/daemon/stage_factory.hpp"
 #include "terraind/hal/pcap_source.hpp"
+#include "terraind/hal/scan_folder_source.hpp"
 #include "test_data.hpp"
 
 namespace {
@@ -61,6 +64,62 @@ void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+
+namespace {
+
+/// SemanticKITTI sequence 04 (traffic both ways) through the scan path with tracking on: the
+/// moving tracks reach the MRF prior and the planner (planner.avoid_moving), and from the
+/// fourth scan on nothing allocates.
+int kitti_traffic(const char* model, const std::filesystem::path& out) {
+  using namespace terraind;
+  const config::Config cfg = config::load_file(test::source_dir() / "config/examples/hdl64e-kitti.yaml",
+                                               {std::string("model.path=") + model, "tracking.enabled=true"});
+  hal::ScanFolderSource src({.path = test::data("semantickitti/sequences/04/velodyne")});
+  std::vector<std::vector<Point>> scans(src.size());
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    if (src.read(i, scans[i]) != hal::ScanReadStatus::Ok) {
+      std::fprintf(stderr, "FAIL: %s\n", src.error().c_str());
+      return 1;
+    }
+  }
+  daemon::StageOptions so;
+  so.replay = true;
+  so.command_log = out / "commands-kitti.log";
+  daemon::Stages stages = daemon::make_stages(cfg, so);
+  if (!stages.terrain || !stages.planner || !stages.command) {
+    std::fprintf(stderr, "FAIL: a stage this test needs is absent\n");
+    return 1;
+  }
+  PipelineMetrics metrics;
+  RtLog log(1024, LogLevel::Info);
+  daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, nullptr, true);
+  std::uint64_t objects = 0;
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    g_counting = i >= 3;
+    const daemon::ScanView v{scans[i].data(), scans[i].size(), i, src.info(i).stamp_ns, false};
+    perception.on_scan(v, monotonic_ns());
+    g_counting = false;
+    objects += metrics.plan_moving_objects.get();
+    while (log.front() != nullptr) log.pop();
+  }
+  std::printf("SemanticKITTI 04: %zu scans, %llu tracks shown to move, %llu moving objects handed to the "
+              "planner over the scans, %llu allocations from the fourth scan on\n",
+              scans.size(), static_cast<unsigned long long>(metrics.tracks_confirmed.get()),
+              static_cast<unsigned long long>(objects), static_cast<unsigned long long>(g_allocations.load()));
+  if (metrics.tracks_confirmed.get() == 0 || objects == 0) {
+    std::fprintf(stderr, "FAIL: no moving track reached the planner\n");
+    return 1;
+  }
+  if (g_allocations.load() != 0) {
+    std::fprintf(stderr, "FAIL: %llu heap allocations with moving tracks\n",
+                 static_cast<unsigned long long>(g_allocations.load()));
+    return 1;
+  }
+  std::printf("OK: zero heap allocations with moving tracks\n");
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace terraind;
@@ -186,5 +245,5 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("OK: zero heap allocations over %llu scans\n", static_cast<unsigned long long>(scans));
-  return 0;
+  return kitti_traffic(argv[1], out);
 }
