@@ -46,9 +46,15 @@ void summary(std::ostringstream& o, const char* name, const char* help, const Pi
   }
 }
 
-void counter(std::ostringstream& o, const char* name, const char* help, std::uint64_t v) {
-  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " counter\n"
+void family(std::ostringstream& o, const char* name, const char* help, const char* type, std::uint64_t v) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n'
     << name << ' ' << v << '\n';
+}
+void counter(std::ostringstream& o, const char* name, const char* help, std::uint64_t v) {
+  family(o, name, help, "counter", v);
+}
+void gauge(std::ostringstream& o, const char* name, const char* help, std::uint64_t v) {
+  family(o, name, help, "gauge", v);
 }
 
 /// The serial readers' counts, one family per quantity, labelled by sensor.
@@ -118,9 +124,8 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_egomotion_lost_total",
           "Scans whose motion was not found or not believed; the carried-over grid was forgotten.",
           m.egomotion_lost.get());
-  o << "# HELP terraind_carried_cells Cells of the last grid holding a label carried over from earlier scans.\n"
-       "# TYPE terraind_carried_cells gauge\n"
-       "terraind_carried_cells " << m.carried_cells.get() << '\n';
+  gauge(o, "terraind_carried_cells", "Cells of the last grid holding a label carried over from earlier scans.",
+        m.carried_cells.get());
   counter(o, "terraind_egomotion_ekf_guesses_total",
           "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
           m.egomotion_ekf_guesses.get());
@@ -138,13 +143,10 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   o << "# HELP terraind_tracks Tracks after the last scan: all, and those shown to move.\n"
        "# TYPE terraind_tracks gauge\n"
        "terraind_tracks{state=\"active\"} " << m.tracks_active.get() << "\n"
-       "terraind_tracks{state=\"moving\"} " << m.tracks_moving.get() << "\n"
-       "# HELP terraind_trails_lost Trails of lost moving tracks kept for the trail prior.\n"
-       "# TYPE terraind_trails_lost gauge\n"
-       "terraind_trails_lost " << m.trails_lost.get() << '\n';
-  o << "# HELP terraind_plan_moving_objects Moving tracks the last plan kept clear of (planner.avoid_moving).\n"
-       "# TYPE terraind_plan_moving_objects gauge\n"
-       "terraind_plan_moving_objects " << m.plan_moving_objects.get() << '\n';
+       "terraind_tracks{state=\"moving\"} " << m.tracks_moving.get() << '\n';
+  gauge(o, "terraind_trails_lost", "Trails of lost moving tracks kept for the trail prior.", m.trails_lost.get());
+  gauge(o, "terraind_plan_moving_objects", "Moving tracks the last plan kept clear of (planner.avoid_moving).",
+        m.plan_moving_objects.get());
   counter(o, "terraind_plan_moving_ignored_total",
           "Moving tracks beyond the planner's table of moving objects, left out of a plan.",
           m.plan_moving_ignored.get());
@@ -175,9 +177,8 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
     o << "terraind_deadline_misses_total{stage=\"" << stage_name(st) << "\"} "
       << m.stage(st).misses.get() << '\n';
   }
-  o << "# HELP terraind_deadline_miss_longest_run Longest run of consecutive end-to-end misses.\n"
-       "# TYPE terraind_deadline_miss_longest_run gauge\n"
-       "terraind_deadline_miss_longest_run " << m.miss_run_longest.get() << '\n';
+  gauge(o, "terraind_deadline_miss_longest_run", "Longest run of consecutive end-to-end misses.",
+        m.miss_run_longest.get());
   summary(o, "terraind_stage_seconds", "Wall time per scan and stage.", m, false);
   summary(o, "terraind_stage_cpu_seconds", "CPU time (thread) per scan and stage.", m, true);
   o << "# HELP terraind_ring_fill_ratio Fill of each ring, 0..1.\n"

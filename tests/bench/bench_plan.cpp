@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "terraind/pipeline/planner/planner.hpp"
+#include "tools/planner_scenes.hpp"
 
 using namespace terraind;
 
@@ -61,14 +62,7 @@ std::vector<planner::MovingObstacle> traffic() {
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> along(-40.0, 40.0), ahead(25.0, 45.0), side(8.0, 20.0), speed(5.0, 15.0);
   auto car = [&](double x, double y, double vx, double vy) {
-    planner::MovingObstacle o;
-    o.x_m = x;
-    o.y_m = y;
-    o.vx_mps = vx;
-    o.vy_mps = vy;
-    o.yaw_rad = std::atan2(vy, vx);
-    o.length_m = 4.5;
-    o.width_m = 1.8;
+    planner::MovingObstacle o = test::moving_car(x, y, vx, vy);
     o.position_sigma_m = 0.3;
     o.velocity_sigma_mps = 0.3;
     v.push_back(o);

@@ -11,14 +11,13 @@
 #include <cstring>
 
 #include "terraind/pipeline/egomotion/navigator.hpp"
+#include "fuzz_util.hpp"
 
 namespace ego = terraind::egomotion;
 
 namespace {
 
-void check(bool ok) {
-  if (!ok) __builtin_trap();
-}
+using terraind::fuzz::check;
 
 double value(const std::uint8_t* p, bool as_float) {
   if (as_float) {

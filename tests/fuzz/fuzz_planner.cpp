@@ -13,20 +13,15 @@
 #include <vector>
 
 #include "terraind/pipeline/planner/planner.hpp"
+#include "fuzz_util.hpp"
 
 namespace pl = terraind::planner;
 
 namespace {
 
-void check(bool ok) {
-  if (!ok) __builtin_trap();
-}
+using terraind::fuzz::check;
 
-float f32(const std::uint8_t* p) {
-  float f = 0.0F;
-  std::memcpy(&f, p, sizeof f);
-  return f;
-}
+using terraind::fuzz::f32;
 
 }  // namespace
 

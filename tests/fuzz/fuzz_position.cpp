@@ -12,14 +12,13 @@
 
 #include "terraind/hal/nmea.hpp"
 #include "terraind/hal/velodyne_position.hpp"
+#include "fuzz_util.hpp"
 
 namespace nmea = terraind::hal::nmea;
 
 namespace {
 
-void check(bool ok) {
-  if (!ok) __builtin_trap();
-}
+using terraind::fuzz::check;
 
 void check_time(const nmea::UtcTime& t) {
   if (!t.present) return;

@@ -10,14 +10,13 @@
 #include <span>
 
 #include "terraind/hal/xbus.hpp"
+#include "fuzz_util.hpp"
 
 namespace xbus = terraind::hal::xbus;
 
 namespace {
 
-void check(bool ok) {
-  if (!ok) __builtin_trap();
-}
+using terraind::fuzz::check;
 
 void check_mtdata2(std::span<const std::uint8_t> payload) {
   xbus::MtData2 m;

@@ -12,6 +12,7 @@
 
 #include "terraind/pipeline/planner/planner.hpp"
 #include "tools/box_geometry.hpp"
+#include "tools/planner_scenes.hpp"
 
 using namespace terraind;
 using namespace terraind::planner;
@@ -28,17 +29,7 @@ LabelGrid street_grid(double size_m = 60.0) {
 
 int straight_index(const Planner& p, int band) { return band * p.templates().per_band() + p.templates().per_band() / 2; }
 
-MovingObstacle car(double x, double y, double vx, double vy) {
-  MovingObstacle o;
-  o.x_m = x;
-  o.y_m = y;
-  o.vx_mps = vx;
-  o.vy_mps = vy;
-  o.yaw_rad = std::atan2(vy, vx);
-  o.length_m = 4.5;
-  o.width_m = 1.8;
-  return o;
-}
+MovingObstacle car(double x, double y, double vx, double vy) { return terraind::test::moving_car(x, y, vx, vy); }
 
 PlannerParams exact_params() {
   PlannerParams p;
