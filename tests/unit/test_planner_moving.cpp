@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -245,14 +246,23 @@ TEST(PlannerMoving, RefusesEveryTemplateThatTouchesAMovingBoxAndLittleMore) {
 TEST(PlannerMoving, ObjectsThatAreNotFiniteOrTooManyAreCountedAndLeftOut) {
   const LabelGrid g = street_grid();
   Planner p({}, g.geometry);
-  std::vector<MovingObstacle> v(kMaxMovingObstacles + 3, car(40.0, 40.0, 0.0, 1.0));  // far off
+  std::vector<MovingObstacle> v(kMaxMovingObstacles + 7, car(40.0, 40.0, 0.0, 1.0));  // far off
   v[0].x_m = std::nan("");
   v[1].length_m = 0.0;
+  // what no tracker of ground traffic reports: each alone would meet every template
+  v[2] = car(20.0, 0.0, -1e6, 0.0);
+  v[3] = car(20.0, 0.0, 0.0, 0.0);
+  v[3].velocity_sigma_mps = 1e150;
+  v[4] = car(20.0, 0.0, 0.0, 0.0);
+  v[4].position_sigma_m = -1.0;
+  v[5] = car(20.0, 0.0, 0.0, 0.0);
+  v[5].accel_sigma_mps2 = std::numeric_limits<double>::infinity();
+  v[6].x_m = 2e4;
   PlanResult r;
   p.plan(g, {.goal = Goal::heading(0.0), .current_band = 2, .moving = v}, r);
   ASSERT_TRUE(r.ok);
   EXPECT_EQ(r.moving_used, kMaxMovingObstacles);
-  EXPECT_EQ(r.moving_ignored, 3);
+  EXPECT_EQ(r.moving_ignored, 7);
   EXPECT_EQ(r.template_index, straight_index(p, 2));
   EXPECT_EQ(r.moving_refused, 0);
 }

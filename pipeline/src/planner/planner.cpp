@@ -82,9 +82,14 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
   for (const MovingObstacle& o : moving) {
     const bool finite = std::isfinite(o.x_m + o.y_m + o.vx_mps + o.vy_mps + o.yaw_rad + o.length_m + o.width_m +
                                       o.position_sigma_m + o.velocity_sigma_mps + o.accel_sigma_mps2);
+    // what no tracker of ground traffic reports: a box over 100 m, a speed over 100 m/s, a place
+    // 10 km off, uncertainties beyond 1 km, 100 m/s or 100 m/s^2 (left out and counted, so that
+    // one corrupted track cannot make every template meet it)
     const bool sized = o.length_m > 0.0 && (o.cylinder || o.width_m > 0.0) && o.length_m < 100.0 &&
-                       o.width_m < 100.0 && o.position_sigma_m >= 0.0 && o.velocity_sigma_mps >= 0.0 &&
-                       o.accel_sigma_mps2 >= 0.0;
+                       o.width_m < 100.0 && std::hypot(o.vx_mps, o.vy_mps) <= 100.0 &&
+                       std::abs(o.x_m) <= 1e4 && std::abs(o.y_m) <= 1e4 && o.position_sigma_m >= 0.0 &&
+                       o.position_sigma_m <= 1e3 && o.velocity_sigma_mps >= 0.0 && o.velocity_sigma_mps <= 100.0 &&
+                       o.accel_sigma_mps2 >= 0.0 && o.accel_sigma_mps2 <= 100.0;
     if (!finite || !sized || static_cast<int>(moving_.size()) == kMaxMovingObstacles) {
       ++ignored;
       continue;
