@@ -63,6 +63,7 @@ class FileWriter final : public daemon::ScanObserver {
     }
     files::write_point_labels(out_ / "points" / (n + ".u8"),
                               std::span<const std::uint8_t>(r.point_labels, r.scan->count));
+    if (r.plan != nullptr) write_plan(r.scan->index, *r.plan);
     ++written_;
   }
   [[nodiscard]] std::uint64_t written() const { return written_; }
@@ -88,7 +89,25 @@ class FileWriter final : public daemon::ScanObserver {
     tracks_.flush();
   }
 
+  /// plan.csv (docs/architecture.md "Replay"): what the planner decided on each scan, before
+  /// the safety monitor (commands.log holds what went to the vehicle).
+  void write_plan(std::uint64_t scan, const daemon::PlanResult& p) {
+    if (!plan_.is_open()) {
+      plan_.open(out_ / "plan.csv");
+      if (!plan_) throw std::runtime_error("cannot write " + (out_ / "plan.csv").string());
+      plan_ << "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused\n";
+    }
+    char line[160];
+    std::snprintf(line, sizeof line, "%llu,%s,%.2f,%.2f,%d,%d,%d,%d\n", static_cast<unsigned long long>(scan),
+                  p.ok && p.mode == vehicle::DriveMode::Drive ? "drive" : "stop", static_cast<double>(p.speed_mps),
+                  static_cast<double>(p.steering_deg), p.template_index, p.admissible, p.moving_objects,
+                  p.moving_refused);
+    plan_ << line;
+    plan_.flush();
+  }
+
   fs::path out_;
+  std::ofstream plan_;
   std::ofstream tracks_;
   std::vector<terrain::Overlay> overlay_;
   std::uint64_t scans_ = 0;
@@ -128,7 +147,7 @@ int replay(int argc, char** argv) {
        {.name = "out",
         .required = true,
         .value_name = "DIR",
-        .help = "output folder: grids/, points/, commands.log, metrics.json; tracks.csv with tracking.enabled"}});
+        .help = "output folder: grids/, points/, commands.log, plan.csv, metrics.json; tracks.csv with tracking.enabled"}});
   if (!args.parse(argc, argv, 2)) return 0;
   if (args.has("pcap") == args.has("scans")) {
     throw cli::UsageError("replay: give exactly one of --pcap FILE or --scans DIR");

@@ -235,6 +235,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       m_.plan_moving_ignored.add(static_cast<std::uint64_t>(cmd.moving_ignored));
       m_.plan_moving_refused.add(static_cast<std::uint64_t>(cmd.moving_refused));
       if (!cmd.ok && cmd.moving_refused > 0) m_.plan_moving_stops.add();
+      res.plan = &cmd;
     }
   }
   // Without a planner (or without a grid to plan on) the plan is "no path": the safety

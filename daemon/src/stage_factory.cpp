@@ -370,6 +370,7 @@ class PlannerAdapter final : public PlannerStage {
     out.speed_mps = static_cast<float>(r.speed_mps);
     out.steering_deg = static_cast<float>(r.steering_deg);
     out.template_index = r.template_index;
+    out.admissible = r.admissible;
     out.moving_objects = r.moving_used;
     out.moving_ignored = r.moving_ignored + extra;
     out.moving_refused = r.moving_refused;

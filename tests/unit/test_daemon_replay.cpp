@@ -82,6 +82,12 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_EQ(std::count(log.begin(), log.end(), '\n'), 20);
   // Stamped with the capture's clock (December 2012), not today's.
   EXPECT_EQ(log.rfind("(13552", 0), 0U) << log.substr(0, 60);
+  // plan.csv: the header, then what the planner decided on each of the 19 scans
+  ASSERT_EQ(a.count("plan.csv"), 1U);
+  const std::string& plan = a.at("plan.csv");
+  EXPECT_EQ(std::count(plan.begin(), plan.end(), '\n'), 20);
+  EXPECT_EQ(plan.rfind("scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused\n0,", 0), 0U)
+      << plan.substr(0, 120);
 
   EXPECT_EQ(a, outputs(dir / "b"));  // same input, seed, threads: byte-identical
   const auto c = outputs(dir / "c");

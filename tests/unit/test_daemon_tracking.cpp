@@ -115,6 +115,31 @@ TEST(DaemonTracking, ThePlannerKeepsClearOfTheTrackedTraffic) {
   EXPECT_EQ(json_int(on, "refused"), 0);
   EXPECT_EQ(json_int(on, "stops"), 0);
   EXPECT_EQ(json_int(ignore, "objects"), 0) << ignore;
+  // plan.csv: per scan, the planner kept clear of that scan's moving tracks
+  {
+    std::istringstream in(t::slurp(dir / "on" / "plan.csv"));
+    std::string line;
+    std::getline(in, line);
+    EXPECT_EQ(line, "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused");
+    int n = 0;
+    while (std::getline(in, line)) {
+      int scan = 0, tpl = 0, admissible = 0, objects = 0, refused = 0;
+      char plan[8] = {0};
+      double speed = 0, steering = 0;
+      ASSERT_EQ(std::sscanf(line.c_str(), "%d,%7[a-z],%lf,%lf,%d,%d,%d,%d", &scan, plan, &speed, &steering, &tpl,
+                            &admissible, &objects, &refused),
+                8)
+          << line;
+      EXPECT_EQ(scan, n);
+      EXPECT_STREQ(plan, "drive");
+      EXPECT_GT(admissible, 0);
+      EXPECT_EQ(objects, std::count_if(rows.begin(), rows.end(), [&](const Row& r) { return r.scan == scan; }));
+      EXPECT_EQ(refused, 0);
+      ++n;
+    }
+    EXPECT_EQ(n, 10);
+  }
+
   const auto cmds = read_commands(dir / "on" / "commands.log");
   const auto same = read_commands(dir / "ignore" / "commands.log");
   ASSERT_EQ(cmds.size(), 11U);  // one per scan, then the last words

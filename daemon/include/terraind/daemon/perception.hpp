@@ -52,6 +52,7 @@ struct ScanResult {
   const LabelGrid* grid = nullptr;              ///< null without a terrain stage
   const std::uint8_t* point_labels = nullptr;   ///< scan->count codes; null without terrain
   const tracking::Tracker* tracker = nullptr;   ///< after this scan (tracking.enabled), else null
+  const PlanResult* plan = nullptr;             ///< this scan's plan; null without a planner or a grid
   const std::uint8_t* command_payload = nullptr;
   int command_bytes = 0;                        ///< 0: no command stage; -1: send failed
   std::int64_t command_stamp_ns = 0;

@@ -98,6 +98,7 @@ struct PlanResult {
   float steering_deg = 0.0F;
   vehicle::DriveMode mode = vehicle::DriveMode::Stop;  ///< default: stop the vehicle
   int template_index = -1;
+  int admissible = 0;       ///< first-level templates free of Obstacle cells and moving objects
   int moving_objects = 0;   ///< moving tracks the planner kept clear of
   int moving_ignored = 0;   ///< moving tracks beyond what it holds (counted, not used)
   int moving_refused = 0;   ///< templates free of Obstacle cells refused for a moving object
