@@ -38,6 +38,8 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("moving_horizon_s", p.moving_horizon_s, 0.0, 30.0);
     r.get("moving_time_margin_s", p.moving_time_margin_s, 0.0, 10.0);
     r.get("moving_sigmas", p.moving_sigmas, 0.0, 10.0);
+    r.get("moving_clearance_m", p.moving_clearance_m, 0.0, 20.0);
+    r.get("moving_clearance_cost", p.moving_clearance_cost, 0.0, 1000.0);
     if (!(p.slow_speed_mps < p.medium_speed_mps)) r.fail("medium_speed_mps", "must exceed slow_speed_mps");
     if (!(p.medium_speed_mps < p.fast_speed_mps)) r.fail("fast_speed_mps", "must exceed medium_speed_mps");
     if (!(p.cost_street <= p.cost_rough)) r.fail("cost_rough", "must not be below cost_street");

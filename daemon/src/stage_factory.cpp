@@ -512,6 +512,8 @@ planner::PlannerParams planner_params(const config::PlannerConfig& p) {
   k.moving.horizon_s = p.moving_horizon_s;
   k.moving.time_margin_s = p.moving_time_margin_s;
   k.moving.sigmas = p.moving_sigmas;
+  k.moving.clearance_m = p.moving_clearance_m;
+  k.moving.clearance_cost = p.moving_clearance_cost;
   return k;
 }
 

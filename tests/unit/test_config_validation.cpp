@@ -130,6 +130,8 @@ const std::vector<BadCase>& bad_cases() {
        {"bad.yaml:2", "key 'planner.moving_horizon_s'", "out of range [0, 30]"}},
       {"set_planner_moving_sigmas_negative", "", {"planner.moving_sigmas=-1"},
        {"(--set)", "key 'planner.moving_sigmas'", "out of range [0, 10]"}},
+      {"set_planner_moving_clearance_negative", "", {"planner.moving_clearance_m=-0.5"},
+       {"(--set)", "key 'planner.moving_clearance_m'", "out of range [0, 20]"}},
       {"set_planner_moving_margin_out_of_range", "", {"planner.moving_time_margin_s=11"},
        {"(--set)", "key 'planner.moving_time_margin_s'", "out of range [0, 10]"}},
       {"tracking_too_many_prediction_steps", "tracking:\n  max_prediction_s: 30\n  prediction_step_s: 0.01\n", {},

@@ -267,6 +267,51 @@ TEST(PlannerMoving, ObjectsThatAreNotFiniteOrTooManyAreCountedAndLeftOut) {
   EXPECT_EQ(r.moving_refused, 0);
 }
 
+TEST(PlannerMoving, APathGivingTheObjectAWiderBerthIsPreferred) {
+  // A car keeping pace 3.6 m to the right of the robot's way, at the robot's medium speed: not
+  // met (3.6 m against a reach of 2.84 m), but close all along. Passing it costs more the
+  // closer and the longer, so the planner edges away from it; without that cost it drives
+  // straight on.
+  const LabelGrid g = street_grid();
+  const std::array<MovingObstacle, 1> beside{car(0.0, -3.6, 3.0, 0.0)};
+  PlannerParams none;
+  none.moving.clearance_cost = 0.0;
+  Planner flat(none, g.geometry);
+  Planner p({}, g.geometry);
+  const int straight = straight_index(p, 1);
+  // the gap is 3.6 m less the reach (robot circle + the car's: 1.5 m pieces of 1.8 m width)
+  const double gap = 3.6 - p.robot_circle_radius() - std::hypot(0.75, 0.9);
+  // ... at every pose the robot reaches within the horizon (and its margin); later ones add 0
+  const auto poses = p.templates().path_poses(straight);
+  const double v = p.params().templates.bands[1].speed_mps;
+  const auto within = std::count_if(poses.begin(), poses.end(), [&](const PathPose& q) {
+    return q.s_m / v - p.params().moving.time_margin_s <= p.params().moving.horizon_s;
+  });
+  EXPECT_NEAR(p.moving_closeness(straight, beside),
+              (1.0 - gap / p.params().moving.clearance_m) * static_cast<double>(within) / static_cast<double>(poses.size()),
+              0.01);
+  const int left = straight + 3;
+  const int right = straight - 3;
+  EXPECT_GT(p.templates().at(left).curvature_1pm, 0.0);
+  EXPECT_LT(p.moving_closeness(left, beside), p.moving_closeness(straight, beside));
+  const double towards = p.moving_closeness(right, beside);
+  EXPECT_TRUE(towards < 0.0 || towards > p.moving_closeness(straight, beside)) << towards;  // met, or nearer
+  PlanResult a, b;
+  flat.plan(g, {.goal = Goal::heading(0.0), .current_band = 1, .moving = beside}, a);
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 1, .moving = beside}, b);
+  ASSERT_TRUE(a.ok);
+  ASSERT_TRUE(b.ok);
+  EXPECT_DOUBLE_EQ(a.steering_deg, 0.0);
+  EXPECT_GT(b.steering_deg, 0.0);  // left: away from it
+  EXPECT_LT(p.moving_closeness(b.template_index, beside), p.moving_closeness(straight, beside));
+  // a car far off costs nothing: the plan is the plain one
+  const std::array<MovingObstacle, 1> far{car(0.0, -12.0, 3.0, 0.0)};
+  PlanResult c;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 1, .moving = far}, c);
+  EXPECT_EQ(c.template_index, a.template_index);
+  EXPECT_DOUBLE_EQ(p.moving_closeness(straight, far), 0.0);
+}
+
 TEST(PlannerMoving, InvalidParametersAreRefused) {
   const GridGeometry geo = GridGeometry::from_size(40.0, 0.51282);
   for (const double bad : {-1.0, std::nan("")}) {
@@ -279,6 +324,12 @@ TEST(PlannerMoving, InvalidParametersAreRefused) {
     PlannerParams c;
     c.moving.sigmas = bad;
     EXPECT_THROW(Planner(c, geo), std::invalid_argument);
+    PlannerParams d;
+    d.moving.clearance_m = bad;
+    EXPECT_THROW(Planner(d, geo), std::invalid_argument);
+    PlannerParams e;
+    e.moving.clearance_cost = bad;
+    EXPECT_THROW(Planner(e, geo), std::invalid_argument);
   }
 }
 

@@ -56,9 +56,11 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   candidates_.reserve(static_cast<std::size_t>(templates_.size()));
 
   const MovingParams& m = params.moving;
-  if (!(m.horizon_s >= 0.0) || !(m.time_margin_s >= 0.0) || !(m.sigmas >= 0.0) ||
-      !std::isfinite(m.horizon_s + m.time_margin_s + m.sigmas)) {
-    throw std::invalid_argument("planner: moving-object horizon, time margin and sigmas must be >= 0");
+  if (!(m.horizon_s >= 0.0) || !(m.time_margin_s >= 0.0) || !(m.sigmas >= 0.0) || !(m.clearance_m >= 0.0) ||
+      !(m.clearance_cost >= 0.0) ||
+      !std::isfinite(m.horizon_s + m.time_margin_s + m.sigmas + m.clearance_m + m.clearance_cost)) {
+    throw std::invalid_argument(
+        "planner: moving-object horizon, time margin, sigmas, clearance and its cost must be >= 0");
   }
   // The robot's footprint, widened by d, covered by circles along its length.
   const RobotParams& rb = params.templates.robot;
@@ -132,16 +134,21 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
 }
 
 bool Planner::meets_moving(int t, std::span<const MovingObstacle> moving) {
-  int ignored = 0;
-  prepare_moving(moving, ignored);
-  return meets_moving(t, 0.0, 0.0, 0.0, 0.0);
+  return moving_closeness(t, moving) < 0.0;
 }
 
-bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) {
+double Planner::moving_closeness(int t, std::span<const MovingObstacle> moving) {
+  int ignored = 0;
+  prepare_moving(moving, ignored);
+  return moving_closeness(t, 0.0, 0.0, 0.0, 0.0);
+}
+
+double Planner::moving_closeness(int t, double ox, double oy, double oh, double t0_s) {
   const MovingParams& m = params_.moving;
   const SplineTemplate& tp = templates_.at(t);
   const double v = std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
-  if (moving_.empty() || t0_s - m.time_margin_s > m.horizon_s) return false;
+  if (moving_.empty() || t0_s - m.time_margin_s > m.horizon_s) return 0.0;
+  const double clear = m.clearance_m;  // gaps beyond it are not measured
   // Every pose of a path of length L from A to B lies within L / 2 of the middle of AB.
   const Pose2 e = templates_.end_pose(t, oh);
   const double mx = ox + 0.5 * e.x_m;
@@ -151,9 +158,10 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
   for (std::size_t k = 0; k < moving_.size(); ++k) {
     const MovingObject& mo = moving_[k];
     if (mo.follower_speed > v) continue;  // closing in from behind: the follower's to avoid
-    if (std::hypot(mo.bx - mx, mo.by - my) < rt + mo.br) near_.push_back(static_cast<int>(k));
+    if (std::hypot(mo.bx - mx, mo.by - my) < rt + mo.br + clear) near_.push_back(static_cast<int>(k));
   }
-  if (near_.empty()) return false;
+  if (near_.empty()) return 0.0;
+  double closeness = 0.0;  // summed over the poses
   const double c = std::cos(oh);
   const double sn = std::sin(oh);
   for (const PathPose& p : templates_.path_poses(t)) {
@@ -166,6 +174,7 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
     const double h = oh + p.heading_rad;
     const double hc = std::cos(h);
     const double hs = std::sin(h);
+    double gap = kInf;  // the smallest at this pose
     for (const int k : near_) {
       const MovingObject& mo = moving_[static_cast<std::size_t>(k)];
       const double grow =
@@ -180,7 +189,7 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
         const double u = len2 > 0.0 ? std::clamp(-(ax * dx + ay * dy) / len2, 0.0, 1.0) : 0.0;
         const double wx = ax + u * dx;
         const double wy = ay + u * dy;
-        const double reach = mo.extent + grow;
+        const double reach = mo.extent + grow + clear;
         if (wx * wx + wy * wy >= reach * reach) continue;
       }
       for (int ci = mo.first; ci < mo.first + mo.count; ++ci) {
@@ -199,12 +208,15 @@ bool Planner::meets_moving(int t, double ox, double oy, double oh, double t0_s) 
           const double u = len2 > 0.0 ? std::clamp((qx * dx + qy * dy) / len2, 0.0, 1.0) : 0.0;
           const double wx = qx - u * dx;
           const double wy = qy - u * dy;
-          if (wx * wx + wy * wy < reach * reach) return true;
+          const double d2 = wx * wx + wy * wy;
+          if (d2 < reach * reach) return -1.0;  // met
+          if (d2 < (reach + clear) * (reach + clear)) gap = std::min(gap, std::sqrt(d2) - reach);
         }
       }
     }
+    if (gap < clear) closeness += 1.0 - gap / clear;
   }
-  return false;
+  return closeness / static_cast<double>(templates_.path_poses(t).size());
 }
 
 int Planner::band_of_speed(double speed_mps) const {
@@ -396,7 +408,8 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
       sum += cell_cost_[static_cast<std::size_t>(l)];
     }
     if (blocked) continue;
-    if (meets_moving(t, 0.0, 0.0, 0.0, 0.0)) {
+    const double near = moving_closeness(t, 0.0, 0.0, 0.0, 0.0);
+    if (near < 0.0) {
       ++out.moving_refused;
       continue;
     }
@@ -409,7 +422,7 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
     // many cells the raster happened to give this template
     c.terrain = mean * tp.length_m;
     c.extra = params_.smoothness_per_deg * std::abs(tp.steering_deg - req.last_steering_deg) +
-              params_.band_penalty * (kNumBands - 1 - tp.band);
+              params_.band_penalty * (kNumBands - 1 - tp.band) + params_.moving.clearance_cost * near;
     c.score = c.terrain + c.extra + ctg_at(tp.end.x_m, tp.end.y_m, req.goal);
     candidates_.push_back(c);
   }
@@ -451,14 +464,16 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
         if (blocked) continue;
         // it starts when the robot has driven the first template
         const double t0 = tp.length_m / std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
-        if (meets_moving(j, tp.end.x_m, tp.end.y_m, tp.end.heading_rad, t0)) continue;
+        const double near2 = moving_closeness(j, tp.end.x_m, tp.end.y_m, tp.end.heading_rad, t0);
+        if (near2 < 0.0) continue;
         // the end point from the exact first end pose (the corridor used the binned one)
         const Pose2 e = templates_.end_pose(j, tp.end.heading_rad);
         const auto nc = templates_.chained_corridor(j, bin).size();
         const double mean2 = nc == 0 ? 0.0 : sum / static_cast<double>(nc);
         const double cost = mean2 * templates_.at(j).length_m + ctg_at(tp.end.x_m + e.x_m, tp.end.y_m + e.y_m, req.goal) +
                             0.5 * params_.smoothness_per_deg *
-                                std::abs(templates_.at(j).steering_deg - tp.steering_deg);
+                                std::abs(templates_.at(j).steering_deg - tp.steering_deg) +
+                            params_.moving.clearance_cost * near2;
         if (cost < best2) {
           best2 = cost;
           best2_t = j;

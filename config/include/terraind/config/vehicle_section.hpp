@@ -36,6 +36,8 @@ struct PlannerConfig {
   double moving_horizon_s = 3.0;      ///< predictions used this far ahead
   double moving_time_margin_s = 0.5;  ///< the robot's and the object's passage this far apart
   double moving_sigmas = 0.0;         ///< objects grown by this many sd of their predicted place
+  double moving_clearance_m = 2.0;    ///< passing closer than this (beyond the reach) costs more
+  double moving_clearance_cost = 10.0;  ///< ... up to this for a whole template at a gap of 0
 };
 
 struct CanConfig {

@@ -14,6 +14,7 @@
 //     becomes the best chain's;
 //  4. the cheapest wins: speed of its band, its steering angle, mode drive. None admissible:
 //     mode stop.
+// (With moving objects, a template that passes one within clearance_m costs more.)
 // Moving objects (thesis 3.2: the planner "regards static obstacles and the terrain surface
 // as well as trajectories of other dynamic obstacles"): with PlanRequest::moving given, a
 // template (first-level or chained) is also refused when the robot, driving it at its band's
@@ -72,6 +73,13 @@ struct MovingParams {
   /// boxes alone (a young false track, uncertain by metres per second, would otherwise stop the
   /// robot; docs/tracking.md "The planner").
   double sigmas = 0.0;
+  /// A template that passes moving objects closer than this (beyond the reach that would
+  /// refuse it, which holds the corridor's margin d) costs more: at each of its poses the
+  /// smallest gap g adds 1 - g / clearance_m, and the mean over its poses times clearance_cost
+  /// goes into its cost. Of two templates the planner then takes the one that gives the object
+  /// the wider berth for longer, unless the terrain or the goal says otherwise. 0: no such cost.
+  double clearance_m = 2.0;
+  double clearance_cost = 10.0;  ///< a whole template at a gap of 0 (a metre of Street costs 1)
 };
 
 struct PlannerParams {
@@ -133,6 +141,10 @@ class Planner {
   /// Whether first-level template `t`, driven from the sensor at its band's speed, meets one
   /// of `moving` (the test plan() makes; tests). No allocation.
   [[nodiscard]] bool meets_moving(int t, std::span<const MovingObstacle> moving);
+  /// How close it passes them (MovingParams::clearance_m): the mean over its poses of
+  /// 1 - gap / clearance_m where the gap is under clearance_m, in [0, 1]; -1 where it meets
+  /// one. No allocation.
+  [[nodiscard]] double moving_closeness(int t, std::span<const MovingObstacle> moving);
 
   [[nodiscard]] const TemplateSet& templates() const { return templates_; }
   /// The robot's covering circles (along its length, centre offsets) and their radius with
@@ -177,9 +189,9 @@ class Planner {
   void compute_cost_to_go(const LabelGrid& grid, const Goal& goal);
   /// Sets up the objects of `moving` for this plan (moving_, circles_); returns how many.
   int prepare_moving(std::span<const MovingObstacle> moving, int& ignored);
-  /// Whether the robot driving template `t` from pose (ox, oy, oh), starting at time t0_s
-  /// after the scan, meets a moving object.
-  [[nodiscard]] bool meets_moving(int t, double ox, double oy, double oh, double t0_s);
+  /// The robot driving template `t` from pose (ox, oy, oh), starting at time t0_s after the
+  /// scan: moving_closeness() (-1: it meets a moving object).
+  [[nodiscard]] double moving_closeness(int t, double ox, double oy, double oh, double t0_s);
   double ctg_at(double x_m, double y_m, const Goal& goal) const;
   double outside_cost(double x_m, double y_m, const Goal& goal) const;
 
