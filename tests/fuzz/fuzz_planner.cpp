@@ -72,7 +72,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(out.moving_used + out.moving_ignored == static_cast<int>(moving.size()));
   check(out.moving_used <= pl::kMaxMovingObstacles);
   check(out.admissible >= 0 && out.moving_refused >= 0 && out.admissible + out.moving_refused <= planner->templates().size());
-  check(out.ok == (out.admissible > 0));
+  // ok needs an admissible template; one may be admissible yet too costly for its band
+  check(!out.ok || out.admissible > 0);
   if (out.ok) {
     check(std::isfinite(out.speed_mps) && std::isfinite(out.steering_deg) && std::isfinite(out.cost));
     check(planner->admissible(grid, out.template_index));
