@@ -43,12 +43,29 @@ TEST(PlannerGrid, OpenStreetGoesStraight) {
   EXPECT_NEAR(r.steering_deg, 0.0, 1e-9);
   EXPECT_EQ(r.band, 2);  // all Street: the fastest band
   EXPECT_DOUBLE_EQ(r.speed_mps, p.params().templates.bands[2].speed_mps);
-  EXPECT_EQ(r.admissible, 2 * p.templates().per_band());  // bands 1 and 2 considered
+  EXPECT_EQ(r.admissible, 3 * p.templates().per_band());  // from band 2 every band: slower is always allowed
   EXPECT_GT(r.path_len, 20);
   // path cells run forward from the sensor
   const int first_ix = r.path_cells[0] % g.geometry.cells;
   const int last_ix = r.path_cells[static_cast<std::size_t>(r.path_len - 1)] % g.geometry.cells;
   EXPECT_GT(last_ix, first_ix + 20);
+}
+
+TEST(PlannerGrid, FromTheFastestBandOntoRoughGroundItSlowsDownInsteadOfStopping) {
+  // Rough everywhere: the medium and fast bands need mostly Street (band_max_mean_cost), only
+  // the slow one may drive. From the fast band the plan drops straight to it; it may rise one
+  // band a plan only.
+  const LabelGrid g = make_grid(Terrain::Rough);
+  Planner p({}, g.geometry);
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0), .current_band = 2}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.band, 0);
+  EXPECT_DOUBLE_EQ(r.speed_mps, p.params().templates.bands[0].speed_mps);
+  const LabelGrid street = make_grid(Terrain::Street);
+  p.plan(street, {.goal = Goal::heading(0.0), .current_band = 0}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.band, 1);  // back onto Street: one band up, not two
 }
 
 TEST(PlannerGrid, WallAheadForcesATurnTowardsTheGap) {

@@ -395,7 +395,9 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
   candidates_.clear();
   for (int t = 0; t < templates_.size(); ++t) {
     const SplineTemplate& tp = templates_.at(t);
-    if (std::abs(tp.band - req.current_band) > 1) continue;  // one band change per plan
+    // one band faster per plan at most; slower, as far as it takes (slowing down is always
+    // allowed: from the fastest band onto terrain only the slowest may drive, it slows, not stops)
+    if (tp.band > req.current_band + 1) continue;
     double sum = 0.0;
     bool blocked = false;
     const auto cells = templates_.first_corridor(t);

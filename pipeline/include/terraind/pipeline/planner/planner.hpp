@@ -101,7 +101,7 @@ struct PlannerParams {
 struct PlanRequest {
   Goal goal;
   double last_steering_deg = 0.0;  ///< the steering commanded last (smoothness)
-  int current_band = 0;            ///< band of the current speed; +-1 band per plan
+  int current_band = 0;            ///< band of the current speed; at most one band faster per plan
   /// Moving objects to keep clear of (MovingParams); at most kMaxMovingObstacles are used.
   std::span<const MovingObstacle> moving{};
 };
