@@ -315,21 +315,12 @@ TEST(PlannerMoving, APathGivingTheObjectAWiderBerthIsPreferred) {
 TEST(PlannerMoving, InvalidParametersAreRefused) {
   const GridGeometry geo = GridGeometry::from_size(40.0, 0.51282);
   for (const double bad : {-1.0, std::nan("")}) {
-    PlannerParams a;
-    a.moving.horizon_s = bad;
-    EXPECT_THROW(Planner(a, geo), std::invalid_argument);
-    PlannerParams b;
-    b.moving.time_margin_s = bad;
-    EXPECT_THROW(Planner(b, geo), std::invalid_argument);
-    PlannerParams c;
-    c.moving.sigmas = bad;
-    EXPECT_THROW(Planner(c, geo), std::invalid_argument);
-    PlannerParams d;
-    d.moving.clearance_m = bad;
-    EXPECT_THROW(Planner(d, geo), std::invalid_argument);
-    PlannerParams e;
-    e.moving.clearance_cost = bad;
-    EXPECT_THROW(Planner(e, geo), std::invalid_argument);
+    for (double MovingParams::*knob : {&MovingParams::horizon_s, &MovingParams::time_margin_s, &MovingParams::sigmas,
+                                        &MovingParams::clearance_m, &MovingParams::clearance_cost}) {
+      PlannerParams prm;
+      prm.moving.*knob = bad;
+      EXPECT_THROW(Planner(prm, geo), std::invalid_argument);
+    }
   }
 }
 
