@@ -9,12 +9,13 @@ config/examples/hdl64e-kitti.yaml --scans .../NN/velodyne --set safety.resume_af
 --set planner.goal=...`, commands.log decoded with tests/tools/decode_can_log.py and
 docs/terraind.dbc, and a markdown table: one row per DriveCommand with the Status frame sent with
 it, next to the car's speed and heading change over the next 12 m from poses.txt (lidar pose =
-Tr^-1 P Tr). Run from the repository root after building `terraind`.
+Tr^-1 P Tr). Run from the repository root after building `terraind` (or with TERRAIND=its path).
+The tables in docs/can.md are its output (test CanDbc.TheReplayTablesOfTheDocsAreTheReplaysOwn).
 """
 import json, os, subprocess, sys, tempfile
 import numpy as np
 
-BIN = "build/daemon/terraind"
+BIN = os.environ.get("TERRAIND", "build/daemon/terraind")  # the binary (a test names its own)
 D = "../shared/data/semantickitti/sequences"
 
 

@@ -1,6 +1,7 @@
 // An independent DBC decoder (Debian's python3-canmatrix) reads a commands.log written by the
 // log back-end with docs/terraind.dbc; the decoded values must be what was encoded, and the
-// decoder's own CRC (recomputed in Python from its definition) must agree.
+// decoder's own CRC (recomputed in Python from its definition) must agree. The replay tables of
+// docs/can.md are what tests/eval/replay_table.py prints for today's binary.
 #include <gtest/gtest.h>
 
 #include <array>
@@ -8,6 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <unistd.h>
 #include <vector>
@@ -114,4 +117,27 @@ TEST(CanDbc, CanmatrixDecodesCommandsLogAsEncoded) {
     EXPECT_NEAR(field(s, "plan_time_ms"), sent_status[i].plan_time_ms, 0.051) << s;
   }
   std::filesystem::remove(log);
+}
+
+TEST(CanDbc, TheReplayTablesOfTheDocsAreTheReplaysOwn) {
+  // docs/can.md shows decoded commands of replayed SemanticKITTI sequences 01 and 10; they
+  // must be what the replay sends now, not what it sent when the page was written.
+  const std::string py = python_with_canmatrix();
+  if (py.empty()) GTEST_SKIP() << "python3-canmatrix is not installed (Debian package python3-canmatrix)";
+  const std::string out = run("cd '" + test::source_dir().string() + "' && TERRAIND='" + TERRAIND_BINARY + "' " + py +
+                              " tests/eval/replay_table.py 01 10 2>&1");
+  std::ifstream f(test::source_dir() / "docs/can.md");
+  std::stringstream docs;
+  docs << f.rdbuf();
+  int tables = 0;
+  for (std::size_t at = out.find("#### Sequence"); at != std::string::npos; at = out.find("#### Sequence", at + 1)) {
+    const std::size_t end = out.find("\n\n", out.find("|---|", at));  // the table ends at a blank line
+    ASSERT_NE(end, std::string::npos) << out;
+    const std::string table = out.substr(at, end - at + 1);
+    EXPECT_NE(docs.str().find(table), std::string::npos)
+        << "docs/can.md does not hold this table (regenerate it with tests/eval/replay_table.py):\n"
+        << table;
+    ++tables;
+  }
+  EXPECT_EQ(tables, 2) << out;
 }
