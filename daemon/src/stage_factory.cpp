@@ -389,9 +389,6 @@ class PlannerAdapter final : public PlannerStage {
   std::span<const planner::MovingObstacle> moving_objects(const tracking::Tracker* tracker, int& extra) {
     extra = 0;
     if (tracker == nullptr || !planner_.params().moving.enabled) return {};
-    const egomotion::Pose2d to_current = tracker->current_from_odometry();
-    const double c = std::cos(to_current.yaw_rad);
-    const double sn = std::sin(to_current.yaw_rad);
     const tracking::TrackerConfig& tc = tracker->config();
     std::size_t n = 0;
     for (const tracking::Track& t : tracker->tracks()) {
@@ -402,11 +399,12 @@ class PlannerAdapter final : public PlannerStage {
       }
       const bool ped = t.cls == tracking::ObjectClass::Pedestrian;
       const egomotion::Pose2d pose = tracker->current_pose(t);
+      const Eigen::Vector2d v = tracker->current_velocity(t);
       planner::MovingObstacle& o = moving_[n++];
       o.x_m = pose.x_m;
       o.y_m = pose.y_m;
-      o.vx_mps = c * t.x(2) - sn * t.x(3);
-      o.vy_mps = sn * t.x(2) + c * t.x(3);
+      o.vx_mps = v.x();
+      o.vy_mps = v.y();
       o.yaw_rad = pose.yaw_rad;
       o.cylinder = ped;
       o.length_m = t.length_m;

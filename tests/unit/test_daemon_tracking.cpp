@@ -20,7 +20,7 @@
 #include "terraind/hal/can_bus.hpp"
 #include "terraind/pipeline/planner/planner.hpp"
 #include "terraind/pipeline/vehicle/frames.hpp"
-#include "tools/box_geometry.hpp"
+#include "tools/planner_scenes.hpp"
 #include "tools/moving_objects.hpp"
 
 namespace t = terraind::test;
@@ -167,27 +167,24 @@ TEST(DaemonTracking, ThePlannerKeepsClearOfTheTrackedTraffic) {
       }
     }
     ASSERT_GE(tpl, 0) << "scan " << k << ": no template drives " << c.speed_mps << " m/s at " << c.steering_deg << " deg";
-    const double v = planner.params().templates.bands[static_cast<std::size_t>(ts.at(tpl).band)].speed_mps;
     for (const Row& r : rows) {
       if (r.scan != k) continue;
       const double yaw = r.yaw_deg * std::numbers::pi / 180.0;
+      terraind::planner::MovingObstacle o;
+      o.x_m = r.x;
+      o.y_m = r.y;
+      o.vx_mps = r.speed * std::cos(yaw);
+      o.vy_mps = r.speed * std::sin(yaw);
+      o.yaw_rad = yaw;
+      o.length_m = r.length;
+      o.width_m = r.width;
       // a follower (behind the robot in its lane, faster: the car 23 m behind) is its own
       // driver's to avoid, by the planner's rule; it is counted apart
-      if (r.x < 0.0 && std::abs(r.y) < 0.5 * rb.width_m + rb.safety_distance_m + 0.5 * r.width &&
-          r.speed * std::cos(yaw) > v) {
+      if (t::is_follower(planner, tpl, o)) {
         ++followers;
         continue;
       }
-      double gap = 1e9;
-      for (const auto& q : ts.path_poses(tpl)) {
-        const double time = q.s_m / v;
-        if (time > planner.params().moving.horizon_s) break;
-        gap = std::min(gap, t::box_distance(t::box_corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m),
-                                            t::box_corners(r.x + r.speed * std::cos(yaw) * time,
-                                                           r.y + r.speed * std::sin(yaw) * time, yaw, r.length,
-                                                           r.width)));
-      }
-      EXPECT_GT(gap, rb.safety_distance_m) << "scan " << k << " track " << r.track;
+      EXPECT_GT(t::closest_approach(planner, tpl, o), rb.safety_distance_m) << "scan " << k << " track " << r.track;
       ++checked;
     }
   }

@@ -12,13 +12,11 @@
 #include <vector>
 
 #include "terraind/pipeline/planner/planner.hpp"
-#include "tools/box_geometry.hpp"
 #include "tools/planner_scenes.hpp"
 
 using namespace terraind;
 using namespace terraind::planner;
-using terraind::test::box_corners;
-using terraind::test::box_distance;
+using terraind::test::closest_approach;
 
 namespace {
 
@@ -37,27 +35,6 @@ PlannerParams exact_params() {
   p.moving.time_margin_s = 0.0;  // the object where it is at the robot's own time
   p.moving.sigmas = 0.0;
   return p;
-}
-
-/// Smallest distance between the robot's box driving first-level template `t` at its band's
-/// speed and the object's box at the same instants (the template's poses, up to the
-/// horizon); with `followers_too` false, 1e9 for a follower (behind the robot now in its lane,
-/// faster than the template: the planner's rule).
-double closest_approach(const Planner& p, int t, const MovingObstacle& o, bool followers_too = true) {
-  const auto& rb = p.params().templates.robot;
-  const double v = p.params().templates.bands[static_cast<std::size_t>(p.templates().at(t).band)].speed_mps;
-  double best = 1e9;
-  const double lane = 0.5 * rb.width_m + rb.safety_distance_m + 0.5 * o.width_m;
-  if (!followers_too && o.x_m < 0.0 && std::abs(o.y_m) < lane && o.vx_mps > v) return best;
-  for (const PathPose& q : p.templates().path_poses(t)) {
-    const double time = q.s_m / v;
-    if (time > p.params().moving.horizon_s) break;
-    const double ox = o.x_m + o.vx_mps * time, oy = o.y_m + o.vy_mps * time;
-    const auto robot = box_corners(q.x_m, q.y_m, q.heading_rad, rb.length_m, rb.width_m);
-    const auto obj = box_corners(ox, oy, o.yaw_rad, o.length_m, o.width_m);
-    best = std::min(best, box_distance(robot, obj));
-  }
-  return best;
 }
 
 }  // namespace
@@ -226,7 +203,8 @@ TEST(PlannerMoving, RefusesEveryTemplateThatTouchesAMovingBoxAndLittleMore) {
       o.length_m = o.width_m = 0.7;
     }
     for (int t = 0; t < p.templates().size(); t += 3) {
-      const double gap = closest_approach(p, t, o, false);
+      // a follower is not met by the planner's rule: no gap to hold it to
+      const double gap = terraind::test::is_follower(p, t, o) ? 1e9 : closest_approach(p, t, o);
       const bool refused = p.meets_moving(t, std::array{o});
       if (gap < d - 1e-6) {
         EXPECT_TRUE(refused) << "object " << k << " template " << t << " gap " << gap;

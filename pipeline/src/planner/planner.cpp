@@ -107,7 +107,7 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
     double reach = 0.0;
     for (int i = 0; i < n; ++i) {
       const double a = o.cylinder ? 0.0 : -0.5 * o.length_m + piece * (i + 0.5);
-      circles_.push_back({o.x_m + a * c, o.y_m + a * sn, o.vx_mps, o.vy_mps, r + robot_radius_});
+      circles_.push_back({o.x_m + a * c, o.y_m + a * sn, r + robot_radius_});
       reach = std::max(reach, std::abs(a));
     }
     mo.count = n;
@@ -179,13 +179,14 @@ double Planner::moving_closeness(int t, double ox, double oy, double oh, double 
       const MovingObject& mo = moving_[static_cast<std::size_t>(k)];
       const double grow =
           m.sigmas * std::sqrt(mo.p2 + mo.v2 * tau1 * tau1 + 0.25 * mo.a2 * tau1 * tau1 * tau1 * tau1);
+      // what every circle of the object sweeps over [tau0, tau1]: the same segment, shifted
+      const double dx = mo.vx * (tau1 - tau0);
+      const double dy = mo.vy * (tau1 - tau0);
+      const double len2 = dx * dx + dy * dy;
       {
         // the whole object against the whole robot first: its centre's segment over the window
         const double ax = mo.x + mo.vx * tau0 - px;
         const double ay = mo.y + mo.vy * tau0 - py;
-        const double dx = mo.vx * (tau1 - tau0);
-        const double dy = mo.vy * (tau1 - tau0);
-        const double len2 = dx * dx + dy * dy;
         const double u = len2 > 0.0 ? std::clamp(-(ax * dx + ay * dy) / len2, 0.0, 1.0) : 0.0;
         const double wx = ax + u * dx;
         const double wy = ay + u * dy;
@@ -194,12 +195,8 @@ double Planner::moving_closeness(int t, double ox, double oy, double oh, double 
       }
       for (int ci = mo.first; ci < mo.first + mo.count; ++ci) {
         const SweptCircle& sc = circles_[static_cast<std::size_t>(ci)];
-        // the segment the circle's centre sweeps over [tau0, tau1]
-        const double ax = sc.x + sc.vx * tau0;
-        const double ay = sc.y + sc.vy * tau0;
-        const double dx = sc.vx * (tau1 - tau0);
-        const double dy = sc.vy * (tau1 - tau0);
-        const double len2 = dx * dx + dy * dy;
+        const double ax = sc.x + mo.vx * tau0;
+        const double ay = sc.y + mo.vy * tau0;
         const double reach = sc.r + grow;
         for (int ri = 0; ri < robot_circles_; ++ri) {
           const double off = robot_offsets_[static_cast<std::size_t>(ri)];
@@ -447,6 +444,8 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
       c.total = c.score;  // ends beyond the grid: nothing to chain on
     } else {
       const int bin = templates_.heading_bin(tp.end.heading_rad);
+      // the second template starts when the robot has driven the first
+      const double t0 = tp.length_m / std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
       double best2 = kInf;
       int best2_t = -1;
       for (int j = tp.band * per_band; j < (tp.band + 1) * per_band; ++j) {
@@ -464,8 +463,6 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
           sum += cell_cost_[static_cast<std::size_t>(l)];
         }
         if (blocked) continue;
-        // it starts when the robot has driven the first template
-        const double t0 = tp.length_m / std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
         const double near2 = moving_closeness(j, tp.end.x_m, tp.end.y_m, tp.end.heading_rad, t0);
         if (near2 < 0.0) continue;
         // the end point from the exact first end pose (the corridor used the binned one)

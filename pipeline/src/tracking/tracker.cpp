@@ -26,6 +26,14 @@ Point2 apply(const egomotion::Pose2d& p, double x, double y) {
 }
 double wrap(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
+/// The covariance of a detection's position against the track's predicted one.
+Eigen::Matrix2d innovation_covariance(const Track& t, double r2) {
+  Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
+  S(0, 0) += r2;
+  S(1, 1) += r2;
+  return S;
+}
+
 /// A track now, as a trail entry: its position, heading (its box's orientation until it has
 /// one) and largest box.
 TrailEntry entry_of(const Track& t) {
@@ -222,10 +230,7 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
   }
   for (int i = 0; i < active_; ++i) {
     const Track& t = tracks_[static_cast<std::size_t>(i)];
-    Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
-    S(0, 0) += r2;
-    S(1, 1) += r2;
-    const Eigen::Matrix2d Si = S.inverse();
+    const Eigen::Matrix2d Si = innovation_covariance(t, r2).inverse();
     for (std::size_t j = 0; j < nd; ++j) {
       if (det_used_[j] != 0) continue;
       const Point2 z = apply(odometry_, detections[j].x_m, detections[j].y_m);
@@ -245,10 +250,7 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
     Track& t = tracks_[static_cast<std::size_t>(p.track)];
     const Detection& d = detections[static_cast<std::size_t>(p.det)];
     const Point2 z = apply(odometry_, d.x_m, d.y_m);
-    Eigen::Matrix2d S = t.P.topLeftCorner<2, 2>();
-    S(0, 0) += r2;
-    S(1, 1) += r2;
-    const Eigen::Matrix<double, 4, 2> K = t.P.leftCols<2>() * S.inverse();
+    const Eigen::Matrix<double, 4, 2> K = t.P.leftCols<2>() * innovation_covariance(t, r2).inverse();
     const Eigen::Vector2d y(z.x - t.x(0), z.y - t.x(1));
     t.x += K * y;
     Eigen::Matrix4d IKH = Eigen::Matrix4d::Identity();
@@ -477,6 +479,12 @@ egomotion::Pose2d Tracker::current_pose(const Track& t) const {
   const TrailEntry e = entry_of(t);
   const Point2 p = apply(to_current, e.x_m, e.y_m);
   return {p.x, p.y, wrap(e.yaw_rad + to_current.yaw_rad)};
+}
+
+Eigen::Vector2d Tracker::current_velocity(const Track& t) const {
+  const double yaw = current_from_odometry().yaw_rad;
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  return {c * t.x(2) - s * t.x(3), s * t.x(2) + c * t.x(3)};
 }
 
 void Tracker::overlay(const GridGeometry& geometry, std::span<terrain::Overlay> out) const {

@@ -170,9 +170,10 @@ class Planner {
     int chained = -1;
     double total = 0.0;
   };
-  /// One covering circle of a moving object: centre now, velocity, radius with the robot's.
+  /// One covering circle of a moving object: centre now, radius with the robot's (it moves
+  /// with its object's velocity).
   struct SweptCircle {
-    double x = 0.0, y = 0.0, vx = 0.0, vy = 0.0, r = 0.0;
+    double x = 0.0, y = 0.0, r = 0.0;
   };
   struct MovingObject {
     int first = 0, count = 0;          ///< its circles in circles_

@@ -175,6 +175,8 @@ class Tracker {
 
   /// A moving track's pose in the current scan's levelled frame.
   [[nodiscard]] egomotion::Pose2d current_pose(const Track& t) const;
+  /// Its velocity (vx, vy) in the current scan's levelled frame.
+  [[nodiscard]] Eigen::Vector2d current_velocity(const Track& t) const;
 
   /// Predictions of a moving vehicle track (eq. 6.3-6.4), odometry frame, into `out`
   /// (at most prediction_steps() entries); returns how many.
