@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,42 @@ struct SequenceResult {
   t::MovingScore score;
   long detections = 0;
 };
+
+/// The row of docs/tracking.md's evaluation table whose first cell is `key`: its cells, with
+/// the bold marks taken out; empty when there is none.
+std::vector<std::string> docs_row(const std::string& key) {
+  std::ifstream f(t::source_dir() / "docs/tracking.md");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("| " + key + " |", 0) != 0) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    std::string cell;
+    while (std::getline(ss, cell, '|')) {
+      std::string c;
+      for (const char ch : cell) {
+        if (ch != '*') c += ch;
+      }
+      const auto b = c.find_first_not_of(' ');
+      const auto e = c.find_last_not_of(' ');
+      cells.push_back(b == std::string::npos ? "" : c.substr(b, e - b + 1));
+    }
+    return cells;
+  }
+  return {};
+}
+
+/// docs/tracking.md's row for `key` must hold these counts: TP, FP, FN and, in its last cell,
+/// "TP / FP" without the motion evidence.
+void expect_docs_row(const std::string& key, const t::MovingScore& with, const t::MovingScore& without) {
+  const std::vector<std::string> row = docs_row(key);
+  ASSERT_GE(row.size(), 8U) << "docs/tracking.md has no evaluation row for " << key;
+  EXPECT_EQ(row[2], std::to_string(with.tp)) << "docs/tracking.md, row " << key << ": TP";
+  EXPECT_EQ(row[3], std::to_string(with.fp)) << "docs/tracking.md, row " << key << ": FP";
+  EXPECT_EQ(row[4], std::to_string(with.fn)) << "docs/tracking.md, row " << key << ": FN";
+  const std::string bare = std::to_string(without.tp) + " / " + std::to_string(without.fp);
+  EXPECT_EQ(row[7].substr(0, bare.size()), bare) << "docs/tracking.md, row " << key << ": without the evidence";
+}
 
 SequenceResult run_sequence(const std::string& seq, bool verbose, bool with_evidence = true) {
   const auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
@@ -124,11 +162,13 @@ TEST(TrackingKitti, MovingObjectsOfTheFiveSequences) {
     bare.fp += b.score.fp;
     bare.fn += b.score.fn;
     if (std::string(seq) == "03") seq03_fp = r.score.fp;
+    expect_docs_row(seq, r.score, b.score);
   }
   std::printf("[ all ] moving TP %ld FP %ld FN %ld (P %.3f R %.3f), mean position error %.2f m; without the "
               "evidence P %.3f R %.3f\n",
               all.tp, all.fp, all.fn, all.precision(), all.recall(),
               all.tp > 0 ? all.position_error_sum / static_cast<double>(all.tp) : 0.0, bare.precision(), bare.recall());
+  expect_docs_row("all", all, bare);  // the table in docs/tracking.md "Evaluation" is this run's
   EXPECT_GE(all.precision(), 0.65);
   EXPECT_GE(all.recall(), 0.55);
   EXPECT_LT(bare.precision(), all.precision() - 0.3);  // the evidence is what keeps clutter out
