@@ -2,12 +2,16 @@
 """Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
 
 Usage: tests/eval/loso.py [--set key=value ...] [--kitti-only|--rellis-only] [--seeds N]
+                          [--kitti DIR --kitti-config FILE]
 Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
 for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
 evaluates on the other (both ways). Run from the repository root after building.
 --seeds N evaluates each trained model with the sampler seeds (mrf.seed) 1..N and prints
 each figure's mean [min, max] over them: the annealed labelling depends on the random
 stream, and on one RELLIS-3D half a figure moves by several hundredths between seeds.
+--kitti DIR takes the five sequences from DIR (e.g. scans thinned by tests/eval/thin_rings.py)
+and --kitti-config FILE classifies them with that configuration instead of hdl64e-kitti.yaml;
+the --set overrides apply to both training and evaluation.
 """
 import json, subprocess, sys, tempfile, os
 
@@ -74,11 +78,15 @@ def main():
     args = sys.argv[1:]
     mode = "both"
     seeds = 0
+    kitti_dir = D
+    kitti_cfg = "config/examples/hdl64e-kitti.yaml"
     i = 0
     while i < len(args):
         if args[i] == "--set": sets += ["--set", args[i + 1]]; i += 2
         elif args[i] == "--seeds": seeds = int(args[i + 1]); i += 2
         elif args[i] == "--kitti-only": mode = "kitti"; i += 1
+        elif args[i] == "--kitti": kitti_dir = args[i + 1]; i += 2
+        elif args[i] == "--kitti-config": kitti_cfg = args[i + 1]; i += 2
         elif args[i] == "--rellis-only": mode = "rellis"; i += 1
         else: sys.exit("unknown argument " + args[i])
     tmp = tempfile.mkdtemp()
@@ -93,16 +101,16 @@ def main():
             out.append(json.load(open(js)))
         return out
     if mode in ("both", "kitti"):
-        cfg = "config/examples/hdl64e-kitti.yaml"
+        cfg = kitti_cfg
         per_seed = [[] for _ in range(max(seeds, 1))]  # [0]: the only run without --seeds
         for s in SEQS:
             m = os.path.join(tmp, f"k{s}.yaml"); js = os.path.join(tmp, f"k{s}.json")
             tr = []
             for t in SEQS:
-                if t != s: tr += ["--sequence", f"{D}/{t}"]
+                if t != s: tr += ["--sequence", f"{kitti_dir}/{t}"]
             run([BIN, "train", "--config", cfg, "--label-map", "config/labels/semantickitti.yaml", "--out", m] + tr + sets)
             js_all = evaluate([BIN, "eval", "--config", cfg, "--model", m, "--label-map",
-                               "config/labels/semantickitti.yaml", "--sequence", f"{D}/{s}"], js)
+                               "config/labels/semantickitti.yaml", "--sequence", f"{kitti_dir}/{s}"], js)
             for k, j in enumerate(js_all): per_seed[k].append(j)
             if "-v" in os.environ.get("LOSO", ""): summ(js_all[:1], f"  seq {s}")
         if seeds: spread(per_seed, "KITTI LOSO")

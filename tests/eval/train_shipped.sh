@@ -26,5 +26,13 @@ $B train --config config/examples/hdl32e.yaml --label-map config/labels/semantic
   --set lidar.self_filter.z_min_m=-1.05 --set lidar.self_filter.z_max_m=-0.35 --set lidar.mount.z_m=1.73 \
   --out config/models/hdl32e-semantickitti-thinned.yaml "$@"
 rm -rf $T
+# VLP-16: the same scans thinned to the VLP-16's rings; vlp16.yaml is mounted as the KITTI car's
+# sensor (docs/terrain.md, "The VLP-16 model").
+T=$(mktemp -d)
+/usr/bin/python3 tests/eval/thin_rings.py --sensor vlp16 $T > /dev/null
+$B train --config config/examples/vlp16.yaml --label-map config/labels/semantickitti.yaml \
+  --sequence $T/00 --sequence $T/01 --sequence $T/03 --sequence $T/04 --sequence $T/10 \
+  --out config/models/vlp16-semantickitti-thinned.yaml "$@"
+rm -rf $T
 $B train --config config/examples/rellis-os1.yaml --label-map config/labels/rellis3d.yaml \
   --scan $R/000104.bin --labels $R/000104.label --out config/models/os1-rellis.yaml "$@"

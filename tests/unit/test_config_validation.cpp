@@ -166,7 +166,7 @@ TEST(ConfigValidation, MissingFileIsNamed) {
 
 TEST(ConfigValidation, ExamplesLoadAndSetOverrides) {
   const auto dir = terraind::test::source_dir() / "config" / "examples";
-  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml"}) {
+  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml", "vlp16.yaml"}) {
     EXPECT_NO_THROW((void)terraind::config::load_file(dir / f)) << f;
   }
   const Config c = terraind::config::load_file(

@@ -104,6 +104,52 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_NE(mj.find("\"stages\": {\"present\": [\"decode"), std::string::npos);  // names the stages
 }
 
+// vlp16.yaml on the VLP-16 capture (PROVENANCE.md: 50 full + 2 partial revolutions, indoors)
+// through the whole pipeline with the VLP-16 model: a grid and point labels per revolution, a
+// command per scan. The sensor stands among walls 1-2 m away: every full revolution's grid
+// holds them next to the sensor as Obstacle, and no template is admissible, so the planner
+// stops.
+TEST(DaemonReplay, Vlp16CaptureRunsThroughTheWholePipeline) {
+  const t::TempDir tmp("replay-vlp16");
+  const auto& dir = tmp.path();
+  const auto model = t::source_dir() / "config/models/vlp16-semantickitti-thinned.yaml";
+  const auto pcap = t::data("velodyne/pcap/vlp16-90deg.pcap");
+  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "vlp16.yaml"), 0) << slurp(dir.string() + "/a.log");
+  const std::string log = slurp(dir.string() + "/a.log");
+  EXPECT_NE(log.find("decode (Velodyne vlp16, VLP16db.yaml)"), std::string::npos) << log;
+  EXPECT_NE(log.find("classify (model vlp16-semantickitti-thinned.yaml"), std::string::npos) << log;
+  const auto a = outputs(dir / "a");
+  for (int i = 0; i < 52; ++i) {
+    char n[8];
+    std::snprintf(n, sizeof n, "%06d", i);
+    ASSERT_EQ(a.count(std::string("points/") + n + ".u8"), 1U) << n;
+    const terraind::LabelGrid g = terraind::files::read_grid_files(dir / "a" / "grids" / n);
+    int near_obstacles = 0;
+    const int c = g.geometry.cells / 2;
+    for (int iy = c - 6; iy <= c + 6; ++iy) {
+      for (int ix = c - 6; ix <= c + 6; ++ix) near_obstacles += g.at(ix, iy) == terraind::Terrain::Obstacle ? 1 : 0;
+    }
+    if (i > 0 && i < 51) {
+      EXPECT_GE(near_obstacles, 20) << n;  // within 3 m, in every full revolution
+    }
+  }
+  EXPECT_EQ(a.count("grids/000052.pgm"), 0U);
+  const std::string& commands = a.at("commands.log");
+  EXPECT_EQ(std::count(commands.begin(), commands.end(), '\n'), 53);  // one a scan, and the stop on shutdown
+  std::istringstream plan(a.at("plan.csv"));
+  std::string line;
+  std::getline(plan, line);
+  int rows = 0;
+  while (std::getline(plan, line)) {
+    ++rows;
+    EXPECT_NE(line.find(",stop,0.00,0.00,-1,0,"), std::string::npos) << line;
+  }
+  EXPECT_EQ(rows, 52);
+  const std::string mj = slurp(dir / "a" / "metrics.json");
+  EXPECT_NE(mj.find("\"packets_received\": 1902"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"scans_total\": 52"), std::string::npos);
+}
+
 TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
   const t::TempDir tmp("replay-scans");
   const auto& dir = tmp.path();

@@ -318,6 +318,7 @@ TEST(TerrainTraining, MixtureFitRecoversTwoClusters) {
 TEST(TerrainModelFile, ShippedModelsLoad) {
   for (const char* f : {"config/models/hdl64e-semantickitti.yaml", "config/models/os1-rellis.yaml",
                         "config/models/hdl32e-semantickitti-thinned.yaml",
+                        "config/models/vlp16-semantickitti-thinned.yaml",
                         "config/models/hdl64e-semantickitti-geometry.yaml"}) {
     const tt::Model m = terraind::config::load_model_file(terraind::test::source_dir() / f);
     EXPECT_GE(m.num_features, 2) << f;
@@ -333,7 +334,7 @@ TEST(TerrainModelFile, ShippedModelsLoad) {
 TEST(TerrainModelFile, ExampleConfigurationsMatchTheirModels) {
   const auto dir = terraind::test::source_dir() / "config" / "examples";
   int with_scan_lines = 0;
-  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml"}) {
+  for (const char* f : {"hdl64e-kitti.yaml", "hdl32e.yaml", "rellis-os1.yaml", "loopback.yaml", "vlp16.yaml"}) {
     const terraind::config::Config c = terraind::config::load_file(dir / f);
     const tt::Model m = terraind::config::load_model_file(c.model.path);
     ASSERT_EQ(static_cast<std::size_t>(m.num_features), c.features.set.size()) << f;
@@ -346,8 +347,8 @@ TEST(TerrainModelFile, ExampleConfigurationsMatchTheirModels) {
       }
     }
   }
-  // the HDL-64E, RELLIS-3D and both HDL-32E configurations
-  EXPECT_EQ(with_scan_lines, 4);
+  // the HDL-64E, RELLIS-3D, both HDL-32E and the VLP-16 configurations
+  EXPECT_EQ(with_scan_lines, 5);
 }
 
 }  // namespace
