@@ -39,7 +39,8 @@ int classify(int argc, char** argv) {
   if (st.intensity_out_of_model_range) {
     std::cerr << "terraind classify: warning: mean intensity " << st.mean_intensity
               << " is outside the model's intensity range: set features.intensity_scale, or use a "
-                 "model trained for this sensor\n";
+                 "model trained for this sensor"
+              << (st.intensity_features_dropped ? " (classified without its intensity features)" : "") << "\n";
   }
   return 0;
 }

@@ -24,6 +24,7 @@ struct Runtimes {
   terrain::RuntimeStats total, cpu, bin, features, problem, mrf, points;
   long points_total = 0, self_filtered = 0, dropped = 0;  // input points, and those not classified
   long intensity_mismatch = 0;  // scans whose mean intensity is outside the model's range
+  long intensity_dropped = 0;   // ... classified without the intensity features
 };
 
 void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::string& grid_desc) {
@@ -34,8 +35,8 @@ void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::s
               rt.points_total, rt.self_filtered, rt.dropped);
   if (rt.intensity_mismatch > 0) {
     std::printf("warning: %ld scans with a mean intensity outside the model's intensity range "
-                "(features.intensity_scale, or a model trained for another sensor)\n\n",
-                rt.intensity_mismatch);
+                "(features.intensity_scale, or a model trained for another sensor)%s\n\n",
+                rt.intensity_mismatch, rt.intensity_dropped > 0 ? "; classified without their intensity features" : "");
   }
   std::printf("Point-wise ground vs obstacle inside 40x40 m: P %.4f R %.4f F1 %.4f (TP %ld FP %ld FN %ld)\n\n",
               g.precision(), g.recall(), g.f1(), g.tp, g.fp, g.fn);
@@ -152,6 +153,7 @@ int eval(int argc, char** argv) {
     rt.self_filtered += static_cast<long>(st.self_filtered);
     rt.dropped += static_cast<long>(st.dropped);
     rt.intensity_mismatch += st.intensity_out_of_model_range ? 1 : 0;
+    rt.intensity_dropped += st.intensity_features_dropped ? 1 : 0;
     detail::keep_half(half, pts, cls, map, "eval");
     ev.add_frame(pts, cls, out, classifier.grid(), map);
   }

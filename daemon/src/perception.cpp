@@ -219,9 +219,10 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {
         log_.log(LogLevel::Warn,
                  "scan %llu: mean intensity %.3g is outside the feature model's intensity range "
-                 "(set features.intensity_scale, or use a model trained for this sensor)",
+                 "(set features.intensity_scale, or use a model trained for this sensor)%s",
                  static_cast<unsigned long long>(scan.index),
-                 static_cast<double>(counts.mean_intensity));
+                 static_cast<double>(counts.mean_intensity),
+                 counts.intensity_dropped ? "; classified without its intensity features" : "");
       }
       m_.scans_intensity_mismatch.add();
     }

@@ -300,7 +300,8 @@ class TerrainAdapter final : public TerrainStage {
   [[nodiscard]] GridGeometry geometry() const override { return c_.config().geometry; }
   [[nodiscard]] TerrainScanCounts last_counts() const override {
     const terrain::ScanStats& s = c_.stats();
-    TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity};
+    TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity,
+                        s.intensity_features_dropped};
     if (matcher_) {
       t.egomotion = matcher_->last().status;
       t.ekf_guess = matcher_->last().external_guess;

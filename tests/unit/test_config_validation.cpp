@@ -136,6 +136,8 @@ const std::vector<BadCase>& bad_cases() {
        {"(--set)", "key 'planner.moving_time_margin_s'", "out of range [0, 10]"}},
       {"tracking_too_many_prediction_steps", "tracking:\n  max_prediction_s: 30\n  prediction_step_s: 0.01\n", {},
        {"key 'tracking.prediction_step_s'", "at most 1000 steps"}},
+      {"intensity_mismatch_unknown", "features:\n  intensity_mismatch: ignore\n", {},
+       {"bad.yaml:2", "key 'features.intensity_mismatch'", "unknown value 'ignore'", "drop, keep"}},
   };
   return cases;
 }

@@ -67,3 +67,81 @@ TEST(TerrainIntensityRange, ScaleIsValidated) {
     EXPECT_NE(std::string(e.what()).find("features.intensity_scale"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+
+/// The model without its intensity features: every other feature, Gaussian and mixture
+/// component as it was.
+tt::Model without_intensity(const tt::Model& m) {
+  tt::Model r = m;
+  int to = 0;
+  for (int k = 0; k < m.num_features; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    if (m.features[kk] == tt::Feature::Intensity || m.features[kk] == tt::Feature::AreaIntensity) continue;
+    const auto tt_ = static_cast<std::size_t>(to++);
+    r.features[tt_] = m.features[kk];
+    for (std::size_t l = 0; l < terraind::kNumTerrain; ++l) {
+      r.gaussians.mean[l][tt_] = m.gaussians.mean[l][kk];
+      r.gaussians.stddev[l][tt_] = m.gaussians.stddev[l][kk];
+      r.gaussians.unmeasured[l][tt_] = m.gaussians.unmeasured[l][kk];
+      for (std::size_t c = 0; c < r.gaussians.mixture[l].size(); ++c) {
+        r.gaussians.mixture[l][c].mean[tt_] = m.gaussians.mixture[l][c].mean[kk];
+        r.gaussians.mixture[l][c].stddev[tt_] = m.gaussians.mixture[l][c].stddev[kk];
+      }
+    }
+  }
+  r.num_features = to;
+  r.gaussians.num_features = to;
+  return r;
+}
+
+std::vector<terraind::Terrain> labels_of(const std::string& mismatch, const tt::Model& model,
+                                         const std::vector<terraind::Point>& pts, double scale, tt::ScanStats& st) {
+  auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
+  cfg.features.intensity_scale = scale;
+  cfg.features.intensity_mismatch = mismatch;
+  tt::TerrainClassifier c(terraind::setup::classifier_config(cfg), model);
+  std::vector<std::uint8_t> out(pts.size());
+  st = c.classify(pts, out);
+  return c.grid().labels;
+}
+
+}  // namespace
+
+// The KITTI model fed a scan in the decoder's 0-255 units: kept, its intensity features read
+// every cell as far from every label's, and the ground becomes one label; dropped (the
+// default), the scan is classified as the model without them would classify it.
+TEST(TerrainIntensityRange, AMismatchedScanIsClassifiedWithoutItsIntensityFeatures) {
+  const tt::Model full = terraind::config::load_model_file(t::source_dir() / "config/models/hdl64e-semantickitti.yaml");
+  const tt::Model geometry = without_intensity(full);
+  ASSERT_EQ(geometry.num_features, full.num_features - 2);
+  int rough_own = 0, rough_kept = 0, rough_dropped = 0;
+  long same = 0, cells = 0;
+  for (const char* stem : {"000000", "000005"}) {
+    const auto kitti = t::read_scan_points(t::data(std::string("semantickitti/sequences/10/velodyne/") + stem + ".bin"));
+    tt::ScanStats own, kept, dropped, reduced;
+    const auto a = labels_of("drop", full, kitti, 1.0, own);
+    const auto k = labels_of("keep", full, kitti, 255.0, kept);
+    const auto d = labels_of("drop", full, kitti, 255.0, dropped);
+    const auto g = labels_of("drop", geometry, kitti, 255.0, reduced);
+    EXPECT_FALSE(own.intensity_features_dropped);
+    EXPECT_TRUE(kept.intensity_out_of_model_range);
+    EXPECT_FALSE(kept.intensity_features_dropped);
+    EXPECT_TRUE(dropped.intensity_features_dropped);
+    EXPECT_FALSE(reduced.intensity_out_of_model_range);  // no intensity feature to mismatch
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      rough_own += a[i] == terraind::Terrain::Rough ? 1 : 0;
+      rough_kept += k[i] == terraind::Terrain::Rough ? 1 : 0;
+      rough_dropped += d[i] == terraind::Terrain::Rough ? 1 : 0;
+      if (g[i] != terraind::Terrain::Unknown) {
+        ++cells;
+        same += d[i] == g[i] ? 1 : 0;
+      }
+    }
+  }
+  std::printf("Rough cells: own units %d, 0-255 kept %d, 0-255 dropped %d; dropped = the model without them in "
+              "%ld of %ld cells\n", rough_own, rough_kept, rough_dropped, same, cells);
+  EXPECT_LT(rough_kept, rough_own / 10);
+  EXPECT_GT(rough_dropped, rough_own / 2);
+  EXPECT_GE(static_cast<double>(same), 0.99 * static_cast<double>(cells));
+}

@@ -549,12 +549,20 @@ void TerrainClassifier::build_problem() {
     const float dy = static_cast<float>(static_cast<int>(c) / n) + 0.5F - half;
     return dx * dx + dy * dy < blind2;
   };
+  // A scan in another sensor's intensity units lacks the intensity features for a reason of
+  // the scan: left out of E_f (NaN) in every cell, in either mode.
+  const bool drop_intensity = config_.drop_mismatched_intensity && stats_.intensity_out_of_model_range;
+  stats_.intensity_features_dropped = drop_intensity;
+  auto dropped = [&](int j) {
+    const Feature kind = model_.features[static_cast<std::size_t>(j)];
+    return drop_intensity && (kind == Feature::Intensity || kind == Feature::AreaIntensity);
+  };
   // Marginalised: a scan without scan lines (no stride) lacks those features for a reason of
   // the scan, not of the cell, which says nothing about the label: no unmeasured-rate term.
   if (config_.marginalise_unmeasured) {
     for (int j = 0; j < k; ++j) {
       const auto ju = static_cast<std::size_t>(j);
-      const bool scan_lacks = !has_scan_lines() && is_scanline_feature(model_.features[ju]);
+      const bool scan_lacks = (!has_scan_lines() && is_scanline_feature(model_.features[ju])) || dropped(j);
       for (std::size_t l = 0; l < kNumTerrain; ++l) {
         problem_.model.unmeasured[l][ju] = scan_lacks ? 0.0F : model_.gaussians.unmeasured[l][ju];
       }
@@ -571,9 +579,10 @@ void TerrainClassifier::build_problem() {
       for (int j = 0; j < k; ++j) {
         const Feature kind = model_.features[static_cast<std::size_t>(j)];
         problem_.features[c * static_cast<std::size_t>(k) + static_cast<std::size_t>(j)] =
-            feature_measured(static_cast<int>(c), kind) ? f[static_cast<int>(kind)]
-            : config_.marginalise_unmeasured ? kNaN
-                                             : neutral_[static_cast<std::size_t>(j)];
+            dropped(j)                                   ? kNaN
+            : feature_measured(static_cast<int>(c), kind) ? f[static_cast<int>(kind)]
+            : config_.marginalise_unmeasured             ? kNaN
+                                                         : neutral_[static_cast<std::size_t>(j)];
       }
     } else if (count_[c] > 0 || (dist2_[c] <= limit && !in_blind_zone(c)) ||
                (carry && problem_.carried[c] != Terrain::Unknown) ||

@@ -55,6 +55,9 @@ struct FeaturesConfig {
   /// Input intensities are multiplied by this before the features see them (the model's
   /// units: 0-1 in KITTI's files, 0-255 from the Velodyne decoder).
   double intensity_scale = 1.0;
+  /// drop | keep: a scan outside the model's intensity range is classified without the
+  /// model's intensity features (drop) or with them (keep).
+  std::string intensity_mismatch = "drop";
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

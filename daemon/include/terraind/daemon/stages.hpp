@@ -44,6 +44,7 @@ struct TerrainScanCounts {
   std::size_t dropped = 0;          ///< points beyond the classifier's buffers (Unknown)
   bool intensity_mismatch = false;  ///< mean intensity outside the model's intensity range
   float mean_intensity = 0.0F;      ///< after features.intensity_scale
+  bool intensity_dropped = false;   ///< ... and classified without the intensity features
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans

@@ -36,6 +36,11 @@ struct ClassifierConfig {
   /// intensity features are in the units of its training scans (0-1 in KITTI's files, 0-255
   /// from the Velodyne decoder).
   double intensity_scale = 1.0;
+  /// A scan whose mean intensity lies outside the model's intensity range
+  /// (ScanStats::intensity_out_of_model_range: another sensor's units) is classified without
+  /// the model's intensity features: they are left out of its feature energy, as the features
+  /// a scan lacks are, instead of reading every cell as far from every label. false: kept.
+  bool drop_mismatched_intensity = true;
   int min_points = 1;               ///< a cell with fewer points has no features
   /// Cells with fewer points than this have no reliable shape (roughness, height difference):
   /// those two features take the model's least informative value (neutral_value) and are not
@@ -133,6 +138,9 @@ struct ScanStats {
   /// mean +- 4 sd of it: the scan's intensities are not in the model's units (a sensor or
   /// scale the model was not trained for), and its intensity energies mean nothing.
   bool intensity_out_of_model_range = false;
+  /// ... and its intensity features were left out of the feature energy
+  /// (ClassifierConfig::drop_mismatched_intensity).
+  bool intensity_features_dropped = false;
   StageTimes times;
 };
 
