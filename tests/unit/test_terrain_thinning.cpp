@@ -134,8 +134,35 @@ Counts vlp16_loso(const fs::path& thinned, const fs::path& work, const std::stri
   return sum;
 }
 
+/// The row of docs/terrain.md whose first cell starts with `key`, bold marks taken out.
+std::string docs_row(const std::string& key) {
+  std::ifstream f(terraind::test::source_dir() / "docs/terrain.md");
+  std::string line;
+  while (std::getline(f, line)) {
+    std::string plain;
+    for (const char ch : line) {
+      if (ch != '*') plain += ch;
+    }
+    if (plain.rfind("| " + key, 0) == 0) return plain;
+  }
+  return {};
+}
+
+/// "P / R" of the three labels as docs/terrain.md's VLP-16 table writes them.
+std::string figures(const Counts& c);
+
 double precision(const std::array<long, 3>& c) { return static_cast<double>(c[0]) / static_cast<double>(std::max(1L, c[0] + c[1])); }
 double recall(const std::array<long, 3>& c) { return static_cast<double>(c[0]) / static_cast<double>(std::max(1L, c[0] + c[2])); }
+
+std::string figures(const Counts& c) {
+  std::string out;
+  for (std::size_t l = 0; l < 3; ++l) {
+    char b[40];
+    std::snprintf(b, sizeof b, " | %.3f / %.3f", precision(c[l]), recall(c[l]));
+    out += b;
+  }
+  return out + " |";
+}
 
 }  // namespace
 
@@ -170,6 +197,11 @@ TEST(TerrainThinning, Vlp16SettingsHoldOutSequenceBySequence) {
   EXPECT_GE(recall(shipped[1]), 0.60);
   EXPECT_GE(precision(shipped[2]), 0.90);
   EXPECT_GE(recall(shipped[2]), 0.85);
+  // docs/terrain.md's table ("The VLP-16 model") holds these two rows' figures
+  EXPECT_NE(docs_row("`vlp16.yaml`").find(figures(shipped)), std::string::npos)
+      << docs_row("`vlp16.yaml`") << "\n" << figures(shipped);
+  EXPECT_NE(docs_row("`hdl32e.yaml`'s").find(figures(hdl32e)), std::string::npos)
+      << docs_row("`hdl32e.yaml`'s") << "\n" << figures(hdl32e);
   EXPECT_GT(precision(shipped[0]), precision(hdl32e[0]) + 0.05);
   EXPECT_GT(recall(shipped[1]), recall(hdl32e[1]) + 0.1);
   fs::remove_all(work);
