@@ -11,6 +11,8 @@
 //   BM_Pipeline_Hdl32eRevolution  the real HDL-32E capture hdl32e-monterey.pcap, datagram by
 //                                 datagram: decode -> assemble -> classify -> plan -> command;
 //                                 one iteration is the whole capture (17 full revolutions).
+//   BM_Pipeline_Vlp16Revolution   the same for the real VLP-16 capture vlp16-90deg.pcap with
+//                                 vlp16.yaml (50 full revolutions indoors).
 // Counters (from the pipeline's own per-scan histograms, CPU time of the perception thread):
 // cpu_ms_p50/p99 per scan and per stage, budget_share_p99 = p99 CPU per scan / 67 ms deadline;
 // and process_cpu_ms_per_scan: CPU time of the whole process (perception thread + the sampler's
@@ -165,18 +167,19 @@ void BM_Pipeline_KittiHdl64eTracking(benchmark::State& state) {
 }
 BENCHMARK(BM_Pipeline_KittiHdl64eTracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
-  // hdl32e.yaml's own model, as the daemon runs it (the HDL-64E model where it is missing)
-  const fs::path own = test::source_dir() / "config/models/hdl32e-semantickitti-thinned.yaml";
+/// A real capture, datagram by datagram, through the configuration's pipeline with its own
+/// model (the HDL-64E model where that is missing); one iteration is the whole capture.
+void capture_pipeline(benchmark::State& state, const char* config, const char* own_model, const char* pcap) {
+  const fs::path own = test::source_dir() / "config/models" / own_model;
   const fs::path model = fs::exists(own) ? own : model_file();
   if (model.empty()) {
     state.SkipWithError("no feature model (training failed)");
     return;
   }
-  Rig rig("hdl32e.yaml", model);
+  Rig rig(config, model);
   std::vector<hal::Datagram> packets;
   {
-    hal::PcapSource src({.file = test::data("velodyne/pcap/hdl32e-monterey.pcap"), .dst_port = 2368});
+    hal::PcapSource src({.file = test::data(std::string("velodyne/pcap/") + pcap), .dst_port = 2368});
     hal::Datagram d;
     while (src.next(d, 0) == hal::ReadStatus::Ok) packets.push_back(d);
   }
@@ -193,6 +196,15 @@ void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
   state.counters["revolutions_per_iteration"] =
       static_cast<double>(scans_before) / static_cast<double>(state.iterations());
 }
+
+void BM_Pipeline_Hdl32eRevolution(benchmark::State& state) {
+  capture_pipeline(state, "hdl32e.yaml", "hdl32e-semantickitti-thinned.yaml", "hdl32e-monterey.pcap");
+}
 BENCHMARK(BM_Pipeline_Hdl32eRevolution)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+void BM_Pipeline_Vlp16Revolution(benchmark::State& state) {
+  capture_pipeline(state, "vlp16.yaml", "vlp16-semantickitti-thinned.yaml", "vlp16-90deg.pcap");
+}
+BENCHMARK(BM_Pipeline_Vlp16Revolution)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
