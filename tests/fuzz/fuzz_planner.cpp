@@ -17,13 +17,8 @@
 
 namespace pl = terraind::planner;
 
-namespace {
-
 using terraind::fuzz::check;
-
 using terraind::fuzz::f32;
-
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const terraind::GridGeometry g = terraind::GridGeometry::from_size(20.0, 0.51282);

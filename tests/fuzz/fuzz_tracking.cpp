@@ -16,13 +16,8 @@
 
 namespace tk = terraind::tracking;
 
-namespace {
-
 using terraind::fuzz::check;
-
 using terraind::fuzz::f32;
-
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   constexpr std::size_t kRecord = 21;

@@ -77,7 +77,7 @@ tt::Model without_intensity(const tt::Model& m) {
   int to = 0;
   for (int k = 0; k < m.num_features; ++k) {
     const auto kk = static_cast<std::size_t>(k);
-    if (m.features[kk] == tt::Feature::Intensity || m.features[kk] == tt::Feature::AreaIntensity) continue;
+    if (tt::TerrainClassifier::is_intensity_feature(m.features[kk])) continue;
     const auto tt_ = static_cast<std::size_t>(to++);
     r.features[tt_] = m.features[kk];
     for (std::size_t l = 0; l < terraind::kNumTerrain; ++l) {

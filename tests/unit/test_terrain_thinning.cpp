@@ -33,27 +33,39 @@ int rings_of(const std::vector<terraind::Point>& pts) {
   return c.ring_count();
 }
 
+/// The thinning script, ready for its arguments.
+std::string thin_script() {
+  return python() + " " + (terraind::test::source_dir() / "tests/eval/thin_rings.py").string();
+}
+
+/// Scans 0 and 9 of sequence `seq` as thinned into `out`: a label per point kept, between
+/// `rings_lo` and `rings_hi` rings, and that share of the full scan's points.
+void expect_thinned(const fs::path& seq, const fs::path& out, int rings_lo, int rings_hi, double share_lo,
+                    double share_hi) {
+  const std::string name = seq.filename().string();
+  for (const char* stem : {"000000", "000009"}) {
+    const auto full = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(stem) + ".bin"));
+    const auto thin = terraind::files::read_kitti_scan(out / name / "velodyne" / (std::string(stem) + ".bin"));
+    EXPECT_EQ(fs::file_size(out / name / "labels" / (std::string(stem) + ".label")), 4 * thin.size()) << stem;
+    EXPECT_GE(rings_of(thin), rings_lo) << stem;
+    EXPECT_LE(rings_of(thin), rings_hi) << stem;
+    const double share = static_cast<double>(thin.size()) / static_cast<double>(full.size());
+    EXPECT_GT(share, share_lo) << stem;
+    EXPECT_LT(share, share_hi) << stem;
+  }
+}
+
 TEST(TerrainThinning, KeepsTheRingsNearestTheHdl32eElevationsWithTheirLabels) {
   const fs::path out = fs::temp_directory_path() / "terraind_thin_rings";
   fs::remove_all(out);
   const fs::path seq = terraind::test::data("semantickitti/sequences/03");
-  const std::string cmd = python() + " " + (terraind::test::source_dir() / "tests/eval/thin_rings.py").string() +
-                          " " + out.string() + " " + seq.string() + " 2>&1";
+  const std::string cmd = thin_script() + " " + out.string() + " " + seq.string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   for (const char* stem : {"000000", "000009"}) {
-    const auto full = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(stem) + ".bin"));
-    const fs::path thin_bin = out / "03" / "velodyne" / (std::string(stem) + ".bin");
-    const auto thin = terraind::files::read_kitti_scan(thin_bin);
-    // a label per point kept
-    EXPECT_EQ(fs::file_size(out / "03" / "labels" / (std::string(stem) + ".label")), 4 * thin.size()) << stem;
-    // 20 of the 64 rings: the HDL-32E's elevations -24.0 .. +1.33 deg, 1.33 deg apart
-    EXPECT_EQ(rings_of(full), 64) << stem;
-    EXPECT_GE(rings_of(thin), 19) << stem;
-    EXPECT_LE(rings_of(thin), 20) << stem;
-    const double share = static_cast<double>(thin.size()) / static_cast<double>(full.size());
-    EXPECT_GT(share, 0.25) << stem;
-    EXPECT_LT(share, 0.40) << stem;
+    EXPECT_EQ(rings_of(terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(stem) + ".bin"))), 64) << stem;
   }
+  // 20 of the 64 rings: the HDL-32E's elevations -24.0 .. +1.33 deg, 1.33 deg apart
+  expect_thinned(seq, out, 19, 20, 0.25, 0.40);
   fs::remove_all(out);
 }
 
@@ -61,22 +73,13 @@ TEST(TerrainThinning, KeepsTheNineVlp16RingsInsideTheHdl64esView) {
   const fs::path out = fs::temp_directory_path() / "terraind_thin_rings_vlp16";
   fs::remove_all(out);
   const fs::path seq = terraind::test::data("semantickitti/sequences/03");
-  const std::string script = python() + " " + (terraind::test::source_dir() / "tests/eval/thin_rings.py").string();
+  const std::string script = thin_script();
   ASSERT_EQ(std::system((script + " --sensor vlp16 " + out.string() + " " + seq.string() + " > /dev/null 2>&1").c_str()), 0);
   ASSERT_NE(std::system((script + " --sensor vlp32 " + out.string() + " " + seq.string() + " > /dev/null 2>&1").c_str()), 0)
       << "an unknown sensor is refused";
-  for (const char* stem : {"000000", "000009"}) {
-    const auto full = terraind::files::read_kitti_scan(seq / "velodyne" / (std::string(stem) + ".bin"));
-    const auto thin = terraind::files::read_kitti_scan(out / "03" / "velodyne" / (std::string(stem) + ".bin"));
-    EXPECT_EQ(fs::file_size(out / "03" / "labels" / (std::string(stem) + ".label")), 4 * thin.size()) << stem;
-    // -15 .. +1 deg, 2 deg apart: 9 of the VLP-16's 16 elevations, and the top ring for +3 deg
-    // where it lies above 2.7 deg (scan 0)
-    EXPECT_GE(rings_of(thin), 9) << stem;
-    EXPECT_LE(rings_of(thin), 10) << stem;
-    const double share = static_cast<double>(thin.size()) / static_cast<double>(full.size());
-    EXPECT_GT(share, 0.12) << stem;
-    EXPECT_LT(share, 0.18) << stem;
-  }
+  // -15 .. +1 deg, 2 deg apart: 9 of the VLP-16's 16 elevations, and the top ring for +3 deg
+  // where it lies above 2.7 deg (scan 0)
+  expect_thinned(seq, out, 9, 10, 0.12, 0.18);
   fs::remove_all(out);
 }
 
@@ -175,7 +178,7 @@ std::string figures(const Counts& c) {
 TEST(TerrainThinning, Vlp16SettingsHoldOutSequenceBySequence) {
   const fs::path work = fs::temp_directory_path() / "terraind_vlp16_loso";
   fs::remove_all(work);
-  const std::string script = python() + " " + (terraind::test::source_dir() / "tests/eval/thin_rings.py").string();
+  const std::string script = thin_script();
   const fs::path thinned = work / "thin";
   std::string cmd = script + " --sensor vlp16 " + thinned.string();
   for (const std::string s : {"00", "01", "03", "04", "10"}) {

@@ -146,7 +146,7 @@ double Planner::moving_closeness(int t, std::span<const MovingObstacle> moving) 
 double Planner::moving_closeness(int t, double ox, double oy, double oh, double t0_s) {
   const MovingParams& m = params_.moving;
   const SplineTemplate& tp = templates_.at(t);
-  const double v = std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
+  const double v = timing_speed(tp.band);
   if (moving_.empty() || t0_s - m.time_margin_s > m.horizon_s) return 0.0;
   const double clear = m.clearance_m;  // gaps beyond it are not measured
   // Every pose of a path of length L from A to B lies within L / 2 of the middle of AB.
@@ -445,7 +445,7 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
     } else {
       const int bin = templates_.heading_bin(tp.end.heading_rad);
       // the second template starts when the robot has driven the first
-      const double t0 = tp.length_m / std::max(0.1, params_.templates.bands[static_cast<std::size_t>(tp.band)].speed_mps);
+      const double t0 = tp.length_m / timing_speed(tp.band);
       double best2 = kInf;
       int best2_t = -1;
       for (int j = tp.band * per_band; j < (tp.band + 1) * per_band; ++j) {

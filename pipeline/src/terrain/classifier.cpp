@@ -116,7 +116,7 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   // features' Gaussians, when it has one.
   for (int k = 0; k < model.num_features; ++k) {
     const auto ku = static_cast<std::size_t>(k);
-    if (model.features[ku] != Feature::Intensity && model.features[ku] != Feature::AreaIntensity) {
+    if (!is_intensity_feature(model.features[ku])) {
       continue;
     }
     float lo = 0.0F, hi = 0.0F;
@@ -553,10 +553,7 @@ void TerrainClassifier::build_problem() {
   // the scan: left out of E_f (NaN) in every cell, in either mode.
   const bool drop_intensity = config_.drop_mismatched_intensity && stats_.intensity_out_of_model_range;
   stats_.intensity_features_dropped = drop_intensity;
-  auto dropped = [&](int j) {
-    const Feature kind = model_.features[static_cast<std::size_t>(j)];
-    return drop_intensity && (kind == Feature::Intensity || kind == Feature::AreaIntensity);
-  };
+  auto dropped = [&](int j) { return drop_intensity && is_intensity_feature(model_.features[static_cast<std::size_t>(j)]); };
   // Marginalised: a scan without scan lines (no stride) lacks those features for a reason of
   // the scan, not of the cell, which says nothing about the label: no unmeasured-rate term.
   if (config_.marginalise_unmeasured) {

@@ -29,6 +29,7 @@
 // Everything is preallocated in the constructor; plan() does not allocate.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <span>
@@ -188,6 +189,10 @@ class Planner {
     double follower_speed = 0.0;
   };
   void compute_cost_to_go(const LabelGrid& grid, const Goal& goal);
+  /// The speed the moving-object test drives a band's templates at (at least 0.1 m/s).
+  [[nodiscard]] double timing_speed(int band) const {
+    return std::max(0.1, params_.templates.bands[static_cast<std::size_t>(band)].speed_mps);
+  }
   /// Sets up the objects of `moving` for this plan (moving_, circles_); returns how many.
   int prepare_moving(std::span<const MovingObstacle> moving, int& ignored);
   /// The robot driving template `t` from pose (ox, oy, oh), starting at time t0_s after the

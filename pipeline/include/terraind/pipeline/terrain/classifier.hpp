@@ -238,6 +238,8 @@ class TerrainClassifier {
   static bool is_scanline_feature(Feature f) {
     return f == Feature::ScanlineRoughness || f == Feature::AreaScanline || f == Feature::RingSlope;
   }
+  /// Features in the sensor's intensity units (the intensity range check, drop_mismatched_intensity).
+  static bool is_intensity_feature(Feature f) { return f == Feature::Intensity || f == Feature::AreaIntensity; }
   /// The value of model feature k that tells the labels apart least: the f minimising
   /// max_l E_l(f) - min_l E_l(f) of eq. 4.4 (used for unmeasured features).
   [[nodiscard]] float neutral_value(int k) const { return neutral_[static_cast<std::size_t>(k)]; }
