@@ -18,6 +18,7 @@ include(cmake/Warnings.cmake)
 option(TERRAIND_BENCH "Build the terraind_bench Google Benchmark executable" ON)
 option(TERRAIND_FUZZ "Build libFuzzer targets (needs clang-14 and libclang-rt-14-dev)" OFF)
 option(TERRAIND_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(TERRAIND_SANITIZE_THREAD "Build with ThreadSanitizer (not together with TERRAIND_SANITIZE)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -35,6 +36,24 @@ if(TERRAIND_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   # Tests that time real work against deadlines skip themselves (GTEST_SKIP) under the
   # sanitizers' slowdown; everything else runs.
+  add_compile_definitions(TERRAIND_SANITIZED=1)
+endif()
+
+if(TERRAIND_SANITIZE_THREAD)
+  if(TERRAIND_SANITIZE)
+    message(FATAL_ERROR "TERRAIND_SANITIZE_THREAD and TERRAIND_SANITIZE cannot be combined: "
+                        "ThreadSanitizer and AddressSanitizer exclude each other")
+  endif()
+  # The rings, the triple buffer, the worker pool's gate and barrier and the sampler's phases
+  # are lock-free: ThreadSanitizer checks that every hand-over between threads is ordered by
+  # their atomics. The whole suite runs under it, the daemon the end-to-end tests start too.
+  # It does not model std::atomic_thread_fence (-Wtsan): WaitWord's fences only decide whether
+  # a waker makes the futex call; no data is handed over through them.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized -Wno-tsan)
+  endif()
+  add_link_options(-fsanitize=thread)
   add_compile_definitions(TERRAIND_SANITIZED=1)
 endif()
 

@@ -1,1 +1,0 @@
-// Placeholder translation unit; area sources live beside it.
