@@ -51,7 +51,9 @@ if(TERRAIND_SANITIZE_THREAD)
   # a waker makes the futex call; no data is handed over through them.
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-    add_compile_options(-Wno-maybe-uninitialized -Wno-tsan)
+    # GCC 12's flow warnings misfire inside Eigen's vectorised assignments once ThreadSanitizer
+    # instruments them (array subscripts "outside" a 64-byte evaluator in ekf.cpp).
+    add_compile_options(-Wno-maybe-uninitialized -Wno-array-bounds -Wno-stringop-overflow -Wno-tsan)
   endif()
   add_link_options(-fsanitize=thread)
   add_compile_definitions(TERRAIND_SANITIZED=1)

@@ -30,7 +30,7 @@ bool Args::parse(int argc, char** argv, int first) {
     std::optional<std::string> inline_value;
     if (auto eq = name.find('='); eq != std::string::npos) {
       inline_value = name.substr(eq + 1);
-      name = name.substr(0, eq);
+      name.resize(eq);
     }
     const OptionSpec* spec = find(name);
     if (spec == nullptr) {

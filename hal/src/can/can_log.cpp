@@ -102,7 +102,7 @@ std::size_t format_can_log_line(const CanFrame& f, const char* iface, char* out)
   p += 6;
   *p++ = ')';
   *p++ = ' ';
-  for (std::size_t i = 0; iface[i] != '\0' && i < 32; ++i) *p++ = iface[i];
+  for (std::size_t i = 0; i < 32 && iface[i] != '\0'; ++i) *p++ = iface[i];
   *p++ = ' ';
   std::uint32_t id = f.id;
   if (f.error) id |= 0x20000000U;  // candump writes error frames with CAN_ERR_FLAG, 8 digits
