@@ -56,7 +56,9 @@ if(TERRAIND_SANITIZE_THREAD)
     add_compile_options(-Wno-maybe-uninitialized -Wno-array-bounds -Wno-stringop-overflow -Wno-tsan)
   endif()
   add_link_options(-fsanitize=thread)
-  add_compile_definitions(TERRAIND_SANITIZED=1)
+  # Under ThreadSanitizer the pipeline runs 5-15 times slower: the tests that time the daemon's
+  # CAN frames against its periods skip themselves there too (TERRAIND_SANITIZED_THREAD).
+  add_compile_definitions(TERRAIND_SANITIZED=1 TERRAIND_SANITIZED_THREAD=1)
 endif()
 
 find_package(Threads REQUIRED)

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <climits>
 #include <cstdlib>
 #include <fstream>
 
@@ -170,23 +171,28 @@ TEST(DaemonSoak, LoopedCaptureHoldsMemoryThreadsAndDescriptorsSteady) {
   // Steady state: after the warm-up nothing grows. Memory is allowed the jitter of the
   // allocator's arenas (the status endpoint's replies are built on the heap); a leak of one
   // allocation per scan would pass it within minutes.
-  long rss_warm = 0, threads_warm = -1, fds_warm = -1;
+  // Descriptors: sd_notify() opens a socket for each message (the watchdog's ping every
+  // second), so a sample may catch one open for a moment (seen once in 120 samples). A leak
+  // keeps rising: no sample may pass the warm-up's fewest by more than 2, and the last samples
+  // must come back to it.
+  long rss_warm = -1, threads_warm = -1, fds_warm = -1;
   for (const Sample& s : samples) {
-    if (s.at_s <= warmup_s) {
-      rss_warm = std::max(rss_warm, s.rss_kib);
-      threads_warm = s.threads;
-      fds_warm = s.fds;
-      continue;
-    }
-    if (threads_warm < 0) {  // no sample inside the warm-up: the first one after it is the base
-      rss_warm = s.rss_kib;
-      threads_warm = s.threads;
-      fds_warm = s.fds;
-    }
+    if (s.at_s > warmup_s && rss_warm >= 0) break;
+    // the warm-up's samples (or, without any, the first one after it) set the base
+    rss_warm = std::max(rss_warm, s.rss_kib);
+    threads_warm = s.threads;
+    fds_warm = fds_warm < 0 ? s.fds : std::min(fds_warm, s.fds);
+  }
+  long fds_last = LONG_MAX;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const Sample& s = samples[i];
+    if (i + 3 >= samples.size()) fds_last = std::min(fds_last, s.fds);
+    if (s.at_s <= warmup_s) continue;
     EXPECT_LE(s.rss_kib, rss_warm + 4096) << "resident memory grew at " << s.at_s << " s";
     EXPECT_EQ(s.threads, threads_warm) << "thread count changed at " << s.at_s << " s";
-    EXPECT_EQ(s.fds, fds_warm) << "open descriptors changed at " << s.at_s << " s";
+    EXPECT_LE(s.fds, fds_warm + 2) << "open descriptors rose at " << s.at_s << " s";
   }
+  EXPECT_EQ(fds_last, fds_warm) << "descriptors opened during the soak stayed open";
   // Work kept being done all along: every interval of 5 s completed scans and commands.
   for (std::size_t i = 1; i < samples.size(); ++i) {
     EXPECT_GT(samples[i].scans, samples[i - 1].scans) << "no scan completed before " << samples[i].at_s << " s";

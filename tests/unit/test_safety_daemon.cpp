@@ -101,6 +101,11 @@ void expect_every_frame_valid(const t::TestEcu& ecu) {
 }  // namespace
 
 TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
+#ifdef TERRAIND_SANITIZED_THREAD
+  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
+  // scan's planning past it (ASan/UBSan keep up: they run it).
+  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
+#endif
   t::TestEcu ecu;
   Daemon d("safety-feed", ecu.port(),
            {"--set", "safety.lidar_timeout_s=0.3", "--set", "safety.plan_timeout_s=0.3", "--set",
@@ -167,6 +172,11 @@ TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
 }
 
 TEST(SafetyDaemon, EStopThroughFileGpioGivesEmergencyStopAndDropsSystemOk) {
+#ifdef TERRAIND_SANITIZED_THREAD
+  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
+  // scan's planning past it (ASan/UBSan keep up: they run it).
+  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
+#endif
   t::TestEcu ecu;
   Daemon d("safety-estop", ecu.port(),
            {"--set", "safety.resume_after_s=0.3", "--set", "safety.max_consecutive_misses=1000"});
@@ -231,6 +241,11 @@ TEST(SafetyDaemon, EStopThroughFileGpioGivesEmergencyStopAndDropsSystemOk) {
 }
 
 TEST(SafetyDaemon, PlannerOverrunningTheDeadlineStops) {
+#ifdef TERRAIND_SANITIZED_THREAD
+  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
+  // scan's planning past it (ASan/UBSan keep up: they run it).
+  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
+#endif
   t::TestEcu ecu;
   Daemon d("safety-deadline", ecu.port(),
            {"--set", "planner.inject_delay_ms=130", "--set", "safety.max_consecutive_misses=3",
