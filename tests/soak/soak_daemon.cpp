@@ -133,22 +133,10 @@ TEST(DaemonSoak, LoopedCaptureHoldsMemoryThreadsAndDescriptorsSteady) {
   ASSERT_TRUE(alive) << "the daemon died during the soak; see " << (dir / "terraind.log");
 
   // Let the last datagrams drain, then the counters must add up exactly.
-  const auto settle = std::chrono::steady_clock::now() + 20s;
-  double rx = 0, dropped = 0;
-  for (;;) {
-    m = t::parse_metrics(t::http_get(status_port, "/metrics"));
-    dropped = 0;
-    for (const auto& [k, v] : m) {
-      if (k.rfind("terraind_packets_dropped_total{", 0) == 0) dropped += v;
-    }
-    rx = m["terraind_packets_received_total"];
-    if (rx > 0 && rx == m["terraind_packets_decoded_total"] + dropped &&
-        m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0) {
-      break;
-    }
-    ASSERT_LT(std::chrono::steady_clock::now(), settle) << "counters never settled";
-    std::this_thread::sleep_for(100ms);
-  }
+  const auto settled = t::settled_metrics(status_port, 1, 20s);
+  ASSERT_TRUE(settled.has_value()) << "counters never settled";
+  m = *settled;
+  const double rx = m["terraind_packets_received_total"], dropped = t::packets_dropped(m);
   listening = false;
   listener.join();
 

@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -264,6 +265,33 @@ inline std::map<std::string, double> parse_metrics(const std::string& text) {
     m[line.substr(0, sp)] = std::stod(line.substr(sp + 1));
   }
   return m;
+}
+
+/// The sum of terraind_packets_dropped_total over its reasons.
+inline double packets_dropped(const std::map<std::string, double>& m) {
+  double dropped = 0;
+  for (const auto& [k, v] : m) {
+    if (k.rfind("terraind_packets_dropped_total{", 0) == 0) dropped += v;
+  }
+  return dropped;
+}
+
+/// Polls /metrics until every received datagram is accounted for (decoded or dropped), the
+/// packet ring is empty and at least `min_received` came in: then the counters must add up
+/// exactly. The metrics then, or nothing after `timeout`.
+inline std::optional<std::map<std::string, double>> settled_metrics(
+    std::uint16_t status_port, double min_received, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    auto m = parse_metrics(http_get(status_port, "/metrics"));
+    const double rx = m["terraind_packets_received_total"];
+    if (rx > 0 && rx >= min_received && rx == m["terraind_packets_decoded_total"] + packets_dropped(m) &&
+        m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0) {
+      return m;
+    }
+    if (std::chrono::steady_clock::now() >= end) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
 }
 
 /// A fake systemd notification socket (AF_UNIX datagram), as systemd creates for Type=notify.

@@ -74,22 +74,9 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
 
   // Wait until every received datagram is accounted for (decoded or dropped) and the ring is
   // empty: then the counters must add up exactly.
-  std::map<std::string, double> m;
-  const auto end = std::chrono::steady_clock::now() + 20s;
-  for (;;) {
-    m = t::parse_metrics(t::http_get(status_port, "/metrics"));
-    double dropped = 0;
-    for (const auto& [k, v] : m) {
-      if (k.rfind("terraind_packets_dropped_total{", 0) == 0) dropped += v;
-    }
-    const double rx = m["terraind_packets_received_total"];
-    if (rx > 0 && rx == m["terraind_packets_decoded_total"] + dropped &&
-        m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0 && rx >= 2000) {
-      break;
-    }
-    ASSERT_LT(std::chrono::steady_clock::now(), end) << "counters never settled";
-    std::this_thread::sleep_for(100ms);
-  }
+  const auto settled = t::settled_metrics(status_port, 2000, 20s);
+  ASSERT_TRUE(settled.has_value()) << "counters never settled";
+  auto m = *settled;
   const double rx = m["terraind_packets_received_total"];
   double dropped = 0;
   for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder"}) {
