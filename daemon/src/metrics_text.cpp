@@ -74,6 +74,7 @@ void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
       {"terraind_nav_unused_total", "Good messages without anything the EKF uses (other kinds, no fix).",
        &NavSensorMetrics::unused},
       {"terraind_nav_read_errors_total", "Failed reads of the serial port.", &NavSensorMetrics::read_errors},
+      {"terraind_nav_reconnects_total", "Times the lost serial port was opened again.", &NavSensorMetrics::reconnects},
       {"terraind_nav_clock_restarts_total", "Times the device's clock went back (the anchor started again).",
        &NavSensorMetrics::clock_restarts},
   };
@@ -83,6 +84,12 @@ void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
       o << f.name << "{sensor=\"" << nav_sensor_name(static_cast<NavSensor>(i)) << "\"} "
         << (m.nav[static_cast<std::size_t>(i)].*f.field).get() << '\n';
     }
+  }
+  o << "# HELP terraind_nav_port_lost 1 while the serial port is lost and not open again.\n"
+       "# TYPE terraind_nav_port_lost gauge\n";
+  for (int i = 0; i < kNumNavSensors; ++i) {
+    o << "terraind_nav_port_lost{sensor=\"" << nav_sensor_name(static_cast<NavSensor>(i)) << "\"} "
+      << m.nav[static_cast<std::size_t>(i)].port_lost.get() << '\n';
   }
 }
 
@@ -240,7 +247,8 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     o << (i ? ", " : "") << '"' << nav_sensor_name(static_cast<NavSensor>(i)) << "\": {\"bytes\": " << n.bytes.get()
       << ", \"messages\": " << n.messages.get() << ", \"measurements\": " << n.measurements.get()
       << ", \"dropped\": " << n.ring_full.get() << ", \"bad\": " << n.bad.get() << ", \"unused\": " << n.unused.get()
-      << ", \"read_errors\": " << n.read_errors.get() << ", \"clock_restarts\": " << n.clock_restarts.get() << '}';
+      << ", \"read_errors\": " << n.read_errors.get() << ", \"reconnects\": " << n.reconnects.get()
+      << ", \"port_lost\": " << n.port_lost.get() << ", \"clock_restarts\": " << n.clock_restarts.get() << '}';
   }
   o << '}'
 

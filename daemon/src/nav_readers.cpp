@@ -251,12 +251,35 @@ void NavReader::run() {
       log_.log(LogLevel::Warn, "%.*s: end of input", n, name.data());
       return;
     } else if (r.status == hal::ReadStatus::Error) {
-      // Said on the first failure and every 100th after it; counted every time.
-      if (m_.read_errors.get() % 100 == 0) {
-        log_.log(LogLevel::Error, "%.*s port: %s", n, name.data(), port_->error().c_str());
-      }
       m_.read_errors.add();
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a failing port does not spin
+      reconnect(name);
+    }
+  }
+}
+
+void NavReader::reconnect(std::string_view name) {
+  // The device went away (a USB adapter unplugged, a hung-up line) or its reads fail: close it
+  // and open it again by its path once a second until it is back. The framers resynchronise
+  // on the next message start; a message cut by the loss is counted as bad.
+  const int n = static_cast<int>(name.size());
+  log_.log(LogLevel::Error, "%.*s port lost: %s; opening it again every %d ms", n, name.data(),
+           port_->error().c_str(), kReopenPeriodMs);
+  m_.port_lost.set(1);
+  for (std::uint64_t attempt = 1; !stop_.load(std::memory_order_relaxed); ++attempt) {
+    for (int waited = 0; waited < kReopenPeriodMs && !stop_.load(std::memory_order_relaxed); waited += 50) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (stop_.load(std::memory_order_relaxed)) return;
+    if (port_->reopen()) {
+      m_.reconnects.add();
+      m_.port_lost.set(0);
+      log_.log(LogLevel::Warn, "%.*s port open again after %llu attempts", n, name.data(),
+               static_cast<unsigned long long>(attempt));
+      return;
+    }
+    // Said on the first failed attempt and about every minute after it.
+    if (attempt % 60 == 1) {
+      log_.log(LogLevel::Warn, "%.*s port still lost: %s", n, name.data(), port_->error().c_str());
     }
   }
 }

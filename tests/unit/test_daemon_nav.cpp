@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <thread>
 
 #include "daemon_test_util.hpp"
@@ -218,4 +219,80 @@ TEST(DaemonNav, GroundSpeedPulsesOnAGpioLineFeedTheEkf) {
   EXPECT_GE(m["terraind_egomotion_ekf_guesses_total"], 3.0);
   d.terminate();
   EXPECT_EQ(d.wait(10s), 0) << t::slurp(dir / "terraind.log");
+}
+
+// The IMU's USB adapter unplugged while the daemon runs, and plugged back: the reader says the
+// port is lost, reports it (terraind_nav_port_lost), opens it again by its by-id link once the
+// device is back, and reads the new device's messages; nothing before or after is lost.
+TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
+  auto first = std::make_unique<t::Pty>();
+  REQUIRE_PTY(*first);
+  const t::TempDir tmp("nav-replug");
+  const auto& dir = tmp.path();
+  const auto link = dir / "usb-Xsens_MTi-G-if00";  // what udev names in /dev/serial/by-id
+  std::filesystem::create_symlink(first->slave(), link);
+  NavDaemon nd(dir, {"egomotion.source=icp", "egomotion.guess=ekf", "egomotion.imu.device=" + link.string(),
+                     "egomotion.imu.gnss=true", "egomotion.ring_slots=4096"});
+  ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  const std::uint16_t status_port = nd.status_port;
+  const auto metrics = [&] { return t::parse_metrics(t::http_get(status_port, "/metrics")); };
+  // Polls until `done` holds on the metrics; false after 20 s.
+  const auto wait_until = [&](const auto& done) {
+    const auto end = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < end) {
+      if (done(metrics())) return true;
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  };
+  const auto stream = [](t::Pty& pty, const std::vector<std::uint8_t>& bytes) {
+    for (std::size_t i = 0; i < bytes.size(); i += 150) {
+      pty.write_all(bytes.data() + i, std::min<std::size_t>(150, bytes.size() - i));
+      std::this_thread::sleep_for(12ms);
+    }
+  };
+  const auto one = t::read_bytes(t::data("imu-xsens-mtdata2/1/output.bin"));
+  const auto two = t::read_bytes(t::data("imu-xsens-mtdata2/2/output.bin"));
+  using Metrics = std::map<std::string, double>;
+  const std::string sensor = "{sensor=\"imu\"}";
+
+  stream(*first, one);
+  ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size()); }))
+      << nav_metrics(metrics());
+  EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
+
+  first.reset();  // unplugged
+  std::filesystem::remove(link);
+  ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_port_lost" + sensor] == 1.0; })) << nav_metrics(metrics());
+  std::this_thread::sleep_for(1500ms);  // a reopen or two fail while it is away
+  Metrics m = metrics();
+  EXPECT_EQ(m["terraind_nav_port_lost" + sensor], 1.0);
+  EXPECT_EQ(m["terraind_nav_reconnects_total" + sensor], 0.0);
+  EXPECT_GE(m["terraind_nav_read_errors_total" + sensor], 1.0);
+
+  t::Pty second;  // plugged back, a new device node behind the same link
+  REQUIRE_PTY(second);
+  std::filesystem::create_symlink(second.slave(), link);
+  ASSERT_TRUE(wait_until([&](Metrics x) { return x["terraind_nav_reconnects_total" + sensor] == 1.0; }))
+      << nav_metrics(metrics());
+  EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
+  stream(second, two);
+  ASSERT_TRUE(wait_until([&](Metrics x) {
+    return x["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size() + two.size());
+  })) << nav_metrics(metrics());
+  m = metrics();
+  SCOPED_TRACE(nav_metrics(m));
+  EXPECT_EQ(m["terraind_nav_bytes_total" + sensor], static_cast<double>(one.size() + two.size()));
+  EXPECT_EQ(m["terraind_nav_messages_total" + sensor], 200.0);  // 100 from each second of the unit
+  EXPECT_EQ(m["terraind_nav_bad_total" + sensor], 0.0);
+  EXPECT_EQ(m["terraind_nav_reconnects_total" + sensor], 1.0);
+  const std::string json = t::http_get(status_port, "/metrics.json");
+  EXPECT_NE(json.find("\"reconnects\": 1, \"port_lost\": 0"), std::string::npos) << json;
+
+  nd.child.terminate();
+  EXPECT_EQ(nd.child.wait(10s), 0) << t::slurp(dir / "terraind.log");
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("imu port lost"), std::string::npos) << log;
+  EXPECT_NE(log.find("imu port open again"), std::string::npos) << log;
+  std::filesystem::remove(link);
 }

@@ -14,8 +14,10 @@
 #include <cstdio>
 #include <chrono>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -149,6 +151,49 @@ TEST(SerialPort, WritesReachTheDeviceAndSilenceIsATimeout) {
   EXPECT_EQ(gone.status, hal::ReadStatus::Error);
   EXPECT_NE(port.error().find(pty.slave()), std::string::npos) << port.error();
   EXPECT_EQ(port.stats().errors, 1U);
+}
+
+// A USB adapter unplugged and plugged back: udev removes its /dev/serial/by-id link and makes
+// it again for the new device node. Here the link is a symlink to one pty's slave, then to
+// another's; the port, opened by the link, reads the second device after reopen().
+TEST(SerialPort, ALostTtyIsOpenedAgainByItsPathWhenItComesBack) {
+  auto first = std::make_unique<Pty>();
+  REQUIRE_PTY(*first);
+  const std::filesystem::path link = testing::TempDir() + "terraind-serial-by-id-" + std::to_string(::getpid());
+  std::filesystem::remove(link);
+  std::filesystem::create_symlink(first->slave(), link);
+  hal::TtySerialPort port({link.string(), 460800});
+  const std::vector<std::uint8_t> one = terraind::test::read_bytes(terraind::test::data("imu-xsens-mtdata2/1/output.bin"));
+  EXPECT_EQ(carry(*first, port, one, 64), one);
+
+  first.reset();  // unplugged: the device's end hangs up, the link goes
+  std::filesystem::remove(link);
+  std::array<std::uint8_t, 64> buf{};
+  EXPECT_EQ(port.read(buf, 500'000'000).status, hal::ReadStatus::Error);
+  EXPECT_FALSE(port.reopen());
+  EXPECT_NE(port.error().find(link.string()), std::string::npos) << port.error();
+  EXPECT_NE(port.error().find("cannot open"), std::string::npos) << port.error();
+  // Still lost: reads fail at once (they do not wait on a closed descriptor) and are counted.
+  const std::uint64_t errors = port.stats().errors;
+  EXPECT_EQ(port.read(buf, 500'000'000).status, hal::ReadStatus::Error);
+  EXPECT_EQ(port.stats().errors, errors + 1);
+  EXPECT_FALSE(port.write(std::vector<std::uint8_t>{0xFA}));
+  EXPECT_EQ(port.stats().reopens, 0U);
+
+  Pty second;  // plugged back: a new device node behind the same link
+  REQUIRE_PTY(second);
+  std::filesystem::create_symlink(second.slave(), link);
+  ASSERT_TRUE(port.reopen()) << port.error();
+  EXPECT_EQ(port.stats().reopens, 1U);
+  EXPECT_EQ(port.error(), "");
+  const std::vector<std::uint8_t> two = terraind::test::read_bytes(terraind::test::data("imu-xsens-mtdata2/2/output.bin"));
+  EXPECT_EQ(carry(second, port, two, 64), two);
+  std::filesystem::remove(link);
+
+  // A recording is not reopened.
+  hal::FileSerialPort file(terraind::test::data("imu-xsens-mtdata2/3/output.bin").string());
+  EXPECT_FALSE(file.reopen());
+  EXPECT_NE(file.error().find("not reopened"), std::string::npos) << file.error();
 }
 
 TEST(SerialPort, BadDevicesAndRatesAreRefusedByName) {

@@ -64,20 +64,25 @@ bool tty_speed(int baud, unsigned& speed) {
   return false;
 }
 
-TtySerialPort::TtySerialPort(const TtyConfig& config) : device_(config.device) {
-  const std::string where = "serial port '" + device_ + "'";
-  unsigned speed = 0;
-  if (!tty_speed(config.baud, speed)) {
-    throw std::runtime_error(where + ": baud rate " + std::to_string(config.baud) +
+TtySerialPort::TtySerialPort(const TtyConfig& config) : device_(config.device), baud_(config.baud) {
+  if (!tty_speed(config.baud, speed_)) {
+    throw std::runtime_error("serial port '" + device_ + "': baud rate " + std::to_string(config.baud) +
                              " is not a termios rate (1200 ... 4000000, e.g. 115200, 460800, 921600)");
   }
-  fd_ = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0) throw std::runtime_error(where + ": cannot open: " + std::strerror(errno));
+  const std::string why = open_configured();
+  if (!why.empty()) throw std::runtime_error(why);
+  (void)stats();
+}
+
+std::string TtySerialPort::open_configured() {
+  const std::string where = "serial port '" + device_ + "'";
+  const int fd = ::open(device_.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return where + ": cannot open: " + std::strerror(errno);
   termios t{};
-  if (!::isatty(fd_) || ::tcgetattr(fd_, &t) != 0) {
+  if (!::isatty(fd) || ::tcgetattr(fd, &t) != 0) {
     const std::string why = std::strerror(errno);
-    ::close(fd_);
-    throw std::runtime_error(where + ": not a terminal device (" + why + ")");
+    ::close(fd);
+    return where + ": not a terminal device (" + why + ")";
   }
   // Raw: no input translation (CR/NL, parity marking, XON/XOFF), no output processing, no
   // echo or canonical lines or signals; 8N1, receiver on, modem lines ignored.
@@ -89,15 +94,29 @@ TtySerialPort::TtySerialPort(const TtyConfig& config) : device_(config.device) {
   // Non-blocking reads return what is there; poll() does the waiting.
   t.c_cc[VMIN] = 0;
   t.c_cc[VTIME] = 0;
-  if (::cfsetispeed(&t, static_cast<speed_t>(speed)) != 0 || ::cfsetospeed(&t, static_cast<speed_t>(speed)) != 0 ||
-      ::tcsetattr(fd_, TCSANOW, &t) != 0) {
+  if (::cfsetispeed(&t, static_cast<speed_t>(speed_)) != 0 || ::cfsetospeed(&t, static_cast<speed_t>(speed_)) != 0 ||
+      ::tcsetattr(fd, TCSANOW, &t) != 0) {
     const std::string why = std::strerror(errno);
-    ::close(fd_);
-    throw std::runtime_error(where + ": cannot set raw mode at " + std::to_string(config.baud) + " baud: " + why);
+    ::close(fd);
+    return where + ": cannot set raw mode at " + std::to_string(baud_) + " baud: " + why;
   }
   // Bytes that came in before the port was configured belong to no known rate: drop them.
-  ::tcflush(fd_, TCIFLUSH);
-  (void)stats();
+  ::tcflush(fd, TCIFLUSH);
+  fd_ = fd;
+  return "";
+}
+
+bool TtySerialPort::reopen() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  const std::string why = open_configured();
+  if (!why.empty()) {
+    error_ = why;
+    return false;
+  }
+  ++stats_.reopens;
+  error_.clear();
+  return true;
 }
 
 TtySerialPort::~TtySerialPort() {
@@ -107,6 +126,11 @@ TtySerialPort::~TtySerialPort() {
 SerialRead TtySerialPort::read(std::span<std::uint8_t> out, std::int64_t timeout_ns) {
   SerialRead r;
   if (out.empty()) return r;
+  if (fd_ < 0) {  // lost, and not reopened yet
+    ++stats_.errors;
+    r.status = ReadStatus::Error;
+    return r;
+  }
   pollfd p{fd_, POLLIN, 0};
   int n = 0;
   do {
@@ -137,6 +161,7 @@ SerialRead TtySerialPort::read(std::span<std::uint8_t> out, std::int64_t timeout
 }
 
 bool TtySerialPort::write(std::span<const std::uint8_t> bytes) {
+  if (fd_ < 0) return false;  // error() says why it was lost
   std::size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
@@ -158,7 +183,7 @@ bool TtySerialPort::write(std::span<const std::uint8_t> bytes) {
 
 const SerialStats& TtySerialPort::stats() {
   serial_icounter_struct c{};
-  if (::ioctl(fd_, TIOCGICOUNT, &c) == 0) {
+  if (fd_ >= 0 && ::ioctl(fd_, TIOCGICOUNT, &c) == 0) {
     stats_.uart_counts_available = true;
     stats_.overruns = static_cast<std::uint64_t>(c.overrun);
     stats_.buffer_overruns = static_cast<std::uint64_t>(c.buf_overrun);
@@ -194,6 +219,11 @@ SerialRead FileSerialPort::read(std::span<std::uint8_t> out, std::int64_t timeou
     r.status = ReadStatus::Error;
   }
   return r;
+}
+
+bool FileSerialPort::reopen() {
+  error_ = "serial replay '" + path_ + "': a recording is not reopened";
+  return false;
 }
 
 bool FileSerialPort::write(std::span<const std::uint8_t> bytes) {

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <string_view>
 #include <thread>
 
 #include "terraind/config/config.hpp"
@@ -134,9 +135,12 @@ class NavReader {
   NavReader(const NavReader&) = delete;
   NavReader& operator=(const NavReader&) = delete;
   void stop();
+  /// How often a lost port is opened again.
+  static constexpr int kReopenPeriodMs = 1000;
 
  private:
   void run();
+  void reconnect(std::string_view name);
   std::unique_ptr<hal::SerialPort> port_;
   NavSensor which_;
   NavSensorMetrics& m_;

@@ -31,6 +31,7 @@ struct SerialStats {
   std::uint64_t bytes = 0;
   std::uint64_t timeouts = 0;
   std::uint64_t errors = 0;        ///< failed reads (see error())
+  std::uint64_t reopens = 0;       ///< times reopen() brought the device back
   bool uart_counts_available = false;
   std::uint64_t overruns = 0;      ///< bytes the UART lost: its FIFO overflowed
   std::uint64_t buffer_overruns = 0;  ///< bytes the tty layer lost: its buffer was full
@@ -50,6 +51,11 @@ class SerialPort {
   /// Refreshes the UART counts (an ioctl; not for the hot path) and returns the counters.
   [[nodiscard]] virtual const SerialStats& stats() = 0;
   [[nodiscard]] virtual std::string error() const = 0;
+  /// Closes the device and opens it again by the same path, configured as at the start: after
+  /// a failed read (a USB adapter unplugged and plugged back, re-enumerated behind its
+  /// /dev/serial/by-id link). False, with error() saying why, while it is not back (or for a
+  /// port that cannot be reopened); reads fail until a reopen succeeds.
+  [[nodiscard]] virtual bool reopen() = 0;
 };
 
 struct TtyConfig {
@@ -73,9 +79,14 @@ class TtySerialPort final : public SerialPort {
   [[nodiscard]] bool write(std::span<const std::uint8_t> bytes) override;
   [[nodiscard]] const SerialStats& stats() override;
   [[nodiscard]] std::string error() const override { return error_; }
+  [[nodiscard]] bool reopen() override;
 
  private:
+  /// Opens and configures device_ into fd_; "" on success, else what failed (fd_ stays -1).
+  std::string open_configured();
   std::string device_;
+  int baud_ = 0;
+  unsigned speed_ = 0;
   int fd_ = -1;
   SerialStats stats_;
   std::string error_;
@@ -96,6 +107,8 @@ class FileSerialPort final : public SerialPort {
   [[nodiscard]] bool write(std::span<const std::uint8_t> bytes) override;
   [[nodiscard]] const SerialStats& stats() override { return stats_; }
   [[nodiscard]] std::string error() const override { return error_; }
+  /// A recording is not reopened: false.
+  [[nodiscard]] bool reopen() override;
   [[nodiscard]] std::uint64_t written_bytes() const { return written_; }
 
  private:

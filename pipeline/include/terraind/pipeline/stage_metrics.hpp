@@ -168,6 +168,8 @@ struct NavSensorMetrics {
   Counter bad;            ///< checksum failures, malformed or oversize messages (dropped)
   Counter unused;         ///< good messages holding nothing the EKF uses (other MIDs, sentences)
   Counter read_errors;    ///< failed reads of the port
+  Counter reconnects;     ///< times the lost port was opened again (NavReader)
+  Counter port_lost;      ///< gauge: 1 while the port is lost and not open again, else 0
   Counter clock_restarts; ///< the device's clock went back (ClockAnchor)
 };
 
