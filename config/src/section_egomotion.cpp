@@ -46,6 +46,7 @@ void parse_egomotion(MapReader& root, Config& c) {
     MapReader m = r.sub("imu");
     m.get("device", e.imu.device);
     if (m.get("baud", e.imu.baud, 1200, 4000000)) check_baud(m, e.imu.baud);
+    m.get("required", e.imu.required);
     m.get("sigma_tilt_deg", e.imu.sigma_tilt_deg, 0.001, 45.0);
     m.get("sigma_yaw_deg", e.imu.sigma_yaw_deg, 0.0, 180.0);
     m.get("gnss", e.imu.gnss);
@@ -59,6 +60,7 @@ void parse_egomotion(MapReader& root, Config& c) {
     MapReader m = r.sub("gps");
     m.get("device", e.gps.device);
     if (m.get("baud", e.gps.baud, 1200, 4000000)) check_baud(m, e.gps.baud);
+    m.get("required", e.gps.required);
     m.get("uere_m", e.gps.uere_m, 0.01, 1000.0);
     m.get("sigma_speed_mps", e.gps.sigma_speed_mps, 0.001, 100.0);
     m.get("sigma_course_deg", e.gps.sigma_course_deg, 0.01, 180.0);

@@ -191,7 +191,8 @@ int run(int argc, char** argv) {
     else logger->info("memory locked (mlockall)");
   }
   // The EKF's serial inputs (egomotion.imu / egomotion.gps): ports opened here, so a missing
-  // device stops the start-up with its name; their rings go to the egomotion thread.
+  // device stops the start-up with its name (unless it is not `required`: then its reader
+  // opens it once it appears); their rings go to the egomotion thread.
   struct NavInput {
     NavSensor which;
     std::unique_ptr<hal::SerialPort> port;
@@ -200,7 +201,7 @@ int run(int argc, char** argv) {
   };
   std::vector<NavInput> nav;
   const LogLevel lvl = daemon::rt_level(cfg.log.level);
-  const auto open_nav = [&](NavSensor which, const std::string& device, int baud) {
+  const auto open_nav = [&](NavSensor which, const std::string& device, int baud, bool required) {
     if (device.empty()) return;
     if (cfg.egomotion.source != "icp") {
       logger->warn("egomotion.{}.device {} not opened: egomotion.source is {}", nav_sensor_name(which), device,
@@ -210,12 +211,19 @@ int run(int argc, char** argv) {
     hal::TtyConfig t;
     t.device = device;
     t.baud = baud;
-    nav.push_back({which, std::make_unique<hal::TtySerialPort>(t),
+    t.must_open = required;
+    auto port = std::make_unique<hal::TtySerialPort>(t);
+    if (!port->is_open()) {
+      logger->warn("egomotion.{}.device: {}; starting without it ({}.required is false): it is opened once "
+                   "it appears",
+                   nav_sensor_name(which), port->error(), nav_sensor_name(which));
+    }
+    nav.push_back({which, std::move(port),
                    std::make_unique<daemon::NavRing>(static_cast<std::size_t>(cfg.egomotion.ring_slots)),
                    std::make_unique<RtLog>(static_cast<std::size_t>(cfg.log.ring_slots), lvl)});
   };
-  open_nav(NavSensor::Imu, cfg.egomotion.imu.device, cfg.egomotion.imu.baud);
-  open_nav(NavSensor::Gps, cfg.egomotion.gps.device, cfg.egomotion.gps.baud);
+  open_nav(NavSensor::Imu, cfg.egomotion.imu.device, cfg.egomotion.imu.baud, cfg.egomotion.imu.required);
+  open_nav(NavSensor::Gps, cfg.egomotion.gps.device, cfg.egomotion.gps.baud, cfg.egomotion.gps.required);
 
   // The perception thread's navigation inputs (egomotion.lidar_gps: the position packets;
   // egomotion.radar_pulses_per_m: the ground-speed pulses), into a ring of their own.

@@ -107,6 +107,8 @@ const std::vector<BadCase>& bad_cases() {
        {"key 'egomotion.guess'", "needs source: icp"}},
       {"egomotion_imu_bad_baud", "egomotion:\n  imu:\n    baud: 100000\n", {},
        {"bad.yaml:3", "key 'egomotion.imu.baud'", "not a rate a serial port can be set to"}},
+      {"egomotion_gps_required_not_bool", "egomotion:\n  gps:\n    required: sometimes\n", {},
+       {"bad.yaml:3", "key 'egomotion.gps.required'"}},
       {"egomotion_imu_mount_needs_three", "egomotion:\n  imu:\n    mount_rpy_deg: [0, 90]\n", {},
        {"bad.yaml:3", "key 'egomotion.imu.mount_rpy_deg'", "3 numbers"}},
       {"egomotion_lidar_gps_without_position_port", "lidar:\n  position_port: 0\negomotion:\n  lidar_gps: true\n", {},
@@ -190,8 +192,10 @@ TEST(ConfigValidation, EgomotionEkfInputsAreRead) {
       "egomotion:\n  source: icp\n  guess: ekf\n  imu:\n    device: /dev/ttyUSB0\n    baud: 921600\n"
       "    mount_rpy_deg: [-90, 0, 180]\n    sigma_yaw_deg: 2\n  gps:\n    device: /dev/ttyUSB1\n"
       "    uere_m: 2.5\n  ekf:\n    gyro_noise_rad_s: 0.01\n",
-      "ok", ".", {"egomotion.gps.baud=38400"});
+      "ok", ".", {"egomotion.gps.baud=38400", "egomotion.gps.required=false"});
   EXPECT_EQ(c.egomotion.guess, "ekf");
+  EXPECT_TRUE(c.egomotion.imu.required);  // the default: a missing device stops the start-up
+  EXPECT_FALSE(c.egomotion.gps.required);
   EXPECT_EQ(c.egomotion.imu.device, "/dev/ttyUSB0");
   EXPECT_EQ(c.egomotion.imu.baud, 921600);
   EXPECT_EQ(c.egomotion.imu.mount_rpy_deg, (std::vector<double>{-90.0, 0.0, 180.0}));

@@ -296,3 +296,62 @@ TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
   EXPECT_NE(log.find("imu port open again"), std::string::npos) << log;
   std::filesystem::remove(link);
 }
+
+// An IMU not there at start-up: by default the start-up stops, naming the device; with
+// egomotion.imu.required false the daemon starts without it, reports the port lost, and reads
+// the device once it appears.
+TEST(DaemonNav, AnImuMissingAtStartStopsTheStartUpUnlessNotRequired) {
+  const t::TempDir tmp("nav-absent");
+  const auto& dir = tmp.path();
+  const auto link = dir / "usb-Xsens_MTi-G-if00";
+  const std::vector<std::string> sets{"egomotion.source=icp", "egomotion.guess=ekf",
+                                      "egomotion.imu.device=" + link.string()};
+  {
+    NavDaemon nd(dir, sets);
+    EXPECT_GT(nd.child.wait(20s), 0) << "started without its IMU; see " << (dir / "terraind.log");
+    const std::string log = t::slurp(dir / "terraind.log");
+    EXPECT_NE(log.find(link.string()), std::string::npos) << log;
+    EXPECT_NE(log.find("cannot open"), std::string::npos) << log;
+  }
+
+  std::vector<std::string> optional = sets;
+  optional.push_back("egomotion.imu.required=false");
+  NavDaemon nd(dir, optional);
+  ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
+  const auto metrics = [&] { return t::parse_metrics(t::http_get(nd.status_port, "/metrics")); };
+  const auto wait_until = [&](const auto& done) {
+    const auto end = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < end) {
+      if (done(metrics())) return true;
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  };
+  using Metrics = std::map<std::string, double>;
+  const std::string sensor = "{sensor=\"imu\"}";
+  ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_port_lost" + sensor] == 1.0; })) << nav_metrics(metrics());
+  EXPECT_EQ(metrics()["terraind_nav_reconnects_total" + sensor], 0.0);
+
+  t::Pty pty;  // plugged in
+  REQUIRE_PTY(pty);
+  std::filesystem::create_symlink(pty.slave(), link);
+  ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_reconnects_total" + sensor] == 1.0; }))
+      << nav_metrics(metrics());
+  const auto one = t::read_bytes(t::data("imu-xsens-mtdata2/1/output.bin"));
+  for (std::size_t i = 0; i < one.size(); i += 150) {
+    pty.write_all(one.data() + i, std::min<std::size_t>(150, one.size() - i));
+    std::this_thread::sleep_for(12ms);
+  }
+  ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size()); }))
+      << nav_metrics(metrics());
+  Metrics m = metrics();
+  EXPECT_EQ(m["terraind_nav_messages_total" + sensor], 100.0) << nav_metrics(m);
+  EXPECT_EQ(m["terraind_nav_bad_total" + sensor], 0.0);
+  EXPECT_EQ(m["terraind_nav_port_lost" + sensor], 0.0);
+
+  nd.child.terminate();
+  EXPECT_EQ(nd.child.wait(10s), 0) << t::slurp(dir / "terraind.log");
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("starting without it"), std::string::npos) << log;
+  std::filesystem::remove(link);
+}

@@ -70,7 +70,11 @@ TtySerialPort::TtySerialPort(const TtyConfig& config) : device_(config.device), 
                              " is not a termios rate (1200 ... 4000000, e.g. 115200, 460800, 921600)");
   }
   const std::string why = open_configured();
-  if (!why.empty()) throw std::runtime_error(why);
+  if (!why.empty()) {
+    if (config.must_open) throw std::runtime_error(why);
+    error_ = why;
+    return;
+  }
   (void)stats();
 }
 

@@ -11,6 +11,9 @@ namespace terraind::config {
 struct ImuConfig {
   std::string device;            ///< tty path (/dev/ttyUSB0, /dev/serial/by-id/...); empty: none
   int baud = 115200;
+  /// true: a device missing at start-up stops the start-up; false: the daemon starts without
+  /// it and opens it once it appears (as it does for a device lost later).
+  bool required = true;
   double sigma_tilt_deg = 0.5;   ///< of its roll and pitch
   double sigma_yaw_deg = 0.0;    ///< of its yaw; 0: the yaw is not used (no north reference)
   bool gnss = false;             ///< an MTi-G's own LatLon + height as GPS fixes
@@ -24,6 +27,7 @@ struct ImuConfig {
 struct GpsConfig {
   std::string device;            ///< tty path; empty: none
   int baud = 9600;
+  bool required = true;          ///< as ImuConfig::required
   double uere_m = 3.0;           ///< a fix's horizontal sigma = uere_m * HDOP (2 * uere_m without one)
   double sigma_speed_mps = 0.3;
   double sigma_course_deg = 3.0;

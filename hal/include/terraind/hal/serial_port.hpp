@@ -61,6 +61,9 @@ class SerialPort {
 struct TtyConfig {
   std::string device;        ///< /dev/ttyUSB0, /dev/serial/by-id/..., a pty's slave
   int baud = 115200;         ///< one of the termios rates 1200 .. 4000000
+  /// false: a device that cannot be opened now is not an error; the port starts lost (reads
+  /// fail, error() says why) until reopen() finds it. A bad rate is refused either way.
+  bool must_open = true;
 };
 
 /// A termios tty in raw mode: 8 data bits, no parity, one stop bit, no flow control, no
@@ -69,7 +72,8 @@ struct TtyConfig {
 class TtySerialPort final : public SerialPort {
  public:
   /// Opens and configures the device; throws std::runtime_error naming the device and what
-  /// failed (not found, not a terminal, an unsupported rate, ...): start-up error tier.
+  /// failed (not found, not a terminal, an unsupported rate, ...): start-up error tier. With
+  /// must_open false only an unsupported rate throws.
   explicit TtySerialPort(const TtyConfig& config);
   ~TtySerialPort() override;
   TtySerialPort(const TtySerialPort&) = delete;
@@ -80,6 +84,8 @@ class TtySerialPort final : public SerialPort {
   [[nodiscard]] const SerialStats& stats() override;
   [[nodiscard]] std::string error() const override { return error_; }
   [[nodiscard]] bool reopen() override;
+  /// False while the device is lost (or, with must_open false, not found yet).
+  [[nodiscard]] bool is_open() const { return fd_ >= 0; }
 
  private:
   /// Opens and configures device_ into fd_; "" on success, else what failed (fd_ stays -1).
