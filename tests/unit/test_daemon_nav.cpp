@@ -55,6 +55,26 @@ std::string nav_metrics(const std::map<std::string, double>& m) {
   return seen;
 }
 
+/// Polls the daemon's /metrics until done(metrics) holds; false after `timeout`.
+template <class Pred>
+bool wait_for_metrics(std::uint16_t status_port, const Pred& done, std::chrono::milliseconds timeout = 20s) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (done(t::parse_metrics(t::http_get(status_port, "/metrics")))) return true;
+    std::this_thread::sleep_for(50ms);
+  }
+  return false;
+}
+
+/// Writes an IMU capture into the pty at about the unit's 100 Hz: 150 bytes (one to two
+/// messages) every 12 ms.
+void stream_imu(t::Pty& pty, const std::vector<std::uint8_t>& bytes) {
+  for (std::size_t i = 0; i < bytes.size(); i += 150) {
+    pty.write_all(bytes.data() + i, std::min<std::size_t>(150, bytes.size() - i));
+    std::this_thread::sleep_for(12ms);
+  }
+}
+
 }  // namespace
 
 TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
@@ -76,13 +96,7 @@ TEST(DaemonNav, ImuOnATtyFeedsTheEkfWhoseMotionStartsTheIcp) {
     std::ifstream in(t::data("imu-xsens-mtdata2/" + std::to_string(k) + "/output.bin"), std::ios::binary);
     imu.insert(imu.end(), std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  // About 150 bytes (one to two messages) every 12 ms: the unit's 100 Hz, a little slower.
-  std::thread device([&] {
-    for (std::size_t i = 0; i < imu.size(); i += 150) {
-      pty.write_all(imu.data() + i, std::min<std::size_t>(150, imu.size() - i));
-      std::this_thread::sleep_for(12ms);
-    }
-  });
+  std::thread device([&] { stream_imu(pty, imu); });
   std::this_thread::sleep_for(500ms);  // the EKF has its first fixes before the first scan
   const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), lidar_port, 1.0);
   device.join();
@@ -236,27 +250,13 @@ TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
   ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
   const std::uint16_t status_port = nd.status_port;
   const auto metrics = [&] { return t::parse_metrics(t::http_get(status_port, "/metrics")); };
-  // Polls until `done` holds on the metrics; false after 20 s.
-  const auto wait_until = [&](const auto& done) {
-    const auto end = std::chrono::steady_clock::now() + 20s;
-    while (std::chrono::steady_clock::now() < end) {
-      if (done(metrics())) return true;
-      std::this_thread::sleep_for(50ms);
-    }
-    return false;
-  };
-  const auto stream = [](t::Pty& pty, const std::vector<std::uint8_t>& bytes) {
-    for (std::size_t i = 0; i < bytes.size(); i += 150) {
-      pty.write_all(bytes.data() + i, std::min<std::size_t>(150, bytes.size() - i));
-      std::this_thread::sleep_for(12ms);
-    }
-  };
+  const auto wait_until = [&](const auto& done) { return wait_for_metrics(status_port, done); };
   const auto one = t::read_bytes(t::data("imu-xsens-mtdata2/1/output.bin"));
   const auto two = t::read_bytes(t::data("imu-xsens-mtdata2/2/output.bin"));
   using Metrics = std::map<std::string, double>;
   const std::string sensor = "{sensor=\"imu\"}";
 
-  stream(*first, one);
+  stream_imu(*first, one);
   ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size()); }))
       << nav_metrics(metrics());
   EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
@@ -276,7 +276,7 @@ TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
   ASSERT_TRUE(wait_until([&](Metrics x) { return x["terraind_nav_reconnects_total" + sensor] == 1.0; }))
       << nav_metrics(metrics());
   EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
-  stream(second, two);
+  stream_imu(second, two);
   ASSERT_TRUE(wait_until([&](Metrics x) {
     return x["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size() + two.size());
   })) << nav_metrics(metrics());
@@ -319,14 +319,7 @@ TEST(DaemonNav, AnImuMissingAtStartStopsTheStartUpUnlessNotRequired) {
   NavDaemon nd(dir, optional);
   ASSERT_TRUE(nd.notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
   const auto metrics = [&] { return t::parse_metrics(t::http_get(nd.status_port, "/metrics")); };
-  const auto wait_until = [&](const auto& done) {
-    const auto end = std::chrono::steady_clock::now() + 20s;
-    while (std::chrono::steady_clock::now() < end) {
-      if (done(metrics())) return true;
-      std::this_thread::sleep_for(50ms);
-    }
-    return false;
-  };
+  const auto wait_until = [&](const auto& done) { return wait_for_metrics(nd.status_port, done); };
   using Metrics = std::map<std::string, double>;
   const std::string sensor = "{sensor=\"imu\"}";
   ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_port_lost" + sensor] == 1.0; })) << nav_metrics(metrics());
@@ -338,10 +331,7 @@ TEST(DaemonNav, AnImuMissingAtStartStopsTheStartUpUnlessNotRequired) {
   ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_reconnects_total" + sensor] == 1.0; }))
       << nav_metrics(metrics());
   const auto one = t::read_bytes(t::data("imu-xsens-mtdata2/1/output.bin"));
-  for (std::size_t i = 0; i < one.size(); i += 150) {
-    pty.write_all(one.data() + i, std::min<std::size_t>(150, one.size() - i));
-    std::this_thread::sleep_for(12ms);
-  }
+  stream_imu(pty, one);
   ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size()); }))
       << nav_metrics(metrics());
   Metrics m = metrics();
