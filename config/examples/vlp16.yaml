@@ -68,7 +68,9 @@ egomotion:
   carry_max_age_scans: 5
   guess: previous
   # imu: {device: /dev/serial/by-id/usb-Xsens_MTi-G-710-if00, baud: 115200, mount_rpy_deg: [0, 0, 0]}
-  # gps: {device: /dev/ttyUSB1, baud: 9600, uere_m: 3.0}
+  # gps: {device: /dev/serial/by-id/usb-u-blox_GNSS_receiver-if00, baud: 9600, uere_m: 3.0}
+  # (a device lost while running is opened again once a second; `required: false` also
+  # lets the daemon start without it)
 
 # Moving vehicles and pedestrians (thesis ch. 5-6, docs/tracking.md).
 tracking:
