@@ -40,16 +40,6 @@ long proc_status(pid_t pid, const std::string& key) {
   return -1;
 }
 
-long open_fds(pid_t pid) {
-  std::error_code ec;
-  long n = 0;
-  for (auto it = std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec);
-       !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
-    ++n;
-  }
-  return n;
-}
-
 double soak_seconds() {
   const char* s = std::getenv("TERRAIND_SOAK_SECONDS");
   const double v = s != nullptr ? std::strtod(s, nullptr) : 600.0;
@@ -122,7 +112,7 @@ TEST(DaemonSoak, LoopedCaptureHoldsMemoryThreadsAndDescriptorsSteady) {
     }
     // /proc first: the status endpoint's connection for the GET below is not counted.
     Sample s{elapsed(), proc_status(d.pid(), "VmRSS"), proc_status(d.pid(), "Threads"),
-             open_fds(d.pid())};
+             t::open_fds(d.pid())};
     m = t::parse_metrics(t::http_get(status_port, "/metrics"));
     s.scans = m["terraind_scans_total"];
     s.commands = m["terraind_commands_total"];

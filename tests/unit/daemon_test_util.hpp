@@ -267,6 +267,17 @@ inline std::map<std::string, double> parse_metrics(const std::string& text) {
   return m;
 }
 
+/// How many descriptors process `pid` has open (its /proc/PID/fd entries).
+inline long open_fds(pid_t pid) {
+  std::error_code ec;
+  long n = 0;
+  for (auto it = std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd", ec);
+       !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
+    ++n;
+  }
+  return n;
+}
+
 /// The sum of terraind_packets_dropped_total over its reasons.
 inline double packets_dropped(const std::map<std::string, double>& m) {
   double dropped = 0;

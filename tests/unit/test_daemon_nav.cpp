@@ -260,6 +260,16 @@ TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
   ASSERT_TRUE(wait_until([&](Metrics m) { return m["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size()); }))
       << nav_metrics(metrics());
   EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
+  // The fewest of a few samples: the status endpoint may still hold the last GET's socket.
+  const auto steady_fds = [&] {
+    long n = t::open_fds(nd.child.pid());
+    for (int i = 0; i < 10; ++i) {
+      std::this_thread::sleep_for(20ms);
+      n = std::min(n, t::open_fds(nd.child.pid()));
+    }
+    return n;
+  };
+  const long fds_before = steady_fds();
 
   first.reset();  // unplugged
   std::filesystem::remove(link);
@@ -276,6 +286,8 @@ TEST(DaemonNav, AnImuUnpluggedAndPluggedBackIsReadAgain) {
   ASSERT_TRUE(wait_until([&](Metrics x) { return x["terraind_nav_reconnects_total" + sensor] == 1.0; }))
       << nav_metrics(metrics());
   EXPECT_EQ(metrics()["terraind_nav_port_lost" + sensor], 0.0);
+  // The lost device's descriptor was closed, not kept beside the new one.
+  EXPECT_EQ(steady_fds(), fds_before);
   stream_imu(second, two);
   ASSERT_TRUE(wait_until([&](Metrics x) {
     return x["terraind_nav_bytes_total" + sensor] >= static_cast<double>(one.size() + two.size());
