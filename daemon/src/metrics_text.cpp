@@ -119,6 +119,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_scans_dropped_total", "Whole scans skipped because work piled up.",
           m.scans_dropped.get());
   counter(o, "terraind_commands_total", "Drive commands sent.", m.commands_total.get());
+  counter(o, "terraind_status_accept_errors_total",
+          "Connections the status endpoint failed to accept (descriptors exhausted, ...); it tries again.",
+          m.status_accept_errors.get());
   counter(o, "terraind_points_truncated_total", "Points beyond the per-scan buffers.",
           m.points_truncated.get());
   counter(o, "terraind_scans_intensity_mismatch_total",
@@ -253,6 +256,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
   o << '}'
 
     << ",\n  \"grids_published\": " << m.grids_published.get()
+    << ",\n  \"status_accept_errors\": " << m.status_accept_errors.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";
   for (std::size_t i = 0; i < stages.present.size(); ++i) {

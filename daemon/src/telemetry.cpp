@@ -123,6 +123,7 @@ struct Telemetry::Impl {
   asio::io_context io{1};
   asio::steady_timer tick{io};
   asio::steady_timer watchdog_timer{io};
+  asio::steady_timer accept_retry{io};
   std::unique_ptr<tcp::acceptor> acceptor;
   std::unique_ptr<udp::socket> grid_socket;
   udp::endpoint grid_dest;
@@ -180,6 +181,7 @@ struct Telemetry::Impl {
     if (on_stop) on_stop();
     tick.cancel();
     watchdog_timer.cancel();
+    accept_retry.cancel();
     if (acceptor) {
       boost::system::error_code ec;
       acceptor->close(ec);
@@ -232,7 +234,22 @@ struct Telemetry::Impl {
   // --- status endpoint ---
   void accept() {
     acceptor->async_accept([this](const boost::system::error_code& ec, tcp::socket s) {
-      if (ec) return;
+      if (stopping || ec == asio::error::operation_aborted) return;
+      if (ec) {
+        // Descriptors exhausted (EMFILE / ENFILE), no buffers, a connection aborted: the
+        // endpoint must not go dark for good. Counted, said on the first and every 100th,
+        // tried again after 100 ms (a connection still waiting would fail as fast).
+        const std::uint64_t n = in.metrics->status_accept_errors.get();
+        in.metrics->status_accept_errors.add();
+        if (n % 100 == 0) {
+          in.logger->warn("status endpoint: accept failed ({}); trying again every 100 ms", ec.message());
+        }
+        accept_retry.expires_after(std::chrono::milliseconds(100));
+        accept_retry.async_wait([this](const boost::system::error_code& e) {
+          if (!e && !stopping) accept();
+        });
+        return;
+      }
       auto conn = std::make_shared<Connection>(std::move(s), this);
       conn->read();
       if (!stopping) accept();

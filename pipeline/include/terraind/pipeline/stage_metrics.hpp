@@ -218,6 +218,7 @@ struct PipelineMetrics {
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry
+  Counter status_accept_errors; ///< failed accepts of the status endpoint (telemetry; retried)
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now
   Counter miss_run_longest;     ///< longest run of consecutive end-to-end misses
