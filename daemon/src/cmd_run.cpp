@@ -101,7 +101,14 @@ class RxThread {
       if (st != hal::ReadStatus::Ok) {
         if (slot != nullptr) ring_.unclaim();
         if (st == hal::ReadStatus::Error) {
-          log_.log(LogLevel::Error, "lidar socket: %s", udp_.error().c_str());
+          // Said on the first failure and every 100th after it; counted every time. A failing
+          // socket fails again at once: without the pause this thread, SCHED_FIFO where
+          // permitted, would spin on its core. The socket's buffer holds 10 ms of packets.
+          if (m_.socket_errors.get() % 100 == 0) {
+            log_.log(LogLevel::Error, "lidar socket: %s", udp_.error().c_str());
+          }
+          m_.socket_errors.add();
+          std::this_thread::sleep_for(std::chrono::milliseconds(10));
         }
         continue;
       }

@@ -111,6 +111,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
     o << "terraind_packets_dropped_total{reason=\"" << drop_reason_name(r) << "\"} "
       << m.packets_dropped[static_cast<std::size_t>(i)].get() << '\n';
   }
+  counter(o, "terraind_socket_errors_total",
+          "Failed reads of the lidar sockets (the rx thread pauses 10 ms after each).",
+          m.socket_errors.get());
   counter(o, "terraind_socket_kernel_drops_total",
           "Lidar datagrams the kernel dropped (socket buffer full) before the daemon saw them.",
           m.kernel_drops.get());
@@ -257,6 +260,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
 
     << ",\n  \"grids_published\": " << m.grids_published.get()
     << ",\n  \"status_accept_errors\": " << m.status_accept_errors.get()
+    << ",\n  \"socket_errors\": " << m.socket_errors.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";
   for (std::size_t i = 0; i < stages.present.size(); ++i) {

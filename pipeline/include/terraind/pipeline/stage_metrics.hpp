@@ -183,6 +183,7 @@ struct PipelineMetrics {
   // rx thread writes these two groups' RingFull / Oversized and `received`.
   Counter packets_received;
   std::array<Counter, kNumDropReasons> packets_dropped{};
+  Counter socket_errors;        ///< failed reads of the lidar sockets (rx thread; it pauses 10 ms)
   Counter kernel_drops;         ///< datagrams the kernel dropped before the socket (SO_RXQ_OVFL):
                                 ///< never received, so outside received = decoded + dropped
   // perception thread writes the rest.

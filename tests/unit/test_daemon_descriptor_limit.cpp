@@ -1,0 +1,141 @@
+// The daemon when its descriptor limit runs out, lowered from outside with prlimit(2) as a leak
+// elsewhere in the process or a lower limit would leave it. Real failures of real system calls:
+// - the status endpoint: a connection it cannot accept (EMFILE) is counted and tried again, so
+//   /metrics comes back once descriptors are free again instead of going dark until a restart;
+// - the rx thread: ppoll(2) fails (EINVAL: more descriptors than RLIMIT_NOFILE) at once on
+//   every call; the thread counts it and pauses instead of spinning on its core, and receives
+//   again once the limit is back.
+#include <gtest/gtest.h>
+
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "daemon_test_util.hpp"
+
+using namespace std::chrono_literals;
+namespace t = terraind::test;
+
+namespace {
+
+/// `terraind run` on loopback.yaml, decode and commands only (no model), its status endpoint
+/// and lidar on free ports.
+struct LightDaemon {
+  std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
+  std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  t::NotifySocket notify;
+  t::Child child;
+  explicit LightDaemon(const std::filesystem::path& dir)
+      : notify(dir / "notify.sock"),
+        child({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
+               "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
+               "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
+               "status.grid_publish_address=", "--set", "can.log_path=" + (dir / "commands.log").string(),
+               "--set", "model.path="},
+              {notify.env()}, dir / "terraind.log") {}
+};
+
+/// Sets the soft RLIMIT_NOFILE of `pid` (raising it again needs no privilege); the old limits.
+rlimit set_soft_nofile(pid_t pid, rlim_t soft) {
+  rlimit old{};
+  EXPECT_EQ(::prlimit(pid, RLIMIT_NOFILE, nullptr, &old), 0) << std::strerror(errno);
+  const rlimit next{soft, old.rlim_max};
+  EXPECT_EQ(::prlimit(pid, RLIMIT_NOFILE, &next, nullptr), 0) << std::strerror(errno);
+  return old;
+}
+
+/// CPU time (user + system, seconds) of the thread of `pid` named `name`; -1 if none is.
+double thread_cpu_s(pid_t pid, const std::string& name) {
+  const std::string task = "/proc/" + std::to_string(pid) + "/task";
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(task, ec)) {
+    std::string comm;
+    std::getline(std::ifstream(e.path() / "comm"), comm);
+    if (comm != name) continue;
+    std::string stat;
+    std::getline(std::ifstream(e.path() / "stat"), stat);
+    // Fields after the parenthesised name: state is field 3, utime 14, stime 15.
+    std::istringstream in(stat.substr(stat.rfind(')') + 2));
+    std::string f;
+    double utime = 0, stime = 0;
+    for (int i = 3; i <= 15 && in >> f; ++i) {
+      if (i == 14) utime = std::stod(f);
+      if (i == 15) stime = std::stod(f);
+    }
+    return (utime + stime) / static_cast<double>(::sysconf(_SC_CLK_TCK));
+  }
+  return -1.0;
+}
+
+}  // namespace
+
+TEST(DaemonStatus, AcceptFailingForWantOfDescriptorsIsRetriedAndTheEndpointComesBack) {
+  const t::TempDir dir("status-fds");
+  LightDaemon ld(dir.path());
+  t::Child& d = ld.child;
+  const std::uint16_t status_port = ld.status_port;
+  ASSERT_TRUE(ld.notify.wait_for("READY=1", 20s)) << "see " << (dir / "terraind.log");
+  int code = 0;
+  (void)t::http_get(status_port, "/metrics", &code);
+  ASSERT_EQ(code, 200);
+
+  // No descriptor beyond 0-2 can be opened in the daemon now: accept(2) fails with EMFILE.
+  const rlimit old = set_soft_nofile(d.pid(), 3);
+  code = 0;
+  const std::string none = t::http_get(status_port, "/metrics", &code);  // waits 5 s for a reply
+  EXPECT_EQ(code, 0) << "answered without a descriptor to answer on";
+  EXPECT_TRUE(none.empty());
+
+  // Descriptors again: within the retry period the endpoint answers, and says what happened.
+  (void)set_soft_nofile(d.pid(), old.rlim_cur);
+  std::map<std::string, double> m;
+  const auto end = std::chrono::steady_clock::now() + 5s;
+  for (code = 0; code != 200 && std::chrono::steady_clock::now() < end;) {
+    m = t::parse_metrics(t::http_get(status_port, "/metrics", &code));
+    if (code != 200) std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_EQ(code, 200) << "the status endpoint stayed dark after descriptors were free again";
+  // One failure every 100 ms for the 5 s the first connection waited.
+  EXPECT_GE(m["terraind_status_accept_errors_total"], 10.0);
+  const std::string json = t::http_get(status_port, "/metrics.json");
+  EXPECT_NE(json.find("\"status_accept_errors\": "), std::string::npos);
+
+  d.terminate();
+  EXPECT_EQ(d.wait(15s), 0) << t::slurp(dir / "terraind.log");
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("status endpoint: accept failed"), std::string::npos) << log;
+}
+
+TEST(DaemonRx, AFailingLidarSocketIsCountedAndPausedOnNotSpunOn) {
+  const t::TempDir dir("rx-fds");
+  LightDaemon ld(dir.path());
+  t::Child& d = ld.child;
+  ASSERT_TRUE(ld.notify.wait_for("READY=1", 20s)) << "see " << (dir / "terraind.log");
+  ASSERT_GE(thread_cpu_s(d.pid(), "terraind-rx"), 0.0) << "no thread named terraind-rx";
+
+  // Soft limit 0: the rx thread's ppoll on its one socket fails with EINVAL, every call.
+  const rlimit old = set_soft_nofile(d.pid(), 0);
+  std::this_thread::sleep_for(200ms);
+  const double cpu0 = thread_cpu_s(d.pid(), "terraind-rx");
+  std::this_thread::sleep_for(1500ms);
+  const double cpu = thread_cpu_s(d.pid(), "terraind-rx") - cpu0;
+  (void)set_soft_nofile(d.pid(), old.rlim_cur);
+  // Spinning, it would take the 1.5 s of a core; pausing 10 ms after each failure, a sliver.
+  EXPECT_LT(cpu, 0.3) << "the rx thread spun on its failing socket";
+
+  // The limit back: the capture is received and decoded again, and the failures were counted.
+  const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), ld.lidar_port, 4.0);
+  ASSERT_EQ(sent, 2702U);
+  const auto m = t::settled_metrics(ld.status_port, 2000, 20s);
+  ASSERT_TRUE(m.has_value()) << "the lidar socket was not read again";
+  auto metrics = *m;
+  EXPECT_GE(metrics["terraind_socket_errors_total"], 50.0);  // about one per 10 ms for 1.7 s
+  EXPECT_LE(metrics["terraind_socket_errors_total"], 400.0);
+  EXPECT_GE(metrics["terraind_packets_decoded_total"], 2000.0);
+
+  d.terminate();
+  EXPECT_EQ(d.wait(15s), 0) << t::slurp(dir / "terraind.log");
+  const std::string log = t::slurp(dir / "terraind.log");
+  EXPECT_NE(log.find("lidar socket: udp source: ppoll"), std::string::npos) << log;
+}
