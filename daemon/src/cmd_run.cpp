@@ -103,7 +103,8 @@ class RxThread {
         if (st == hal::ReadStatus::Error) {
           // Said on the first failure and every 100th after it; counted every time. A failing
           // socket fails again at once: without the pause this thread, SCHED_FIFO where
-          // permitted, would spin on its core. The socket's buffer holds 10 ms of packets.
+          // permitted, would spin on its core. The socket buffer (lidar.rcvbuf_bytes, seconds of
+          // packets) holds what arrives meanwhile.
           if (m_.socket_errors.get() % 100 == 0) {
             log_.log(LogLevel::Error, "lidar socket: %s", udp_.error().c_str());
           }
