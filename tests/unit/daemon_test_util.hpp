@@ -392,4 +392,30 @@ inline std::filesystem::path model_file(const std::filesystem::path& dir) {
   return out;
 }
 
+/// `terraind run` on config/examples/loopback.yaml with its lidar and status endpoint on free
+/// loopback ports and its CAN log and notify socket in `dir`, plus `sets` (KEY=VALUE, applied
+/// after those). The caller waits for READY=1 on `notify`.
+struct LoopbackDaemon {
+  std::uint16_t lidar_port = free_port(SOCK_DGRAM);
+  std::uint16_t status_port = free_port(SOCK_STREAM);
+  NotifySocket notify;
+  Child child;
+  LoopbackDaemon(const std::filesystem::path& dir, const std::vector<std::string>& sets)
+      : notify(dir / "notify.sock"), child(args(dir, sets), {notify.env()}, dir / "terraind.log") {}
+
+ private:
+  std::vector<std::string> args(const std::filesystem::path& dir, const std::vector<std::string>& sets) const {
+    std::vector<std::string> a{TERRAIND_BINARY, "run", "--config",
+                               (source_dir() / "config/examples/loopback.yaml").string(),
+                               "--set", "lidar.port=" + std::to_string(lidar_port),
+                               "--set", "status.address=127.0.0.1:" + std::to_string(status_port),
+                               "--set", "can.log_path=" + (dir / "commands.log").string()};
+    for (const std::string& x : sets) {
+      a.push_back("--set");
+      a.push_back(x);
+    }
+    return a;
+  }
+};
+
 }  // namespace terraind::test

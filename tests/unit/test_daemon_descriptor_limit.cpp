@@ -19,21 +19,10 @@ namespace t = terraind::test;
 
 namespace {
 
-/// `terraind run` on loopback.yaml, decode and commands only (no model), its status endpoint
-/// and lidar on free ports.
-struct LightDaemon {
-  std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
-  std::uint16_t status_port = t::free_port(SOCK_STREAM);
-  t::NotifySocket notify;
-  t::Child child;
+/// The loopback daemon with decoding and commands only (no model, no grid datagrams).
+struct LightDaemon : t::LoopbackDaemon {
   explicit LightDaemon(const std::filesystem::path& dir)
-      : notify(dir / "notify.sock"),
-        child({TERRAIND_BINARY, "run", "--config", (t::source_dir() / "config/examples/loopback.yaml").string(),
-               "--set", "lidar.port=" + std::to_string(lidar_port), "--set",
-               "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
-               "status.grid_publish_address=", "--set", "can.log_path=" + (dir / "commands.log").string(),
-               "--set", "model.path="},
-              {notify.env()}, dir / "terraind.log") {}
+      : t::LoopbackDaemon(dir, {"status.grid_publish_address=", "model.path="}) {}
 };
 
 /// Sets the soft RLIMIT_NOFILE of `pid` (raising it again needs no privilege); the old limits.

@@ -19,27 +19,13 @@ namespace t = terraind::test;
 
 namespace {
 
-/// `terraind run` on loopback.yaml with its lidar, status and CAN log on free ports / in
-/// `dir`, plus `sets` (KEY=VALUE); waits for READY=1.
-struct NavDaemon {
-  std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
-  std::uint16_t status_port = t::free_port(SOCK_STREAM);
-  t::NotifySocket notify;
-  t::Child child;
-  NavDaemon(const std::filesystem::path& dir, const std::vector<std::string>& sets)
-      : notify(dir / "notify.sock"), child(args(dir, sets), {notify.env()}, dir / "terraind.log") {}
-  std::vector<std::string> args(const std::filesystem::path& dir, const std::vector<std::string>& sets) const {
-    std::vector<std::string> a{TERRAIND_BINARY, "run", "--config",
-                               (t::source_dir() / "config/examples/loopback.yaml").string(),
-                               "--set", "lidar.port=" + std::to_string(lidar_port),
-                               "--set", "status.address=127.0.0.1:" + std::to_string(status_port),
-                               "--set", "can.log_path=" + (dir / "commands.log").string(),
-                               "--set", "model.path=" + t::model_file(dir).string()};
-    for (const std::string& s : sets) {
-      a.push_back("--set");
-      a.push_back(s);
-    }
-    return a;
+/// The loopback daemon with the shipped (or a freshly trained) model, plus `sets`.
+struct NavDaemon : t::LoopbackDaemon {
+  NavDaemon(const std::filesystem::path& dir, std::vector<std::string> sets)
+      : t::LoopbackDaemon(dir, with_model(dir, std::move(sets))) {}
+  static std::vector<std::string> with_model(const std::filesystem::path& dir, std::vector<std::string> sets) {
+    sets.push_back("model.path=" + t::model_file(dir).string());
+    return sets;
   }
 };
 
