@@ -53,17 +53,11 @@ TEST(DaemonSoak, LoopedCaptureHoldsMemoryThreadsAndDescriptorsSteady) {
   const double warmup_s = std::max(30.0, 0.1 * duration_s);
   const t::TempDir tmp("soak");
   const auto& dir = tmp.path();
-  const std::uint16_t lidar_port = t::free_port(SOCK_DGRAM);
-  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
-  t::NotifySocket notify(dir / "notify.sock");
-  const auto can_log = dir / "commands.log";
   // WATCHDOG_USEC 2 s: the daemon checks (and pings, while scans complete) every second.
-  t::Child d({TERRAIND_BINARY, "run", "--config",
-              (t::source_dir() / "config/examples/loopback.yaml").string(), "--set",
-              "lidar.port=" + std::to_string(lidar_port), "--set",
-              "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
-              "can.log_path=" + can_log.string()},
-             {notify.env(), "WATCHDOG_USEC=2000000"}, dir / "terraind.log");
+  t::LoopbackDaemon ld(dir, {}, {"WATCHDOG_USEC=2000000"});
+  t::Child& d = ld.child;
+  t::NotifySocket& notify = ld.notify;
+  const std::uint16_t lidar_port = ld.lidar_port, status_port = ld.status_port;
   ASSERT_TRUE(notify.wait_for("READY=1", 20s)) << "no READY=1; see " << (dir / "terraind.log");
 
   // The sender: the capture at its own speed, pass after pass, until the time is up.

@@ -394,16 +394,22 @@ inline std::filesystem::path model_file(const std::filesystem::path& dir) {
 
 /// `terraind run` on config/examples/loopback.yaml with its lidar and status endpoint on free
 /// loopback ports and its CAN log and notify socket in `dir`, plus `sets` (KEY=VALUE, applied
-/// after those). The caller waits for READY=1 on `notify`.
+/// after those) and `env` ("NAME=value", e.g. WATCHDOG_USEC). The caller waits for READY=1 on
+/// `notify`.
 struct LoopbackDaemon {
   std::uint16_t lidar_port = free_port(SOCK_DGRAM);
   std::uint16_t status_port = free_port(SOCK_STREAM);
   NotifySocket notify;
   Child child;
-  LoopbackDaemon(const std::filesystem::path& dir, const std::vector<std::string>& sets)
-      : notify(dir / "notify.sock"), child(args(dir, sets), {notify.env()}, dir / "terraind.log") {}
+  LoopbackDaemon(const std::filesystem::path& dir, const std::vector<std::string>& sets,
+                 std::vector<std::string> env = {})
+      : notify(dir / "notify.sock"), child(args(dir, sets), with_notify(std::move(env)), dir / "terraind.log") {}
 
  private:
+  std::vector<std::string> with_notify(std::vector<std::string> env) const {
+    env.push_back(notify.env());
+    return env;
+  }
   std::vector<std::string> args(const std::filesystem::path& dir, const std::vector<std::string>& sets) const {
     std::vector<std::string> a{TERRAIND_BINARY, "run", "--config",
                                (source_dir() / "config/examples/loopback.yaml").string(),
