@@ -236,8 +236,8 @@ struct Telemetry::Impl {
     acceptor->async_accept([this](const boost::system::error_code& ec, tcp::socket s) {
       if (stopping || ec == asio::error::operation_aborted) return;
       if (ec) {
-        // Descriptors exhausted (EMFILE / ENFILE), no buffers, a connection aborted: the
-        // endpoint must not go dark for good. Counted, said on the first and every 100th,
+        // Descriptors exhausted (EMFILE / ENFILE), no buffers or memory (ENOBUFS / ENOMEM): the
+        // endpoint must not go dark for good (Asio itself retries an aborted connection). Counted, said on the first and every 100th,
         // tried again after 100 ms (a connection still waiting would fail as fast).
         const std::uint64_t n = in.metrics->status_accept_errors.get();
         in.metrics->status_accept_errors.add();
