@@ -63,6 +63,7 @@ void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
     const char* name;
     const char* help;
     const Counter NavSensorMetrics::*field;
+    const char* type = "counter";
   };
   static constexpr Family kFamilies[] = {
       {"terraind_nav_bytes_total", "Bytes read from the IMU / GPS serial port.", &NavSensorMetrics::bytes},
@@ -77,19 +78,15 @@ void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
       {"terraind_nav_reconnects_total", "Times the lost serial port was opened again.", &NavSensorMetrics::reconnects},
       {"terraind_nav_clock_restarts_total", "Times the device's clock went back (the anchor started again).",
        &NavSensorMetrics::clock_restarts},
+      {"terraind_nav_port_lost", "1 while the serial port is lost and not open again.", &NavSensorMetrics::port_lost,
+       "gauge"},
   };
   for (const Family& f : kFamilies) {
-    o << "# HELP " << f.name << ' ' << f.help << "\n# TYPE " << f.name << " counter\n";
+    o << "# HELP " << f.name << ' ' << f.help << "\n# TYPE " << f.name << ' ' << f.type << '\n';
     for (int i = 0; i < kNumNavSensors; ++i) {
       o << f.name << "{sensor=\"" << nav_sensor_name(static_cast<NavSensor>(i)) << "\"} "
         << (m.nav[static_cast<std::size_t>(i)].*f.field).get() << '\n';
     }
-  }
-  o << "# HELP terraind_nav_port_lost 1 while the serial port is lost and not open again.\n"
-       "# TYPE terraind_nav_port_lost gauge\n";
-  for (int i = 0; i < kNumNavSensors; ++i) {
-    o << "terraind_nav_port_lost{sensor=\"" << nav_sensor_name(static_cast<NavSensor>(i)) << "\"} "
-      << m.nav[static_cast<std::size_t>(i)].port_lost.get() << '\n';
   }
 }
 

@@ -237,8 +237,9 @@ struct Telemetry::Impl {
       if (stopping || ec == asio::error::operation_aborted) return;
       if (ec) {
         // Descriptors exhausted (EMFILE / ENFILE), no buffers or memory (ENOBUFS / ENOMEM): the
-        // endpoint must not go dark for good (Asio itself retries an aborted connection). Counted, said on the first and every 100th,
-        // tried again after 100 ms (a connection still waiting would fail as fast).
+        // endpoint must not go dark for good (Asio itself retries an aborted connection).
+        // Counted, said on the first and every 100th, tried again after 100 ms (a connection
+        // still waiting would fail as fast).
         const std::uint64_t n = in.metrics->status_accept_errors.get();
         in.metrics->status_accept_errors.add();
         if (n % 100 == 0) {

@@ -100,12 +100,16 @@ void expect_every_frame_valid(const t::TestEcu& ecu) {
 
 }  // namespace
 
-TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
+// Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
+// scan's planning past it (ASan/UBSan keep up: those tests run there).
 #ifdef TERRAIND_SANITIZED_THREAD
-  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
-  // scan's planning past it (ASan/UBSan keep up: they run it).
-  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
+#define SKIP_FRAME_TIMING_UNDER_TSAN() GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build"
+#else
+#define SKIP_FRAME_TIMING_UNDER_TSAN() static_cast<void>(0)
 #endif
+
+TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
+  SKIP_FRAME_TIMING_UNDER_TSAN();
   t::TestEcu ecu;
   Daemon d("safety-feed", ecu.port(),
            {"--set", "safety.lidar_timeout_s=0.3", "--set", "safety.plan_timeout_s=0.3", "--set",
@@ -172,11 +176,7 @@ TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
 }
 
 TEST(SafetyDaemon, EStopThroughFileGpioGivesEmergencyStopAndDropsSystemOk) {
-#ifdef TERRAIND_SANITIZED_THREAD
-  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
-  // scan's planning past it (ASan/UBSan keep up: they run it).
-  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
-#endif
+  SKIP_FRAME_TIMING_UNDER_TSAN();
   t::TestEcu ecu;
   Daemon d("safety-estop", ecu.port(),
            {"--set", "safety.resume_after_s=0.3", "--set", "safety.max_consecutive_misses=1000"});
@@ -241,11 +241,7 @@ TEST(SafetyDaemon, EStopThroughFileGpioGivesEmergencyStopAndDropsSystemOk) {
 }
 
 TEST(SafetyDaemon, PlannerOverrunningTheDeadlineStops) {
-#ifdef TERRAIND_SANITIZED_THREAD
-  // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
-  // scan's planning past it (ASan/UBSan keep up: they run it).
-  GTEST_SKIP() << "timing test: skipped in the ThreadSanitizer build";
-#endif
+  SKIP_FRAME_TIMING_UNDER_TSAN();
   t::TestEcu ecu;
   Daemon d("safety-deadline", ecu.port(),
            {"--set", "planner.inject_delay_ms=130", "--set", "safety.max_consecutive_misses=3",

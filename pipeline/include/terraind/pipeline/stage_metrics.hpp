@@ -219,11 +219,12 @@ struct PipelineMetrics {
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry
-  Counter status_accept_errors; ///< failed accepts of the status endpoint (telemetry; retried)
   Counter grids_overwritten;    ///< handed over before telemetry took the previous one
   Counter miss_run_current;     ///< consecutive end-to-end misses, now
   Counter miss_run_longest;     ///< longest run of consecutive end-to-end misses
   std::atomic<std::int64_t> last_scan_done_ns{0};  ///< monotonic time the last scan finished
+  // telemetry thread writes this one.
+  Counter status_accept_errors; ///< failed accepts of the status endpoint (each retried)
   std::array<StageStats, kNumStages> stages{};
 
   [[nodiscard]] StageStats& stage(Stage s) noexcept { return stages[static_cast<std::size_t>(s)]; }
