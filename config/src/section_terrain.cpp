@@ -1,6 +1,7 @@
 // grid:, features:, mrf:, model: sections.
 #include "reader.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
 #include "terraind/pipeline/terrain/features.hpp"
 
 namespace terraind::config::detail {
@@ -101,6 +102,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("blind_radius_m", m.blind_radius_m, 0.0, 50.0);
     r.get("threads", m.threads, 1, 256);
     r.get("seed", m.seed);
+    r.get("runs", m.runs, 1, terrain::kMaxRuns);
     r.get("warm_start", m.warm_start);
     if (m.t_end > m.t_start) r.fail("t_end", "must not exceed t_start");
     r.finish();

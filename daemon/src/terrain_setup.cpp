@@ -56,6 +56,7 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.schedule.t_end = static_cast<float>(c.mrf.t_end);
   k.schedule.stop_change_fraction = static_cast<float>(c.mrf.stop_change_fraction);
   k.seed = c.mrf.seed;
+  k.runs = c.mrf.runs;
   k.sampler = c.mrf.sampler;
   k.threads = c.mrf.threads;
   k.max_points = c.features.max_points;

@@ -5,7 +5,8 @@
 // the real-time log ring) runs the real HDL-32E capture three times over; after a warm-up of a
 // few scans, not one allocation may happen on any thread. Then SemanticKITTI sequence 04 runs
 // through the scan path with tracking, where cars are tracked as moving and handed to the
-// MRF prior and the planner: none there either.
+// MRF prior and the planner: none there either. The HDL-32E part classifies with the
+// consensus of three annealing runs (mrf.runs 3), the KITTI part with one.
 // Own executable (tests/cmake/daemon.cmake): the replaced operators must not disturb the other
 // tests. Usage: terraind_alloc_test MODEL_FILE OUT_DIR
 #include <atomic>
@@ -135,7 +136,7 @@ int main(int argc, char** argv) {
   const config::Config cfg = config::load_file(
       test::source_dir() / "config/examples/hdl32e.yaml",
       {std::string("model.path=") + argv[1], "egomotion.guess=ekf", "egomotion.imu.device=not-opened",
-       "egomotion.imu.gnss=true", "tracking.enabled=true"});
+       "egomotion.imu.gnss=true", "tracking.enabled=true", "mrf.runs=3"});
 
   // The capture, preloaded (reading the file is not the pipeline's work).
   std::vector<hal::Datagram> packets;

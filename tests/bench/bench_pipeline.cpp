@@ -26,10 +26,12 @@
 #include <vector>
 
 #include "terraind/config/config.hpp"
+#include "terraind/config/model_file.hpp"
 #include "terraind/daemon/commands.hpp"
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/daemon/perception.hpp"
 #include "terraind/daemon/stage_factory.hpp"
+#include "terraind/daemon/terrain_setup.hpp"
 #include "terraind/hal/pcap_source.hpp"
 #include "test_data.hpp"
 
@@ -166,6 +168,39 @@ void BM_Pipeline_KittiHdl64eTracking(benchmark::State& state) {
   kitti_pipeline(state, {"tracking.enabled=true"}, "04");
 }
 BENCHMARK(BM_Pipeline_KittiHdl64eTracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+// BM_Classify_RellisOs1 / ...OneRun: the RELLIS-3D Ouster OS1-64 scan (131,072 points,
+// off-road) through the terrain classifier of rellis-os1.yaml and its model, what
+// `terraind classify` runs per scan: as shipped (mrf.runs 9, the consensus of nine annealing
+// runs) and with one run, the cost of the consensus as a ratio in one run. Counters: mrf_ms
+// (the sampler stage, wall) and process CPU per scan.
+void rellis_classify(benchmark::State& state, const std::vector<std::string>& overrides) {
+  const fs::path scan = test::data("rellis3d-00000/000104.bin");
+  if (!fs::exists(scan)) {
+    state.SkipWithError("no RELLIS-3D scan in ../shared/data");
+    return;
+  }
+  const config::Config cfg = config::load_file(test::source_dir() / "config/examples/rellis-os1.yaml", overrides);
+  terrain::TerrainClassifier c(setup::classifier_config(cfg),
+                               config::load_model_file(test::source_dir() / "config/models/os1-rellis.yaml"));
+  const std::vector<Point> pts = files::read_kitti_scan(scan);
+  std::vector<std::uint8_t> labels(pts.size());
+  double mrf_ms = 0.0;
+  const std::int64_t cpu0 = process_cpu_ns();
+  for (auto _ : state) {
+    mrf_ms += c.classify(pts, labels).times.mrf_ms;
+    benchmark::DoNotOptimize(labels.data());
+  }
+  const auto n = static_cast<double>(state.iterations());
+  state.counters["mrf_ms"] = mrf_ms / n;
+  state.counters["process_cpu_ms_per_scan"] = static_cast<double>(process_cpu_ns() - cpu0) * 1e-6 / n;
+  state.counters["runs"] = static_cast<double>(cfg.mrf.runs);
+}
+
+void BM_Classify_RellisOs1(benchmark::State& state) { rellis_classify(state, {}); }
+BENCHMARK(BM_Classify_RellisOs1)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+void BM_Classify_RellisOs1OneRun(benchmark::State& state) { rellis_classify(state, {"mrf.runs=1"}); }
+BENCHMARK(BM_Classify_RellisOs1OneRun)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 /// A real capture, datagram by datagram, through the configuration's pipeline with its own
 /// model (the HDL-64E model where that is missing); one iteration is the whole capture.

@@ -140,6 +140,8 @@ const std::vector<BadCase>& bad_cases() {
        {"key 'tracking.prediction_step_s'", "at most 1000 steps"}},
       {"intensity_mismatch_unknown", "features:\n  intensity_mismatch: ignore\n", {},
        {"bad.yaml:2", "key 'features.intensity_mismatch'", "unknown value 'ignore'", "drop, keep"}},
+      {"mrf_runs_zero", "mrf:\n  runs: 0\n", {}, {"bad.yaml:2", "key 'mrf.runs'", "out of range [1, 31]"}},
+      {"set_mrf_runs_too_many", "", {"mrf.runs=32"}, {"(--set)", "key 'mrf.runs'", "out of range [1, 31]"}},
   };
   return cases;
 }

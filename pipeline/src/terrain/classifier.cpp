@@ -95,6 +95,9 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
       }
     }
   }
+  if (config.runs < 1 || config.runs > kMaxRuns) {
+    throw std::invalid_argument("runs must be 1.." + std::to_string(kMaxRuns));
+  }
   if (config.min_points < 1) throw std::invalid_argument("min_points must be at least 1");
   if (config.self_filter.enabled) {
     const auto& b = config.self_filter;
@@ -211,6 +214,11 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   sc.threads = config.threads;
   sampler_ = mrf::make_sampler(config.sampler, sc);
   if (!sampler_) throw std::invalid_argument("unknown sampler '" + config.sampler + "'");
+  if (config.runs > 1) {
+    run_start_.assign(cells, Terrain::Unknown);
+    run_first_.assign(cells, Terrain::Unknown);
+    run_votes_.assign(cells, {});
+  }
 }
 
 TerrainClassifier::~TerrainClassifier() = default;
@@ -686,6 +694,40 @@ void TerrainClassifier::flat_ground_cells() {
   }
 }
 
+void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
+  // Each run anneals from the same start with its own random stream; a patch whose labels'
+  // feature energies lie close freezes into whichever label its early, hot sweeps favour, so
+  // one run's end state is one draw among them. The per-cell majority over the runs is the
+  // labelling most of them agree on, in the spirit of the maximiser of the posterior marginals
+  // (docs/terrain.md, "Consensus of runs"). A tie with the first run's label keeps it.
+  std::copy(grid_.labels.begin(), grid_.labels.end(), run_start_.begin());
+  std::fill(run_votes_.begin(), run_votes_.end(), std::array<std::uint8_t, static_cast<std::size_t>(kNumTerrain)>{});
+  stats_.sweeps = 0;
+  stats_.sampler_status = mrf::ProblemStatus::Ok;
+  const std::size_t cells = run_start_.size();
+  for (int r = 0; r < config_.runs; ++r) {
+    if (r > 0) std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
+    const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, run_seed(config_.seed, r));
+    stats_.sweeps += ss.sweeps;
+    if (ss.status != mrf::ProblemStatus::Ok) {
+      // the problem itself is refused (every run would be): grid left at the start labels
+      stats_.sampler_status = ss.status;
+      std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
+      return;
+    }
+    if (r == 0) std::copy(grid_.labels.begin(), grid_.labels.end(), run_first_.begin());
+    for (std::size_t c = 0; c < cells; ++c) ++run_votes_[c][static_cast<std::size_t>(grid_.labels[c])];
+  }
+  for (std::size_t c = 0; c < cells; ++c) {
+    const auto& v = run_votes_[c];
+    Terrain best = run_first_[c];
+    for (std::size_t l = 0; l < v.size(); ++l) {
+      if (v[l] > v[static_cast<std::size_t>(best)]) best = static_cast<Terrain>(l);
+    }
+    grid_.labels[c] = best;
+  }
+}
+
 void TerrainClassifier::on_sampler_threads(const std::function<void(int)>& fn) {
   sampler_->on_worker_threads(fn);
 }
@@ -776,9 +818,13 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   // The labels above are the starting point (warm start); the sampler anneals from there.
   mrf::Schedule schedule = config_.schedule;
   schedule.warm_start = true;
-  const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
-  stats_.sweeps = ss.sweeps;
-  stats_.sampler_status = ss.status;
+  if (config_.runs == 1) {
+    const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
+    stats_.sweeps = ss.sweeps;
+    stats_.sampler_status = ss.status;
+  } else {
+    consensus(schedule);
+  }
   if (config_.flat_ground_m > 0.0) flat_ground_cells();
   if (config_.cell_obstacle_m > 0.0) {
     // A cell needs cell_obstacle_min_points points that high. With 2 or more, one return in the

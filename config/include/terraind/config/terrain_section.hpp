@@ -84,6 +84,7 @@ struct MrfConfig {
   double blind_radius_m = 0.0;    ///< no-data cells nearer than this to the sensor stay Unknown
   int threads = 2;                ///< sampler worker threads (multicore / production)
   std::uint64_t seed = 1;
+  int runs = 1;                   ///< annealing runs per scan whose per-cell majority is kept
   bool warm_start = true;         ///< start from the previous scan's labels
 };
 

@@ -109,8 +109,22 @@ struct ClassifierConfig {
   std::string sampler = "production";  ///< basic | feature | multicore | production (mrf/sampler.hpp)
   int threads = 2;                  ///< sampler threads (multicore, production)
   std::uint64_t seed = 1;
+  /// Independent annealing runs per scan (1..kMaxRuns). With more than one, each cell takes
+  /// the label most of the runs gave it (ties: the first run's), the consensus of the runs
+  /// instead of one run's end state; run r anneals with run_seed(seed, r) from the same start.
+  /// 1 is the thesis' single run.
+  int runs = 1;
   std::size_t max_points = 1U << 19;  ///< points per scan the buffers hold (more are dropped)
 };
+
+/// Most annealing runs per scan (ClassifierConfig::runs).
+inline constexpr int kMaxRuns = 31;
+
+/// The sampler seed of annealing run `run` (0-based) of a scan: run 0 keeps the configured
+/// seed, so one run is the single-run classifier; the others step by the 64-bit golden ratio.
+constexpr std::uint64_t run_seed(std::uint64_t seed, int run) {
+  return seed + static_cast<std::uint64_t>(run) * std::uint64_t{0x9E3779B97F4A7C15};
+}
 
 /// Wall and CPU time per stage of one scan (milliseconds).
 struct StageTimes {
@@ -259,6 +273,8 @@ class TerrainClassifier {
   void ring_slopes(std::span<const Point> points, bool follow);
   void build_problem();
   void flat_ground_cells();
+  /// runs > 1: anneals config_.runs times from grid_.labels and leaves their per-cell majority
+  void consensus(const mrf::Schedule& schedule);
   /// Street and Rough cells of the grid's current labels in the (2 radius + 1)^2 square
   /// around cell c (c itself included).
   struct GroundVotes {
@@ -315,6 +331,10 @@ class TerrainClassifier {
   float intensity_lo_ = -std::numeric_limits<float>::infinity();  ///< see ScanStats
   float intensity_hi_ = std::numeric_limits<float>::infinity();
   std::unique_ptr<mrf::Sampler> sampler_;
+  // runs > 1: the start labels every run begins from, the first run's labels (ties), and the
+  // votes per cell and label (allocated only then)
+  std::vector<Terrain> run_start_, run_first_;
+  std::vector<std::array<std::uint8_t, static_cast<std::size_t>(kNumTerrain)>> run_votes_;
   std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
   LabelGrid grid_;
   ScanStats stats_;
