@@ -54,9 +54,9 @@ features:
 mrf:
   alpha: 0.4
   beta: 1.0
-  # Street's feature energy raised by 0.4: a sparse or smooth patch of dirt is not called
-  # Street on a near thing (half splits summed, 12 seeds, with the runs below: Street P / R
-  # 0.925 / 0.893 -> 0.939 / 0.864, Rough 0.788 / 0.792 -> 0.750 / 0.828; docs/terrain.md)
+  # Street's feature energy raised by 0.4, a prior against Street: dirt whose features read
+  # nearly as smooth as concrete stays Rough (half splits summed, 12 seeds, with the runs below: Street P / R
+  # 0.925 / 0.893 -> 0.939 / 0.864, Rough 0.789 / 0.790 -> 0.750 / 0.828; docs/terrain.md)
   label_bias: [0.4, 0.0, 0.0]
   sampler: production
   sweeps: 20
@@ -70,7 +70,8 @@ mrf:
   seed: 1
   # each cell takes the label most of nine annealing runs give it (seeds from mrf.seed): one
   # run's end state depends on its random stream by +-0.03 in Street / Rough on these scans,
-  # the consensus by about a third of that (docs/terrain.md, "Consensus of runs"); 9 x 0.4 ms
+  # the consensus by about a third of that (docs/terrain.md, "Consensus of runs"); the MRF
+  # stage takes 4.3 ms instead of 0.5 ms per scan
   runs: 9
 
 # Egomotion (thesis 4.5): each scan registered against the previous one by 2D ICP on virtual
