@@ -44,6 +44,7 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
   constexpr int kRuns = 5;
   constexpr std::uint64_t kSeed = 7;
   std::vector<std::vector<Terrain>> single;
+  single.reserve(kRuns);
   for (int r = 0; r < kRuns; ++r) single.push_back(grid_of(1, tt::run_seed(kSeed, r), pts));
   const std::vector<Terrain> consensus = grid_of(kRuns, kSeed, pts);
   ASSERT_EQ(consensus.size(), single[0].size());
