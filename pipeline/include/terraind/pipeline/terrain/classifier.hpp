@@ -144,7 +144,7 @@ struct ScanStats {
   std::size_t dropped = 0;         ///< beyond max_points (labelled Unknown)
   std::size_t self_filtered = 0;   ///< inside the self-filter box (the vehicle; labelled Unknown)
   int data_cells = 0;
-  int sweeps = 0;
+  int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
   mrf::ProblemStatus sampler_status = mrf::ProblemStatus::Ok;  ///< not Ok: grid left at the start labels
   /// Mean intensity of the scan's binned points (after intensity_scale); NaN without points.
   float mean_intensity = std::numeric_limits<float>::quiet_NaN();
