@@ -166,6 +166,7 @@ int replay(int argc, char** argv) {
   so.seed = seed;
   so.replay = true;
   so.command_log = out / "commands.log";
+  so.points_input = args.has("scans");
   if (args.has("pcap") && cfg.lidar.sensor == "auto") {
     so.detected_model = detect_sensor(args.get("pcap"), cfg.lidar.port);
   }

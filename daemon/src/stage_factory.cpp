@@ -536,7 +536,10 @@ vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
 Stages make_stages(const config::Config& c, const StageOptions& opt) {
   Stages s;
   // decode + assemble
-  {
+  if (opt.points_input && c.lidar.sensor == "auto" && c.lidar.calibration.empty() &&
+      opt.detected_model == vd::SensorModel::Unknown) {
+    s.absent.emplace_back("decode, assemble (the scans arrive as points; lidar.sensor auto names no Velodyne)");
+  } else {
     vd::Calibration cal;
     vd::SensorModel model = vd::SensorModel::Unknown;
     if (!c.lidar.calibration.empty()) {

@@ -170,6 +170,38 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
       << a.at("commands.log").substr(0, 80);
 }
 
+// A folder of scans from a lidar that is no Velodyne (RELLIS-3D's Ouster OS1-64, KITTI layout)
+// with its configuration (lidar.sensor auto, no calibration): the points need no decoder, so
+// replay runs the pipeline without one instead of refusing to start, and its first scan's
+// labels are those `terraind classify` gives the same scan (nothing carried yet).
+TEST(DaemonReplay, AScanFolderOfAnotherLidarNeedsNoVelodyneDecoder) {
+  const t::TempDir tmp("replay-ouster");
+  const auto& dir = tmp.path();
+  const auto model = t::source_dir() / "config/models/os1-rellis.yaml";
+  const auto scans = t::data("rellis3d-00000");
+  ASSERT_EQ(replay(dir / "a", model, "1", "--scans", scans, "rellis-os1.yaml"), 0) << slurp(dir.string() + "/a.log");
+  EXPECT_NE(slurp(dir.string() + "/a.log").find("stage absent: decode, assemble (the scans arrive as points"),
+            std::string::npos);
+  const std::string cmd = std::string(TERRAIND_BINARY) + " classify --config " +
+                          (t::source_dir() / "config/examples/rellis-os1.yaml").string() + " --model " +
+                          model.string() + " --in " + (scans / "000104.bin").string() + " --points-out " +
+                          (dir / "c.u8").string() + " --grid-out " + (dir / "c").string() + " > " +
+                          (dir / "c.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "c.log");
+  const std::string replayed = slurp(dir / "a" / "points" / "000000.u8");
+  EXPECT_EQ(replayed.size(), 131072U);
+  EXPECT_EQ(replayed, slurp(dir / "c.u8"));
+  EXPECT_EQ(slurp(dir / "a" / "grids" / "000000.pgm"), slurp(dir / "c.pgm"));
+  const std::string mj = slurp(dir / "a" / "metrics.json");
+  EXPECT_NE(mj.find("\"scans_total\": 1"), std::string::npos) << mj;
+  // Packets still need the sensor: run with the same configuration refuses to start.
+  const std::string run = "timeout 20 " + std::string(TERRAIND_BINARY) + " run --config " +
+                          (t::source_dir() / "config/examples/rellis-os1.yaml").string() +
+                          " --set model.path=" + model.string() + " > " + (dir / "r.log").string() + " 2>&1";
+  EXPECT_NE(std::system(run.c_str()), 0);
+  EXPECT_NE(slurp(dir / "r.log").find("lidar.sensor is 'auto'"), std::string::npos) << slurp(dir / "r.log");
+}
+
 // With egomotion (the example configuration: ICP on virtual scans, carry-over), the replayed
 // grids hold the classification of the blind zone round the car from the scans before; with
 // egomotion.source none that zone stays Unknown. Every scan after the first is registered.

@@ -18,6 +18,10 @@ struct StageOptions {
   std::filesystem::path command_log;  ///< replay: commands.log in --out (can-utils log)
   /// Sensor recognised from the capture (replay with lidar.sensor: auto); Unknown otherwise.
   hal::velodyne::SensorModel detected_model = hal::velodyne::SensorModel::Unknown;
+  /// The scans arrive as points (replay --scans), not as packets: with lidar.sensor auto and
+  /// nothing to tell the sensor (no calibration), there is no decoder instead of an error
+  /// (an Ouster's or any other lidar's scans in KITTI layout).
+  bool points_input = false;
   /// The navigation readers' rings (run with egomotion.imu / gps devices; nav_readers.hpp):
   /// the egomotion thread drains them into the EKF. They outlive the stages.
   std::vector<NavRing*> nav_rings;
