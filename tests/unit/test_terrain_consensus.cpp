@@ -23,11 +23,13 @@ namespace tt = terraind::terrain;
 namespace t = terraind::test;
 using terraind::Terrain;
 
-std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts) {
+std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts,
+                             int threads = 2) {
   const auto cfg = terraind::config::load_file(
       t::source_dir() / "config/examples/rellis-os1.yaml",
       {"features.cell_obstacle_m=0", "features.edge_obstacle_m=0", "features.flat_ground_m=0",
-       "mrf.runs=" + std::to_string(runs), "mrf.seed=" + std::to_string(seed)});
+       "mrf.runs=" + std::to_string(runs), "mrf.seed=" + std::to_string(seed),
+       "mrf.threads=" + std::to_string(threads)});
   tt::TerrainClassifier c(terraind::setup::classifier_config(cfg),
                           terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml"));
   std::vector<std::uint8_t> out(pts.size());
@@ -67,6 +69,16 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
   // first run in some cells (else returning the first run would pass too).
   EXPECT_GT(disputed, 100U);
   EXPECT_GT(not_first, 20U);
+}
+
+// As repeatable as one run: the same seed gives the same grid, on one sampler thread as on two
+// (the production sampler's random numbers depend on the position in the work only).
+TEST(TerrainConsensus, TheVoteIsRepeatableForAnyThreadCount) {
+  const auto pts = t::read_scan_points(t::data("rellis3d-00000/000104.bin"));
+  const std::vector<Terrain> a = grid_of(5, 3, pts);
+  EXPECT_EQ(grid_of(5, 3, pts), a);
+  EXPECT_EQ(grid_of(5, 3, pts, 1), a);
+  EXPECT_NE(grid_of(5, 4, pts), a);  // and the seed does matter
 }
 
 TEST(TerrainConsensus, TheRunCountIsValidated) {
