@@ -33,9 +33,11 @@ int classify(int argc, char** argv) {
             << st.dropped << " dropped), "
             << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride();
   if (classifier.ring_count() > 0) std::cout << " (" << classifier.ring_count() << " rings)";
-  std::cout << ", "
-            << st.sweeps << " sweeps, "
-            << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
+  std::cout << ", " << st.sweeps << " sweeps";
+  if (classifier.config().runs > 1) {
+    std::cout << " in " << classifier.config().runs << " runs (" << st.disputed_cells << " cells disputed)";
+  }
+  std::cout << ", " << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
   if (st.intensity_out_of_model_range) {
     std::cerr << "terraind classify: warning: mean intensity " << st.mean_intensity
               << " is outside the model's intensity range: set features.intensity_scale, or use a "

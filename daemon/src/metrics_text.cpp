@@ -136,6 +136,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           m.egomotion_lost.get());
   gauge(o, "terraind_carried_cells", "Cells of the last grid holding a label carried over from earlier scans.",
         m.carried_cells.get());
+  gauge(o, "terraind_mrf_disputed_cells",
+        "Cells of the last grid the annealing runs did not agree on (mrf.runs > 1; 0 with one run).",
+        m.disputed_cells.get());
   counter(o, "terraind_egomotion_ekf_guesses_total",
           "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
           m.egomotion_ekf_guesses.get());
@@ -226,6 +229,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()
+    << ",\n  \"mrf_disputed_cells\": " << m.disputed_cells.get()
     << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get()
     << ",\n  \"detections\": " << m.detections.get()
     << ",\n  \"tracks\": {\"started\": " << m.tracks_started.get() << ", \"confirmed\": " << m.tracks_confirmed.get()

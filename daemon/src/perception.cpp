@@ -195,6 +195,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       m_.egomotion_matched.add();
     }
     m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));
+    m_.disputed_cells.set(static_cast<std::uint64_t>(counts.disputed_cells));
     if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
     if (counts.tracking) {
       const tracking::TrackerStats& t = *counts.tracking;

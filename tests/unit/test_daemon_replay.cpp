@@ -194,6 +194,13 @@ TEST(DaemonReplay, AScanFolderOfAnotherLidarNeedsNoVelodyneDecoder) {
   EXPECT_EQ(slurp(dir / "a" / "grids" / "000000.pgm"), slurp(dir / "c.pgm"));
   const std::string mj = slurp(dir / "a" / "metrics.json");
   EXPECT_NE(mj.find("\"scans_total\": 1"), std::string::npos) << mj;
+  // The nine runs of rellis-os1.yaml disagree on some cells; classify says on how many.
+  const auto at = mj.find("\"mrf_disputed_cells\": ");
+  ASSERT_NE(at, std::string::npos) << mj;
+  const long disputed = std::stol(mj.substr(at + 22));
+  EXPECT_GT(disputed, 100);
+  EXPECT_NE(slurp(dir / "c.log").find("in 9 runs (" + std::to_string(disputed) + " cells disputed)"), std::string::npos)
+      << slurp(dir / "c.log");
   // Packets still need the sensor: run with the same configuration refuses to start.
   const std::string run = "timeout 20 " + std::string(TERRAIND_BINARY) + " run --config " +
                           (t::source_dir() / "config/examples/rellis-os1.yaml").string() +

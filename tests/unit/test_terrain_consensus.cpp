@@ -23,6 +23,8 @@ namespace tt = terraind::terrain;
 namespace t = terraind::test;
 using terraind::Terrain;
 
+int g_disputed = -1;  // ScanStats::disputed_cells of the last grid_of()
+
 std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts,
                              int threads = 2) {
   const auto cfg = terraind::config::load_file(
@@ -36,6 +38,7 @@ std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<ter
   const tt::ScanStats& s = c.classify(pts, out);
   EXPECT_EQ(s.sampler_status, terraind::mrf::ProblemStatus::Ok);
   EXPECT_EQ(s.sweeps, runs * 20);  // the shipped schedule: 20 sweeps a run, no early stop
+  g_disputed = s.disputed_cells;
   return {c.grid().labels.begin(), c.grid().labels.end()};
 }
 
@@ -49,6 +52,7 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
   single.reserve(kRuns);
   for (int r = 0; r < kRuns; ++r) single.push_back(grid_of(1, tt::run_seed(kSeed, r), pts));
   const std::vector<Terrain> consensus = grid_of(kRuns, kSeed, pts);
+  const int reported = g_disputed;
   ASSERT_EQ(consensus.size(), single[0].size());
   EXPECT_EQ(tt::run_seed(kSeed, 0), kSeed);  // one run is the single-run classifier
 
@@ -65,6 +69,9 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
     if (consensus[c] != expect) ++wrong;
   }
   EXPECT_EQ(wrong, 0U);
+  EXPECT_EQ(static_cast<std::size_t>(reported), disputed);  // ScanStats::disputed_cells
+  (void)grid_of(1, kSeed, pts);
+  EXPECT_EQ(g_disputed, 0);
   // The runs do disagree (else the vote would decide nothing), and the majority overrules the
   // first run in some cells (else returning the first run would pass too).
   EXPECT_GT(disputed, 100U);

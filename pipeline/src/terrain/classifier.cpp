@@ -703,6 +703,7 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
   std::copy(grid_.labels.begin(), grid_.labels.end(), run_start_.begin());
   std::fill(run_votes_.begin(), run_votes_.end(), std::array<std::uint8_t, static_cast<std::size_t>(kNumTerrain)>{});
   stats_.sweeps = 0;
+  stats_.disputed_cells = 0;
   stats_.sampler_status = mrf::ProblemStatus::Ok;
   const std::size_t cells = run_start_.size();
   for (int r = 0; r < config_.runs; ++r) {
@@ -718,12 +719,14 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
     if (r == 0) std::copy(grid_.labels.begin(), grid_.labels.end(), run_first_.begin());
     for (std::size_t c = 0; c < cells; ++c) ++run_votes_[c][static_cast<std::size_t>(grid_.labels[c])];
   }
+  const auto unanimous = static_cast<std::uint8_t>(config_.runs);
   for (std::size_t c = 0; c < cells; ++c) {
     const auto& v = run_votes_[c];
     Terrain best = run_first_[c];
     for (std::size_t l = 0; l < v.size(); ++l) {
       if (v[l] > v[static_cast<std::size_t>(best)]) best = static_cast<Terrain>(l);
     }
+    if (v[static_cast<std::size_t>(best)] != unanimous) ++stats_.disputed_cells;
     grid_.labels[c] = best;
   }
 }
@@ -821,6 +824,7 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   if (config_.runs == 1) {
     const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
     stats_.sweeps = ss.sweeps;
+    stats_.disputed_cells = 0;
     stats_.sampler_status = ss.status;
   } else {
     consensus(schedule);

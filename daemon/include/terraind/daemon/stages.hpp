@@ -48,6 +48,7 @@ struct TerrainScanCounts {
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans
+  int disputed_cells = 0;           ///< cells the annealing runs disagreed on (mrf.runs > 1)
   bool ekf_guess = false;           ///< the registration started from the EKF's motion
   bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
   /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).

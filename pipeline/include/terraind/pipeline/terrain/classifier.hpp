@@ -145,6 +145,9 @@ struct ScanStats {
   std::size_t self_filtered = 0;   ///< inside the self-filter box (the vehicle; labelled Unknown)
   int data_cells = 0;
   int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
+  /// Cells the annealing runs did not all give the same label (runs > 1; 0 with one run): how
+  /// much of the labelling the random stream, not the data, decides.
+  int disputed_cells = 0;
   mrf::ProblemStatus sampler_status = mrf::ProblemStatus::Ok;  ///< not Ok: grid left at the start labels
   /// Mean intensity of the scan's binned points (after intensity_scale); NaN without points.
   float mean_intensity = std::numeric_limits<float>::quiet_NaN();
