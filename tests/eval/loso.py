@@ -2,7 +2,7 @@
 """Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
 
 Usage: tests/eval/loso.py [--set key=value ...] [--kitti-only|--rellis-only] [--seeds N]
-                          [--kitti DIR --kitti-config FILE]
+                          [--kitti DIR --kitti-config FILE] [--rellis-split y|x]
 Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
 for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
 evaluates on the other (both ways). Run from the repository root after building.
@@ -12,6 +12,8 @@ stream, and on one RELLIS-3D half a figure moves by several hundredths between s
 --kitti DIR takes the five sequences from DIR (e.g. scans thinned by tests/eval/thin_rings.py)
 and --kitti-config FILE classifies them with that configuration instead of hdl64e-kitti.yaml;
 the --set overrides apply to both training and evaluation.
+--rellis-split x cuts the RELLIS-3D scan by the plane x = 0 (ahead / behind) instead of y = 0
+(left / right), a second split of the one off-road scan.
 """
 import json, subprocess, sys, tempfile, os
 
@@ -80,6 +82,7 @@ def main():
     seeds = 0
     kitti_dir = D
     kitti_cfg = "config/examples/hdl64e-kitti.yaml"
+    axis = "y"
     i = 0
     while i < len(args):
         if args[i] == "--set": sets += ["--set", args[i + 1]]; i += 2
@@ -88,6 +91,9 @@ def main():
         elif args[i] == "--kitti": kitti_dir = args[i + 1]; i += 2
         elif args[i] == "--kitti-config": kitti_cfg = args[i + 1]; i += 2
         elif args[i] == "--rellis-only": mode = "rellis"; i += 1
+        elif args[i] == "--rellis-split":
+            if i + 1 >= len(args) or args[i + 1] not in ("x", "y"): sys.exit("--rellis-split takes x or y")
+            axis = args[i + 1]; i += 2
         else: sys.exit("unknown argument " + args[i])
     tmp = tempfile.mkdtemp()
     def evaluate(cmd, js):
@@ -118,7 +124,7 @@ def main():
     if mode in ("both", "rellis"):
         cfg = "config/examples/rellis-os1.yaml"
         per_seed = [[] for _ in range(max(seeds, 1))]
-        for tr_half, ev_half in (("y+", "y-"), ("y-", "y+")):
+        for tr_half, ev_half in ((axis + "+", axis + "-"), (axis + "-", axis + "+")):
             m = os.path.join(tmp, f"r{tr_half}.yaml"); js = os.path.join(tmp, f"r{tr_half}.json")
             run([BIN, "train", "--config", cfg, "--label-map", "config/labels/rellis3d.yaml", "--out", m,
                  "--scan", f"{R}/000104.bin", "--labels", f"{R}/000104.label", "--half", tr_half] + sets)
