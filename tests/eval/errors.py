@@ -3,6 +3,7 @@
 half-split (RELLIS-3D) outputs down by cause, with the independent scorer's rules.
 
 Usage: tests/eval/errors.py [--set key=value ...] [--kitti-only|--rellis-only] [--keep DIR]
+                            [--rellis-split y|x]
 Trains each fold with `terraind train` exactly as tests/eval/loso.py does, classifies every
 held-out scan with `terraind classify` (the command the goals are checked with), then, per
 scan, bins the points into the classifier's grid cells and counts with the rules of
@@ -201,13 +202,16 @@ def pointwise(scan, label, pred_u8, ds, half, names):
 
 def main():
     args = sys.argv[1:]
-    sets, mode, keep = [], "both", None
+    sets, mode, keep, axis = [], "both", None, "y"
     i = 0
     while i < len(args):
         if args[i] == "--set": sets += ["--set", args[i + 1]]; i += 2
         elif args[i] == "--kitti-only": mode = "kitti"; i += 1
         elif args[i] == "--rellis-only": mode = "rellis"; i += 1
         elif args[i] == "--keep": keep = args[i + 1]; i += 2
+        elif args[i] == "--rellis-split":  # as tests/eval/loso.py: x cuts ahead / behind
+            if i + 1 >= len(args) or args[i + 1] not in ("x", "y"): sys.exit("--rellis-split takes x or y")
+            axis = args[i + 1]; i += 2
         else: sys.exit("unknown argument " + args[i])
     tmp = keep or tempfile.mkdtemp()
     os.makedirs(tmp, exist_ok=True)
@@ -231,7 +235,7 @@ def main():
         cells.report(KITTI_NAMES)
     if mode in ("both", "rellis"):
         cfg = "config/examples/rellis-os1.yaml"
-        for tr_half, ev_half in (("y-", "y+"), ("y+", "y-")):
+        for tr_half, ev_half in ((axis + "-", axis + "+"), (axis + "+", axis + "-")):
             m = os.path.join(tmp, f"r{tr_half}.yaml")
             run([BIN, "train", "--config", cfg, "--label-map", "config/labels/rellis3d.yaml", "--out", m,
                  "--scan", f"{R}/000104.bin", "--labels", f"{R}/000104.label", "--half", tr_half] + sets)
