@@ -517,6 +517,8 @@ planner::PlannerParams planner_params(const config::PlannerConfig& p) {
   return k;
 }
 
+/// The Velodyne model: lidar.sensor, else what the capture showed, else the calibration's laser
+/// count; Unknown when none of them tells.
 vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
                            std::size_t calibration_lasers) {
   if (c.lidar.sensor != "auto") return *vd::parse_sensor_model(c.lidar.sensor);
@@ -525,11 +527,8 @@ vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
     case 64: return vd::SensorModel::Hdl64e;
     case 32: return vd::SensorModel::Hdl32e;
     case 16: return vd::SensorModel::Vlp16;
-    default: break;
+    default: return vd::SensorModel::Unknown;
   }
-  throw std::runtime_error(
-      "lidar.sensor is 'auto' and neither the calibration (" + std::to_string(calibration_lasers) +
-      " lasers) nor the packets tell the sensor: set lidar.sensor to hdl64e, hdl32e or vlp16");
 }
 
 }  // namespace
@@ -537,24 +536,24 @@ vd::SensorModel pick_model(const config::Config& c, const StageOptions& opt,
 Stages make_stages(const config::Config& c, const StageOptions& opt) {
   Stages s;
   // decode + assemble
-  if (opt.points_input && c.lidar.sensor == "auto" && c.lidar.calibration.empty() &&
-      opt.detected_model == vd::SensorModel::Unknown) {
+  const bool calibrated = !c.lidar.calibration.empty();
+  std::size_t calibration_lasers = 0;
+  if (calibrated) calibration_lasers = vd::real_laser_count(vd::load_calibration(c.lidar.calibration));
+  const vd::SensorModel model = pick_model(c, opt, calibration_lasers);
+  if (model == vd::SensorModel::Unknown) {
+    // Scans that arrive as points (an Ouster's, any lidar's in KITTI layout) need no decoder.
+    if (!opt.points_input || calibrated) {
+      throw std::runtime_error(
+          "lidar.sensor is 'auto' and neither the calibration (" + std::to_string(calibration_lasers) +
+          " lasers) nor the packets tell the sensor: set lidar.sensor to hdl64e, hdl32e or vlp16");
+    }
     s.absent.emplace_back("decode, assemble (the scans arrive as points; lidar.sensor auto names no Velodyne)");
   } else {
-    vd::Calibration cal;
-    vd::SensorModel model = vd::SensorModel::Unknown;
-    if (!c.lidar.calibration.empty()) {
-      const vd::Calibration probe = vd::load_calibration(c.lidar.calibration);
-      model = pick_model(c, opt, vd::real_laser_count(probe));
-      cal = vd::load_calibration(c.lidar.calibration, model);
-    } else {
-      model = pick_model(c, opt, 0);
-      cal = vd::default_calibration(model);
-    }
+    const vd::Calibration cal =
+        calibrated ? vd::load_calibration(c.lidar.calibration, model) : vd::default_calibration(model);
     s.front_end = std::make_unique<VelodyneFrontEnd>(model, cal, c);
     s.present.push_back("decode (Velodyne " + std::string(vd::to_string(model)) + ", " +
-                        (c.lidar.calibration.empty() ? std::string("factory angles")
-                                                     : c.lidar.calibration.filename().string()) +
+                        (calibrated ? c.lidar.calibration.filename().string() : std::string("factory angles")) +
                         ")");
     s.present.emplace_back("assemble (revolutions cut at " + std::to_string(c.lidar.cut_angle_deg) +
                            " deg, up to " + std::to_string(scan_capacity(c, model)) + " points)");

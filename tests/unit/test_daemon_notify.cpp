@@ -52,12 +52,8 @@ TEST(DaemonNotify, ReadyWatchdogWhileScansCompleteStoppingOnSigterm) {
   while (steady < 3) {
     ASSERT_LT(std::chrono::steady_clock::now(), settle_end) << "scan count never settled";
     auto m = t::parse_metrics(t::http_get(status_port, "/metrics"));
-    double dropped = 0;
-    for (const auto& [k, v] : m) {
-      if (k.rfind("terraind_packets_dropped_total{", 0) == 0) dropped += v;
-    }
     const double rx = m["terraind_packets_received_total"];
-    const bool drained = rx > 0 && rx == m["terraind_packets_decoded_total"] + dropped &&
+    const bool drained = rx > 0 && rx == m["terraind_packets_decoded_total"] + t::packets_dropped(m) &&
                          m["terraind_ring_fill_ratio{ring=\"packets\"}"] == 0.0;
     steady = drained && m["terraind_scans_total"] == scans ? steady + 1 : 0;
     scans = m["terraind_scans_total"];

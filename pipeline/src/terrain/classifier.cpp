@@ -216,7 +216,6 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   if (!sampler_) throw std::invalid_argument("unknown sampler '" + config.sampler + "'");
   if (config.runs > 1) {
     run_start_.assign(cells, Terrain::Unknown);
-    run_first_.assign(cells, Terrain::Unknown);
     run_votes_.assign(cells, {});
   }
 }
@@ -706,8 +705,11 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
   stats_.disputed_cells = 0;
   stats_.sampler_status = mrf::ProblemStatus::Ok;
   const std::size_t cells = run_start_.size();
-  for (int r = 0; r < config_.runs; ++r) {
-    if (r > 0) std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
+  // Runs 1 .. runs-1 first and run 0 last, so that the grid still holds run 0's labels for
+  // the tie rule below.
+  for (int k = 1; k <= config_.runs; ++k) {
+    const int r = k % config_.runs;
+    if (k > 1) std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
     const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, run_seed(config_.seed, r));
     stats_.sweeps += ss.sweeps;
     if (ss.status != mrf::ProblemStatus::Ok) {
@@ -716,13 +718,12 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
       std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
       return;
     }
-    if (r == 0) std::copy(grid_.labels.begin(), grid_.labels.end(), run_first_.begin());
     for (std::size_t c = 0; c < cells; ++c) ++run_votes_[c][static_cast<std::size_t>(grid_.labels[c])];
   }
   const auto unanimous = static_cast<std::uint8_t>(config_.runs);
   for (std::size_t c = 0; c < cells; ++c) {
     const auto& v = run_votes_[c];
-    Terrain best = run_first_[c];
+    Terrain best = grid_.labels[c];  // run 0's
     for (std::size_t l = 0; l < v.size(); ++l) {
       if (v[l] > v[static_cast<std::size_t>(best)]) best = static_cast<Terrain>(l);
     }

@@ -334,9 +334,9 @@ class TerrainClassifier {
   float intensity_lo_ = -std::numeric_limits<float>::infinity();  ///< see ScanStats
   float intensity_hi_ = std::numeric_limits<float>::infinity();
   std::unique_ptr<mrf::Sampler> sampler_;
-  // runs > 1: the start labels every run begins from, the first run's labels (ties), and the
-  // votes per cell and label (allocated only then)
-  std::vector<Terrain> run_start_, run_first_;
+  // runs > 1: the start labels every run begins from and the votes per cell and label
+  // (allocated only then)
+  std::vector<Terrain> run_start_;
   std::vector<std::array<std::uint8_t, static_cast<std::size_t>(kNumTerrain)>> run_votes_;
   std::vector<float> energy_;      // precomputed alpha * E_f per cell and sampled label
   LabelGrid grid_;
