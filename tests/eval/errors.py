@@ -16,7 +16,11 @@ Prints:
   and range;
 - Street FP cells (predicted Street, majority Rough or Obstacle) by truth, dominant class,
   point count, range, and the same for Rough FP / Street FN;
-- RELLIS-3D y- -> y+ (and y+ -> y-) point-wise ground FN / FP by class and range.
+- RELLIS-3D y- -> y+ (and y+ -> y-) point-wise ground FN / FP by class and range;
+- what widening the predicted Obstacle regions by one cell would buy: per number of
+  predicted-Obstacle neighbours and height span of a Street / Rough cell, the cells holding an
+  Obstacle point (new true Obstacle cells; misses among them) against those without (new false
+  Obstacle cells).
 Run from the repository root after building `terraind` (python3 with numpy: /usr/bin/python3).
 """
 import collections, os, subprocess, sys, tempfile
@@ -69,6 +73,7 @@ class Cells:
 
     def __init__(self):
         self.rows = []
+        self.scans = 0
 
     def add_scan(self, scan, label, pred_u8, grid, ds, half=None):
         C = SETS[ds]
@@ -120,7 +125,9 @@ class Cells:
             self.rows.append(dict(maj=maj, pred=p, any_obst=bool(np.any(gg == 3)), dom=dom, n=int(allcnt[key[sel[0]]]),
                                   low=zmin - gr if np.isfinite(gr) else np.nan,
                                   top=zmax - gr if np.isfinite(gr) else np.nan, rng=float(np.hypot(x, y)),
-                                  share=float(cnt[maj] / cnt[1:].sum())))
+                                  share=float(cnt[maj] / cnt[1:].sum()), scan=self.scans,
+                                  cx=int(c_), cy=int(r_), span=zmax - zmin))
+        self.scans += 1
 
     def table(self, title, rows, names, key_fns):
         print(f"\n{title}: {len(rows)} cells")
@@ -173,6 +180,37 @@ class Cells:
         fp3 = [r for r in rows if r["pred"] == 3 and not correct(r)]
         self.table("Obstacle FP (predicted Obstacle, no Obstacle point)", fp3, names,
                    [("truth", lambda r: LNAME[r["maj"]])] + keys[1:])
+        self.widening(tot)
+
+    def widening(self, tot):
+        """What turning Street / Rough cells beside predicted Obstacle cells into Obstacle would
+        buy: per number of predicted-Obstacle neighbours (among the scored cells) and height span
+        of the cell (highest minus lowest of its scored points), the cells holding an Obstacle point
+        (each a new true Obstacle; of them, those with an Obstacle majority: a miss fewer) and
+        those without (each a new false Obstacle)."""
+        pred = {(r["scan"], r["cy"], r["cx"]): r["pred"] for r in self.rows}
+        spans = (0.05, 0.1, 0.15, 0.25)
+        def sb(v):
+            for t in spans:
+                if v < t: return f"<{t}"
+            return f">={spans[-1]}"
+        gain, miss, cost = collections.Counter(), collections.Counter(), collections.Counter()
+        for r in self.rows:
+            if r["pred"] not in (1, 2): continue
+            k = sum(pred.get((r["scan"], r["cy"] + dy, r["cx"] + dx)) == 3
+                    for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx)
+            key = (min(k, 4), sb(r["span"]))
+            if r["any_obst"]:
+                gain[key] += 1; miss[key] += r["maj"] == 3
+            else: cost[key] += 1
+        tp, fp, fn = tot[(3, "tp")], tot[(3, "fp")], tot[(3, "fn")]
+        print(f"\nWidening Obstacle by one cell (now Obstacle TP {tp}, FP {fp}, FN {fn}): turning a cell "
+              "raises TP by one if it holds an Obstacle point (and lowers FN if their majority), else FP")
+        print("  Obstacle neighbours, span: cells with an Obstacle point (misses among them) / without")
+        for k in range(5):
+            print(f"  {k}{'+' if k == 4 else ' '}: " + ", ".join(
+                f"{sb_}: {gain[(k, sb_)]} ({miss[(k, sb_)]}) / {cost[(k, sb_)]}"
+                for sb_ in [f"<{t}" for t in spans] + [f">={spans[-1]}"]))
 
 
 def pointwise(scan, label, pred_u8, ds, half, names):
