@@ -54,7 +54,7 @@ features:
 mrf:
   alpha: 0.4
   beta: 1.0
-  # Street's feature energy raised by 0.4, a prior against Street: dirt whose features read
+  # Street's feature energy raised by 0.4, a prior against Street: grass whose features read
   # nearly as smooth as concrete stays Rough (half splits summed, 12 seeds, with the runs below: Street P / R
   # 0.925 / 0.893 -> 0.939 / 0.864, Rough 0.789 / 0.790 -> 0.750 / 0.828; docs/terrain.md)
   label_bias: [0.4, 0.0, 0.0]

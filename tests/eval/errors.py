@@ -190,10 +190,9 @@ class Cells:
         those without (each a new false Obstacle)."""
         pred = {(r["scan"], r["cy"], r["cx"]): r["pred"] for r in self.rows}
         spans = (0.05, 0.1, 0.15, 0.25)
+        bins = [f"<{t}" for t in spans] + [f">={spans[-1]}"]
         def sb(v):
-            for t in spans:
-                if v < t: return f"<{t}"
-            return f">={spans[-1]}"
+            return bins[sum(v >= t for t in spans)]
         gain, miss, cost = collections.Counter(), collections.Counter(), collections.Counter()
         for r in self.rows:
             if r["pred"] not in (1, 2): continue
@@ -210,7 +209,7 @@ class Cells:
         for k in range(5):
             print(f"  {k}{'+' if k == 4 else ' '}: " + ", ".join(
                 f"{sb_}: {gain[(k, sb_)]} ({miss[(k, sb_)]}) / {cost[(k, sb_)]}"
-                for sb_ in [f"<{t}" for t in spans] + [f">={spans[-1]}"]))
+                for sb_ in bins))
 
 
 def pointwise(scan, label, pred_u8, ds, half, names):

@@ -10,9 +10,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include "mrf_test_problems.hpp"
 #include "terraind/config/config.hpp"
 #include "terraind/config/model_file.hpp"
+#include "terraind/daemon/grid_files.hpp"
 #include "terraind/daemon/terrain_setup.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 #include "test_data.hpp"
@@ -23,10 +23,12 @@ namespace tt = terraind::terrain;
 namespace t = terraind::test;
 using terraind::Terrain;
 
-int g_disputed = -1;  // ScanStats::disputed_cells of the last grid_of()
+struct Classified {
+  std::vector<Terrain> labels;
+  int disputed = -1;  // ScanStats::disputed_cells
+};
 
-std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts,
-                             int threads = 2) {
+Classified classified(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts, int threads = 2) {
   const auto cfg = terraind::config::load_file(
       t::source_dir() / "config/examples/rellis-os1.yaml",
       {"features.cell_obstacle_m=0", "features.edge_obstacle_m=0", "features.flat_ground_m=0",
@@ -38,21 +40,25 @@ std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<ter
   const tt::ScanStats& s = c.classify(pts, out);
   EXPECT_EQ(s.sampler_status, terraind::mrf::ProblemStatus::Ok);
   EXPECT_EQ(s.sweeps, runs * 20);  // the shipped schedule: 20 sweeps a run, no early stop
-  g_disputed = s.disputed_cells;
-  return {c.grid().labels.begin(), c.grid().labels.end()};
+  return {{c.grid().labels.begin(), c.grid().labels.end()}, s.disputed_cells};
+}
+
+std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts,
+                             int threads = 2) {
+  return classified(runs, seed, pts, threads).labels;
 }
 
 }  // namespace
 
 TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
-  const auto pts = t::read_scan_points(t::data("rellis3d-00000/000104.bin"));
+  const auto pts = terraind::files::read_kitti_scan(t::data("rellis3d-00000/000104.bin"));
   constexpr int kRuns = 5;
   constexpr std::uint64_t kSeed = 7;
   std::vector<std::vector<Terrain>> single;
   single.reserve(kRuns);
   for (int r = 0; r < kRuns; ++r) single.push_back(grid_of(1, tt::run_seed(kSeed, r), pts));
-  const std::vector<Terrain> consensus = grid_of(kRuns, kSeed, pts);
-  const int reported = g_disputed;
+  const Classified voted = classified(kRuns, kSeed, pts);
+  const std::vector<Terrain>& consensus = voted.labels;
   ASSERT_EQ(consensus.size(), single[0].size());
   EXPECT_EQ(tt::run_seed(kSeed, 0), kSeed);  // one run is the single-run classifier
 
@@ -69,9 +75,8 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
     if (consensus[c] != expect) ++wrong;
   }
   EXPECT_EQ(wrong, 0U);
-  EXPECT_EQ(static_cast<std::size_t>(reported), disputed);  // ScanStats::disputed_cells
-  (void)grid_of(1, kSeed, pts);
-  EXPECT_EQ(g_disputed, 0);
+  EXPECT_EQ(static_cast<std::size_t>(voted.disputed), disputed);  // ScanStats::disputed_cells
+  EXPECT_EQ(classified(1, kSeed, pts).disputed, 0);
   // The runs do disagree (else the vote would decide nothing), and the majority overrules the
   // first run in some cells (else returning the first run would pass too).
   EXPECT_GT(disputed, 100U);
@@ -81,7 +86,7 @@ TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
 // As repeatable as one run: the same seed gives the same grid, on one sampler thread as on two
 // (the production sampler's random numbers depend on the position in the work only).
 TEST(TerrainConsensus, TheVoteIsRepeatableForAnyThreadCount) {
-  const auto pts = t::read_scan_points(t::data("rellis3d-00000/000104.bin"));
+  const auto pts = terraind::files::read_kitti_scan(t::data("rellis3d-00000/000104.bin"));
   const std::vector<Terrain> a = grid_of(5, 3, pts);
   EXPECT_EQ(grid_of(5, 3, pts), a);
   EXPECT_EQ(grid_of(5, 3, pts, 1), a);
