@@ -2,6 +2,7 @@
 // (../shared/tools/score_terrain.py) on the same scans: both must give the same figures.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "terraind/config/model_file.hpp"
 #include "test_data.hpp"
 
 namespace {
@@ -45,14 +47,23 @@ std::map<std::string, double> numbers(const std::string& text) {
 
 std::string python() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3"; }
 
-void agree(const std::string& config, const std::string& model, const std::string& label_map,
-           const std::string& dataset, const std::vector<std::pair<fs::path, fs::path>>& scans) {
-  const fs::path dir = fs::temp_directory_path() / ("terraind_scorer_" + dataset);
+using Scans = std::vector<std::pair<fs::path, fs::path>>;  // scan .bin, its .label
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / name;
   fs::remove_all(dir);
   fs::create_directories(dir);
+  return dir;
+}
+
+// `terraind classify` once per scan into dir (the grid-image checkers' protocol), then the
+// independent scorer over all of them: its RESULT figures into `figures`.
+void classify_and_score(const std::string& config, const std::string& model, const std::string& dataset,
+                        const Scans& scans, const fs::path& dir, std::map<std::string, double>& figures,
+                        std::string& scored) {
   const std::string bin = TERRAIND_BINARY;
   const fs::path src = terraind::test::source_dir();
-  std::string score_args, eval_args;
+  std::string score_args;
   int i = 0;
   for (const auto& [scan, label] : scans) {
     char name[32];
@@ -67,26 +78,40 @@ void agree(const std::string& config, const std::string& model, const std::strin
     ASSERT_EQ(st, 0) << out;
     ASSERT_TRUE(fs::exists(fs::path(grid).replace_extension(".png")));
     for (const fs::path* f : {&scan, &label, &u8, &grid}) score_args.append(" ").append(f->string());
-    eval_args.append(" --scan ").append(scan.string()).append(" --labels ").append(label.string());
     ++i;
   }
   int st = 0;
-  const std::string scored = run(python() + " " + (terraind::test::data_dir() / "../tools/score_terrain.py").string() +
-                                     " --dataset " + dataset + score_args, st);
+  scored = run(python() + " " + (terraind::test::data_dir() / "../tools/score_terrain.py").string() +
+                   " --dataset " + dataset + score_args, st);
   ASSERT_EQ(st, 0) << scored;
   const auto pos = scored.find("RESULT ");
   ASSERT_NE(pos, std::string::npos) << scored;
-  const auto ref = numbers(scored.substr(pos));
+  figures = numbers(scored.substr(pos));
+  ASSERT_EQ(figures.size(), 9U) << scored;
+}
+
+void agree(const std::string& config, const std::string& model, const std::string& label_map,
+           const std::string& dataset, const Scans& scans) {
+  const fs::path dir = fresh_dir("terraind_scorer_" + dataset);
+  std::map<std::string, double> ref;
+  std::string scored;
+  ASSERT_NO_FATAL_FAILURE(classify_and_score(config, model, dataset, scans, dir, ref, scored));
+  const fs::path src = terraind::test::source_dir();
+  std::string eval_args;
+  for (const auto& [scan, label] : scans) {
+    eval_args.append(" --scan ").append(scan.string()).append(" --labels ").append(label.string());
+  }
   const fs::path json = dir / "eval.json";
-  const std::string printed = run(bin + " eval --config " + (src / config).string() + " --model " +
-                                      (src / model).string() + " --label-map " + (src / label_map).string() +
-                                      eval_args + " --json " + json.string(), st);
+  int st = 0;
+  const std::string printed = run(std::string(TERRAIND_BINARY) + " eval --config " + (src / config).string() +
+                                      " --model " + (src / model).string() + " --label-map " +
+                                      (src / label_map).string() + eval_args + " --json " + json.string(),
+                                  st);
   ASSERT_EQ(st, 0) << printed;
   std::ifstream in(json);
   std::stringstream ss;
   ss << in.rdbuf();
   const auto mine = numbers(ss.str());
-  ASSERT_EQ(ref.size(), 9U) << scored;
   for (const auto& [key, value] : ref) {
     ASSERT_EQ(mine.count(key), 1U) << key;
     EXPECT_NEAR(mine.at(key), value, 2e-6) << key << "\n" << scored << "\n" << printed;
@@ -119,9 +144,7 @@ TEST(TerrainScorer, EvalAgreesWithScorerOnRellis) {
 // whether the grown ground surface reached it (the data behind the error analyses of
 // docs/terrain.md).
 TEST(TerrainTrainDump, RowsNameTheirCellAndWhetherTheGroundReachedIt) {
-  const fs::path dir = fs::temp_directory_path() / "terraind_train_dump";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
+  const fs::path dir = fresh_dir("terraind_train_dump");
   const fs::path src = terraind::test::source_dir();
   const fs::path d = terraind::test::data("semantickitti/sequences/00");
   int st = 0;
@@ -173,6 +196,121 @@ TEST(TerrainTrainDump, RowsNameTheirCellAndWhetherTheGroundReachedIt) {
   };
   EXPECT_GT(share(1), 0.8);  // Street
   EXPECT_LT(share(3), 0.5);  // Obstacle
+  fs::remove_all(dir);
+}
+
+// Every labelled SemanticKITTI scan of ../shared/data (five sequences of ten), in order.
+Scans all_kitti_scans() {
+  Scans scans;
+  const fs::path d = terraind::test::data("semantickitti/sequences");
+  for (const char* seq : {"00", "01", "03", "04", "10"}) {
+    std::vector<fs::path> bins;
+    for (const auto& e : fs::directory_iterator(d / seq / "velodyne")) bins.push_back(e.path());
+    std::sort(bins.begin(), bins.end());
+    for (const auto& b : bins) {
+      scans.emplace_back(b, d / seq / "labels" / (b.stem().string() + ".label"));
+    }
+  }
+  return scans;
+}
+
+// The shipped models on the scans they were trained on, scored as the accuracy goals are
+// checked (docs/terrain.md, "Evaluation"): `terraind classify` once per scan with the example
+// configuration, then the independent scorer. In-sample figures, an upper bound for unseen
+// scans (the held-out ones: tests/eval/loso.py); this guards the shipped configuration and
+// classifier against a change that loses a goal. KITTI's Obstacle recall is held at its
+// reached level (0.933 here, 0.936 held out), under the goal of 0.97 (docs/terrain.md,
+// "Where it falls short").
+TEST(ShippedModels, MeetTheAccuracyGoalsOnTheirTrainingScans) {
+  const Scans kitti = all_kitti_scans();
+  ASSERT_EQ(kitti.size(), 50U);
+  const fs::path rd = terraind::test::data("rellis3d-00000");
+  struct Case {
+    std::string config, model, dataset;
+    Scans scans;
+    double ground_f1, obstacle_r;
+  };
+  const Case cases[] = {
+      {"config/examples/hdl64e-kitti.yaml", "config/models/hdl64e-semantickitti.yaml", "kitti", kitti, 0.985, 0.92},
+      {"config/examples/rellis-os1.yaml", "config/models/os1-rellis.yaml", "rellis",
+       {{rd / "000104.bin", rd / "000104.label"}}, 0.96, 0.97},
+  };
+  for (const Case& c : cases) {
+    const fs::path dir = fresh_dir("terraind_goals_" + c.dataset);
+    std::map<std::string, double> f;
+    std::string scored;
+    ASSERT_NO_FATAL_FAILURE(classify_and_score(c.config, c.model, c.dataset, c.scans, dir, f, scored));
+    EXPECT_GE(f.at("pw_f1"), c.ground_f1) << scored;
+    EXPECT_GE(f.at("Street_P"), 0.93) << scored;
+    EXPECT_GE(f.at("Street_R"), 0.85) << scored;
+    EXPECT_GE(f.at("Rough_P"), 0.65) << scored;
+    EXPECT_GE(f.at("Rough_R"), 0.70) << scored;
+    EXPECT_GE(f.at("Obstacle_P"), 0.93) << scored;
+    EXPECT_GE(f.at("Obstacle_R"), c.obstacle_r) << scored;
+    fs::remove_all(dir);
+  }
+}
+
+// The shipped models are what `terraind train` makes of the labelled scans with the example
+// configurations (tests/eval/train_shipped.sh): a change to the features, the cell-labelling
+// rule or the fit that is not followed by retraining fails here. Parameters are compared to a
+// relative 1e-3 (the files hold 9 digits; the mixture fit's exp and log may round differently
+// on another CPU).
+TEST(ShippedModels, RetrainingReproducesThem) {
+  const fs::path src = terraind::test::source_dir();
+  const fs::path k = terraind::test::data("semantickitti/sequences");
+  const fs::path rd = terraind::test::data("rellis3d-00000");
+  struct Case {
+    std::string config, label_map, model, inputs;
+  };
+  const Case cases[] = {
+      {"config/examples/hdl64e-kitti.yaml", "config/labels/semantickitti.yaml", "config/models/hdl64e-semantickitti.yaml",
+       " --sequence " + (k / "00").string() + " --sequence " + (k / "01").string() + " --sequence " +
+           (k / "03").string() + " --sequence " + (k / "04").string() + " --sequence " + (k / "10").string()},
+      {"config/examples/rellis-os1.yaml", "config/labels/rellis3d.yaml", "config/models/os1-rellis.yaml",
+       " --scan " + (rd / "000104.bin").string() + " --labels " + (rd / "000104.label").string()},
+  };
+  const fs::path dir = fresh_dir("terraind_retrain");
+  for (const Case& c : cases) {
+    const fs::path out = dir / "model.yaml";
+    int st = 0;
+    const std::string log = run(std::string(TERRAIND_BINARY) + " train --config " + (src / c.config).string() +
+                                    " --label-map " + (src / c.label_map).string() + c.inputs + " --out " +
+                                    out.string(), st);
+    ASSERT_EQ(st, 0) << log;
+    terraind::config::ModelInfo ai, bi;
+    const auto a = terraind::config::load_model_file(out, &ai);
+    const auto b = terraind::config::load_model_file(src / c.model, &bi);
+    ASSERT_EQ(a.num_features, b.num_features) << c.model;
+    EXPECT_EQ(ai.scans, bi.scans) << c.model;
+    EXPECT_EQ(ai.cells, bi.cells) << c.model;
+    int differing = 0;
+    auto same = [&](float x, float y, const std::string& what) {
+      if (std::abs(x - y) <= 1e-3F * std::max(std::abs(x), std::abs(y)) + 1e-7F) return;
+      if (++differing <= 5) ADD_FAILURE() << c.model << ": " << what << " retrained " << x << ", shipped " << y;
+    };
+    const auto& ga = a.gaussians;
+    const auto& gb = b.gaussians;
+    for (std::size_t l = 1; l < 4; ++l) {
+      ASSERT_EQ(ga.components[l], gb.components[l]) << c.model << " label " << l;
+      for (std::size_t f = 0; f < static_cast<std::size_t>(a.num_features); ++f) {
+        EXPECT_EQ(a.features[f], b.features[f]) << c.model;
+        const std::string at = "label " + std::to_string(l) + " feature " + std::to_string(f);
+        same(ga.mean[l][f], gb.mean[l][f], at + " mean");
+        same(ga.stddev[l][f], gb.stddev[l][f], at + " stddev");
+        same(ga.unmeasured[l][f], gb.unmeasured[l][f], at + " unmeasured share");
+        for (std::size_t m = 0; m < static_cast<std::size_t>(ga.components[l]); ++m) {
+          const auto &ca = ga.mixture[l][m], &cb = gb.mixture[l][m];
+          const std::string cm = at + " component " + std::to_string(m);
+          same(ca.mean[f], cb.mean[f], cm + " mean");
+          same(ca.stddev[f], cb.stddev[f], cm + " stddev");
+          if (f == 0) same(ca.weight, cb.weight, cm + " weight");
+        }
+      }
+    }
+    EXPECT_EQ(differing, 0) << c.model << ": parameters differing from the retrained model (retrain with "
+                                           "tests/eval/train_shipped.sh)";
+  }
   fs::remove_all(dir);
 }
 
