@@ -251,26 +251,49 @@ TEST(ShippedModels, MeetTheAccuracyGoalsOnTheirTrainingScans) {
   }
 }
 
-// The shipped models are what `terraind train` makes of the labelled scans with the example
-// configurations (tests/eval/train_shipped.sh): a change to the features, the cell-labelling
+// The five shipped models are what `terraind train` makes of the labelled scans with the
+// example configurations (tests/eval/train_shipped.sh): a change to the features, the cell-labelling
 // rule or the fit that is not followed by retraining fails here. Parameters are compared to a
 // relative 1e-3 (the files hold 9 digits; the mixture fit's exp and log may round differently
 // on another CPU).
 TEST(ShippedModels, RetrainingReproducesThem) {
   const fs::path src = terraind::test::source_dir();
-  const fs::path k = terraind::test::data("semantickitti/sequences");
   const fs::path rd = terraind::test::data("rellis3d-00000");
+  const fs::path dir = fresh_dir("terraind_retrain");
+  // the HDL-32E and VLP-16 models learn from the scans thinned to their rings
+  for (const char* sensor : {"hdl32e", "vlp16"}) {
+    int st = 0;
+    const std::string log = run(python() + " " + (src / "tests/eval/thin_rings.py").string() + " --sensor " +
+                                    sensor + " " + (dir / sensor).string(), st);
+    ASSERT_EQ(st, 0) << log;
+  }
+  auto sequences = [](const fs::path& d) {
+    std::string a;
+    for (const char* s : {"00", "01", "03", "04", "10"}) a += " --sequence " + (d / s).string();
+    return a;
+  };
+  const std::string kitti = sequences(terraind::test::data("semantickitti/sequences"));
+  // as tests/eval/train_shipped.sh trains them
+  const std::string kitti_car = " --set lidar.self_filter.x_min_m=-1.8 --set lidar.self_filter.x_max_m=2.7"
+                                " --set lidar.self_filter.y_min_m=-1.7 --set lidar.self_filter.y_max_m=1.6"
+                                " --set lidar.self_filter.z_min_m=-1.05 --set lidar.self_filter.z_max_m=-0.35"
+                                " --set lidar.mount.z_m=1.73";
   struct Case {
     std::string config, label_map, model, inputs;
   };
+  const std::string kl = "config/labels/semantickitti.yaml";
   const Case cases[] = {
-      {"config/examples/hdl64e-kitti.yaml", "config/labels/semantickitti.yaml", "config/models/hdl64e-semantickitti.yaml",
-       " --sequence " + (k / "00").string() + " --sequence " + (k / "01").string() + " --sequence " +
-           (k / "03").string() + " --sequence " + (k / "04").string() + " --sequence " + (k / "10").string()},
+      {"config/examples/hdl64e-kitti.yaml", kl, "config/models/hdl64e-semantickitti.yaml", kitti},
+      {"config/examples/hdl64e-kitti.yaml", kl, "config/models/hdl64e-semantickitti-geometry.yaml",
+       kitti + " --set 'features.set=[roughness, height_difference, top_height, local_relief, area_relief]'"
+               " --set features.shape_min_points=5 --set features.train_components=1"
+               " --set features.ground_seed_m=0.1 --set features.ground_rise_m=0"},
+      {"config/examples/hdl32e.yaml", kl, "config/models/hdl32e-semantickitti-thinned.yaml",
+       sequences(dir / "hdl32e") + kitti_car},
+      {"config/examples/vlp16.yaml", kl, "config/models/vlp16-semantickitti-thinned.yaml", sequences(dir / "vlp16")},
       {"config/examples/rellis-os1.yaml", "config/labels/rellis3d.yaml", "config/models/os1-rellis.yaml",
        " --scan " + (rd / "000104.bin").string() + " --labels " + (rd / "000104.label").string()},
   };
-  const fs::path dir = fresh_dir("terraind_retrain");
   for (const Case& c : cases) {
     const fs::path out = dir / "model.yaml";
     int st = 0;
