@@ -1,6 +1,6 @@
 // A feature model knows the intensity units it was trained in (KITTI's files: 0-1; the Velodyne
 // decoder: 0-255). A scan whose mean intensity lies outside every label's intensity Gaussian
-// (mean +- 4 sd) is flagged, so that a model fed the wrong sensor's units is seen at once, and
+// (mean +- 4 sd), or below a quarter of the lowest label mean, is flagged, so that a model fed the wrong sensor's units is seen at once, and
 // features.intensity_scale brings the input to the model's units. Real scans, shipped models.
 #include <gtest/gtest.h>
 
@@ -46,9 +46,17 @@ TEST(TerrainIntensityRange, ScansInAnotherSensorsUnitsAreFlagged) {
   const auto wide = classify(kcfg, kmodel, kitti, 255.0);
   EXPECT_TRUE(wide.intensity_out_of_model_range);
   EXPECT_NEAR(wide.mean_intensity, 255.0F * own.mean_intensity, 0.01F * wide.mean_intensity);
-  // The RELLIS-3D model on its own scan.
-  EXPECT_FALSE(classify("config/examples/rellis-os1.yaml", "config/models/os1-rellis.yaml", rellis, 1.0)
-                   .intensity_out_of_model_range);
+  // ... and in units a hundred times smaller (0-0.01), under a quarter of every label's mean
+  const auto narrow = classify(kcfg, kmodel, kitti, 0.01);
+  EXPECT_TRUE(narrow.intensity_out_of_model_range) << narrow.mean_intensity;
+  // The RELLIS-3D model on its own scan, and on it in units a thousand times smaller or larger:
+  // its Gaussians (means 0.001-0.004, sd 0.001-0.002) reach below zero, so only the ratio to
+  // the lowest label mean flags the smaller units.
+  const std::string rcfg = "config/examples/rellis-os1.yaml", rmodel = "config/models/os1-rellis.yaml";
+  EXPECT_FALSE(classify(rcfg, rmodel, rellis, 1.0).intensity_out_of_model_range);
+  EXPECT_FALSE(classify(rcfg, rmodel, rellis, 0.5).intensity_out_of_model_range);
+  EXPECT_TRUE(classify(rcfg, rmodel, rellis, 0.001).intensity_out_of_model_range);
+  EXPECT_TRUE(classify(rcfg, rmodel, rellis, 1000.0).intensity_out_of_model_range);
   // A model without intensity features never flags.
   EXPECT_FALSE(classify(kcfg, "config/models/hdl64e-semantickitti-geometry.yaml", kitti, 255.0)
                    .intensity_out_of_model_range);

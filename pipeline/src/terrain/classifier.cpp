@@ -116,7 +116,12 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
     }
   };
   // Plausible range of a scan's mean intensity for the model: the span of its intensity
-  // features' Gaussians, when it has one.
+  // features' Gaussians, when it has one, and at least a quarter of the lowest label mean.
+  // Where the standard deviations are as large as the means (RELLIS-3D: 0.001-0.004, sd
+  // 0.001-0.002) the span reaches below zero, and only the ratio catches units a hundred or a
+  // thousand times smaller; a scene moves the mean far less (the 50 SemanticKITTI scans lie
+  // within 0.27-0.31 of 0-1).
+  constexpr float kUnitsFactor = 4.0F;
   for (int k = 0; k < model.num_features; ++k) {
     const auto ku = static_cast<std::size_t>(k);
     if (!is_intensity_feature(model.features[ku])) {
@@ -124,6 +129,11 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
     }
     float lo = 0.0F, hi = 0.0F;
     span_of(ku, lo, hi);
+    float lowest_mean = kInf;
+    for (Terrain l : mrf::kSampledLabels) {
+      lowest_mean = std::min(lowest_mean, model.gaussians.mean[static_cast<std::size_t>(l)][ku]);
+    }
+    if (lowest_mean > 0.0F) lo = std::max(lo, lowest_mean / kUnitsFactor);
     intensity_lo_ = std::max(intensity_lo_, lo);
     intensity_hi_ = std::min(intensity_hi_, hi);
   }
