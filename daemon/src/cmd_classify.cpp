@@ -29,8 +29,9 @@ int classify(int argc, char** argv) {
   files::write_point_labels(args.get("points-out"), labels);
   files::write_grid_files(args.get("grid-out"), classifier.grid());
   std::cout << "classified " << st.points << " points (" << st.in_grid << " in the grid, "
-            << st.no_return << " without return, " << st.self_filtered << " self-filtered, "
-            << st.dropped << " dropped), "
+            << st.no_return << " without return, " << st.self_filtered << " self-filtered, ";
+  if (st.bad_intensity > 0) std::cout << st.bad_intensity << " with a non-finite intensity, ";
+  std::cout << st.dropped << " dropped), "
             << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride();
   if (classifier.ring_count() > 0) std::cout << " (" << classifier.ring_count() << " rings)";
   std::cout << ", " << st.sweeps << " sweeps";

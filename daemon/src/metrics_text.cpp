@@ -182,6 +182,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_points_self_filtered_total",
           "Points left out as the vehicle's own returns (lidar.self_filter).",
           m.points_self_filtered.get());
+  counter(o, "terraind_points_bad_intensity_total",
+          "Returns left out of the grid because their intensity is not a finite number.",
+          m.points_bad_intensity.get());
   o << "# HELP terraind_deadline_misses_total Samples over their budget, by stage "
        "(end_to_end: last packet to command over the deadline).\n"
        "# TYPE terraind_deadline_misses_total counter\n";
@@ -225,6 +228,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"commands_failed\": " << m.commands_failed.get()
     << ",\n  \"points_truncated\": " << m.points_truncated.get()
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
+    << ",\n  \"points_bad_intensity\": " << m.points_bad_intensity.get()
     << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -152,4 +153,39 @@ TEST(TerrainIntensityRange, AMismatchedScanIsClassifiedWithoutItsIntensityFeatur
   EXPECT_LT(rough_kept, rough_own / 10);
   EXPECT_GT(rough_dropped, rough_own / 2);
   EXPECT_GE(static_cast<double>(same), 0.99 * static_cast<double>(cells));
+}
+
+// A return whose intensity is NaN or infinite (a corrupt point of a scan file) is counted and
+// left out, labelled Unknown: kept, it would make its cell's and its area's intensity sums,
+// and the scan's mean intensity, NaN, and the whole scan would lose its intensity features.
+TEST(TerrainIntensityRange, ReturnsWithANonFiniteIntensityAreCountedAndLeftOut) {
+  auto rellis = t::read_scan_points(t::data("rellis3d-00000/000104.bin"));
+  const std::string rcfg = "config/examples/rellis-os1.yaml";
+  auto cfg = terraind::config::load_file(t::source_dir() / rcfg, {});
+  const tt::Model model = terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml");
+  tt::TerrainClassifier c(terraind::setup::classifier_config(cfg), model);
+  std::vector<std::uint8_t> before(rellis.size()), after(rellis.size());
+  const tt::ScanStats clean = c.classify(rellis, before);
+  const std::vector<terraind::Terrain> clean_grid = c.grid().labels;
+  EXPECT_EQ(clean.bad_intensity, 0U);
+  std::vector<std::size_t> corrupt;
+  for (std::size_t i = 0; i < rellis.size(); i += 50) {
+    auto& p = rellis[i];
+    if (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F) continue;  // no return
+    p.intensity = corrupt.size() % 2 == 0 ? std::numeric_limits<float>::quiet_NaN()
+                                          : std::numeric_limits<float>::infinity();
+    corrupt.push_back(i);
+  }
+  ASSERT_GT(corrupt.size(), 1000U);
+  const tt::ScanStats st = c.classify(rellis, after);
+  EXPECT_EQ(st.bad_intensity, corrupt.size());
+  EXPECT_EQ(st.no_return, clean.no_return);
+  EXPECT_TRUE(std::isfinite(st.mean_intensity));
+  EXPECT_NEAR(st.mean_intensity, clean.mean_intensity, 0.05F * clean.mean_intensity);
+  EXPECT_FALSE(st.intensity_out_of_model_range);
+  for (std::size_t i : corrupt) ASSERT_EQ(after[i], static_cast<std::uint8_t>(terraind::Terrain::Unknown)) << i;
+  // one return in fifty fewer: the grid hardly moves
+  long same = 0;
+  for (std::size_t i = 0; i < clean_grid.size(); ++i) same += clean_grid[i] == c.grid().labels[i] ? 1 : 0;
+  EXPECT_GT(static_cast<double>(same) / static_cast<double>(clean_grid.size()), 0.95);
 }

@@ -245,6 +245,7 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   stats_.no_return = 0;
   stats_.in_grid = 0;
   stats_.self_filtered = 0;
+  stats_.bad_intensity = 0;
   const SelfFilterBox& self = config_.self_filter;
   const auto& R = rot_;
   const auto& g = config_.geometry;
@@ -257,6 +258,10 @@ void TerrainClassifier::bin(std::span<const Point> points) {
     point_cell_[i] = -1;
     if (!has_return(p)) {
       ++stats_.no_return;
+      continue;
+    }
+    if (!std::isfinite(p.intensity)) {
+      ++stats_.bad_intensity;
       continue;
     }
     // The vehicle's own returns (sensor frame, before levelling): a car body or roof rack

@@ -196,6 +196,7 @@ struct PipelineMetrics {
   Counter commands_failed;      ///< drive commands the bus back-end refused
   Counter points_truncated;     ///< points beyond the per-scan buffers (scan cut there)
   Counter points_self_filtered; ///< points inside lidar.self_filter (the vehicle itself)
+  Counter points_bad_intensity; ///< returns with a non-finite intensity, left out of the grid
   Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
   Counter egomotion_matched;    ///< scans registered to the previous one (egomotion.source icp)
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten

@@ -143,6 +143,9 @@ struct ScanStats {
   std::size_t no_return = 0;       ///< (0, 0, 0) or non-finite points (no return)
   std::size_t dropped = 0;         ///< beyond max_points (labelled Unknown)
   std::size_t self_filtered = 0;   ///< inside the self-filter box (the vehicle; labelled Unknown)
+  /// A return (finite coordinates) whose intensity is not finite: a corrupt point, left out of
+  /// the grid and labelled Unknown (one NaN would otherwise make every sum it enters NaN).
+  std::size_t bad_intensity = 0;
   int data_cells = 0;
   int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
   /// Cells the annealing runs did not all give the same label (runs > 1; 0 with one run): how
