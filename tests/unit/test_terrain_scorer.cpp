@@ -295,6 +295,14 @@ TEST(ShippedModels, RetrainingReproducesThem) {
        " --scan " + (rd / "000104.bin").string() + " --labels " + (rd / "000104.label").string()},
   };
   for (const Case& c : cases) {
+#ifdef TERRAIND_SANITIZED_THREAD
+    // The four-component fit of the HDL-64E model takes 40 s here and would outrun the test's
+    // time limit under ThreadSanitizer; it runs on one thread, with nothing for it to check.
+    if (c.model == "config/models/hdl64e-semantickitti.yaml") {
+      std::printf("%s: not retrained under ThreadSanitizer\n", c.model.c_str());
+      continue;
+    }
+#endif
     const fs::path out = dir / "model.yaml";
     int st = 0;
     const std::string log = run(std::string(TERRAIND_BINARY) + " train --config " + (src / c.config).string() +
