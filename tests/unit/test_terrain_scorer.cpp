@@ -296,8 +296,8 @@ TEST(ShippedModels, RetrainingReproducesThem) {
   };
   for (const Case& c : cases) {
 #ifdef TERRAIND_SANITIZED_THREAD
-    // The four-component fit of the HDL-64E model takes 40 s here and would outrun the test's
-    // time limit under ThreadSanitizer; it runs on one thread, with nothing for it to check.
+    // The four-component fit of the HDL-64E model takes 40 s of CPU (three independent
+    // threads, one per label) and would outrun the test's time limit under ThreadSanitizer.
     if (c.model == "config/models/hdl64e-semantickitti.yaml") {
       std::printf("%s: not retrained under ThreadSanitizer\n", c.model.c_str());
       continue;
