@@ -1,7 +1,8 @@
 // A feature model knows the intensity units it was trained in (KITTI's files: 0-1; the Velodyne
 // decoder: 0-255). A scan whose mean intensity lies outside every label's intensity Gaussian
-// (mean +- 4 sd), or below a quarter of the lowest label mean, is flagged, so that a model fed the wrong sensor's units is seen at once, and
-// features.intensity_scale brings the input to the model's units. Real scans, shipped models.
+// (mean +- 4 sd), or below a quarter of the lowest label mean, is flagged, so that a model fed
+// the wrong sensor's units is seen at once, and features.intensity_scale brings the input to
+// the model's units. Real scans, shipped models.
 #include <gtest/gtest.h>
 
 #include <cmath>

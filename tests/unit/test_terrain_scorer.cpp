@@ -252,80 +252,46 @@ TEST(ShippedModels, MeetTheAccuracyGoalsOnTheirTrainingScans) {
 }
 
 // The five shipped models are what `terraind train` makes of the labelled scans with the
-// example configurations (tests/eval/train_shipped.sh): a change to the features, the cell-labelling
-// rule or the fit that is not followed by retraining fails here. Parameters are compared to a
+// example configurations: tests/eval/train_shipped.sh, the recipe the files were made with,
+// runs into a scratch folder, so a change to the features, the cell-labelling rule or the fit
+// that is not followed by retraining fails here. Parameters are compared to a
 // relative 1e-3 (the files hold 9 digits; the mixture fit's exp and log may round differently
 // on another CPU).
 TEST(ShippedModels, RetrainingReproducesThem) {
-  const fs::path src = terraind::test::source_dir();
-  const fs::path rd = terraind::test::data("rellis3d-00000");
-  const fs::path dir = fresh_dir("terraind_retrain");
-  // the HDL-32E and VLP-16 models learn from the scans thinned to their rings
-  for (const char* sensor : {"hdl32e", "vlp16"}) {
-    int st = 0;
-    const std::string log = run(python() + " " + (src / "tests/eval/thin_rings.py").string() + " --sensor " +
-                                    sensor + " " + (dir / sensor).string(), st);
-    ASSERT_EQ(st, 0) << log;
-  }
-  auto sequences = [](const fs::path& d) {
-    std::string a;
-    for (const char* s : {"00", "01", "03", "04", "10"}) a += " --sequence " + (d / s).string();
-    return a;
-  };
-  const std::string kitti = sequences(terraind::test::data("semantickitti/sequences"));
-  // as tests/eval/train_shipped.sh trains them
-  const std::string kitti_car = " --set lidar.self_filter.x_min_m=-1.8 --set lidar.self_filter.x_max_m=2.7"
-                                " --set lidar.self_filter.y_min_m=-1.7 --set lidar.self_filter.y_max_m=1.6"
-                                " --set lidar.self_filter.z_min_m=-1.05 --set lidar.self_filter.z_max_m=-0.35"
-                                " --set lidar.mount.z_m=1.73";
-  struct Case {
-    std::string config, label_map, model, inputs;
-  };
-  const std::string kl = "config/labels/semantickitti.yaml";
-  const Case cases[] = {
-      {"config/examples/hdl64e-kitti.yaml", kl, "config/models/hdl64e-semantickitti.yaml", kitti},
-      {"config/examples/hdl64e-kitti.yaml", kl, "config/models/hdl64e-semantickitti-geometry.yaml",
-       kitti + " --set 'features.set=[roughness, height_difference, top_height, local_relief, area_relief]'"
-               " --set features.shape_min_points=5 --set features.train_components=1"
-               " --set features.ground_seed_m=0.1 --set features.ground_rise_m=0"},
-      {"config/examples/hdl32e.yaml", kl, "config/models/hdl32e-semantickitti-thinned.yaml",
-       sequences(dir / "hdl32e") + kitti_car},
-      {"config/examples/vlp16.yaml", kl, "config/models/vlp16-semantickitti-thinned.yaml", sequences(dir / "vlp16")},
-      {"config/examples/rellis-os1.yaml", "config/labels/rellis3d.yaml", "config/models/os1-rellis.yaml",
-       " --scan " + (rd / "000104.bin").string() + " --labels " + (rd / "000104.label").string()},
-  };
-  for (const Case& c : cases) {
 #ifdef TERRAIND_SANITIZED_THREAD
-    // The four-component fit of the HDL-64E model takes 40 s of CPU (three independent
-    // threads, one per label) and would outrun the test's time limit under ThreadSanitizer.
-    if (c.model == "config/models/hdl64e-semantickitti.yaml") {
-      std::printf("%s: not retrained under ThreadSanitizer\n", c.model.c_str());
-      continue;
-    }
+  // The four-component fit of the HDL-64E model takes 40 s of CPU (three independent threads,
+  // one per label) and would outrun the test's time limit under ThreadSanitizer;
+  // TerrainTrainDump.* runs the same fit on one scan there.
+  GTEST_SKIP() << "the shipped models are not retrained under ThreadSanitizer";
 #endif
-    const fs::path out = dir / "model.yaml";
-    int st = 0;
-    const std::string log = run(std::string(TERRAIND_BINARY) + " train --config " + (src / c.config).string() +
-                                    " --label-map " + (src / c.label_map).string() + c.inputs + " --out " +
-                                    out.string(), st);
-    ASSERT_EQ(st, 0) << log;
+  const fs::path src = terraind::test::source_dir();
+  const fs::path dir = fresh_dir("terraind_retrain");
+  int st = 0;
+  const std::string log = run("cd " + src.string() + " && OUT=" + dir.string() + " TERRAIND=" + TERRAIND_BINARY +
+                                  " sh tests/eval/train_shipped.sh", st);
+  ASSERT_EQ(st, 0) << log;
+  for (const char* model : {"hdl64e-semantickitti.yaml", "hdl64e-semantickitti-geometry.yaml",
+                            "hdl32e-semantickitti-thinned.yaml", "vlp16-semantickitti-thinned.yaml",
+                            "os1-rellis.yaml"}) {
+    const fs::path out = dir / model;
+    const std::string shipped = std::string("config/models/") + model;
     terraind::config::ModelInfo ai, bi;
     const auto a = terraind::config::load_model_file(out, &ai);
-    const auto b = terraind::config::load_model_file(src / c.model, &bi);
-    ASSERT_EQ(a.num_features, b.num_features) << c.model;
-    EXPECT_EQ(ai.scans, bi.scans) << c.model;
-    EXPECT_EQ(ai.cells, bi.cells) << c.model;
+    const auto b = terraind::config::load_model_file(src / shipped, &bi);
+    ASSERT_EQ(a.num_features, b.num_features) << shipped;
+    EXPECT_EQ(ai.scans, bi.scans) << shipped;
+    EXPECT_EQ(ai.cells, bi.cells) << shipped;
     int differing = 0;
     auto same = [&](float x, float y, const std::string& what) {
       if (std::abs(x - y) <= 1e-3F * std::max(std::abs(x), std::abs(y)) + 1e-7F) return;
-      if (++differing <= 5) ADD_FAILURE() << c.model << ": " << what << " retrained " << x << ", shipped " << y;
+      if (++differing <= 5) ADD_FAILURE() << shipped << ": " << what << " retrained " << x << ", shipped " << y;
     };
     const auto& ga = a.gaussians;
     const auto& gb = b.gaussians;
     for (std::size_t l = 1; l < 4; ++l) {
-      ASSERT_EQ(ga.components[l], gb.components[l]) << c.model << " label " << l;
+      ASSERT_EQ(ga.components[l], gb.components[l]) << shipped << " label " << l;
       for (std::size_t f = 0; f < static_cast<std::size_t>(a.num_features); ++f) {
-        EXPECT_EQ(a.features[f], b.features[f]) << c.model;
+        EXPECT_EQ(a.features[f], b.features[f]) << shipped;
         const std::string at = "label " + std::to_string(l) + " feature " + std::to_string(f);
         same(ga.mean[l][f], gb.mean[l][f], at + " mean");
         same(ga.stddev[l][f], gb.stddev[l][f], at + " stddev");
@@ -339,7 +305,7 @@ TEST(ShippedModels, RetrainingReproducesThem) {
         }
       }
     }
-    EXPECT_EQ(differing, 0) << c.model << ": parameters differing from the retrained model (retrain with "
+    EXPECT_EQ(differing, 0) << shipped << ": parameters differing from the retrained model (retrain with "
                                            "tests/eval/train_shipped.sh)";
   }
   fs::remove_all(dir);

@@ -155,8 +155,9 @@ struct ScanStats {
   /// Mean intensity of the scan's binned points (after intensity_scale); NaN without points.
   float mean_intensity = std::numeric_limits<float>::quiet_NaN();
   /// The model uses an intensity feature and mean_intensity lies outside every label's
-  /// mean +- 4 sd of it, or below a quarter of the lowest label mean: the scan's intensities are not in the model's units (a sensor or
-  /// scale the model was not trained for), and its intensity energies mean nothing.
+  /// mean +- 4 sd of it, or below a quarter of the lowest label mean: the scan's intensities
+  /// are not in the model's units (a sensor or scale the model was not trained for), and its
+  /// intensity energies mean nothing.
   bool intensity_out_of_model_range = false;
   /// ... and its intensity features were left out of the feature energy
   /// (ClassifierConfig::drop_mismatched_intensity).
