@@ -101,6 +101,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("fill_radius_m", m.fill_radius_m, 0.0, 50.0);
     r.get("blind_radius_m", m.blind_radius_m, 0.0, 50.0);
     r.get("threads", m.threads, 1, 256);
+    r.get("pool_min_cells", m.pool_min_cells, 0, 1 << 20);
     r.get("seed", m.seed);
     r.get("runs", m.runs, 1, terrain::kMaxRuns);
     r.get("warm_start", m.warm_start);

@@ -38,6 +38,7 @@ int classify(int argc, char** argv) {
   if (classifier.config().runs > 1) {
     std::cout << " in " << classifier.config().runs << " runs (" << st.disputed_cells << " cells disputed)";
   }
+  std::cout << " on " << st.sampler_threads << (st.sampler_threads == 1 ? " thread" : " threads");
   std::cout << ", " << st.times.total_ms << " ms (" << st.times.cpu_ms << " ms CPU)\n";
   if (st.intensity_out_of_model_range) {
     std::cerr << "terraind classify: warning: mean intensity " << st.mean_intensity

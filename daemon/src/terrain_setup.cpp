@@ -59,6 +59,7 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.runs = c.mrf.runs;
   k.sampler = c.mrf.sampler;
   k.threads = c.mrf.threads;
+  k.pool_min_cells = c.mrf.pool_min_cells;
   k.max_points = c.features.max_points;
   return k;
 }

@@ -60,17 +60,19 @@ mrf::Schedule shipped_schedule() {
   return s;
 }
 
-void bench_variant(benchmark::State& state, const char* variant) {
+void bench_variant(benchmark::State& state, const char* variant, int threads, int pool_min_cells) {
   const mrf::Problem& p = problem_for(static_cast<int>(state.range(0)));
   mrf::SamplerConfig config;
   config.max_width = p.width;
   config.max_height = p.height;
-  config.threads = terraind::config::MrfConfig{}.threads;
+  config.threads = threads;
+  config.pool_min_cells = pool_min_cells;
   const std::unique_ptr<mrf::Sampler> sampler = mrf::make_sampler(variant, config);
   const mrf::Schedule schedule = shipped_schedule();
   std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
   double updates = 0.0;
   double frozen = 0.0;
+  int threads_used = 0;
   const double cpu_begin = process_cpu_ns();
   for (auto _ : state) {
     const mrf::SampleStats st = sampler->run(p, labels, schedule, 1);
@@ -82,6 +84,7 @@ void bench_variant(benchmark::State& state, const char* variant) {
     benchmark::ClobberMemory();
     updates += static_cast<double>(st.sweeps) * st.sampled_cells;
     frozen += static_cast<double>(st.frozen_updates);
+    threads_used = st.threads;
   }
   const double cpu_ns = process_cpu_ns() - cpu_begin;
   state.counters["ns_per_site_update"] = updates > 0.0 ? cpu_ns / updates : 0.0;
@@ -96,15 +99,28 @@ void bench_variant(benchmark::State& state, const char* variant) {
   std::string label = "sweeps=" + std::to_string(schedule.sweeps);
   if (std::string(variant) == "production") label += " simd=" + std::string(mrf::ProductionSampler::simd_target());
   if (std::string(variant) == "multicore" || std::string(variant) == "production") {
-    label += " threads=" + std::to_string(config.threads);
+    label += " threads=" + std::to_string(threads_used);
   }
   state.SetLabel(label);
 }
 
-void BM_Mrf_Basic(benchmark::State& state) { bench_variant(state, "basic"); }
-void BM_Mrf_Feature(benchmark::State& state) { bench_variant(state, "feature"); }
-void BM_Mrf_Multicore(benchmark::State& state) { bench_variant(state, "multicore"); }
-void BM_Mrf_Production(benchmark::State& state) { bench_variant(state, "production"); }
+const terraind::config::MrfConfig kShipped;
+
+void BM_Mrf_Basic(benchmark::State& state) { bench_variant(state, "basic", 1, kShipped.pool_min_cells); }
+void BM_Mrf_Feature(benchmark::State& state) { bench_variant(state, "feature", 1, kShipped.pool_min_cells); }
+void BM_Mrf_Multicore(benchmark::State& state) {
+  bench_variant(state, "multicore", kShipped.threads, kShipped.pool_min_cells);
+}
+void BM_Mrf_Production(benchmark::State& state) {
+  bench_variant(state, "production", kShipped.threads, kShipped.pool_min_cells);
+}
+// BM_SamplerThreads/<grid size in m>/<threads>: Production on that many threads at every size
+// (mrf.pool_min_cells 0; one thread runs on the caller alone), to find where a second thread
+// starts to pay on this computer: set mrf.pool_min_cells between the two sizes where the
+// ratio of wall times crosses 1.
+void BM_SamplerThreads(benchmark::State& state) {
+  bench_variant(state, "production", static_cast<int>(state.range(1)), 0);
+}
 
 double stat_min(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
 double stat_max(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
@@ -121,5 +137,10 @@ BENCHMARK(BM_Mrf_Feature)->Apply(sizes);
 // and the counters below give process CPU time.
 BENCHMARK(BM_Mrf_Multicore)->Apply(sizes);
 BENCHMARK(BM_Mrf_Production)->Apply(sizes);
+BENCHMARK(BM_SamplerThreads)
+    ->ArgsProduct({{20, 30, 40, 60, 80, 100}, {1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->ComputeStatistics("min", stat_min)
+    ->ComputeStatistics("max", stat_max);
 
 }  // namespace

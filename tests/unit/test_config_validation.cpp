@@ -142,6 +142,8 @@ const std::vector<BadCase>& bad_cases() {
        {"bad.yaml:2", "key 'features.intensity_mismatch'", "unknown value 'ignore'", "drop, keep"}},
       {"mrf_runs_zero", "mrf:\n  runs: 0\n", {}, {"bad.yaml:2", "key 'mrf.runs'", "out of range [1, 31]"}},
       {"set_mrf_runs_too_many", "", {"mrf.runs=32"}, {"(--set)", "key 'mrf.runs'", "out of range [1, 31]"}},
+      {"mrf_pool_min_cells_negative", "mrf:\n  pool_min_cells: -1\n", {},
+       {"bad.yaml:2", "key 'mrf.pool_min_cells'", "out of range [0, 1048576]"}},
   };
   return cases;
 }

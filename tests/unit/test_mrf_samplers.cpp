@@ -136,6 +136,35 @@ TEST(MrfSamplers, ParallelVariantsIndependentOfThreadCount) {
   }
 }
 
+// SamplerConfig::pool_min_cells (mrf.pool_min_cells) chooses between the caller-only path and
+// the pool: the run must take the path asked for (SampleStats::threads) and the labels must not
+// depend on it.
+TEST(MrfSamplers, ProductionPoolThresholdChoosesThePathAndNotTheLabels) {
+  const Problem& p = real_problem();
+  const int cells = p.width * p.height;
+  struct Case {
+    int threads;
+    int pool_min_cells;
+    int expected_threads;
+  };
+  const Case cases[] = {{2, 0, 2}, {2, cells, 2}, {2, cells + 1, 1}, {3, 4096, 3}, {1, 0, 1}};
+  std::vector<Terrain> reference;
+  for (const Case& c : cases) {
+    SamplerConfig config = config_for(c.threads);
+    config.pool_min_cells = c.pool_min_cells;
+    const auto s = make_sampler("production", config);
+    std::vector<Terrain> labels(p.state.size(), Terrain::Unknown);
+    const SampleStats st = s->run(p, labels, shipped_schedule(), 9);
+    ASSERT_TRUE(st.ok());
+    EXPECT_EQ(st.threads, c.expected_threads) << "threads " << c.threads << ", pool_min_cells " << c.pool_min_cells;
+    if (reference.empty()) {
+      reference = labels;
+    } else {
+      EXPECT_EQ(labels, reference) << "threads " << c.threads << ", pool_min_cells " << c.pool_min_cells;
+    }
+  }
+}
+
 // The frozen shortcut of the production kernel skips the exponentials and random numbers of
 // sites whose draw can give only one label: it must change nothing but the time. Checked on the
 // real scan on the pooled path (60 m) and the caller-only path (20 m), where it must also fire

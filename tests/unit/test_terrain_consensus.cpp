@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "terraind/config/config.hpp"
@@ -49,6 +50,25 @@ std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<ter
 }
 
 }  // namespace
+
+// mrf.threads and mrf.pool_min_cells reach the classifier's sampler: the 60 m grid (117 x 117
+// = 13,689 cells) runs on the pool by default and on one thread above its cell count; the
+// labels are the same.
+TEST(TerrainConsensus, PoolThresholdReachesTheSampler) {
+  const auto pts = terraind::files::read_kitti_scan(t::data("rellis3d-00000/000104.bin"));
+  std::vector<std::vector<Terrain>> grids;
+  for (const char* threshold : {"4096", "13690"}) {
+    const auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/rellis-os1.yaml",
+                                                 {"mrf.runs=1", std::string("mrf.pool_min_cells=") + threshold});
+    tt::TerrainClassifier c(terraind::setup::classifier_config(cfg),
+                            terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml"));
+    std::vector<std::uint8_t> out(pts.size());
+    const tt::ScanStats& s = c.classify(pts, out);
+    EXPECT_EQ(s.sampler_threads, std::string(threshold) == "4096" ? 2 : 1) << threshold;
+    grids.emplace_back(c.grid().labels.begin(), c.grid().labels.end());
+  }
+  EXPECT_EQ(grids[0], grids[1]);
+}
 
 TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {
   const auto pts = terraind::files::read_kitti_scan(t::data("rellis3d-00000/000104.bin"));

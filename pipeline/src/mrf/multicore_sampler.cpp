@@ -45,6 +45,7 @@ SampleStats MulticoreSampler::run(const Problem& problem, std::span<Terrain> lab
   const int width = problem.width;
   const int height = problem.height;
   const int threads = pool_->size();
+  stats.threads = threads;
   const UnaryCoefficients coefficients = unary_coefficients(problem);
   const std::span<const Terrain> copy(copy_.data(), labels.size());
 

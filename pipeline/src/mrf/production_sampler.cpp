@@ -63,9 +63,6 @@ Terrain decode(std::uint32_t code) {
   return static_cast<Terrain>(index & 3U);  // 0 -> 4 & 3 = 0
 }
 
-// Grids with fewer cells run on the calling thread only (see run()).
-constexpr int kMinCellsForPool = 4096;
-
 // Sweep order of the colours; any fixed order is a valid deterministic-scan Gibbs sampler.
 constexpr int kColourOrder[4] = {0, 1, 2, 3};
 
@@ -384,8 +381,11 @@ SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> la
   };
   // A small grid (the 20 m one has 1521 cells) is done in tens of microseconds, less than
   // what waking and synchronising a second thread 80 times costs: the caller does it alone,
-  // phase after phase without chunks or atomics. The labels are the same either way.
-  if (problem.width * problem.height < kMinCellsForPool) {
+  // phase after phase without chunks or atomics (SamplerConfig::pool_min_cells; a pool of one
+  // thread always). The labels are the same either way.
+  const bool caller_only = m.pool->size() == 1 || problem.width * problem.height < m.config.pool_min_cells;
+  stats.threads = caller_only ? 1 : m.pool->size();
+  if (caller_only) {
     long long frozen = 0;
     m.fill_grid_rows(ps, problem, coefficients, labels, schedule.warm_start, seed, 0,
                      ps.height, true);

@@ -222,6 +222,7 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   sc.max_width = n_;
   sc.max_height = n_;
   sc.threads = config.threads;
+  sc.pool_min_cells = config.pool_min_cells;
   sampler_ = mrf::make_sampler(config.sampler, sc);
   if (!sampler_) throw std::invalid_argument("unknown sampler '" + config.sampler + "'");
   if (config.runs > 1) {
@@ -727,6 +728,7 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
     if (k > 1) std::copy(run_start_.begin(), run_start_.end(), grid_.labels.begin());
     const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, run_seed(config_.seed, r));
     stats_.sweeps += ss.sweeps;
+    stats_.sampler_threads = ss.threads;
     if (ss.status != mrf::ProblemStatus::Ok) {
       // the problem itself is refused (every run would be): grid left at the start labels
       stats_.sampler_status = ss.status;
@@ -840,6 +842,7 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   if (config_.runs == 1) {
     const mrf::SampleStats ss = sampler_->run(problem_, grid_.labels, schedule, config_.seed);
     stats_.sweeps = ss.sweeps;
+    stats_.sampler_threads = ss.threads;
     stats_.disputed_cells = 0;
     stats_.sampler_status = ss.status;
   } else {

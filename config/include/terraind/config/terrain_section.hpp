@@ -83,6 +83,8 @@ struct MrfConfig {
   double fill_radius_m = 2.0;     ///< no-data cells farther than this from data stay Unknown
   double blind_radius_m = 0.0;    ///< no-data cells nearer than this to the sensor stay Unknown
   int threads = 2;                ///< sampler worker threads (multicore / production)
+  /// production: grids of fewer cells run on the calling thread alone (0: always all threads)
+  int pool_min_cells = 4096;
   std::uint64_t seed = 1;
   int runs = 1;                   ///< annealing runs per scan whose per-cell majority is kept
   bool warm_start = true;         ///< start from the previous scan's labels

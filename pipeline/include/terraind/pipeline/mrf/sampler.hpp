@@ -41,6 +41,11 @@ struct SamplerConfig {
   int max_width = 195;   ///< cells; 195 = 100 m at 0.51282 m (thesis 4.3.1)
   int max_height = 195;
   int threads = 2;       ///< Multicore and Production (a pool of this size is started)
+  /// Production: grids of fewer cells run on the calling thread alone, without the pool
+  /// (waking and synchronising the other threads for every phase costs more than they save
+  /// there; the labels are the same either way). 0: always the pool. Where the crossover lies
+  /// depends on the computer: `terraind_bench --benchmark_filter=BM_MrfThreads` measures it.
+  int pool_min_cells = 4096;
   bool compute_energy = false;  ///< fill SampleStats::energy (one more pass over the grid)
   /// Production: draw sites whose heat bath can give only one label without the exponentials
   /// (production_kernel.cpp). false: every site takes the full draw; the labels are the same.
@@ -54,6 +59,7 @@ struct SampleStats {
   int sampled_cells = 0;        ///< cells that are not Fixed (site updates per sweep)
   bool stopped_early = false;   ///< the stopping rule of Schedule ended the run
   long long frozen_updates = 0; ///< Production: site updates drawn by the frozen shortcut
+  int threads = 1;              ///< threads the run was offered (Multicore, Production: the pool's size, or 1)
   double energy = std::numeric_limits<double>::quiet_NaN();  ///< total_energy, if asked for
   [[nodiscard]] bool ok() const { return status == ProblemStatus::Ok; }
 };

@@ -108,6 +108,7 @@ struct ClassifierConfig {
   mrf::Schedule schedule;
   std::string sampler = "production";  ///< basic | feature | multicore | production (mrf/sampler.hpp)
   int threads = 2;                  ///< sampler threads (multicore, production)
+  int pool_min_cells = 4096;        ///< production: smaller grids on one thread (mrf::SamplerConfig)
   std::uint64_t seed = 1;
   /// Independent annealing runs per scan (1..kMaxRuns). With more than one, each cell takes
   /// the label most of the runs gave it (ties: the first run's), the consensus of the runs
@@ -148,6 +149,7 @@ struct ScanStats {
   std::size_t bad_intensity = 0;
   int data_cells = 0;
   int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
+  int sampler_threads = 0;          ///< threads the sampler ran on (mrf::SampleStats::threads)
   /// Cells the annealing runs did not all give the same label (runs > 1; 0 with one run): how
   /// much of the labelling the random stream, not the data, decides.
   int disputed_cells = 0;
