@@ -43,16 +43,14 @@ void dump_cells(std::ofstream& o, long scan, const terrain::TerrainClassifier& c
 }  // namespace
 
 int train(int argc, char** argv) {
-  cli::Args args("train", "learn the feature model (per-label Gaussians) from labelled scans",
-                 {{"config", true, false, true, "FILE", "configuration (grid, features)"},
-                  {"label-map", true, false, true, "FILE", "label map (config/labels/*.yaml)"},
-                  {"scan", true, true, false, "A.bin", "labelled scan (KITTI layout)"},
-                  {"labels", true, true, false, "A.label", "its labels (SemanticKITTI layout)"},
-                  {"sequence", true, true, false, "DIR", "every scan of DIR/velodyne with DIR/labels"},
-                  {"half", true, false, false, "x+|x-|y+|y-", "train on one side of the vertical plane through the sensor"},
-                  {"out", true, false, true, "FILE", "model file to write"},
-                  {"dump", true, false, false, "FILE.csv", "also write every labelled cell's label, point count, range and features"},
-                  {"set", true, true, false, "KEY=VALUE", "override a configuration key"}});
+  cli::Args args(
+      "train", "learn the feature model (per-label Gaussians) from labelled scans",
+      detail::with_options(
+          {{"config", true, false, true, "FILE", "configuration (grid, features)"},
+           {"out", true, false, true, "FILE", "model file to write"},
+           {"dump", true, false, false, "FILE.csv", "also write every labelled cell's label, point count, range and features"},
+           {"set", true, true, false, "KEY=VALUE", "override a configuration key"}},
+          1, detail::labelled_scan_options("train on one side of the vertical plane through the sensor")));
   if (!args.parse(argc, argv, 2)) return 0;
   const config::Config cfg = config::load_file(args.get("config"), args.all("set"));
   const terrain::LabelMap map = config::load_label_map(args.get("label-map"));

@@ -17,6 +17,23 @@ struct LabelledScan {
   std::filesystem::path labels;
 };
 
+/// The options train and eval share: the label map, the labelled scans (--sequence, --scan /
+/// --labels) and --half, whose help says what the command does with the half it names.
+inline std::vector<cli::OptionSpec> labelled_scan_options(const std::string& half_help) {
+  return {{"label-map", true, false, true, "FILE", "label map (config/labels/*.yaml)"},
+          {"sequence", true, true, false, "DIR", "every scan of DIR/velodyne with DIR/labels"},
+          {"scan", true, true, false, "A.bin", "labelled scan (KITTI layout)"},
+          {"labels", true, true, false, "A.label", "its labels (SemanticKITTI layout)"},
+          {"half", true, false, false, "x+|x-|y+|y-", half_help}};
+}
+
+/// The specs, with `shared` inserted after the first `before` of them.
+inline std::vector<cli::OptionSpec> with_options(std::vector<cli::OptionSpec> specs, std::size_t before,
+                                                 const std::vector<cli::OptionSpec>& shared) {
+  specs.insert(specs.begin() + static_cast<std::ptrdiff_t>(before), shared.begin(), shared.end());
+  return specs;
+}
+
 /// --scan/--labels pairs in order, and every velodyne/NNNNNN.bin with labels/NNNNNN.label of
 /// each --sequence DIR (sorted by name).
 inline std::vector<LabelledScan> labelled_scans(const cli::Args& args, const std::string& command) {
