@@ -58,6 +58,8 @@ labels:
       - weight: 0.238964498
         mean: [-3.13062167, -1.22388983, -0.822639465, 0.282348365, -0.483299911, -1.49912775, -5.32296944, 0.265138865]
         stddev: [1.24523199, 0.886962473, 1.12025785, 0.0806262121, 0.870326757, 0.926422596, 1.35726058, 0.110157467]
+# mean intensity of the training scans' points (features.intensity_mismatch: rescale)
+intensity_scan_mean: 0.293789178
 training:
   scans: 50
   label_map: semantickitti

@@ -19,6 +19,8 @@ labels:
     stddev: [0.91973573, 1.17441642, 0.00126474001, 0.745575428, 0.775674224, 1.51266837, 0.00120253803]
     cells: 1850
     unmeasured: [0.476216227, 0, 0, 0, 0, 0.569729745, 0]
+# mean intensity of the training scans' points (features.intensity_mismatch: rescale)
+intensity_scan_mean: 0.00400102185
 training:
   scans: 1
   label_map: rellis3d

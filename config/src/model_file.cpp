@@ -123,6 +123,8 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
     }
     labels.finish();
   }
+  double scan_mean = 0.0;
+  if (r.get("intensity_scan_mean", scan_mean, 1e-12, 1e12)) m.intensity_scan_mean = static_cast<float>(scan_mean);
   {
     detail::MapReader t = r.sub("training");
     int scans = 0;
@@ -178,6 +180,11 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
         o << "\n";
       }
     }
+  }
+  if (std::isfinite(model.intensity_scan_mean)) {
+    std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(model.intensity_scan_mean));
+    o << "# mean intensity of the training scans' points (features.intensity_mismatch: rescale)\n"
+      << "intensity_scan_mean: " << buf << "\n";
   }
   o << "training:\n  scans: " << info.scans << "\n";
   if (!info.label_map.empty()) o << "  label_map: " << info.label_map << "\n";

@@ -44,7 +44,12 @@ int classify(int argc, char** argv) {
     std::cerr << "terraind classify: warning: mean intensity " << st.mean_intensity
               << " is outside the model's intensity range: set features.intensity_scale, or use a "
                  "model trained for this sensor"
-              << (st.intensity_features_dropped ? " (classified without its intensity features)" : "") << "\n";
+              << (st.intensity_features_dropped ? " (classified without its intensity features)" : "");
+    if (st.intensity_rescale != 1.0F) {
+      std::cerr << " (classified with its intensities times " << st.intensity_rescale
+                << ", rescaled to the model's training mean)";
+    }
+    std::cerr << "\n";
   }
   return 0;
 }

@@ -26,6 +26,8 @@ struct Runtimes {
   long bad_intensity = 0;  // returns with a non-finite intensity (Unknown)
   long intensity_mismatch = 0;  // scans whose mean intensity is outside the model's range
   long intensity_dropped = 0;   // ... classified without the intensity features
+  long intensity_rescaled = 0;  // ... or with their intensities rescaled to the model's mean
+  terrain::RuntimeStats rescale;  // the factors of the rescaled scans
 };
 
 void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::string& grid_desc) {
@@ -39,6 +41,11 @@ void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::s
     std::printf("warning: %ld scans with a mean intensity outside the model's intensity range "
                 "(features.intensity_scale, or a model trained for another sensor)%s\n\n",
                 rt.intensity_mismatch, rt.intensity_dropped > 0 ? "; classified without their intensity features" : "");
+    if (rt.intensity_rescaled > 0) {
+      std::printf("warning: %ld of them classified with their intensities rescaled to the model's training mean "
+                  "(factor %.4g to %.4g)\n\n",
+                  rt.intensity_rescaled, rt.rescale.min, rt.rescale.max);
+    }
   }
   std::printf("Point-wise ground vs obstacle inside 40x40 m: P %.4f R %.4f F1 %.4f (TP %ld FP %ld FN %ld)\n\n",
               g.precision(), g.recall(), g.f1(), g.tp, g.fp, g.fn);
@@ -88,6 +95,7 @@ void write_json(const std::string& file, const terrain::Evaluator& ev, const Run
       << ",\n";
   }
   o << "  \"intensity_mismatch_scans\": " << rt.intensity_mismatch << ",\n";
+  o << "  \"intensity_rescaled_scans\": " << rt.intensity_rescaled << ",\n";
   o << "  \"points\": " << rt.points_total << ", \"self_filtered\": " << rt.self_filtered
     << ", \"dropped\": " << rt.dropped << ",\n";
   o << "  \"cells_scored\": " << ev.cells_scored << ", \"cells_agree\": " << ev.cells_agree << ",\n";
@@ -155,6 +163,10 @@ int eval(int argc, char** argv) {
     rt.bad_intensity += static_cast<long>(st.bad_intensity);
     rt.intensity_mismatch += st.intensity_out_of_model_range ? 1 : 0;
     rt.intensity_dropped += st.intensity_features_dropped ? 1 : 0;
+    if (st.intensity_rescale != 1.0F) {
+      ++rt.intensity_rescaled;
+      rt.rescale.add(st.intensity_rescale);
+    }
     detail::keep_half(half, pts, cls, map, "eval");
     ev.add_frame(pts, cls, out, classifier.grid(), map);
   }

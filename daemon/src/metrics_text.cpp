@@ -128,6 +128,10 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           "Scans whose mean intensity lies outside the feature model's intensity range "
           "(features.intensity_scale or the model does not fit the sensor).",
           m.scans_intensity_mismatch.get());
+  counter(o, "terraind_scans_intensity_rescaled_total",
+          "Of those, scans classified with their intensities rescaled to the model's training mean "
+          "(features.intensity_mismatch: rescale).",
+          m.scans_intensity_rescaled.get());
   counter(o, "terraind_egomotion_matched_total",
           "Scans registered to the previous one by ICP (egomotion.source icp).",
           m.egomotion_matched.get());
@@ -230,6 +234,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
     << ",\n  \"points_bad_intensity\": " << m.points_bad_intensity.get()
     << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
+    << ",\n  \"scans_intensity_rescaled\": " << m.scans_intensity_rescaled.get()
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace terraind::daemon {
 
@@ -219,14 +220,20 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {
+        char what[128] = "";
+        if (counts.intensity_dropped) {
+          std::snprintf(what, sizeof what, "; classified without its intensity features");
+        } else if (counts.intensity_rescale != 1.0F) {
+          std::snprintf(what, sizeof what, "; classified with its intensities times %.4g (the model's training mean)",
+                        static_cast<double>(counts.intensity_rescale));
+        }
         log_.log(LogLevel::Warn,
                  "scan %llu: mean intensity %.3g is outside the feature model's intensity range "
                  "(set features.intensity_scale, or use a model trained for this sensor)%s",
-                 static_cast<unsigned long long>(scan.index),
-                 static_cast<double>(counts.mean_intensity),
-                 counts.intensity_dropped ? "; classified without its intensity features" : "");
+                 static_cast<unsigned long long>(scan.index), static_cast<double>(counts.mean_intensity), what);
       }
       m_.scans_intensity_mismatch.add();
+      if (counts.intensity_rescale != 1.0F) m_.scans_intensity_rescaled.add();
     }
     res.grid = &grid_;
     res.point_labels = point_labels_.data();

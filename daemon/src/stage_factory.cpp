@@ -303,6 +303,7 @@ class TerrainAdapter final : public TerrainStage {
     TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity,
                         s.intensity_features_dropped};
     t.disputed_cells = s.disputed_cells;
+    t.intensity_rescale = s.intensity_rescale;
     t.bad_intensity = s.bad_intensity;
     if (matcher_) {
       t.egomotion = matcher_->last().status;

@@ -44,7 +44,9 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.edge_obstacle_m = c.features.edge_obstacle_m;
   k.flat_ground_m = c.features.flat_ground_m;
   k.intensity_scale = c.features.intensity_scale;
-  k.drop_mismatched_intensity = c.features.intensity_mismatch == "drop";
+  k.intensity_mismatch = c.features.intensity_mismatch == "keep"      ? terrain::IntensityMismatch::Keep
+                         : c.features.intensity_mismatch == "rescale" ? terrain::IntensityMismatch::Rescale
+                                                                      : terrain::IntensityMismatch::Drop;
   k.fill_radius_m = c.mrf.fill_radius_m;
   k.blind_radius_m = c.mrf.blind_radius_m;
   k.alpha = static_cast<float>(c.mrf.alpha);

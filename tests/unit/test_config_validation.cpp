@@ -139,7 +139,7 @@ const std::vector<BadCase>& bad_cases() {
       {"tracking_too_many_prediction_steps", "tracking:\n  max_prediction_s: 30\n  prediction_step_s: 0.01\n", {},
        {"key 'tracking.prediction_step_s'", "at most 1000 steps"}},
       {"intensity_mismatch_unknown", "features:\n  intensity_mismatch: ignore\n", {},
-       {"bad.yaml:2", "key 'features.intensity_mismatch'", "unknown value 'ignore'", "drop, keep"}},
+       {"bad.yaml:2", "key 'features.intensity_mismatch'", "unknown value 'ignore'", "drop, keep, rescale"}},
       {"mrf_runs_zero", "mrf:\n  runs: 0\n", {}, {"bad.yaml:2", "key 'mrf.runs'", "out of range [1, 31]"}},
       {"set_mrf_runs_too_many", "", {"mrf.runs=32"}, {"(--set)", "key 'mrf.runs'", "out of range [1, 31]"}},
       {"mrf_pool_min_cells_negative", "mrf:\n  pool_min_cells: -1\n", {},

@@ -104,12 +104,20 @@ TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
   EXPECT_EQ(counter_after_replay(dir / "kitti", kitti, "scans_intensity_mismatch"), 19);
   EXPECT_NE(t::slurp(dir / "kitti.log").find("outside the feature model's intensity range"),
             std::string::npos);
-  // ... and classified without the intensity features (features.intensity_mismatch: drop)
-  EXPECT_NE(t::slurp(dir / "kitti.log").find("classified without its intensity features"), std::string::npos);
+  // ... and classified with their intensities rescaled to the model's training mean
+  // (features.intensity_mismatch: rescale, the default), each counted
+  EXPECT_NE(t::slurp(dir / "kitti.log").find("classified with its intensities times 0.02"), std::string::npos);
+  EXPECT_EQ(counter_after_replay(dir / "kitti-rescaled", kitti, "scans_intensity_rescaled"), 19);
+  // ... or without the intensity features (drop)
+  EXPECT_EQ(counter_after_replay(dir / "dropped", kitti + " --set features.intensity_mismatch=drop",
+                                 "scans_intensity_rescaled"),
+            0);
+  EXPECT_NE(t::slurp(dir / "dropped.log").find("classified without its intensity features"), std::string::npos);
   EXPECT_EQ(counter_after_replay(dir / "kept", kitti + " --set features.intensity_mismatch=keep",
                                  "scans_intensity_mismatch"),
             19);
   EXPECT_EQ(t::slurp(dir / "kept.log").find("classified without its intensity features"), std::string::npos);
+  EXPECT_EQ(t::slurp(dir / "kept.log").find("classified with its intensities times"), std::string::npos);
   // Brought to the model's units, the capture's mean intensity (about 11.5) fits.
   EXPECT_EQ(counter_after_replay(dir / "scaled", kitti + " --set features.intensity_scale=0.0235",
                                  "scans_intensity_mismatch"),

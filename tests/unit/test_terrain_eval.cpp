@@ -2,6 +2,8 @@
 // cases, label maps and model files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -13,6 +15,7 @@
 #include "terraind/config/model_file.hpp"
 #include "terraind/pipeline/mrf/random.hpp"
 #include "terraind/pipeline/terrain/labels.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
 #include "test_data.hpp"
 
 namespace {
@@ -226,6 +229,21 @@ TEST(TerrainModelFile, RoundTripAndValidation) {
   }
   EXPECT_EQ(back_info.cells[3], 30);
   EXPECT_EQ(back_info.scans, 7);
+  // The training scans' mean intensity: absent (NaN) unless known, then written and read back.
+  EXPECT_TRUE(std::isnan(back.intensity_scan_mean));
+  EXPECT_EQ(y.find("intensity_scan_mean"), std::string::npos);
+  m.intensity_scan_mean = 0.293789178F;
+  EXPECT_EQ(terraind::config::load_model_string(terraind::config::model_to_yaml(m, info), "model.yaml")
+                .intensity_scan_mean,
+            m.intensity_scan_mean);
+  try {
+    terraind::config::load_model_string(y + "intensity_scan_mean: -1\n", "mean.yaml");
+    FAIL();
+  } catch (const terraind::config::ConfigError& e) {
+    const auto line = std::count(y.begin(), y.end(), '\n') + 1;
+    EXPECT_NE(std::string(e.what()).find("mean.yaml:" + std::to_string(line)), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("intensity_scan_mean"), std::string::npos) << e.what();
+  }
   try {
     terraind::config::load_model_string(
         "features: [roughness]\nlabels:\n  street: {mean: [0], stddev: [0]}\n", "bad.yaml");
@@ -324,6 +342,11 @@ TEST(TerrainModelFile, ShippedModelsLoad) {
     EXPECT_GE(m.num_features, 2) << f;
     // Obstacle cells are higher than street cells in every shipped model
     EXPECT_GT(m.gaussians.mean[3][1], m.gaussians.mean[1][1]) << f;
+    // A model with an intensity feature knows its training scans' mean intensity, which lies
+    // among its labels' intensity means (features.intensity_mismatch: rescale).
+    const bool uses_intensity = std::any_of(m.features.begin(), m.features.begin() + m.num_features,
+                                            [](tt::Feature x) { return tt::TerrainClassifier::is_intensity_feature(x); });
+    EXPECT_EQ(std::isfinite(m.intensity_scan_mean), uses_intensity) << f;
   }
 }
 

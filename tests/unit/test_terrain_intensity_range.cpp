@@ -156,6 +156,47 @@ TEST(TerrainIntensityRange, AMismatchedScanIsClassifiedWithoutItsIntensityFeatur
   EXPECT_GE(static_cast<double>(same), 0.99 * static_cast<double>(cells));
 }
 
+// features.intensity_mismatch: rescale (the default): a scan in other units is multiplied by
+// the model's training mean over its own mean. KITTI scans in the decoder's 0-255 units are
+// then classified almost exactly as in their own units, where dropping the intensity features
+// loses a third of the Rough cells; a model that does not know its training mean drops them.
+TEST(TerrainIntensityRange, AScanInOtherUnitsIsRescaledToTheModelsTrainingMean) {
+  const tt::Model full = terraind::config::load_model_file(t::source_dir() / "config/models/hdl64e-semantickitti.yaml");
+  ASSERT_TRUE(std::isfinite(full.intensity_scan_mean));
+  tt::Model unknown_mean = full;
+  unknown_mean.intensity_scan_mean = std::numeric_limits<float>::quiet_NaN();
+  long cells = 0, same_rescaled = 0, same_dropped = 0;
+  for (const char* stem : {"000000", "000005"}) {
+    const auto kitti = t::read_scan_points(t::data(std::string("semantickitti/sequences/10/velodyne/") + stem + ".bin"));
+    tt::ScanStats own, rescaled, dropped, fallback;
+    const auto a = labels_of("rescale", full, kitti, 1.0, own);
+    const auto r = labels_of("rescale", full, kitti, 255.0, rescaled);
+    const auto d = labels_of("drop", full, kitti, 255.0, dropped);
+    const auto f = labels_of("rescale", unknown_mean, kitti, 255.0, fallback);
+    EXPECT_FALSE(own.intensity_out_of_model_range);
+    EXPECT_EQ(own.intensity_rescale, 1.0F);
+    EXPECT_TRUE(rescaled.intensity_out_of_model_range);
+    EXPECT_FALSE(rescaled.intensity_features_dropped);
+    EXPECT_NEAR(rescaled.intensity_rescale, full.intensity_scan_mean / (255.0F * own.mean_intensity),
+                1e-4F * rescaled.intensity_rescale);
+    EXPECT_TRUE(dropped.intensity_features_dropped);
+    EXPECT_EQ(dropped.intensity_rescale, 1.0F);
+    EXPECT_TRUE(fallback.intensity_features_dropped);
+    EXPECT_EQ(fallback.intensity_rescale, 1.0F);
+    EXPECT_EQ(f, d);  // without a training mean, rescale is drop
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (a[i] == terraind::Terrain::Unknown) continue;
+      ++cells;
+      same_rescaled += r[i] == a[i] ? 1 : 0;
+      same_dropped += d[i] == a[i] ? 1 : 0;
+    }
+  }
+  std::printf("cells as in the scan's own units: rescaled %ld, dropped %ld of %ld\n", same_rescaled, same_dropped, cells);
+  // the scan's own mean is not the training mean (0.27-0.31 against 0.294): close, not equal
+  EXPECT_GE(static_cast<double>(same_rescaled), 0.97 * static_cast<double>(cells));
+  EXPECT_GT(cells - same_dropped, 3 * (cells - same_rescaled));
+}
+
 // A return whose intensity is NaN or infinite (a corrupt point of a scan file) is counted and
 // left out, labelled Unknown: kept, it would make its cell's and its area's intensity sums,
 // and the scan's mean intensity, NaN, and the whole scan would lose its intensity features.

@@ -286,6 +286,8 @@ TEST(ShippedModels, RetrainingReproducesThem) {
       if (std::abs(x - y) <= 1e-3F * std::max(std::abs(x), std::abs(y)) + 1e-7F) return;
       if (++differing <= 5) ADD_FAILURE() << shipped << ": " << what << " retrained " << x << ", shipped " << y;
     };
+    EXPECT_EQ(std::isnan(a.intensity_scan_mean), std::isnan(b.intensity_scan_mean)) << shipped;
+    if (!std::isnan(a.intensity_scan_mean)) same(a.intensity_scan_mean, b.intensity_scan_mean, "intensity_scan_mean");
     const auto& ga = a.gaussians;
     const auto& gb = b.gaussians;
     for (std::size_t l = 1; l < 4; ++l) {

@@ -308,6 +308,22 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   stats_.intensity_out_of_model_range =
       stats_.in_grid > 0 &&
       !(stats_.mean_intensity >= intensity_lo_ && stats_.mean_intensity <= intensity_hi_);
+  stats_.intensity_rescale = 1.0F;
+  stats_.intensity_features_dropped = false;
+  if (stats_.intensity_out_of_model_range) {
+    const float target = model_.intensity_scan_mean;
+    const bool can_rescale = config_.intensity_mismatch == IntensityMismatch::Rescale && std::isfinite(target) &&
+                             target > 0.0F && std::isfinite(stats_.mean_intensity) && stats_.mean_intensity > 0.0F;
+    if (can_rescale) {
+      // Every intensity sum, so every intensity feature, scaled by one factor: the scan's mean
+      // becomes the training scans' (isum_ is all that the features read of the intensities).
+      const float factor = target / stats_.mean_intensity;
+      for (float& s : isum_) s *= factor;
+      stats_.intensity_rescale = factor;
+    } else {
+      stats_.intensity_features_dropped = config_.intensity_mismatch != IntensityMismatch::Keep;
+    }
+  }
 }
 
 void TerrainClassifier::features() {
@@ -574,8 +590,7 @@ void TerrainClassifier::build_problem() {
   };
   // A scan in another sensor's intensity units lacks the intensity features for a reason of
   // the scan: left out of E_f (NaN) in every cell, in either mode.
-  const bool drop_intensity = config_.drop_mismatched_intensity && stats_.intensity_out_of_model_range;
-  stats_.intensity_features_dropped = drop_intensity;
+  const bool drop_intensity = stats_.intensity_features_dropped;
   auto dropped = [&](int j) { return drop_intensity && is_intensity_feature(model_.features[static_cast<std::size_t>(j)]); };
   // Marginalised: a scan without scan lines (no stride) lacks those features for a reason of
   // the scan, not of the cell, which says nothing about the label: no unmeasured-rate term.

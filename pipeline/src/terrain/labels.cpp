@@ -163,6 +163,11 @@ std::array<mrf::MixtureComponent, mrf::kMaxComponents> fit_mixture(std::span<con
 void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std::uint16_t> classes,
                        const LabelMap& map) {
   const auto cells = static_cast<std::size_t>(classifier.grid().geometry.num_cells());
+  const ScanStats& st = classifier.stats();
+  if (st.in_grid > 0 && std::isfinite(st.mean_intensity)) {
+    intensity_sum_ += static_cast<double>(st.mean_intensity) * static_cast<double>(st.in_grid);
+    intensity_points_ += static_cast<double>(st.in_grid);
+  }
   votes_.assign(cells, {0, 0, 0, 0});
   const auto pc = classifier.point_cells();
   const std::size_t n = std::min(pc.size(), classes.size());
@@ -242,6 +247,11 @@ Model Trainer::finish(float min_stddev) const {
       m.gaussians.components[lu] = components_;
       m.gaussians.mixture[lu] = fits[lu].get();
     }
+  }
+  const bool uses_intensity = std::any_of(m.features.begin(), m.features.begin() + m.num_features,
+                                          [](Feature f) { return TerrainClassifier::is_intensity_feature(f); });
+  if (uses_intensity && intensity_points_ > 0.0) {
+    m.intensity_scan_mean = static_cast<float>(intensity_sum_ / intensity_points_);
   }
   return m;
 }

@@ -6,6 +6,7 @@
 //     street:   {mean: [-3.9, -2.6], stddev: [0.5, 0.6], cells: 12000}
 //     rough:    {mean: [...], stddev: [...], cells: ...}
 //     obstacle: {mean: [...], stddev: [...], cells: ...}
+//   intensity_scan_mean: 0.29   # models with an intensity feature: the training scans' mean
 //   training: {scans: 40, label_map: semantickitti, min_purity: 0.0}   # informational
 //
 // A label may add `mixture:`, a list of 2-8 {weight, mean, stddev} whose weights sum to 1

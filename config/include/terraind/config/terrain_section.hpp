@@ -57,7 +57,7 @@ struct FeaturesConfig {
   double intensity_scale = 1.0;
   /// drop | keep: a scan outside the model's intensity range is classified without the
   /// model's intensity features (drop) or with them (keep).
-  std::string intensity_mismatch = "drop";
+  std::string intensity_mismatch = "rescale";  ///< drop | keep | rescale
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

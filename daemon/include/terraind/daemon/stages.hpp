@@ -45,6 +45,7 @@ struct TerrainScanCounts {
   bool intensity_mismatch = false;  ///< mean intensity outside the model's intensity range
   float mean_intensity = 0.0F;      ///< after features.intensity_scale
   bool intensity_dropped = false;   ///< ... and classified without the intensity features
+  float intensity_rescale = 1.0F;   ///< ... or with its intensities times this (features.intensity_mismatch: rescale)
   std::size_t bad_intensity = 0;    ///< returns with a non-finite intensity (left out, Unknown)
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;

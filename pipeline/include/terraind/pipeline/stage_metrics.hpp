@@ -198,6 +198,7 @@ struct PipelineMetrics {
   Counter points_self_filtered; ///< points inside lidar.self_filter (the vehicle itself)
   Counter points_bad_intensity; ///< returns with a non-finite intensity, left out of the grid
   Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
+  Counter scans_intensity_rescaled;  ///< ... classified with their intensities rescaled (features.intensity_mismatch)
   Counter egomotion_matched;    ///< scans registered to the previous one (egomotion.source icp)
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans

@@ -27,6 +27,20 @@ namespace terraind::terrain {
 
 using terraind::SelfFilterBox;
 
+/// features.intensity_mismatch (docs/terrain.md, "Intensity in other units").
+enum class IntensityMismatch : std::uint8_t {
+  /// Classified without the model's intensity features: they are left out of its feature
+  /// energy, as the features a scan lacks are, instead of reading every cell as far from
+  /// every label.
+  Drop,
+  /// Classified with them as they are.
+  Keep,
+  /// The scan's intensities are multiplied by Model::intensity_scan_mean / its own mean, so
+  /// that its mean is that of the training scans (a linear change of units undone); a model
+  /// that does not know its training mean drops them instead.
+  Rescale,
+};
+
 struct ClassifierConfig {
   GridGeometry geometry;            ///< grid.size_m / grid.cell_m
   double mount_roll_deg = 0.0;      ///< the grid is levelled with the mounting roll and pitch
@@ -36,11 +50,9 @@ struct ClassifierConfig {
   /// intensity features are in the units of its training scans (0-1 in KITTI's files, 0-255
   /// from the Velodyne decoder).
   double intensity_scale = 1.0;
-  /// A scan whose mean intensity lies outside the model's intensity range
-  /// (ScanStats::intensity_out_of_model_range: another sensor's units) is classified without
-  /// the model's intensity features: they are left out of its feature energy, as the features
-  /// a scan lacks are, instead of reading every cell as far from every label. false: kept.
-  bool drop_mismatched_intensity = true;
+  /// What becomes of a scan whose mean intensity lies outside the model's intensity range
+  /// (ScanStats::intensity_out_of_model_range: another sensor's units).
+  IntensityMismatch intensity_mismatch = IntensityMismatch::Rescale;
   int min_points = 1;               ///< a cell with fewer points has no features
   /// Cells with fewer points than this have no reliable shape (roughness, height difference):
   /// those two features take the model's least informative value (neutral_value) and are not
@@ -162,8 +174,10 @@ struct ScanStats {
   /// intensity energies mean nothing.
   bool intensity_out_of_model_range = false;
   /// ... and its intensity features were left out of the feature energy
-  /// (ClassifierConfig::drop_mismatched_intensity).
+  /// (ClassifierConfig::intensity_mismatch Drop, or Rescale without a training mean).
   bool intensity_features_dropped = false;
+  /// ... or its intensities were multiplied by this (IntensityMismatch::Rescale; 1 otherwise).
+  float intensity_rescale = 1.0F;
   StageTimes times;
 };
 
@@ -261,7 +275,7 @@ class TerrainClassifier {
   static bool is_scanline_feature(Feature f) {
     return f == Feature::ScanlineRoughness || f == Feature::AreaScanline || f == Feature::RingSlope;
   }
-  /// Features in the sensor's intensity units (the intensity range check, drop_mismatched_intensity).
+  /// Features in the sensor's intensity units (the intensity range check, intensity_mismatch).
   static bool is_intensity_feature(Feature f) { return f == Feature::Intensity || f == Feature::AreaIntensity; }
   /// The value of model feature k that tells the labels apart least: the f minimising
   /// max_l E_l(f) - min_l E_l(f) of eq. 4.4 (used for unmeasured features).

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string_view>
 
@@ -71,6 +72,10 @@ struct Model {
   int num_features = 2;
   std::array<Feature, mrf::kMaxFeatures> features{Feature::Roughness, Feature::HeightDifference};
   mrf::FeatureModel gaussians;
+  /// Mean intensity of the training scans' binned points, in the model's units (NaN: not
+  /// known, or no intensity feature): what a scan in other units is rescaled to
+  /// (ClassifierConfig::intensity_mismatch, Rescale).
+  float intensity_scan_mean = std::numeric_limits<float>::quiet_NaN();
 };
 
 }  // namespace terraind::terrain

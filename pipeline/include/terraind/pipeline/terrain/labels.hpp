@@ -58,6 +58,10 @@ class Trainer {
   std::array<std::array<double, mrf::kMaxFeatures>, kNumTerrain> sum_{}, sum2_{};
   std::vector<std::array<int, kNumTerrain>> votes_;
   int components_ = 1;
+  /// Intensity of the training scans' binned points, summed, and their number
+  /// (Model::intensity_scan_mean).
+  double intensity_sum_ = 0.0;
+  double intensity_points_ = 0.0;
   /// With components_ > 1: every training cell's features per label (num_features floats,
   /// NaN where the cell does not measure the feature).
   std::array<std::vector<float>, kNumTerrain> samples_;
