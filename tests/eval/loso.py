@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Leave-one-sequence-out evaluation on the SemanticKITTI scans, and the RELLIS-3D half split.
 
-Usage: tests/eval/loso.py [--set key=value ...] [--kitti-only|--rellis-only] [--seeds N]
+Usage: tests/eval/loso.py [--set key=value ...] [--eval-set key=value ...] [--kitti-only|--rellis-only] [--seeds N]
                           [--kitti DIR --kitti-config FILE] [--rellis-split y|x]
 Trains with `terraind train` on four sequences, evaluates with `terraind eval` on the fifth,
 for each of the five, and sums the counts; then trains RELLIS-3D on one half of its scan and
@@ -11,7 +11,8 @@ each figure's mean [min, max] over them: the annealed labelling depends on the r
 stream, and on one RELLIS-3D half a figure moves by several hundredths between seeds.
 --kitti DIR takes the five sequences from DIR (e.g. scans thinned by tests/eval/thin_rings.py)
 and --kitti-config FILE classifies them with that configuration instead of hdl64e-kitti.yaml;
-the --set overrides apply to both training and evaluation.
+the --set overrides apply to both training and evaluation, --eval-set ones to evaluation only
+(e.g. --eval-set features.intensity_scale=255: held-out scans in other intensity units).
 --rellis-split x cuts the RELLIS-3D scan by the plane x = 0 (ahead / behind) instead of y = 0
 (left / right), a second split of the one off-road scan.
 """
@@ -77,6 +78,7 @@ def summ(results, title):
 
 def main():
     sets = []
+    eval_sets = []
     args = sys.argv[1:]
     mode = "both"
     seeds = 0
@@ -86,6 +88,7 @@ def main():
     i = 0
     while i < len(args):
         if args[i] == "--set": sets += ["--set", args[i + 1]]; i += 2
+        elif args[i] == "--eval-set": eval_sets += ["--set", args[i + 1]]; i += 2
         elif args[i] == "--seeds": seeds = int(args[i + 1]); i += 2
         elif args[i] == "--kitti-only": mode = "kitti"; i += 1
         elif args[i] == "--kitti": kitti_dir = args[i + 1]; i += 2
@@ -99,11 +102,11 @@ def main():
     def evaluate(cmd, js):
         """eval once (seeds 0: the configuration's seed), or once per seed 1..seeds."""
         if not seeds:
-            run(cmd + ["--json", js] + sets)
+            run(cmd + ["--json", js] + sets + eval_sets)
             return [json.load(open(js))]
         out = []
         for k in range(1, seeds + 1):
-            run(cmd + ["--json", js] + sets + ["--set", f"mrf.seed={k}"])
+            run(cmd + ["--json", js] + sets + eval_sets + ["--set", f"mrf.seed={k}"])
             out.append(json.load(open(js)))
         return out
     if mode in ("both", "kitti"):
