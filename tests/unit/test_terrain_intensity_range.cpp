@@ -191,6 +191,14 @@ TEST(TerrainIntensityRange, AScanInOtherUnitsIsRescaledToTheModelsTrainingMean) 
       same_dropped += d[i] == a[i] ? 1 : 0;
     }
   }
+  // A sensor that reports no intensity (every return 0) has nothing to rescale: dropped.
+  auto dark = t::read_scan_points(t::data("semantickitti/sequences/10/velodyne/000000.bin"));
+  for (auto& p : dark) p.intensity = 0.0F;
+  tt::ScanStats none;
+  (void)labels_of("rescale", full, dark, 1.0, none);
+  EXPECT_TRUE(none.intensity_out_of_model_range);
+  EXPECT_TRUE(none.intensity_features_dropped);
+  EXPECT_EQ(none.intensity_rescale, 1.0F);
   std::printf("cells as in the scan's own units: rescaled %ld, dropped %ld of %ld\n", same_rescaled, same_dropped, cells);
   // the scan's own mean is not the training mean (0.27-0.31 against 0.294): close, not equal
   EXPECT_GE(static_cast<double>(same_rescaled), 0.97 * static_cast<double>(cells));
