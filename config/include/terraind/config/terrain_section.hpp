@@ -55,9 +55,10 @@ struct FeaturesConfig {
   /// Input intensities are multiplied by this before the features see them (the model's
   /// units: 0-1 in KITTI's files, 0-255 from the Velodyne decoder).
   double intensity_scale = 1.0;
-  /// drop | keep: a scan outside the model's intensity range is classified without the
-  /// model's intensity features (drop) or with them (keep).
-  std::string intensity_mismatch = "rescale";  ///< drop | keep | rescale
+  /// rescale | drop | keep: a scan outside the model's intensity range is rescaled to the
+  /// model's training mean intensity (rescale), classified without the model's intensity
+  /// features (drop) or with them as they are (keep).
+  std::string intensity_mismatch = "rescale";
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

@@ -44,7 +44,7 @@ struct SamplerConfig {
   /// Production: grids of fewer cells run on the calling thread alone, without the pool
   /// (waking and synchronising the other threads for every phase costs more than they save
   /// there; the labels are the same either way). 0: always the pool. Where the crossover lies
-  /// depends on the computer: `terraind_bench --benchmark_filter=BM_MrfThreads` measures it.
+  /// depends on the computer: `terraind_bench --benchmark_filter=BM_SamplerThreads` measures it.
   int pool_min_cells = 4096;
   bool compute_energy = false;  ///< fill SampleStats::energy (one more pass over the grid)
   /// Production: draw sites whose heat bath can give only one label without the exponentials
