@@ -6,6 +6,7 @@
 #   ./bootstrap.sh test   install what is missing, build, run the whole test suite (ctest)
 # Environment: BUILD_DIR (default build), JOBS (default: number of cores),
 #              TERRAIND_CTEST_ARGS (extra ctest arguments, e.g. "-L fuzz"),
+#              TERRAIND_CTEST_JOBS (tests run at once, default 2),
 #              TERRAIND_CMAKE_ARGS (extra configure arguments; the sanitizer suite:
 #              BUILD_DIR=build-asan TERRAIND_CMAKE_ARGS="-DTERRAIND_SANITIZE=ON
 #              -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTERRAIND_BENCH=OFF" ./bootstrap.sh test).
@@ -60,6 +61,6 @@ case "$job" in
     ;;
   test)
     # shellcheck disable=SC2086
-    ctest --test-dir "$BUILD_DIR" --output-on-failure -j 2 ${TERRAIND_CTEST_ARGS:-}
+    ctest --test-dir "$BUILD_DIR" --output-on-failure -j "${TERRAIND_CTEST_JOBS:-2}" ${TERRAIND_CTEST_ARGS:-}
     ;;
 esac
