@@ -124,13 +124,11 @@ void write_json(const std::string& file, const terrain::Evaluator& ev, const Run
 
 int eval(int argc, char** argv) {
   cli::Args args("eval", "classify labelled scans and print the thesis' evaluation tables",
-                 detail::with_options({{"config", true, false, true, "FILE", "configuration (grid, features, mrf)"},
-                                       {"model", true, false, true, "FILE", "trained feature model"},
-                                       {"json", true, false, false, "FILE", "also write the figures as JSON"},
-                                       {"set", true, true, false, "KEY=VALUE", "override a configuration key"}},
-                                      2,
-                                      detail::labelled_scan_options(
-                                          "score only one side of the vertical plane through the sensor")));
+                 detail::concat({{{"config", true, false, true, "FILE", "configuration (grid, features, mrf)"},
+                                  {"model", true, false, true, "FILE", "trained feature model"}},
+                                 detail::labelled_scan_options("score only one side of the vertical plane through the sensor"),
+                                 {{"json", true, false, false, "FILE", "also write the figures as JSON"},
+                                  {"set", true, true, false, "KEY=VALUE", "override a configuration key"}}}));
   if (!args.parse(argc, argv, 2)) return 0;
   const config::Config cfg = config::load_file(args.get("config"), args.all("set"));
   const terrain::Model model = config::load_model_file(args.get("model"));

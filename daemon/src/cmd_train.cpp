@@ -45,12 +45,12 @@ void dump_cells(std::ofstream& o, long scan, const terrain::TerrainClassifier& c
 int train(int argc, char** argv) {
   cli::Args args(
       "train", "learn the feature model (per-label Gaussians) from labelled scans",
-      detail::with_options(
-          {{"config", true, false, true, "FILE", "configuration (grid, features)"},
-           {"out", true, false, true, "FILE", "model file to write"},
-           {"dump", true, false, false, "FILE.csv", "also write every labelled cell's label, point count, range and features"},
-           {"set", true, true, false, "KEY=VALUE", "override a configuration key"}},
-          1, detail::labelled_scan_options("train on one side of the vertical plane through the sensor")));
+      detail::concat(
+          {{{"config", true, false, true, "FILE", "configuration (grid, features)"}},
+           detail::labelled_scan_options("train on one side of the vertical plane through the sensor"),
+           {{"out", true, false, true, "FILE", "model file to write"},
+            {"dump", true, false, false, "FILE.csv", "also write every labelled cell's label, point count, range and features"},
+            {"set", true, true, false, "KEY=VALUE", "override a configuration key"}}}));
   if (!args.parse(argc, argv, 2)) return 0;
   const config::Config cfg = config::load_file(args.get("config"), args.all("set"));
   const terrain::LabelMap map = config::load_label_map(args.get("label-map"));

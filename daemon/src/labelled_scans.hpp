@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
@@ -27,11 +28,11 @@ inline std::vector<cli::OptionSpec> labelled_scan_options(const std::string& hal
           {"half", true, false, false, "x+|x-|y+|y-", half_help}};
 }
 
-/// The specs, with `shared` inserted after the first `before` of them.
-inline std::vector<cli::OptionSpec> with_options(std::vector<cli::OptionSpec> specs, std::size_t before,
-                                                 const std::vector<cli::OptionSpec>& shared) {
-  specs.insert(specs.begin() + static_cast<std::ptrdiff_t>(before), shared.begin(), shared.end());
-  return specs;
+/// The lists one after another, in order (a command's own options around the shared ones).
+inline std::vector<cli::OptionSpec> concat(std::initializer_list<std::vector<cli::OptionSpec>> lists) {
+  std::vector<cli::OptionSpec> all;
+  for (const auto& l : lists) all.insert(all.end(), l.begin(), l.end());
+  return all;
 }
 
 /// --scan/--labels pairs in order, and every velodyne/NNNNNN.bin with labels/NNNNNN.label of

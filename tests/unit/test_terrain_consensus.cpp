@@ -26,22 +26,24 @@ using terraind::Terrain;
 
 struct Classified {
   std::vector<Terrain> labels;
-  int disputed = -1;  // ScanStats::disputed_cells
+  int disputed = -1;        // ScanStats::disputed_cells
+  int sampler_threads = 0;  // ScanStats::sampler_threads
 };
 
-Classified classified(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts, int threads = 2) {
+Classified classified(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts, int threads = 2,
+                      const std::string& pool_min_cells = "4096") {
   const auto cfg = terraind::config::load_file(
       t::source_dir() / "config/examples/rellis-os1.yaml",
       {"features.cell_obstacle_m=0", "features.edge_obstacle_m=0", "features.flat_ground_m=0",
        "mrf.runs=" + std::to_string(runs), "mrf.seed=" + std::to_string(seed),
-       "mrf.threads=" + std::to_string(threads)});
+       "mrf.threads=" + std::to_string(threads), "mrf.pool_min_cells=" + pool_min_cells});
   tt::TerrainClassifier c(terraind::setup::classifier_config(cfg),
                           terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml"));
   std::vector<std::uint8_t> out(pts.size());
   const tt::ScanStats& s = c.classify(pts, out);
   EXPECT_EQ(s.sampler_status, terraind::mrf::ProblemStatus::Ok);
   EXPECT_EQ(s.sweeps, runs * 20);  // the shipped schedule: 20 sweeps a run, no early stop
-  return {{c.grid().labels.begin(), c.grid().labels.end()}, s.disputed_cells};
+  return {{c.grid().labels.begin(), c.grid().labels.end()}, s.disputed_cells, s.sampler_threads};
 }
 
 std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<terraind::Point>& pts,
@@ -56,18 +58,11 @@ std::vector<Terrain> grid_of(int runs, std::uint64_t seed, const std::vector<ter
 // labels are the same.
 TEST(TerrainConsensus, PoolThresholdReachesTheSampler) {
   const auto pts = terraind::files::read_kitti_scan(t::data("rellis3d-00000/000104.bin"));
-  std::vector<std::vector<Terrain>> grids;
-  for (const char* threshold : {"4096", "13690"}) {
-    const auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/rellis-os1.yaml",
-                                                 {"mrf.runs=1", std::string("mrf.pool_min_cells=") + threshold});
-    tt::TerrainClassifier c(terraind::setup::classifier_config(cfg),
-                            terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml"));
-    std::vector<std::uint8_t> out(pts.size());
-    const tt::ScanStats& s = c.classify(pts, out);
-    EXPECT_EQ(s.sampler_threads, std::string(threshold) == "4096" ? 2 : 1) << threshold;
-    grids.emplace_back(c.grid().labels.begin(), c.grid().labels.end());
-  }
-  EXPECT_EQ(grids[0], grids[1]);
+  const Classified pooled = classified(1, 1, pts, 2, "4096");
+  const Classified alone = classified(1, 1, pts, 2, "13690");
+  EXPECT_EQ(pooled.sampler_threads, 2);
+  EXPECT_EQ(alone.sampler_threads, 1);
+  EXPECT_EQ(pooled.labels, alone.labels);
 }
 
 TEST(TerrainConsensus, EachCellTakesTheLabelMostOfTheRunsGaveIt) {

@@ -116,6 +116,18 @@ std::vector<terraind::Terrain> labels_of(const std::string& mismatch, const tt::
   return c.grid().labels;
 }
 
+/// Two scans of SemanticKITTI sequence 10 (read once).
+const std::vector<std::vector<terraind::Point>>& sequence10_scans() {
+  static const std::vector<std::vector<terraind::Point>> scans = [] {
+    std::vector<std::vector<terraind::Point>> v;
+    for (const char* stem : {"000000", "000005"}) {
+      v.push_back(t::read_scan_points(t::data(std::string("semantickitti/sequences/10/velodyne/") + stem + ".bin")));
+    }
+    return v;
+  }();
+  return scans;
+}
+
 }  // namespace
 
 // The KITTI model fed a scan in the decoder's 0-255 units: kept, its intensity features read
@@ -127,8 +139,7 @@ TEST(TerrainIntensityRange, AMismatchedScanIsClassifiedWithoutItsIntensityFeatur
   ASSERT_EQ(geometry.num_features, full.num_features - 2);
   int rough_own = 0, rough_kept = 0, rough_dropped = 0;
   long same = 0, cells = 0;
-  for (const char* stem : {"000000", "000005"}) {
-    const auto kitti = t::read_scan_points(t::data(std::string("semantickitti/sequences/10/velodyne/") + stem + ".bin"));
+  for (const auto& kitti : sequence10_scans()) {
     tt::ScanStats own, kept, dropped, reduced;
     const auto a = labels_of("drop", full, kitti, 1.0, own);
     const auto k = labels_of("keep", full, kitti, 255.0, kept);
@@ -166,8 +177,7 @@ TEST(TerrainIntensityRange, AScanInOtherUnitsIsRescaledToTheModelsTrainingMean) 
   tt::Model unknown_mean = full;
   unknown_mean.intensity_scan_mean = std::numeric_limits<float>::quiet_NaN();
   long cells = 0, same_rescaled = 0, same_dropped = 0;
-  for (const char* stem : {"000000", "000005"}) {
-    const auto kitti = t::read_scan_points(t::data(std::string("semantickitti/sequences/10/velodyne/") + stem + ".bin"));
+  for (const auto& kitti : sequence10_scans()) {
     tt::ScanStats own, rescaled, dropped, fallback;
     const auto a = labels_of("rescale", full, kitti, 1.0, own);
     const auto r = labels_of("rescale", full, kitti, 255.0, rescaled);
@@ -192,7 +202,7 @@ TEST(TerrainIntensityRange, AScanInOtherUnitsIsRescaledToTheModelsTrainingMean) 
     }
   }
   // A sensor that reports no intensity (every return 0) has nothing to rescale: dropped.
-  auto dark = t::read_scan_points(t::data("semantickitti/sequences/10/velodyne/000000.bin"));
+  auto dark = sequence10_scans().front();
   for (auto& p : dark) p.intensity = 0.0F;
   tt::ScanStats none;
   (void)labels_of("rescale", full, dark, 1.0, none);
