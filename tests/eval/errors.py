@@ -20,7 +20,12 @@ Prints:
 - what widening the predicted Obstacle regions by one cell would buy: per number of
   predicted-Obstacle neighbours and height span of a Street / Rough cell, the cells holding an
   Obstacle point (new true Obstacle cells; misses among them) against those without (new false
-  Obstacle cells).
+  Obstacle cells);
+- whether one score per cell picks those cells out instead (candidates(): intensity spread, 3D
+  scattering, normal tilt, the highest point around, in front and behind, returns against the
+  scan's cells at that range): for each, the Street / Rough cells ranked by it, and the cells
+  holding an Obstacle point among the top ones by the time 200, 400 and 800 hold none, against
+  what recall 0.97 at precision 0.93 would need.
 Run from the repository root after building `terraind` (python3 with numpy: /usr/bin/python3).
 """
 import collections, os, subprocess, sys, tempfile
@@ -68,6 +73,65 @@ def read_grid(prefix):
     return res, org, img
 
 
+def candidates(pts, key, inimg, img, res, org, count):
+    """Per-cell scores (h x w arrays) that might single out the Obstacle cells the classifier
+    calls ground, for Cells.flips: higher should mean more Obstacle-like. Every point of the
+    grid counts, labelled or not, as the classifier sees them."""
+    h, w = img.shape
+    C = h * w
+    k, x, y, z, it = key[inimg], *(pts[inimg, j].astype(np.float64) for j in range(4))
+    n = np.maximum(count, 1)
+    zmin = np.full(C, np.inf); np.minimum.at(zmin, k, z)
+    zmax = np.full(C, np.nan); np.fmax.at(zmax, k, z)
+    mean = lambda v: np.bincount(k, weights=v, minlength=C) / n
+    isd = np.sqrt(np.maximum(mean(it * it) - mean(it) ** 2, 0))
+    # 3D covariance of the cell's points: scattering (smallest over largest eigenvalue) and the
+    # tilt of the normal (the smallest eigenvalue's eigenvector) from the vertical
+    xyz = (x, y, z)
+    cov = np.zeros((C, 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            cov[:, a, b] = cov[:, b, a] = mean(xyz[a] * xyz[b]) - mean(xyz[a]) * mean(xyz[b])
+    ev, vec = np.linalg.eigh(cov + 1e-9 * np.eye(3))
+    few = count < 3
+    scat = np.where(few, np.nan, ev[:, 0] / np.maximum(ev[:, 2], 1e-12))
+    tilt = np.where(few, np.nan, 1 - np.abs(vec[:, 2, 0]))
+    # the highest point nearby above the cell's lowest: the 8 neighbours, and the cells 0.5-3 m
+    # along the ray towards the sensor (a canopy in front) and away from it (a hedge behind)
+    rr, cc = np.divmod(np.arange(C), w)
+    cx = org[0] + (cc + 0.5) * res; cy = org[1] + (h - 1 - rr + 0.5) * res
+    rng = np.maximum(np.hypot(cx, cy), 1e-6)
+    def top_at(px, py):
+        c2 = np.floor((px - org[0]) / res).astype(np.int64); r2 = h - 1 - np.floor((py - org[1]) / res).astype(np.int64)
+        ok = (c2 >= 0) & (c2 < w) & (r2 >= 0) & (r2 < h)
+        out = np.full(C, np.nan); out[ok] = zmax[r2[ok] * w + c2[ok]]
+        return out
+    near = np.full(C, np.nan)
+    nobs = np.zeros(C)
+    P = np.pad(img.astype(np.int64), 1)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                near = np.fmax(near, top_at(cx + dc * res, cy - dr * res))
+                nobs += (P[1 + dr:1 + dr + h, 1 + dc:1 + dc + w] == 3).reshape(-1)
+    front = np.full(C, np.nan); behind = np.full(C, np.nan)
+    for d in np.arange(0.5, 3.01, 0.5):
+        front = np.fmax(front, top_at(cx - cx / rng * d, cy - cy / rng * d))
+        behind = np.fmax(behind, top_at(cx + cx / rng * d, cy + cy / rng * d))
+    # returns over the median of the scan's non-Obstacle cells at the same range (whole metres)
+    rb = np.floor(rng).astype(np.int64)
+    ground = (count > 0) & (img.reshape(-1) != 3)
+    med = np.full(rb.max() + 1, np.nan)
+    for r in np.unique(rb[ground]):
+        med[r] = np.median(count[ground & (rb == r)])
+    lo = np.where(np.isfinite(zmin), zmin, np.nan)
+    out = {"Obstacle neighbours, then span": nobs + np.clip(np.nan_to_num(zmax - lo), 0, 0.99),
+           "span": zmax - lo, "intensity sd": isd, "scattering": scat, "normal tilt": tilt,
+           "highest neighbour": near - lo, "highest in front": front - lo, "highest behind": behind - lo,
+           "returns / range median": count / med[rb]}
+    return {k2: v.reshape(h, w) for k2, v in out.items()}
+
+
 class Cells:
     """Per-cell records of the scored cells of many scans."""
 
@@ -106,6 +170,7 @@ class Cells:
             region &= (v >= 0) if half[1] == "+" else (v < 0)
         key = row * w + col
         allcnt = np.bincount(key[inimg], minlength=h * w)
+        cand = candidates(pts, key, inimg, img, res, org, allcnt)
         idx = np.nonzero(region)[0]
         order = idx[np.argsort(key[idx], kind="stable")]
         k = key[order]
@@ -126,7 +191,8 @@ class Cells:
                                   low=zmin - gr if np.isfinite(gr) else np.nan,
                                   top=zmax - gr if np.isfinite(gr) else np.nan, rng=float(np.hypot(x, y)),
                                   share=float(cnt[maj] / cnt[1:].sum()), scan=self.scans,
-                                  cx=int(c_), cy=int(r_), span=zmax - zmin))
+                                  cx=int(c_), cy=int(r_), span=zmax - zmin,
+                                  cand={k: float(v[r_, c_]) for k, v in cand.items()}))
         self.scans += 1
 
     def table(self, title, rows, names, key_fns):
@@ -181,6 +247,7 @@ class Cells:
         self.table("Obstacle FP (predicted Obstacle, no Obstacle point)", fp3, names,
                    [("truth", lambda r: LNAME[r["maj"]])] + keys[1:])
         self.widening(tot)
+        self.flips(tot)
 
     def widening(self, tot):
         """What turning Street / Rough cells beside predicted Obstacle cells into Obstacle would
@@ -210,6 +277,26 @@ class Cells:
             print(f"  {k}{'+' if k == 4 else ' '}: " + ", ".join(
                 f"{sb_}: {gain[(k, sb_)]} ({miss[(k, sb_)]}) / {cost[(k, sb_)]}"
                 for sb_ in bins))
+
+
+    def flips(self, tot):
+        """Whether any of the candidates() scores picks out the cells to turn into Obstacle:
+        the Street / Rough cells ranked by each score, and how many of the top ones hold an
+        Obstacle point (misses among them) by the time 200, 400 and 800 of them hold none."""
+        tp, fp, fn = tot[(3, "tp")], tot[(3, "fp")], tot[(3, "fn")]
+        need = fn - int(0.03 * (tp + fn))
+        # precision stays 0.93 while (tp + g) / (tp + fp + g + c) >= 0.93 for g new true cells
+        afford = int((tp + need - 0.93 * (tp + fp + need)) / 0.93)
+        print(f"\nTurning Street / Rough cells into Obstacle, ranked by one score each: recall 0.97 needs "
+              f"{need} misses found, and precision 0.93 then allows {afford} new false Obstacle cells")
+        pool = [r for r in self.rows if r["pred"] in (1, 2)]
+        gain = np.array([r["any_obst"] for r in pool]); miss = np.array([r["maj"] == 3 for r in pool])
+        for name in pool[0]["cand"]:
+            v = np.array([r["cand"][name] for r in pool])
+            o = np.argsort(-np.where(np.isfinite(v), v, -np.inf), kind="stable")
+            g, m, c = np.cumsum(gain[o]), np.cumsum(miss[o]), np.cumsum(~gain[o])
+            at = [min(int(np.searchsorted(c, cost)), len(c) - 1) for cost in (200, 400, 800)]
+            print(f"  {name:32s}: " + ", ".join(f"{g[i]} ({m[i]}) for {cost}" for i, cost in zip(at, (200, 400, 800))))
 
 
 def pointwise(scan, label, pred_u8, ds, half, names):
