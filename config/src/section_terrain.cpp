@@ -63,6 +63,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("flat_ground_m", f.flat_ground_m, 0.0, 10.0);
     r.get("intensity_scale", f.intensity_scale, 1e-6, 1e6);
     r.get_enum("intensity_mismatch", f.intensity_mismatch, {"drop", "keep", "rescale"});
+    r.get("intensity_rescale_scans", f.intensity_rescale_scans, 1, terrain::kMaxRescaleScans);
     if (r.get("set", f.set)) {
       if (f.set.empty() || f.set.size() > static_cast<std::size_t>(mrf::kMaxFeatures)) {
         r.fail("set", "expected 1 to " + std::to_string(mrf::kMaxFeatures) + " feature names");

@@ -220,12 +220,14 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {
-        char what[128] = "";
+        char what[160] = "";
         if (counts.intensity_dropped) {
           std::snprintf(what, sizeof what, "; classified without its intensity features");
         } else if (counts.intensity_rescale != 1.0F) {
-          std::snprintf(what, sizeof what, "; classified with its intensities times %.4g (the model's training mean)",
-                        static_cast<double>(counts.intensity_rescale));
+          std::snprintf(what, sizeof what,
+                        "; classified with its intensities times %.4g (the model's training mean over the mean "
+                        "of the last %d such scans)",
+                        static_cast<double>(counts.intensity_rescale), counts.intensity_rescale_scans);
         }
         log_.log(LogLevel::Warn,
                  "scan %llu: mean intensity %.3g is outside the feature model's intensity range "

@@ -304,6 +304,7 @@ class TerrainAdapter final : public TerrainStage {
                         s.intensity_features_dropped};
     t.disputed_cells = s.disputed_cells;
     t.intensity_rescale = s.intensity_rescale;
+    t.intensity_rescale_scans = s.intensity_rescale_scans;
     t.bad_intensity = s.bad_intensity;
     if (matcher_) {
       t.egomotion = matcher_->last().status;

@@ -47,6 +47,7 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.intensity_mismatch = c.features.intensity_mismatch == "keep"      ? terrain::IntensityMismatch::Keep
                          : c.features.intensity_mismatch == "rescale" ? terrain::IntensityMismatch::Rescale
                                                                       : terrain::IntensityMismatch::Drop;
+  k.intensity_rescale_scans = c.features.intensity_rescale_scans;
   k.fill_radius_m = c.mrf.fill_radius_m;
   k.blind_radius_m = c.mrf.blind_radius_m;
   k.alpha = static_cast<float>(c.mrf.alpha);

@@ -5,8 +5,10 @@
 // the model's units. Real scans, shipped models.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -248,4 +250,90 @@ TEST(TerrainIntensityRange, ReturnsWithANonFiniteIntensityAreCountedAndLeftOut) 
   long same = 0;
   for (std::size_t i = 0; i < clean_grid.size(); ++i) same += clean_grid[i] == c.grid().labels[i] ? 1 : 0;
   EXPECT_GT(static_cast<double>(same) / static_cast<double>(clean_grid.size()), 0.95);
+}
+
+// features.intensity_rescale_scans: the factor is the model's training mean over the mean of
+// all points of the last N rescaled scans. Units do not change from scan to scan, scenes do:
+// over several scans the units are undone and a scene darker than the others stays darker,
+// where each scan's own mean (N = 1) brings every scene to the training mean. Scans in the
+// model's units are not rescaled and do not enter the window.
+TEST(TerrainIntensityRange, TheRescaleFactorIsTakenOverTheLastRescaledScans) {
+  const tt::Model model = terraind::config::load_model_file(t::source_dir() / "config/models/hdl64e-semantickitti.yaml");
+  const double target = model.intensity_scan_mean;
+  // three scenes: sequence 10 twice, then sequence 00
+  std::vector<std::vector<terraind::Point>> scans = sequence10_scans();
+  scans.push_back(t::read_scan_points(t::data("semantickitti/sequences/00/velodyne/000000.bin")));
+  auto classifier = [&](int window) {
+    auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
+    cfg.features.intensity_scale = 255.0;
+    cfg.features.intensity_rescale_scans = window;
+    return std::make_unique<tt::TerrainClassifier>(terraind::setup::classifier_config(cfg), model);
+  };
+  auto one = classifier(1), two = classifier(2);
+  std::vector<std::uint8_t> out;
+  std::vector<double> sum, points;  // each scan's intensity sum and binned points (0-255 units)
+  for (std::size_t s = 0; s < scans.size(); ++s) {
+    out.assign(scans[s].size(), 0);
+    const tt::ScanStats a = one->classify(scans[s], out);
+    const tt::ScanStats b = two->classify(scans[s], out);
+    ASSERT_TRUE(a.intensity_out_of_model_range && b.intensity_out_of_model_range);
+    ASSERT_EQ(a.in_grid, b.in_grid);
+    sum.push_back(static_cast<double>(a.mean_intensity) * static_cast<double>(a.in_grid));
+    points.push_back(static_cast<double>(a.in_grid));
+    // N = 1: the scan's own mean
+    EXPECT_EQ(a.intensity_rescale_scans, 1);
+    EXPECT_NEAR(a.intensity_rescale, target / a.mean_intensity, 1e-5 * a.intensity_rescale);
+    // N = 2: this scan and the one before it, weighted by their points
+    const std::size_t from = s == 0 ? 0 : s - 1;
+    double ws = 0.0, wp = 0.0;
+    for (std::size_t k = from; k <= s; ++k) {
+      ws += sum[k];
+      wp += points[k];
+    }
+    EXPECT_EQ(b.intensity_rescale_scans, static_cast<int>(s - from + 1));
+    EXPECT_NEAR(b.intensity_rescale, target * wp / ws, 1e-5 * b.intensity_rescale) << "scan " << s;
+    if (s == 2) {
+      // the two scenes differ in brightness; over both, the darker stays under the training
+      // mean and the brighter over it, as in the sensor's own units
+      const double before = sum[1] / points[1], now = sum[2] / points[2];
+      ASSERT_GT(std::abs(now - before), 0.02 * before);
+      const double lo = std::min(before, now) * b.intensity_rescale, hi = std::max(before, now) * b.intensity_rescale;
+      EXPECT_LT(lo, target);
+      EXPECT_GT(hi, target);
+    }
+  }
+  // a scan in the model's units is not rescaled and leaves the window as it was
+  auto own_cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
+  own_cfg.features.intensity_rescale_scans = 2;
+  tt::TerrainClassifier mixed(terraind::setup::classifier_config(own_cfg), model);
+  auto wide = scans[0];
+  for (auto& p : wide) p.intensity *= 255.0F;
+  out.assign(wide.size(), 0);
+  const float first = mixed.classify(wide, out).intensity_rescale;
+  out.assign(scans[2].size(), 0);
+  const tt::ScanStats own = mixed.classify(scans[2], out);
+  EXPECT_FALSE(own.intensity_out_of_model_range);
+  EXPECT_EQ(own.intensity_rescale, 1.0F);
+  EXPECT_EQ(own.intensity_rescale_scans, 0);
+  out.assign(wide.size(), 0);
+  const tt::ScanStats again = mixed.classify(wide, out);
+  EXPECT_EQ(again.intensity_rescale_scans, 2);
+  EXPECT_NEAR(again.intensity_rescale, first, 1e-5F * first);  // the same scan twice
+}
+
+TEST(TerrainIntensityRange, RescaleScansIsValidated) {
+  tt::ClassifierConfig k;
+  k.intensity_rescale_scans = 0;
+  const tt::Model model = terraind::config::load_model_file(t::source_dir() / "config/models/os1-rellis.yaml");
+  EXPECT_THROW(tt::TerrainClassifier(k, model), std::invalid_argument);
+  k.intensity_rescale_scans = tt::kMaxRescaleScans + 1;
+  EXPECT_THROW(tt::TerrainClassifier(k, model), std::invalid_argument);
+  for (const char* bad : {"0", "10001", "1.5", "many"}) {
+    try {
+      (void)terraind::config::load_string(std::string("features:\n  intensity_rescale_scans: ") + bad + "\n", "t.yaml", ".");
+      FAIL() << "no error for intensity_rescale_scans " << bad;
+    } catch (const terraind::config::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("features.intensity_rescale_scans"), std::string::npos) << e.what();
+    }
+  }
 }

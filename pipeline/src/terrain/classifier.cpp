@@ -99,6 +99,10 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
     throw std::invalid_argument("runs must be 1.." + std::to_string(kMaxRuns));
   }
   if (config.min_points < 1) throw std::invalid_argument("min_points must be at least 1");
+  if (config.intensity_rescale_scans < 1 || config.intensity_rescale_scans > kMaxRescaleScans) {
+    throw std::invalid_argument("intensity_rescale_scans must be 1.." + std::to_string(kMaxRescaleScans));
+  }
+  rescaled_scans_.assign(static_cast<std::size_t>(config.intensity_rescale_scans), {0.0, 0.0});
   if (config.self_filter.enabled) {
     const auto& b = config.self_filter;
     if (!(b.x_min_m < b.x_max_m) || !(b.y_min_m < b.y_max_m) || !(b.z_min_m < b.z_max_m)) {
@@ -309,17 +313,28 @@ void TerrainClassifier::bin(std::span<const Point> points) {
       stats_.in_grid > 0 &&
       !(stats_.mean_intensity >= intensity_lo_ && stats_.mean_intensity <= intensity_hi_);
   stats_.intensity_rescale = 1.0F;
+  stats_.intensity_rescale_scans = 0;
   stats_.intensity_features_dropped = false;
   if (stats_.intensity_out_of_model_range) {
     const float target = model_.intensity_scan_mean;
     const bool can_rescale = config_.intensity_mismatch == IntensityMismatch::Rescale && std::isfinite(target) &&
                              target > 0.0F && std::isfinite(stats_.mean_intensity) && stats_.mean_intensity > 0.0F;
     if (can_rescale) {
-      // Every intensity sum, so every intensity feature, scaled by one factor: the scan's mean
-      // becomes the training scans' (isum_ is all that the features read of the intensities).
-      const float factor = target / stats_.mean_intensity;
+      // Every intensity sum, so every intensity feature, scaled by one factor: the mean of the
+      // last rescaled scans becomes the training scans' (isum_ is all that the features read of
+      // the intensities). The ring is summed afresh each time: no running sum to drift.
+      rescaled_scans_[rescaled_next_] = {intensity_sum, static_cast<double>(stats_.in_grid)};
+      rescaled_next_ = (rescaled_next_ + 1) % rescaled_scans_.size();
+      rescaled_held_ = std::min(rescaled_held_ + 1, rescaled_scans_.size());
+      double sum = 0.0, held_points = 0.0;
+      for (std::size_t k = 0; k < rescaled_held_; ++k) {
+        sum += rescaled_scans_[k][0];
+        held_points += rescaled_scans_[k][1];
+      }
+      const auto factor = static_cast<float>(static_cast<double>(target) * held_points / sum);
       for (float& s : isum_) s *= factor;
       stats_.intensity_rescale = factor;
+      stats_.intensity_rescale_scans = static_cast<int>(rescaled_held_);
     } else {
       stats_.intensity_features_dropped = config_.intensity_mismatch != IntensityMismatch::Keep;
     }

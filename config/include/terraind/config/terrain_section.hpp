@@ -59,6 +59,9 @@ struct FeaturesConfig {
   /// model's training mean intensity (rescale), classified without the model's intensity
   /// features (drop) or with them as they are (keep).
   std::string intensity_mismatch = "rescale";
+  /// rescale: the factor is the model's training mean over the mean intensity of the last this
+  /// many rescaled scans (1: each scan's own mean; docs/terrain.md, "Intensity in other units").
+  int intensity_rescale_scans = 100;
   /// Features `terraind train` learns, in order (names of docs/terrain.md). A model file
   /// names its own features; classification uses the model's list.
   std::vector<std::string> set = {"roughness", "height_difference"};

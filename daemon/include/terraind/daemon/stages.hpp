@@ -46,6 +46,7 @@ struct TerrainScanCounts {
   float mean_intensity = 0.0F;      ///< after features.intensity_scale
   bool intensity_dropped = false;   ///< ... and classified without the intensity features
   float intensity_rescale = 1.0F;   ///< ... or with its intensities times this (features.intensity_mismatch: rescale)
+  int intensity_rescale_scans = 0;  ///< ... the training mean over the mean of this many scans
   std::size_t bad_intensity = 0;    ///< returns with a non-finite intensity (left out, Unknown)
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;

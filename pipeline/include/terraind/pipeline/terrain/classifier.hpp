@@ -53,6 +53,11 @@ struct ClassifierConfig {
   /// What becomes of a scan whose mean intensity lies outside the model's intensity range
   /// (ScanStats::intensity_out_of_model_range: another sensor's units).
   IntensityMismatch intensity_mismatch = IntensityMismatch::Rescale;
+  /// Rescale: the factor is Model::intensity_scan_mean over the mean intensity of all points of
+  /// the last this many rescaled scans, this one included (1: each scan's own mean). Units do
+  /// not change from scan to scan, scenes do: over many scans the factor undoes the units and
+  /// keeps a scene's brightness, which the scan's own mean normalises away.
+  int intensity_rescale_scans = 100;
   int min_points = 1;               ///< a cell with fewer points has no features
   /// Cells with fewer points than this have no reliable shape (roughness, height difference):
   /// those two features take the model's least informative value (neutral_value) and are not
@@ -133,6 +138,9 @@ struct ClassifierConfig {
 /// Most annealing runs per scan (ClassifierConfig::runs).
 inline constexpr int kMaxRuns = 31;
 
+/// Most scans the intensity rescale factor is taken over (ClassifierConfig::intensity_rescale_scans).
+inline constexpr int kMaxRescaleScans = 10000;
+
 /// The sampler seed of annealing run `run` (0-based) of a scan: run 0 keeps the configured
 /// seed, so one run is the single-run classifier; the others step by the 64-bit golden ratio.
 constexpr std::uint64_t run_seed(std::uint64_t seed, int run) {
@@ -178,6 +186,9 @@ struct ScanStats {
   bool intensity_features_dropped = false;
   /// ... or its intensities were multiplied by this (IntensityMismatch::Rescale; 1 otherwise).
   float intensity_rescale = 1.0F;
+  /// ... the model's training mean over the mean of this many rescaled scans' points, this one
+  /// included (ClassifierConfig::intensity_rescale_scans at most; 0 when not rescaled).
+  int intensity_rescale_scans = 0;
   StageTimes times;
 };
 
@@ -362,6 +373,11 @@ class TerrainClassifier {
   LabelGrid grid_;
   ScanStats stats_;
   std::uint64_t self_filtered_total_ = 0;
+  /// Intensity sum and point count of the last intensity_rescale_scans rescaled scans (a ring,
+  /// allocated once): the denominator of the rescale factor.
+  std::vector<std::array<double, 2>> rescaled_scans_;
+  std::size_t rescaled_next_ = 0;
+  std::size_t rescaled_held_ = 0;
   bool carry_pending_ = false;  // set_carried() since the last classify()
   bool prior_pending_ = false;  // set_trail_prior() since the last classify()
 };
