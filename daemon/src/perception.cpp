@@ -220,18 +220,17 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {
-        char what[160] = "";
+        char what[96] = "";
         if (counts.intensity_dropped) {
           std::snprintf(what, sizeof what, "; classified without its intensity features");
         } else if (counts.intensity_rescale != 1.0F) {
-          std::snprintf(what, sizeof what,
-                        "; classified with its intensities times %.4g (the model's training mean over the mean "
-                        "of the last %d such scans)",
-                        static_cast<double>(counts.intensity_rescale), counts.intensity_rescale_scans);
+          std::snprintf(what, sizeof what, "; classified with its intensities times %.4g (mean of %d scan%s)",
+                        static_cast<double>(counts.intensity_rescale), counts.intensity_rescale_scans,
+                        counts.intensity_rescale_scans == 1 ? "" : "s");
         }
         log_.log(LogLevel::Warn,
                  "scan %llu: mean intensity %.3g is outside the feature model's intensity range "
-                 "(set features.intensity_scale, or use a model trained for this sensor)%s",
+                 "(set features.intensity_scale, or use a model for this sensor)%s",
                  static_cast<unsigned long long>(scan.index), static_cast<double>(counts.mean_intensity), what);
       }
       m_.scans_intensity_mismatch.add();

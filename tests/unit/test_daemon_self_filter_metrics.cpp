@@ -107,6 +107,8 @@ TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
   // ... and classified with their intensities rescaled to the model's training mean
   // (features.intensity_mismatch: rescale, the default), each counted
   EXPECT_NE(t::slurp(dir / "kitti.log").find("classified with its intensities times 0.02"), std::string::npos);
+  // the first scan's factor (the one logged) is from its own mean, and the line is whole
+  EXPECT_NE(t::slurp(dir / "kitti.log").find("(mean of 1 scan)\n"), std::string::npos) << t::slurp(dir / "kitti.log");
   EXPECT_EQ(counter_after_replay(dir / "kitti-rescaled", kitti, "scans_intensity_rescaled"), 19);
   // ... or without the intensity features (drop)
   EXPECT_EQ(counter_after_replay(dir / "dropped", kitti + " --set features.intensity_mismatch=drop",
