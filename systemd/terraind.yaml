@@ -20,6 +20,11 @@ model:
 pipeline:
   deadline_ms: 67
 
+# The first 100 scans try the sampler on one thread and on the pool, 50 each, and keep the
+# path that is faster at the 90th percentile on this computer (docs/mrf.md).
+mrf:
+  pool_choose_scans: 50
+
 # The unit grants CAP_SYS_NICE and CAP_IPC_LOCK for these.
 threads:
   mlockall: true

@@ -103,6 +103,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("blind_radius_m", m.blind_radius_m, 0.0, 50.0);
     r.get("threads", m.threads, 1, 256);
     r.get("pool_min_cells", m.pool_min_cells, 0, 1 << 20);
+    r.get("pool_choose_scans", m.pool_choose_scans, 0, terrain::kMaxPoolChooseScans);
     r.get("seed", m.seed);
     r.get("runs", m.runs, 1, terrain::kMaxRuns);
     r.get("warm_start", m.warm_start);

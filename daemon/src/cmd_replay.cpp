@@ -117,7 +117,7 @@ class FileWriter final : public daemon::ScanObserver {
 void drain(RtLog& log, spdlog::logger& logger) {
   while (LogRecord* r = log.front()) {
     r->text.back() = '\0';
-    logger.warn("{}", r->text.data());
+    daemon::write_record(logger, *r);
     log.pop();
   }
 }

@@ -143,6 +143,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   gauge(o, "terraind_mrf_disputed_cells",
         "Cells of the last grid the annealing runs did not agree on (mrf.runs > 1; 0 with one run).",
         m.disputed_cells.get());
+  gauge(o, "terraind_mrf_sampler_threads",
+        "Threads the last scan's sampler ran on (mrf.pool_min_cells, mrf.pool_choose_scans).",
+        m.sampler_threads.get());
   counter(o, "terraind_egomotion_ekf_guesses_total",
           "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
           m.egomotion_ekf_guesses.get());
@@ -239,6 +242,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()
     << ",\n  \"mrf_disputed_cells\": " << m.disputed_cells.get()
+    << ",\n  \"mrf_sampler_threads\": " << m.sampler_threads.get()
     << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get()
     << ",\n  \"detections\": " << m.detections.get()
     << ",\n  \"tracks\": {\"started\": " << m.tracks_started.get() << ", \"confirmed\": " << m.tracks_confirmed.get()

@@ -198,6 +198,16 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     }
     m_.carried_cells.set(static_cast<std::uint64_t>(counts.carried_cells));
     m_.disputed_cells.set(static_cast<std::uint64_t>(counts.disputed_cells));
+    m_.sampler_threads.set(static_cast<std::uint64_t>(counts.sampler_threads));
+    if (counts.pool_choice) {
+      const terrain::PoolChoice& p = *counts.pool_choice;
+      log_.log(LogLevel::Info,
+               "sampler: MRF stage p90 %.3f ms on one thread, %.3f ms on %d (medians %.3f, %.3f; %d scans each): "
+               "%d thread%s from now on",
+               static_cast<double>(p.p90_ms[0]), static_cast<double>(p.p90_ms[1]), p.pool_threads,
+               static_cast<double>(p.median_ms[0]), static_cast<double>(p.median_ms[1]), p.scans, p.threads,
+               p.threads == 1 ? "" : "s");
+    }
     if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
     if (counts.tracking) {
       const tracking::TrackerStats& t = *counts.tracking;

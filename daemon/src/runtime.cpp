@@ -29,6 +29,19 @@ LogLevel rt_level(const std::string& level) {
   return LogLevel::Off;
 }
 
+void write_record(spdlog::logger& log, const LogRecord& record) {
+  spdlog::level::level_enum level = spdlog::level::info;
+  switch (record.level) {
+    case LogLevel::Trace: level = spdlog::level::trace; break;
+    case LogLevel::Debug: level = spdlog::level::debug; break;
+    case LogLevel::Info: level = spdlog::level::info; break;
+    case LogLevel::Warn: level = spdlog::level::warn; break;
+    case LogLevel::Error: level = spdlog::level::err; break;
+    case LogLevel::Off: level = spdlog::level::off; break;
+  }
+  log.log(level, "{}", record.text.data());
+}
+
 void log_stages(spdlog::logger& log, const Stages& stages) {
   for (const auto& s : stages.present) log.info("stage present: {}", s);
   for (const auto& s : stages.absent) log.warn("stage absent: {}", s);

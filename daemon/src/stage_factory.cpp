@@ -303,6 +303,8 @@ class TerrainAdapter final : public TerrainStage {
     TerrainScanCounts t{s.self_filtered, s.dropped, s.intensity_out_of_model_range, s.mean_intensity,
                         s.intensity_features_dropped};
     t.disputed_cells = s.disputed_cells;
+    t.sampler_threads = s.sampler_threads;
+    if (s.sampler_path_chosen) t.pool_choice = c_.pool_choice();
     t.intensity_rescale = s.intensity_rescale;
     t.intensity_rescale_scans = s.intensity_rescale_scans;
     t.bad_intensity = s.bad_intensity;

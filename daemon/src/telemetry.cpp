@@ -1,5 +1,6 @@
 #include "terraind/daemon/telemetry.hpp"
 
+#include "terraind/daemon/runtime.hpp"
 #include "terraind/pipeline/terrain/grid_image.hpp"
 
 #include <spdlog/spdlog.h>
@@ -43,18 +44,6 @@ void put_f32(std::uint8_t* p, float f) {
 std::pair<std::string, std::string> split_endpoint(const std::string& hp) {
   const auto c = hp.rfind(':');
   return {hp.substr(0, c), hp.substr(c + 1)};
-}
-
-spdlog::level::level_enum to_spd(LogLevel l) {
-  switch (l) {
-    case LogLevel::Trace: return spdlog::level::trace;
-    case LogLevel::Debug: return spdlog::level::debug;
-    case LogLevel::Info: return spdlog::level::info;
-    case LogLevel::Warn: return spdlog::level::warn;
-    case LogLevel::Error: return spdlog::level::err;
-    case LogLevel::Off: return spdlog::level::off;
-  }
-  return spdlog::level::info;
 }
 
 }  // namespace
@@ -193,7 +182,7 @@ struct Telemetry::Impl {
     for (RtLog* l : in.logs) {
       while (LogRecord* r = l->front()) {
         r->text.back() = '\0';
-        in.logger->log(to_spd(r->level), "{}", r->text.data());
+        write_record(*in.logger, *r);
         l->pop();
       }
     }

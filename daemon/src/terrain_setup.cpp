@@ -63,6 +63,7 @@ terrain::ClassifierConfig classifier_config(const config::Config& c) {
   k.sampler = c.mrf.sampler;
   k.threads = c.mrf.threads;
   k.pool_min_cells = c.mrf.pool_min_cells;
+  k.pool_choose_scans = c.mrf.pool_choose_scans;
   k.max_points = c.features.max_points;
   return k;
 }

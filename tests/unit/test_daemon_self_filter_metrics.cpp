@@ -126,3 +126,22 @@ TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
             0);
   std::filesystem::remove_all(dir);
 }
+
+// mrf.pool_choose_scans in the daemon: the trial ends within the capture's 19 scans, the log
+// says (at info, the record's own level: replay once wrote every real-time record as a
+// warning) what was measured and which path was kept, and the gauge shows the threads the
+// last scan's sampler ran on (hdl32e.yaml: a 60 m grid, a pool of 2).
+TEST(DaemonMetrics, TheSamplerPathChosenAtStartIsLoggedAndShown) {
+  const auto dir = t::temp_dir("pool-choice");
+  const long kept = counter_after_replay(dir / "chosen", " --set mrf.pool_choose_scans=4", "mrf_sampler_threads");
+  const std::string log = t::slurp(dir / "chosen.log");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(log, m, std::regex(R"( info sampler: MRF stage p90 [0-9.]+ ms on one thread, [0-9.]+ ms on 2 )"
+                                                   R"(\(medians [0-9.]+, [0-9.]+; 4 scans each\): ([12]) threads? from now on)")))
+      << log;
+  EXPECT_EQ(std::stol(m[1].str()), kept);
+  // without the trial, the 60 m grid is on the pool (mrf.pool_min_cells 4096) and nothing is said
+  EXPECT_EQ(counter_after_replay(dir / "default", "", "mrf_sampler_threads"), 2);
+  EXPECT_EQ(t::slurp(dir / "default.log").find("sampler: MRF stage"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}

@@ -285,6 +285,10 @@ void ProductionSampler::on_worker_threads(const std::function<void(int)>& fn) {
   impl_->pool->on_each_worker(fn);
 }
 
+int ProductionSampler::max_threads() const { return impl_->pool->size(); }
+
+void ProductionSampler::set_pool_min_cells(int cells) { impl_->config.pool_min_cells = cells; }
+
 const char* ProductionSampler::simd_target() { return detail::kernel_target_name(); }
 
 SampleStats ProductionSampler::run(const Problem& problem, std::span<Terrain> labels,

@@ -229,6 +229,15 @@ TerrainClassifier::TerrainClassifier(const ClassifierConfig& config, const Model
   sc.pool_min_cells = config.pool_min_cells;
   sampler_ = mrf::make_sampler(config.sampler, sc);
   if (!sampler_) throw std::invalid_argument("unknown sampler '" + config.sampler + "'");
+  if (config.pool_choose_scans < 0 || config.pool_choose_scans > kMaxPoolChooseScans) {
+    throw std::invalid_argument("pool_choose_scans must be 0.." + std::to_string(kMaxPoolChooseScans));
+  }
+  pool_choice_.pool_threads = sampler_->max_threads();
+  pool_choice_.trial = config.pool_choose_scans > 0 && config.sampler == "production" && pool_choice_.pool_threads > 1;
+  if (pool_choice_.trial) {
+    pool_choice_.scans = config.pool_choose_scans;
+    trial_ms_.assign(2 * static_cast<std::size_t>(config.pool_choose_scans), 0.0F);
+  }
   if (config.runs > 1) {
     run_start_.assign(cells, Terrain::Unknown);
     run_votes_.assign(cells, {});
@@ -779,6 +788,26 @@ void TerrainClassifier::consensus(const mrf::Schedule& schedule) {
   }
 }
 
+void TerrainClassifier::record_trial(float mrf_ms) {
+  const std::size_t k = static_cast<std::size_t>(pool_choice_.scans);
+  const std::size_t i = static_cast<std::size_t>(trial_scans_);
+  trial_ms_[i % 2 == 0 ? i / 2 : k + i / 2] = mrf_ms;
+  if (++trial_scans_ < 2 * pool_choice_.scans) return;
+  // Decided once, so sorting the trial's times in place costs nothing that matters.
+  for (std::size_t path = 0; path < 2; ++path) {
+    const auto first = trial_ms_.begin() + static_cast<std::ptrdiff_t>(path * k);
+    std::sort(first, first + static_cast<std::ptrdiff_t>(k));
+    pool_choice_.median_ms[path] = first[static_cast<std::ptrdiff_t>(k / 2)];
+    // the 90th percentile: the smallest time at least 90 % of the scans did not exceed
+    pool_choice_.p90_ms[path] = first[static_cast<std::ptrdiff_t>((9 * k + 9) / 10 - 1)];
+  }
+  const bool pool = pool_choice_.p90_ms[1] < pool_choice_.p90_ms[0];
+  pool_choice_.threads = pool ? pool_choice_.pool_threads : 1;
+  pool_choice_.decided = true;
+  sampler_->set_pool_min_cells(pool ? 0 : std::numeric_limits<int>::max());
+  stats_.sampler_path_chosen = true;
+}
+
 void TerrainClassifier::on_sampler_threads(const std::function<void(int)>& fn) {
   sampler_->on_worker_threads(fn);
 }
@@ -833,6 +862,9 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
   carry_pending_ = false;
   if (!prior_pending_) problem_.trail_prior.clear();  // so does set_trail_prior()
   prior_pending_ = false;
+  const bool trying = pool_choice_.trial && !pool_choice_.decided;
+  // trial scans alternate: even ones on the calling thread alone, odd ones on the pool
+  if (trying) sampler_->set_pool_min_cells(trial_scans_ % 2 == 0 ? std::numeric_limits<int>::max() : 0);
   build_problem();
   feature_energies(problem_, energy_);
   // Start: Data cells at their cheapest label, others at the most frequent label of their
@@ -931,6 +963,11 @@ const ScanStats& TerrainClassifier::classify(std::span<const Point> points,
     }
   }
   lap(stats_.times.mrf_ms);
+  stats_.sampler_path_chosen = false;
+  // a scan the sampler did not run on (no problem, or one it refused) times nothing
+  if (trying && stats_.sweeps > 0 && stats_.sampler_status == mrf::ProblemStatus::Ok) {
+    record_trial(static_cast<float>(stats_.times.mrf_ms));
+  }
   label_points(points, point_labels);
   lap(stats_.times.points_ms);
   stats_.times.total_ms = ms_since(t0);

@@ -89,6 +89,9 @@ struct MrfConfig {
   int threads = 2;                ///< sampler worker threads (multicore / production)
   /// production: grids of fewer cells run on the calling thread alone (0: always all threads)
   int pool_min_cells = 4096;
+  /// production: 0, or the first 2K scans alternate between one thread and the pool and the
+  /// path with the lower 90th percentile of MRF time is kept (docs/mrf.md)
+  int pool_choose_scans = 0;
   std::uint64_t seed = 1;
   int runs = 1;                   ///< annealing runs per scan whose per-cell majority is kept
   bool warm_start = true;         ///< start from the previous scan's labels

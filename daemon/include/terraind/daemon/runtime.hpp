@@ -19,6 +19,8 @@ namespace terraind::daemon {
 /// threads reach it through RtLog rings drained by the telemetry thread).
 std::shared_ptr<spdlog::logger> make_logger(const config::LogConfig& cfg);
 LogLevel rt_level(const std::string& level);
+/// Writes a record of a real-time thread's RtLog to the logger at the record's own level.
+void write_record(spdlog::logger& log, const LogRecord& record);
 /// Logs which stages run and which are absent (once, at start-up).
 void log_stages(spdlog::logger& log, const Stages& stages);
 

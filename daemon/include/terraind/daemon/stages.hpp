@@ -24,6 +24,7 @@
 #include "terraind/pipeline/point.hpp"
 #include "terraind/pipeline/stage_metrics.hpp"
 #include "terraind/pipeline/terrain.hpp"
+#include "terraind/pipeline/terrain/classifier.hpp"
 #include "terraind/pipeline/vehicle/frames.hpp"
 
 namespace terraind::daemon {
@@ -52,6 +53,9 @@ struct TerrainScanCounts {
   std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans
   int disputed_cells = 0;           ///< cells the annealing runs disagreed on (mrf.runs > 1)
+  int sampler_threads = 0;          ///< threads the sampler ran on
+  /// mrf.pool_choose_scans: set on the scan that ended the trial of the sampler's two paths.
+  std::optional<terrain::PoolChoice> pool_choice;
   bool ekf_guess = false;           ///< the registration started from the EKF's motion
   bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
   /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).

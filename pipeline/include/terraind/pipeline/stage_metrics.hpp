@@ -203,6 +203,7 @@ struct PipelineMetrics {
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
   Counter disputed_cells;       ///< cells of the last grid the annealing runs disagreed on (mrf.runs > 1)
+  Counter sampler_threads;      ///< threads the last scan's sampler ran on (mrf.pool_min_cells, pool_choose_scans)
   Counter egomotion_ekf_guesses;  ///< scans whose ICP started from the EKF's prediction
   // tracking.enabled (set from the tracker's own counts after each scan)
   Counter detections;           ///< object candidates (vehicle / pedestrian shaped) seen

@@ -78,6 +78,12 @@ class Sampler {
   /// (priority, CPU set) that the workers, started at construction, cannot take from the
   /// thread that calls run(). No-op for the single-thread variants. Not during a run.
   virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }
+  /// Production: the threads a run may use, the calling one included (the pool's size); 1
+  /// for the other variants.
+  [[nodiscard]] virtual int max_threads() const { return 1; }
+  /// Production: SamplerConfig::pool_min_cells from the next run on (the labels do not depend
+  /// on it); no-op for the other variants. Not during a run.
+  virtual void set_pool_min_cells(int cells) { (void)cells; }
   [[nodiscard]] virtual std::string_view name() const = 0;
   /// Conditional site energies of this variant for every cell, out[cell * 3 + li] for the
   /// label kSampledLabels[li], up to a constant per cell (only differences between labels of
@@ -148,6 +154,8 @@ class ProductionSampler final : public Sampler {
   SampleStats run(const Problem& problem, std::span<Terrain> labels, const Schedule& schedule,
                   std::uint64_t seed) override;
   void on_worker_threads(const std::function<void(int)>& fn) override;
+  [[nodiscard]] int max_threads() const override;
+  void set_pool_min_cells(int cells) override;
   [[nodiscard]] std::string_view name() const override { return "production"; }
   ProblemStatus conditional_energies(const Problem& problem, std::span<const Terrain> labels,
                                      std::span<double> out) override;

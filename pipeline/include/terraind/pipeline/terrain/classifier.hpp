@@ -126,6 +126,12 @@ struct ClassifierConfig {
   std::string sampler = "production";  ///< basic | feature | multicore | production (mrf/sampler.hpp)
   int threads = 2;                  ///< sampler threads (multicore, production)
   int pool_min_cells = 4096;        ///< production: smaller grids on one thread (mrf::SamplerConfig)
+  /// Production with a pool of 2 or more threads: 0, the path pool_min_cells gives; K > 0, the
+  /// first 2K scans the sampler ran on alternate between the calling thread alone and the
+  /// pool, and from then on the path whose MRF stage had the lower 90th percentile of wall
+  /// time over its K scans is kept for this grid (pool_min_cells no longer used). The labels
+  /// are the same on either path; only the time differs (PoolChoice).
+  int pool_choose_scans = 0;
   std::uint64_t seed = 1;
   /// Independent annealing runs per scan (1..kMaxRuns). With more than one, each cell takes
   /// the label most of the runs gave it (ties: the first run's), the consensus of the runs
@@ -140,6 +146,22 @@ inline constexpr int kMaxRuns = 31;
 
 /// Most scans the intensity rescale factor is taken over (ClassifierConfig::intensity_rescale_scans).
 inline constexpr int kMaxRescaleScans = 10000;
+
+/// Most trial scans per path (ClassifierConfig::pool_choose_scans).
+inline constexpr int kMaxPoolChooseScans = 1000;
+
+/// ClassifierConfig::pool_choose_scans: the trial of the two sampler paths and its outcome.
+struct PoolChoice {
+  bool trial = false;    ///< configured, with the production sampler and a pool of 2 or more
+  bool decided = false;  ///< ... and over: threads is the path kept
+  int threads = 0;       ///< 1 (the calling thread alone) or the pool's size
+  int pool_threads = 0;  ///< the pool's size
+  int scans = 0;         ///< trial scans per path
+  /// MRF stage wall time (ScanStats::times.mrf_ms) over each path's scans: [0] the calling
+  /// thread alone, [1] the pool.
+  std::array<float, 2> median_ms{0.0F, 0.0F};
+  std::array<float, 2> p90_ms{0.0F, 0.0F};
+};
 
 /// The sampler seed of annealing run `run` (0-based) of a scan: run 0 keeps the configured
 /// seed, so one run is the single-run classifier; the others step by the 64-bit golden ratio.
@@ -170,6 +192,8 @@ struct ScanStats {
   int data_cells = 0;
   int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
   int sampler_threads = 0;          ///< threads the sampler ran on (mrf::SampleStats::threads)
+  /// This scan ended the trial of ClassifierConfig::pool_choose_scans (TerrainClassifier::pool_choice()).
+  bool sampler_path_chosen = false;
   /// Cells the annealing runs did not all give the same label (runs > 1; 0 with one run): how
   /// much of the labelling the random stream, not the data, decides.
   int disputed_cells = 0;
@@ -233,6 +257,8 @@ class TerrainClassifier {
   /// Points removed by the self-filter box over all scans since construction.
   [[nodiscard]] std::uint64_t self_filtered_total() const { return self_filtered_total_; }
   [[nodiscard]] const ClassifierConfig& config() const { return config_; }
+  /// The trial of the two sampler paths (ClassifierConfig::pool_choose_scans).
+  [[nodiscard]] const PoolChoice& pool_choice() const { return pool_choice_; }
   [[nodiscard]] const Model& model() const { return model_; }
   [[nodiscard]] const mrf::Problem& problem() const { return problem_; }
 
@@ -309,6 +335,8 @@ class TerrainClassifier {
   void flat_ground_cells();
   /// runs > 1: anneals config_.runs times from grid_.labels and leaves their per-cell majority
   void consensus(const mrf::Schedule& schedule);
+  /// pool_choose_scans: one trial scan's MRF stage time; decides after the last.
+  void record_trial(float mrf_ms);
   /// Street and Rough cells of the grid's current labels in the (2 radius + 1)^2 square
   /// around cell c (c itself included).
   struct GroundVotes {
@@ -378,6 +406,11 @@ class TerrainClassifier {
   std::vector<std::array<double, 2>> rescaled_scans_;
   std::size_t rescaled_next_ = 0;
   std::size_t rescaled_held_ = 0;
+  /// pool_choose_scans: the trial's MRF stage times, the calling thread's in [0, K), the
+  /// pool's in [K, 2K) (allocated once); trial_scans_ of them recorded so far.
+  std::vector<float> trial_ms_;
+  int trial_scans_ = 0;
+  PoolChoice pool_choice_;
   bool carry_pending_ = false;  // set_carried() since the last classify()
   bool prior_pending_ = false;  // set_trail_prior() since the last classify()
 };
