@@ -56,6 +56,9 @@ void counter(std::ostringstream& o, const char* name, const char* help, std::uin
 void gauge(std::ostringstream& o, const char* name, const char* help, std::uint64_t v) {
   family(o, name, help, "gauge", v);
 }
+void real_gauge(std::ostringstream& o, const char* name, const char* help, double v) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " gauge\n" << name << ' ' << num(v) << '\n';
+}
 
 /// The serial readers' counts, one family per quantity, labelled by sensor.
 void nav_counters(std::ostringstream& o, const PipelineMetrics& m) {
@@ -132,6 +135,10 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           "Of those, scans classified with their intensities rescaled to the model's training mean "
           "(features.intensity_mismatch: rescale).",
           m.scans_intensity_rescaled.get());
+  real_gauge(o, "terraind_intensity_rescale_factor",
+             "The last scan's intensity rescale factor: the model's training mean over the mean of the last "
+             "features.intensity_rescale_scans rescaled scans (1: not rescaled).",
+             m.intensity_rescale.get());
   counter(o, "terraind_egomotion_matched_total",
           "Scans registered to the previous one by ICP (egomotion.source icp).",
           m.egomotion_matched.get());
@@ -238,6 +245,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"points_bad_intensity\": " << m.points_bad_intensity.get()
     << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
     << ",\n  \"scans_intensity_rescaled\": " << m.scans_intensity_rescaled.get()
+    << ",\n  \"intensity_rescale_factor\": " << num(m.intensity_rescale.get())
     << ",\n  \"egomotion_matched\": " << m.egomotion_matched.get()
     << ",\n  \"egomotion_lost\": " << m.egomotion_lost.get()
     << ",\n  \"carried_cells\": " << m.carried_cells.get()

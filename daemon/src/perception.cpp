@@ -227,6 +227,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       }
     }
     m_.points_truncated.add(counts.dropped);
+    m_.intensity_rescale.set(static_cast<double>(counts.intensity_rescale));
     if (counts.intensity_mismatch) {
       // Said on the first such scan and every 100th after it; counted every time.
       if (m_.scans_intensity_mismatch.get() % 100 == 0) {

@@ -107,6 +107,17 @@ TEST(DaemonMetrics, ScansInTheWrongIntensityUnitsAreCounted) {
   // ... and classified with their intensities rescaled to the model's training mean
   // (features.intensity_mismatch: rescale, the default), each counted
   EXPECT_NE(t::slurp(dir / "kitti.log").find("classified with its intensities times 0.02"), std::string::npos);
+  // the gauge holds the last scan's factor (the mean over all 19 scans), the geometry-only
+  // model's replay 1 (nothing rescaled)
+  auto factor = [](const std::filesystem::path& out) {
+    std::smatch m;
+    const std::string json = t::slurp(out / "metrics.json");
+    EXPECT_TRUE(std::regex_search(json, m, std::regex(R"("intensity_rescale_factor": ([0-9.eE+-]+))"))) << json;
+    return m.empty() ? -1.0 : std::stod(m[1].str());
+  };
+  EXPECT_EQ(factor(dir / "geometry"), 1.0);
+  EXPECT_GT(factor(dir / "kitti"), 0.015);
+  EXPECT_LT(factor(dir / "kitti"), 0.035);
   // the first scan's factor (the one logged) is from its own mean, and the line is whole
   EXPECT_NE(t::slurp(dir / "kitti.log").find("(mean of 1 scan)\n"), std::string::npos) << t::slurp(dir / "kitti.log");
   EXPECT_EQ(counter_after_replay(dir / "kitti-rescaled", kitti, "scans_intensity_rescaled"), 19);

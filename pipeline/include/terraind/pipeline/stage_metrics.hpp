@@ -42,6 +42,19 @@ class Counter {
   std::atomic<std::uint64_t> v_{0};
 };
 
+/// A real-valued gauge: one writer, any number of readers (std::atomic<double> is lock-free
+/// on the targets the daemon runs on; checked below).
+class RealGauge {
+ public:
+  explicit RealGauge(double v = 0.0) noexcept : v_(v) {}
+  void set(double v) noexcept { v_.store(v, std::memory_order_relaxed); }
+  [[nodiscard]] double get() const noexcept { return v_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<double> v_{0.0};
+  static_assert(std::atomic<double>::is_always_lock_free, "a real-time thread sets this gauge");
+};
+
 /// Log-bucketed histogram of durations, fixed storage (no allocation after construction).
 /// Bucket b covers (lo(b-1), lo(b)] with lo(b) = 1 us * 2^(b / 8): 8 buckets per octave, so a
 /// quantile is resolved to within 9 %; bucket 0 holds everything up to 1 us, the last one
@@ -199,6 +212,8 @@ struct PipelineMetrics {
   Counter points_bad_intensity; ///< returns with a non-finite intensity, left out of the grid
   Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
   Counter scans_intensity_rescaled;  ///< ... classified with their intensities rescaled (features.intensity_mismatch)
+  /// The last scan's intensity rescale factor (1: not rescaled; features.intensity_rescale_scans).
+  RealGauge intensity_rescale{1.0};
   Counter egomotion_matched;    ///< scans registered to the previous one (egomotion.source icp)
   Counter egomotion_lost;       ///< scans whose motion was not found or not believed: memory forgotten
   Counter carried_cells;        ///< cells of the last grid holding a label carried from earlier scans
