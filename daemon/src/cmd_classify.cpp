@@ -45,7 +45,7 @@ int classify(int argc, char** argv) {
               << " is outside the model's intensity range: set features.intensity_scale, or use a "
                  "model trained for this sensor"
               << (st.intensity_features_dropped ? " (classified without its intensity features)" : "");
-    if (st.intensity_rescale != 1.0F) {
+    if (st.intensity_rescale_scans > 0) {
       std::cerr << " (classified with its intensities times " << st.intensity_rescale
                 << ", rescaled to the model's training mean)";
     }

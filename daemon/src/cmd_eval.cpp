@@ -161,7 +161,7 @@ int eval(int argc, char** argv) {
     rt.bad_intensity += static_cast<long>(st.bad_intensity);
     rt.intensity_mismatch += st.intensity_out_of_model_range ? 1 : 0;
     rt.intensity_dropped += st.intensity_features_dropped ? 1 : 0;
-    if (st.intensity_rescale != 1.0F) {
+    if (st.intensity_rescale_scans > 0) {
       ++rt.intensity_rescaled;
       rt.rescale.add(st.intensity_rescale);
     }

@@ -116,7 +116,6 @@ class FileWriter final : public daemon::ScanObserver {
 
 void drain(RtLog& log, spdlog::logger& logger) {
   while (LogRecord* r = log.front()) {
-    r->text.back() = '\0';
     daemon::write_record(logger, *r);
     log.pop();
   }

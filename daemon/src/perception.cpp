@@ -234,7 +234,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
         char what[96] = "";
         if (counts.intensity_dropped) {
           std::snprintf(what, sizeof what, "; classified without its intensity features");
-        } else if (counts.intensity_rescale != 1.0F) {
+        } else if (counts.intensity_rescale_scans > 0) {
           std::snprintf(what, sizeof what, "; classified with its intensities times %.4g (mean of %d scan%s)",
                         static_cast<double>(counts.intensity_rescale), counts.intensity_rescale_scans,
                         counts.intensity_rescale_scans == 1 ? "" : "s");
@@ -245,7 +245,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                  static_cast<unsigned long long>(scan.index), static_cast<double>(counts.mean_intensity), what);
       }
       m_.scans_intensity_mismatch.add();
-      if (counts.intensity_rescale != 1.0F) m_.scans_intensity_rescaled.add();
+      if (counts.intensity_rescale_scans > 0) m_.scans_intensity_rescaled.add();
     }
     res.grid = &grid_;
     res.point_labels = point_labels_.data();

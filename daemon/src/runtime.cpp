@@ -29,7 +29,8 @@ LogLevel rt_level(const std::string& level) {
   return LogLevel::Off;
 }
 
-void write_record(spdlog::logger& log, const LogRecord& record) {
+void write_record(spdlog::logger& log, LogRecord& record) {
+  record.text.back() = '\0';
   spdlog::level::level_enum level = spdlog::level::info;
   switch (record.level) {
     case LogLevel::Trace: level = spdlog::level::trace; break;

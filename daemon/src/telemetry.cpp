@@ -181,7 +181,6 @@ struct Telemetry::Impl {
   void drain_logs() {
     for (RtLog* l : in.logs) {
       while (LogRecord* r = l->front()) {
-        r->text.back() = '\0';
         write_record(*in.logger, *r);
         l->pop();
       }

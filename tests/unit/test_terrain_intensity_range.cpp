@@ -263,9 +263,9 @@ TEST(TerrainIntensityRange, TheRescaleFactorIsTakenOverTheLastRescaledScans) {
   // three scenes: sequence 10 twice, then sequence 00
   std::vector<std::vector<terraind::Point>> scans = sequence10_scans();
   scans.push_back(t::read_scan_points(t::data("semantickitti/sequences/00/velodyne/000000.bin")));
-  auto classifier = [&](int window) {
+  auto classifier = [&](int window, double scale = 255.0) {
     auto cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
-    cfg.features.intensity_scale = 255.0;
+    cfg.features.intensity_scale = scale;
     cfg.features.intensity_rescale_scans = window;
     return std::make_unique<tt::TerrainClassifier>(terraind::setup::classifier_config(cfg), model);
   };
@@ -303,20 +303,18 @@ TEST(TerrainIntensityRange, TheRescaleFactorIsTakenOverTheLastRescaledScans) {
     }
   }
   // a scan in the model's units is not rescaled and leaves the window as it was
-  auto own_cfg = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
-  own_cfg.features.intensity_rescale_scans = 2;
-  tt::TerrainClassifier mixed(terraind::setup::classifier_config(own_cfg), model);
+  const auto mixed = classifier(2, 1.0);
   auto wide = scans[0];
   for (auto& p : wide) p.intensity *= 255.0F;
   out.assign(wide.size(), 0);
-  const float first = mixed.classify(wide, out).intensity_rescale;
+  const float first = mixed->classify(wide, out).intensity_rescale;
   out.assign(scans[2].size(), 0);
-  const tt::ScanStats own = mixed.classify(scans[2], out);
+  const tt::ScanStats own = mixed->classify(scans[2], out);
   EXPECT_FALSE(own.intensity_out_of_model_range);
   EXPECT_EQ(own.intensity_rescale, 1.0F);
   EXPECT_EQ(own.intensity_rescale_scans, 0);
   out.assign(wide.size(), 0);
-  const tt::ScanStats again = mixed.classify(wide, out);
+  const tt::ScanStats again = mixed->classify(wide, out);
   EXPECT_EQ(again.intensity_rescale_scans, 2);
   EXPECT_NEAR(again.intensity_rescale, first, 1e-5F * first);  // the same scan twice
 }

@@ -19,6 +19,8 @@ void MulticoreSampler::on_worker_threads(const std::function<void(int)>& fn) {
   pool_->on_each_worker(fn);
 }
 
+int MulticoreSampler::max_threads() const { return pool_->size(); }
+
 MulticoreSampler::MulticoreSampler(const SamplerConfig& config, WorkerPool* pool)
     : config_(config),
       unary_(static_cast<std::size_t>(config.max_width) *

@@ -19,8 +19,9 @@ namespace terraind::daemon {
 /// threads reach it through RtLog rings drained by the telemetry thread).
 std::shared_ptr<spdlog::logger> make_logger(const config::LogConfig& cfg);
 LogLevel rt_level(const std::string& level);
-/// Writes a record of a real-time thread's RtLog to the logger at the record's own level.
-void write_record(spdlog::logger& log, const LogRecord& record);
+/// Writes a record of a real-time thread's RtLog to the logger at the record's own level
+/// (terminating its text first, whatever wrote the slot).
+void write_record(spdlog::logger& log, LogRecord& record);
 /// Logs which stages run and which are absent (once, at start-up).
 void log_stages(spdlog::logger& log, const Stages& stages);
 

@@ -78,8 +78,8 @@ class Sampler {
   /// (priority, CPU set) that the workers, started at construction, cannot take from the
   /// thread that calls run(). No-op for the single-thread variants. Not during a run.
   virtual void on_worker_threads(const std::function<void(int)>& fn) { (void)fn; }
-  /// Production: the threads a run may use, the calling one included (the pool's size); 1
-  /// for the other variants.
+  /// The threads a run may use, the calling one included (Multicore, Production: the pool's
+  /// size; 1 for the single-thread variants).
   [[nodiscard]] virtual int max_threads() const { return 1; }
   /// Production: SamplerConfig::pool_min_cells from the next run on (the labels do not depend
   /// on it); no-op for the other variants. Not during a run.
@@ -132,6 +132,7 @@ class MulticoreSampler final : public Sampler {
   SampleStats run(const Problem& problem, std::span<Terrain> labels, const Schedule& schedule,
                   std::uint64_t seed) override;
   void on_worker_threads(const std::function<void(int)>& fn) override;
+  [[nodiscard]] int max_threads() const override;
   [[nodiscard]] std::string_view name() const override { return "multicore"; }
   ProblemStatus conditional_energies(const Problem& problem, std::span<const Terrain> labels,
                                      std::span<double> out) override;
