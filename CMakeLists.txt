@@ -27,13 +27,15 @@ if(CCACHE_PROGRAM)
 endif()
 
 if(TERRAIND_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # float-cast-overflow: a float out of an int's range turned into one (a far or NaN
+  # coordinate made a cell index); GCC leaves it out of -fsanitize=undefined.
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer)
   # GCC 12 with the sanitizers reports libstdc++'s own std::regex internals as maybe
   # uninitialized (a false positive inside the standard headers).
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     add_compile_options(-Wno-maybe-uninitialized)
   endif()
-  add_link_options(-fsanitize=address,undefined)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
   # Tests that time real work against deadlines skip themselves (GTEST_SKIP) under the
   # sanitizers' slowdown; everything else runs.
   add_compile_definitions(TERRAIND_SANITIZED=1)

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -91,10 +92,25 @@ TEST(LabelMemory, MovesWithTheVehicleAgesAndForgets) {
   mem.advance({});
   EXPECT_EQ(mem.carried_cells(), 0);
 
-  // Moved out of the grid: gone.
+  // Moved out of the grid: gone. So after a jump too far for an int cell index (a wild
+  // position fix), and after a motion that is not a number.
   mem.record(labels, state);
   mem.advance({30.0, 0.0, 0.0});
   EXPECT_EQ(mem.carried_cells(), 0);
+  for (const ego::Pose2d jump : {ego::Pose2d{1e10, 0.0, 0.0}, ego::Pose2d{0.0, -1e300, 0.0},
+                                 ego::Pose2d{std::nan(""), 0.0, 0.0}}) {
+    mem.record(labels, state);
+    mem.advance(jump);
+    EXPECT_EQ(mem.carried_cells(), 0);
+  }
+  int ix = 0, iy = 0;
+  EXPECT_FALSE(g.cell_of(3e9, 0.0, ix, iy));
+  EXPECT_FALSE(g.cell_of(0.0, 1e300, ix, iy));
+  EXPECT_FALSE(g.cell_of(std::numeric_limits<double>::infinity(), 0.0, ix, iy));
+  EXPECT_FALSE(g.cell_of(10.0, 0.0, ix, iy));  // the grid's far edge belongs to no cell
+  EXPECT_TRUE(g.cell_of(9.99, -10.0, ix, iy));
+  EXPECT_EQ(ix, 39);
+  EXPECT_EQ(iy, 0);
   mem.record(labels, state);
   mem.reset();
   EXPECT_EQ(mem.carried_cells(), 0);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -219,6 +220,25 @@ TEST(Egomotion, IcpRecoversAKnownMotionAndSaysWhenItCannot) {
   EXPECT_EQ(r.status, ego::Icp2dStatus::TooFewMatches);
   EXPECT_EQ(r.pose.x_m, guess.x_m);
   EXPECT_EQ(r.matches, 0U);
+
+  // A wild guess (a position jump of 1e12 m, NaN) moves every point off the search grid, too
+  // far out for an int cell index: no pairs, the guess comes back as it was.
+  for (const ego::Pose2d wild : {ego::Pose2d{1e12, 0.0, 0.0}, ego::Pose2d{0.0, -1e300, 0.0},
+                                 ego::Pose2d{std::nan(""), 0.0, 0.0}}) {
+    r = icp.align(rx, ry, wild);
+    EXPECT_EQ(r.status, ego::Icp2dStatus::TooFewMatches);
+    EXPECT_EQ(r.matches, 0U);
+  }
+  // reference points off the grid or not finite are left out of it: only the finite ones pair
+  std::vector<float> ox(rx), oy(ry);
+  ox.push_back(3e38F);
+  oy.push_back(0.0F);
+  ox.push_back(std::numeric_limits<float>::quiet_NaN());
+  oy.push_back(1.0F);
+  icp.set_reference(ox, oy);
+  r = icp.align(rx, ry, {});
+  EXPECT_EQ(r.status, ego::Icp2dStatus::Converged);
+  EXPECT_EQ(r.matches, rx.size());
 }
 
 namespace {

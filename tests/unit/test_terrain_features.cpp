@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "terraind/pipeline/terrain/classifier.hpp"
@@ -286,6 +287,43 @@ TEST(TerrainFeatures, NoReturnPointsAreSkipped) {
   EXPECT_EQ(st.no_return, 3U);
   EXPECT_EQ(st.in_grid, 0U);
   for (auto v : out) EXPECT_EQ(v, 0);
+}
+
+// A finite return far outside the grid (a corrupt scan file, a wild calibration) is outside it,
+// however far: its cell coordinate is compared as a float before it becomes an integer. Cast
+// first, 1e10 m or 3e38 m would have no int (undefined behaviour; INT_MIN on x86, which passed
+// the upper bound and wrote before the start of the cell arrays).
+TEST(TerrainFeatures, ReturnsFarOutsideTheGridAreOutsideIt) {
+  std::vector<Point> pts = flat_road();
+  const std::size_t road = pts.size();
+  for (const float far : {1e10F, 3e38F, -3e38F, 4.0e9F, 2.2e9F}) {
+    for (const auto& [x, y] : {std::pair{far, 0.0F}, std::pair{0.0F, far}, std::pair{far, far}}) {
+      Point p;
+      p.x_m = x;
+      p.y_m = y;
+      p.z_m = -1.7F;
+      p.intensity = 0.3F;
+      pts.push_back(p);
+    }
+  }
+  tt::TerrainClassifier c(small_config(), full_model());
+  std::vector<std::uint8_t> out(pts.size(), 9);
+  const auto& st = c.classify(pts, out);
+  EXPECT_EQ(st.no_return, 0U);
+  EXPECT_EQ(st.in_grid, road);
+  for (std::size_t i = road; i < pts.size(); ++i) EXPECT_EQ(out[i], 0) << i;
+  // the road is classified as without the far returns
+  tt::TerrainClassifier clean(small_config(), full_model());
+  std::vector<Point> road_only(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(road));
+  std::vector<std::uint8_t> clean_out(road);
+  (void)clean.classify(road_only, clean_out);
+  EXPECT_EQ(clean.grid().labels, c.grid().labels);
+  // levelled with a pitch, a huge x becomes a huge z too: still outside
+  tt::ClassifierConfig pitched = small_config();
+  pitched.mount_pitch_deg = 3.0;
+  pitched.mount_roll_deg = -2.0;
+  tt::TerrainClassifier p(pitched, full_model());
+  EXPECT_EQ(p.classify(pts, out).in_grid, road);
 }
 
 // A street plane with one pole cell in the middle: the pole cell must stay Obstacle after the

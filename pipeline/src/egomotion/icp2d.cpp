@@ -42,9 +42,10 @@ void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m
   // Counting sort of the points into the grid cells.
   std::fill(cell_start_.begin(), cell_start_.end(), 0U);
   for (std::size_t i = 0; i < n; ++i) {
-    const int cx = static_cast<int>(std::floor((ref_x_[i] + config_.grid_extent_m) / cell_m_));
-    const int cy = static_cast<int>(std::floor((ref_y_[i] + config_.grid_extent_m) / cell_m_));
-    point_cell_[i] = (cx >= 0 && cx < cells_ && cy >= 0 && cy < cells_) ? cy * cells_ + cx : -1;
+    const double fx = cell_coordinate(ref_x_[i]), fy = cell_coordinate(ref_y_[i]);
+    point_cell_[i] = (fx >= 0.0 && fx < cells_ && fy >= 0.0 && fy < cells_)
+                         ? static_cast<int>(fy) * cells_ + static_cast<int>(fx)
+                         : -1;
     if (point_cell_[i] >= 0) ++cell_start_[static_cast<std::size_t>(point_cell_[i]) + 1];
   }
   for (std::size_t c = 1; c < cell_start_.size(); ++c) cell_start_[c] += cell_start_[c - 1];
@@ -57,11 +58,17 @@ void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m
 }
 
 std::int32_t Icp2d::nearest(double x, double y, double radius, double& d2) const {
-  const int cx = static_cast<int>(std::floor((x + config_.grid_extent_m) / cell_m_));
-  const int cy = static_cast<int>(std::floor((y + config_.grid_extent_m) / cell_m_));
   const int ring = std::max(1, static_cast<int>(std::ceil(radius / cell_m_)));
   std::int32_t best = -1;
   double best_d2 = radius * radius;
+  // Compared as doubles before they become ints: a point moved by a wild guess (or NaN) may
+  // lie too far out for an int, and has no reference point within reach anyway.
+  const double fx = cell_coordinate(x), fy = cell_coordinate(y);
+  if (!(fx >= -ring && fx < cells_ + ring) || !(fy >= -ring && fy < cells_ + ring)) {
+    d2 = best_d2;
+    return best;
+  }
+  const int cx = static_cast<int>(fx), cy = static_cast<int>(fy);
   for (int gy = std::max(0, cy - ring); gy <= std::min(cells_ - 1, cy + ring); ++gy) {
     for (int gx = std::max(0, cx - ring); gx <= std::min(cells_ - 1, cx + ring); ++gx) {
       const auto c = static_cast<std::size_t>(gy * cells_ + gx);

@@ -267,6 +267,7 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   const float inv_cell = static_cast<float>(1.0 / g.cell_m);
   const float cell = static_cast<float>(g.cell_m);
   const auto iscale = static_cast<float>(config_.intensity_scale);
+  const auto n_cells_f = static_cast<float>(n_);
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     point_cell_[i] = -1;
@@ -289,10 +290,10 @@ void TerrainClassifier::bin(std::span<const Point> points) {
     const float z = R[6] * p.x_m + R[7] * p.y_m + R[8] * p.z_m;
     const float fx = (x - origin) * inv_cell;
     const float fy = (y - origin) * inv_cell;
-    if (!(fx >= 0.0F) || !(fy >= 0.0F)) continue;
-    const int ix = static_cast<int>(fx);
+    // compared as floats first: a far return's coordinate may have no int (1e10 m, 3e38 m)
+    if (!(fx >= 0.0F && fx < n_cells_f) || !(fy >= 0.0F && fy < n_cells_f)) continue;
+    const int ix = static_cast<int>(fx);  // fx < n_, which a float holds exactly: ix < n_
     const int iy = static_cast<int>(fy);
-    if (ix >= n_ || iy >= n_) continue;
     const int c = iy * n_ + ix;
     const auto cu = static_cast<std::size_t>(c);
     point_cell_[i] = c;

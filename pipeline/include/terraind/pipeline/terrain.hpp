@@ -31,14 +31,15 @@ struct GridGeometry {
   [[nodiscard]] double origin_m() const { return -0.5 * size_m(); }
   [[nodiscard]] int num_cells() const { return cells * cells; }
   [[nodiscard]] double center_m(int i) const { return origin_m() + (i + 0.5) * cell_m; }
-  /// Cell of a point; false when it lies outside the grid.
+  /// Cell of a point; false when it lies outside the grid (however far, or NaN).
   [[nodiscard]] bool cell_of(double x_m, double y_m, int& ix, int& iy) const {
     const double fx = (x_m - origin_m()) / cell_m;
     const double fy = (y_m - origin_m()) / cell_m;
-    if (!(fx >= 0.0) || !(fy >= 0.0)) return false;  // also rejects NaN
+    // compared as doubles before they become ints: a far point's would not fit in one
+    if (!(fx >= 0.0 && fx < cells) || !(fy >= 0.0 && fy < cells)) return false;  // NaN too
     ix = static_cast<int>(fx);
     iy = static_cast<int>(fy);
-    return ix < cells && iy < cells;
+    return true;
   }
 };
 

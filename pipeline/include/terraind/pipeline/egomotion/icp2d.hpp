@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -76,6 +77,8 @@ class Icp2d {
  private:
   /// Nearest reference point to (x, y) within `radius`; -1 when none.
   [[nodiscard]] std::int32_t nearest(double x, double y, double radius, double& d2) const;
+  /// The search grid's cell coordinate of an x or y, floored, as a double (NaN stays NaN).
+  [[nodiscard]] double cell_coordinate(double v) const { return std::floor((v + config_.grid_extent_m) / cell_m_); }
 
   Icp2dConfig config_;
   std::size_t max_points_;
