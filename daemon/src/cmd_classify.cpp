@@ -30,7 +30,8 @@ int classify(int argc, char** argv) {
   files::write_grid_files(args.get("grid-out"), classifier.grid());
   std::cout << "classified " << st.points << " points (" << st.in_grid << " in the grid, "
             << st.no_return << " without return, " << st.self_filtered << " self-filtered, ";
-  if (st.bad_intensity > 0) std::cout << st.bad_intensity << " with a non-finite intensity, ";
+  if (st.bad_intensity > 0) std::cout << st.bad_intensity << " with an intensity outside 0-1e6 or not a number, ";
+  if (st.beyond_range > 0) std::cout << st.beyond_range << " more than 1 km out, ";
   std::cout << st.dropped << " dropped), "
             << st.data_cells << " cells with features, scan-line stride " << classifier.scanline_stride();
   if (classifier.ring_count() > 0) std::cout << " (" << classifier.ring_count() << " rings)";

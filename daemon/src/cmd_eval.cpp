@@ -23,7 +23,8 @@ constexpr const char* kNames[] = {"Unknown", "Street", "Rough", "Obstacle"};
 struct Runtimes {
   terrain::RuntimeStats total, cpu, bin, features, problem, mrf, points;
   long points_total = 0, self_filtered = 0, dropped = 0;  // input points, and those not classified
-  long bad_intensity = 0;  // returns with a non-finite intensity (Unknown)
+  long bad_intensity = 0;  // returns with an intensity outside 0-1e6 or not a number (Unknown)
+  long beyond_range = 0;   // returns over 1 km out along an axis (Unknown)
   long intensity_mismatch = 0;  // scans whose mean intensity is outside the model's range
   long intensity_dropped = 0;   // ... classified without the intensity features
   long intensity_rescaled = 0;  // ... or with their intensities rescaled to the model's mean
@@ -36,7 +37,10 @@ void print_tables(const terrain::Evaluator& ev, const Runtimes& rt, const std::s
   std::printf("%ld frames, grid %s\n", ev.frames, grid_desc.c_str());
   std::printf("%ld points, %ld inside the self-filter box (Unknown), %ld beyond max_points (Unknown)\n\n",
               rt.points_total, rt.self_filtered, rt.dropped);
-  if (rt.bad_intensity > 0) std::printf("warning: %ld returns with a non-finite intensity (Unknown)\n\n", rt.bad_intensity);
+  if (rt.bad_intensity > 0) std::printf("warning: %ld returns with an intensity outside 0-1e6 or not a number (Unknown)\n\n", rt.bad_intensity);
+  if (rt.beyond_range > 0) {
+    std::printf("warning: %ld returns more than 1 km from the sensor along an axis (Unknown)\n\n", rt.beyond_range);
+  }
   if (rt.intensity_mismatch > 0) {
     std::printf("warning: %ld scans with a mean intensity outside the model's intensity range "
                 "(features.intensity_scale, or a model trained for another sensor)%s\n\n",
@@ -159,6 +163,7 @@ int eval(int argc, char** argv) {
     rt.self_filtered += static_cast<long>(st.self_filtered);
     rt.dropped += static_cast<long>(st.dropped);
     rt.bad_intensity += static_cast<long>(st.bad_intensity);
+    rt.beyond_range += static_cast<long>(st.beyond_range);
     rt.intensity_mismatch += st.intensity_out_of_model_range ? 1 : 0;
     rt.intensity_dropped += st.intensity_features_dropped ? 1 : 0;
     if (st.intensity_rescale_scans > 0) {

@@ -197,8 +197,11 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           "Points left out as the vehicle's own returns (lidar.self_filter).",
           m.points_self_filtered.get());
   counter(o, "terraind_points_bad_intensity_total",
-          "Returns left out of the grid because their intensity is not a finite number.",
+          "Returns left out of the grid because their intensity is not a number in 0-1e6.",
           m.points_bad_intensity.get());
+  counter(o, "terraind_points_beyond_range_total",
+          "Returns left out of the grid because they lie more than 1 km from the sensor along an axis.",
+          m.points_beyond_range.get());
   o << "# HELP terraind_deadline_misses_total Samples over their budget, by stage "
        "(end_to_end: last packet to command over the deadline).\n"
        "# TYPE terraind_deadline_misses_total counter\n";
@@ -243,6 +246,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"points_truncated\": " << m.points_truncated.get()
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
     << ",\n  \"points_bad_intensity\": " << m.points_bad_intensity.get()
+    << ",\n  \"points_beyond_range\": " << m.points_beyond_range.get()
     << ",\n  \"scans_intensity_mismatch\": " << m.scans_intensity_mismatch.get()
     << ",\n  \"scans_intensity_rescaled\": " << m.scans_intensity_rescaled.get()
     << ",\n  \"intensity_rescale_factor\": " << num(m.intensity_rescale.get())

@@ -185,6 +185,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     const TerrainScanCounts counts = stages_.terrain->last_counts();
     m_.points_self_filtered.add(counts.self_filtered);
     m_.points_bad_intensity.add(counts.bad_intensity);
+    m_.points_beyond_range.add(counts.beyond_range);
     if (counts.egomotion == egomotion::MotionStatus::Lost) {
       // Said on the first loss and every 100th after it; counted every time.
       if (m_.egomotion_lost.get() % 100 == 0) {

@@ -308,6 +308,7 @@ class TerrainAdapter final : public TerrainStage {
     t.intensity_rescale = s.intensity_rescale;
     t.intensity_rescale_scans = s.intensity_rescale_scans;
     t.bad_intensity = s.bad_intensity;
+    t.beyond_range = s.beyond_range;
     if (matcher_) {
       t.egomotion = matcher_->last().status;
       t.ekf_guess = matcher_->last().external_guess;

@@ -6,7 +6,7 @@ if(TERRAIND_FUZZ)
   find_program(TERRAIND_CLANGXX NAMES clang++-14 clang++ REQUIRED)
   set(TERRAIND_FUZZ_DIR ${CMAKE_BINARY_DIR}/fuzz)
   set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml
-      fuzz_position fuzz_xbus fuzz_ekf fuzz_tracking fuzz_planner)
+      fuzz_position fuzz_xbus fuzz_ekf fuzz_tracking fuzz_planner fuzz_terrain)
   ExternalProject_Add(terraind_fuzz
     SOURCE_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz
     BINARY_DIR ${TERRAIND_FUZZ_DIR}
@@ -36,12 +36,15 @@ if(TERRAIND_FUZZ)
     # the planner: a 39x39-cell grid's labels, then up to 24 moving objects
     set(len_fuzz_planner 2600)
     set(seed_fuzz_planner "")
+    # the terrain classifier: up to 455 points of 18 bytes, in up to four scans
+    set(len_fuzz_terrain 8192)
+    set(seed_fuzz_terrain "")
     add_test(NAME fuzz_corpus_dirs
       COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIND_FUZZ_DIR}/corpus_fuzz_velodyne_decoder
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_pcap_source ${TERRAIND_FUZZ_DIR}/corpus_fuzz_calibration_xml
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_position ${TERRAIND_FUZZ_DIR}/corpus_fuzz_xbus
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_ekf ${TERRAIND_FUZZ_DIR}/corpus_fuzz_tracking
-              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_planner)
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_planner ${TERRAIND_FUZZ_DIR}/corpus_fuzz_terrain)
     set_tests_properties(fuzz_corpus_dirs PROPERTIES LABELS fuzz FIXTURES_SETUP terraind_fuzz_corpus)
     foreach(t ${TERRAIND_FUZZ_TARGETS})
       add_test(NAME ${t}

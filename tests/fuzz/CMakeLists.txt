@@ -49,11 +49,22 @@ target_compile_options(fuzz_egomotion PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_egomotion PUBLIC Eigen3::Eigen)
 target_link_libraries(fuzz_parsers PUBLIC fuzz_egomotion)
 
+# The terrain classifier with its MRF samplers (Highway's vectorised kernel included).
+pkg_check_modules(HWY REQUIRED IMPORTED_TARGET libhwy)
+find_package(Threads REQUIRED)
+file(GLOB FUZZ_TERRAIN_SOURCES ${TERRAIND_ROOT}/pipeline/src/terrain/*.cpp ${TERRAIND_ROOT}/pipeline/src/mrf/*.cpp)
+add_library(fuzz_terrain_lib STATIC ${FUZZ_TERRAIN_SOURCES} ${TERRAIND_ROOT}/pipeline/src/worker_pool.cpp)
+target_include_directories(fuzz_terrain_lib PUBLIC ${TERRAIND_ROOT}/pipeline/include
+                           PRIVATE ${TERRAIND_ROOT}/pipeline/src)
+target_compile_options(fuzz_terrain_lib PRIVATE -fsanitize=fuzzer-no-link ${SAN})
+target_link_libraries(fuzz_terrain_lib PUBLIC Eigen3::Eigen Threads::Threads PRIVATE PkgConfig::HWY)
+
 foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
-        fuzz_tracking fuzz_planner)
+        fuzz_tracking fuzz_planner fuzz_terrain)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
   target_link_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
   target_link_libraries(${t} PRIVATE fuzz_parsers)
 endforeach()
+target_link_libraries(fuzz_terrain PRIVATE fuzz_terrain_lib)

@@ -289,41 +289,54 @@ TEST(TerrainFeatures, NoReturnPointsAreSkipped) {
   for (auto v : out) EXPECT_EQ(v, 0);
 }
 
-// A finite return far outside the grid (a corrupt scan file, a wild calibration) is outside it,
-// however far: its cell coordinate is compared as a float before it becomes an integer. Cast
-// first, 1e10 m or 3e38 m would have no int (undefined behaviour; INT_MIN on x86, which passed
-// the upper bound and wrote before the start of the cell arrays).
-TEST(TerrainFeatures, ReturnsFarOutsideTheGridAreOutsideIt) {
+// A finite return farther out than any lidar measures (a corrupt scan file, a wild
+// calibration) is counted and left out, labelled Unknown: 1e10 m or 3e38 m out, its cell
+// coordinate has no int (cast, INT_MIN on x86 passed the upper bound and indexed before the
+// cell arrays: a segmentation fault), and 1e38 m below a cell of the road, its height sums
+// overflow to infinity. Within kMaxReturnRangeM a return outside the grid is simply outside it.
+TEST(TerrainFeatures, ReturnsBeyondAnyLidarsRangeAreCountedAndLeftOut) {
   std::vector<Point> pts = flat_road();
   const std::size_t road = pts.size();
-  for (const float far : {1e10F, 3e38F, -3e38F, 4.0e9F, 2.2e9F}) {
-    for (const auto& [x, y] : {std::pair{far, 0.0F}, std::pair{0.0F, far}, std::pair{far, far}}) {
-      Point p;
-      p.x_m = x;
-      p.y_m = y;
-      p.z_m = -1.7F;
-      p.intensity = 0.3F;
-      pts.push_back(p);
-    }
+  auto add = [&](float x, float y, float z) {
+    Point p;
+    p.x_m = x;
+    p.y_m = y;
+    p.z_m = z;
+    p.intensity = 0.3F;
+    pts.push_back(p);
+  };
+  for (const float far : {1e10F, 3e38F, -3e38F, 4.0e9F, 2.2e9F, 1000.5F}) {
+    add(far, 0.0F, -1.7F);
+    add(0.0F, far, -1.7F);
+    add(far, far, -1.7F);
+    add(static_cast<float>(centre(12)), static_cast<float>(centre(9)), -far);  // under a road cell
   }
+  const std::size_t beyond = pts.size() - road;
+  add(999.0F, 0.0F, -1.7F);  // far, but a lidar's range: outside the grid, not counted
+  add(0.0F, -640.0F, -1.7F);
   tt::TerrainClassifier c(small_config(), full_model());
   std::vector<std::uint8_t> out(pts.size(), 9);
   const auto& st = c.classify(pts, out);
   EXPECT_EQ(st.no_return, 0U);
+  EXPECT_EQ(st.beyond_range, beyond);
   EXPECT_EQ(st.in_grid, road);
   for (std::size_t i = road; i < pts.size(); ++i) EXPECT_EQ(out[i], 0) << i;
-  // the road is classified as without the far returns
+  // the road is classified as without the far returns, its features finite
   tt::TerrainClassifier clean(small_config(), full_model());
   std::vector<Point> road_only(pts.begin(), pts.begin() + static_cast<std::ptrdiff_t>(road));
   std::vector<std::uint8_t> clean_out(road);
-  (void)clean.classify(road_only, clean_out);
+  EXPECT_EQ(clean.classify(road_only, clean_out).beyond_range, 0U);
   EXPECT_EQ(clean.grid().labels, c.grid().labels);
-  // levelled with a pitch, a huge x becomes a huge z too: still outside
+  EXPECT_TRUE(std::isfinite(feature(c, 12, 9, tt::Feature::HeightDifference)));
+  EXPECT_FLOAT_EQ(feature(c, 12, 9, tt::Feature::HeightDifference), feature(clean, 12, 9, tt::Feature::HeightDifference));
+  // levelled with a pitch and a roll, a far x becomes a far z too: still left out
   tt::ClassifierConfig pitched = small_config();
   pitched.mount_pitch_deg = 3.0;
   pitched.mount_roll_deg = -2.0;
   tt::TerrainClassifier p(pitched, full_model());
-  EXPECT_EQ(p.classify(pts, out).in_grid, road);
+  const auto& sp = p.classify(pts, out);
+  EXPECT_EQ(sp.in_grid, road);
+  EXPECT_EQ(sp.beyond_range, beyond);
 }
 
 // A street plane with one pole cell in the middle: the pole cell must stay Obstacle after the

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -211,15 +212,40 @@ TEST(TerrainIntensityRange, AScanInOtherUnitsIsRescaledToTheModelsTrainingMean) 
   EXPECT_TRUE(none.intensity_out_of_model_range);
   EXPECT_TRUE(none.intensity_features_dropped);
   EXPECT_EQ(none.intensity_rescale, 1.0F);
+  // Nor one whose every return is a denormal 1e-40: its factor, 3e39, has no float (it made
+  // every intensity feature infinite). Dropped, like the scan without intensities, and kept out
+  // of the window: the next scan in the same units is rescaled by its own mean alone.
+  auto faint = sequence10_scans().front();
+  for (auto& p : faint) p.intensity = 1e-40F;
+  auto cfg255 = terraind::config::load_file(t::source_dir() / "config/examples/hdl64e-kitti.yaml", {});
+  cfg255.features.intensity_scale = 255.0;
+  cfg255.features.intensity_rescale_scans = 10;
+  tt::TerrainClassifier windowed(terraind::setup::classifier_config(cfg255), full);
+  std::vector<std::uint8_t> faint_out(faint.size());
+  const tt::ScanStats f = windowed.classify(faint, faint_out);
+  EXPECT_TRUE(f.intensity_out_of_model_range);
+  EXPECT_TRUE(f.intensity_features_dropped);
+  EXPECT_EQ(f.intensity_rescale, 1.0F);
+  EXPECT_EQ(f.intensity_rescale_scans, 0);
+  for (int c = 0; c < windowed.config().geometry.num_cells(); ++c) {
+    if (!windowed.has_features(c)) continue;
+    for (const float v : windowed.all_features(c)) ASSERT_FALSE(std::isinf(v)) << c;
+  }
+  const auto bright = sequence10_scans().front();
+  std::vector<std::uint8_t> bright_out(bright.size());
+  const tt::ScanStats b = windowed.classify(bright, bright_out);
+  EXPECT_EQ(b.intensity_rescale_scans, 1);
+  EXPECT_NEAR(b.intensity_rescale, full.intensity_scan_mean / b.mean_intensity, 1e-6 * b.intensity_rescale);
   std::printf("cells as in the scan's own units: rescaled %ld, dropped %ld of %ld\n", same_rescaled, same_dropped, cells);
   // the scan's own mean is not the training mean (0.27-0.31 against 0.294): close, not equal
   EXPECT_GE(static_cast<double>(same_rescaled), 0.97 * static_cast<double>(cells));
   EXPECT_GT(cells - same_dropped, 3 * (cells - same_rescaled));
 }
 
-// A return whose intensity is NaN or infinite (a corrupt point of a scan file) is counted and
-// left out, labelled Unknown: kept, it would make its cell's and its area's intensity sums,
-// and the scan's mean intensity, NaN, and the whole scan would lose its intensity features.
+// A return whose intensity is NaN or infinite, negative or over 1e6 (a corrupt point of a scan
+// file) is counted and left out, labelled Unknown: kept, it would make its cell's and its
+// area's intensity sums, and the scan's mean intensity, NaN or infinite (or bend them), and
+// the whole scan would lose its intensity features.
 TEST(TerrainIntensityRange, ReturnsWithANonFiniteIntensityAreCountedAndLeftOut) {
   auto rellis = t::read_scan_points(t::data("rellis3d-00000/000104.bin"));
   const std::string rcfg = "config/examples/rellis-os1.yaml";
@@ -234,8 +260,9 @@ TEST(TerrainIntensityRange, ReturnsWithANonFiniteIntensityAreCountedAndLeftOut) 
   for (std::size_t i = 0; i < rellis.size(); i += 50) {
     auto& p = rellis[i];
     if (p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F) continue;  // no return
-    p.intensity = corrupt.size() % 2 == 0 ? std::numeric_limits<float>::quiet_NaN()
-                                          : std::numeric_limits<float>::infinity();
+    const std::array<float, 4> bad{std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
+                                   -0.5F, 2e6F};
+    p.intensity = bad[corrupt.size() % bad.size()];
     corrupt.push_back(i);
   }
   ASSERT_GT(corrupt.size(), 1000U);

@@ -260,6 +260,7 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   stats_.in_grid = 0;
   stats_.self_filtered = 0;
   stats_.bad_intensity = 0;
+  stats_.beyond_range = 0;
   const SelfFilterBox& self = config_.self_filter;
   const auto& R = rot_;
   const auto& g = config_.geometry;
@@ -275,7 +276,12 @@ void TerrainClassifier::bin(std::span<const Point> points) {
       ++stats_.no_return;
       continue;
     }
-    if (!std::isfinite(p.intensity)) {
+    if (!(std::abs(p.x_m) <= kMaxReturnRangeM && std::abs(p.y_m) <= kMaxReturnRangeM &&
+          std::abs(p.z_m) <= kMaxReturnRangeM)) {
+      ++stats_.beyond_range;
+      continue;
+    }
+    if (!(p.intensity >= 0.0F && p.intensity <= kMaxIntensity)) {  // NaN too
       ++stats_.bad_intensity;
       continue;
     }
@@ -327,8 +333,10 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   stats_.intensity_features_dropped = false;
   if (stats_.intensity_out_of_model_range) {
     const float target = model_.intensity_scan_mean;
+    const double own_factor = static_cast<double>(target) / static_cast<double>(stats_.mean_intensity);
     const bool can_rescale = config_.intensity_mismatch == IntensityMismatch::Rescale && std::isfinite(target) &&
-                             target > 0.0F && std::isfinite(stats_.mean_intensity) && stats_.mean_intensity > 0.0F;
+                             target > 0.0F && std::isfinite(stats_.mean_intensity) && stats_.mean_intensity > 0.0F &&
+                             own_factor >= kMinIntensityRescale && own_factor <= kMaxIntensityRescale;
     if (can_rescale) {
       // Every intensity sum, so every intensity feature, scaled by one factor: the mean of the
       // last rescaled scans becomes the training scans' (isum_ is all that the features read of

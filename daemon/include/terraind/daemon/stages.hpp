@@ -48,7 +48,8 @@ struct TerrainScanCounts {
   bool intensity_dropped = false;   ///< ... and classified without the intensity features
   float intensity_rescale = 1.0F;   ///< ... or with its intensities times this (features.intensity_mismatch: rescale)
   int intensity_rescale_scans = 0;  ///< ... the training mean over the mean of this many scans
-  std::size_t bad_intensity = 0;    ///< returns with a non-finite intensity (left out, Unknown)
+  std::size_t bad_intensity = 0;    ///< returns with an intensity outside 0-1e6 or NaN (left out, Unknown)
+  std::size_t beyond_range = 0;     ///< returns over 1 km out along an axis (left out, Unknown)
   /// The scan's registration (egomotion.source icp); none when egomotion is off.
   std::optional<egomotion::MotionStatus> egomotion;
   int carried_cells = 0;            ///< cells carrying a label from earlier scans

@@ -209,7 +209,8 @@ struct PipelineMetrics {
   Counter commands_failed;      ///< drive commands the bus back-end refused
   Counter points_truncated;     ///< points beyond the per-scan buffers (scan cut there)
   Counter points_self_filtered; ///< points inside lidar.self_filter (the vehicle itself)
-  Counter points_bad_intensity; ///< returns with a non-finite intensity, left out of the grid
+  Counter points_bad_intensity; ///< returns with an intensity outside 0-1e6 or NaN, left out of the grid
+  Counter points_beyond_range;  ///< returns over 1 km out along an axis, left out of the grid
   Counter scans_intensity_mismatch;  ///< scans whose mean intensity the model was not trained for
   Counter scans_intensity_rescaled;  ///< ... classified with their intensities rescaled (features.intensity_mismatch)
   /// The last scan's intensity rescale factor (1: not rescaled; features.intensity_rescale_scans).

@@ -141,6 +141,20 @@ struct ClassifierConfig {
   std::size_t max_points = 1U << 19;  ///< points per scan the buffers hold (more are dropped)
 };
 
+/// Farthest a return may lie from the sensor along x, y or z (m; ScanStats::beyond_range).
+inline constexpr float kMaxReturnRangeM = 1000.0F;
+
+/// Highest intensity a return may have, in the sensor's units before intensity_scale
+/// (ScanStats::bad_intensity): 16-bit reflectivities are the largest any sensor reports.
+inline constexpr float kMaxIntensity = 1e6F;
+
+/// The intensity rescale factor's range (IntensityMismatch::Rescale): a scan whose own factor
+/// lies outside it (a mean intensity of 1e-40 gives 1e39, which a float does not hold) has no
+/// intensities to speak of, and is treated as one whose intensities are all 0: its intensity
+/// features are dropped and it does not enter the window.
+inline constexpr double kMinIntensityRescale = 1e-6;
+inline constexpr double kMaxIntensityRescale = 1e6;
+
 /// Most annealing runs per scan (ClassifierConfig::runs).
 inline constexpr int kMaxRuns = 31;
 
@@ -186,9 +200,14 @@ struct ScanStats {
   std::size_t no_return = 0;       ///< (0, 0, 0) or non-finite points (no return)
   std::size_t dropped = 0;         ///< beyond max_points (labelled Unknown)
   std::size_t self_filtered = 0;   ///< inside the self-filter box (the vehicle; labelled Unknown)
-  /// A return (finite coordinates) whose intensity is not finite: a corrupt point, left out of
-  /// the grid and labelled Unknown (one NaN would otherwise make every sum it enters NaN).
+  /// A return (finite coordinates) whose intensity is not a number in [0, kMaxIntensity]: a
+  /// corrupt point, left out of the grid and labelled Unknown (one NaN would otherwise make
+  /// every sum it enters NaN, one 1e38 overflow them).
   std::size_t bad_intensity = 0;
+  /// A return (finite coordinates) farther than kMaxReturnRangeM from the sensor along an axis:
+  /// no lidar measures that far, a corrupt point; left out and labelled Unknown (one would make
+  /// its cell's height sums overflow).
+  std::size_t beyond_range = 0;
   int data_cells = 0;
   int sweeps = 0;                   ///< sampler sweeps run, summed over the runs (ClassifierConfig::runs)
   int sampler_threads = 0;          ///< threads the sampler ran on (mrf::SampleStats::threads)
