@@ -6,7 +6,7 @@ if(TERRAIND_FUZZ)
   find_program(TERRAIND_CLANGXX NAMES clang++-14 clang++ REQUIRED)
   set(TERRAIND_FUZZ_DIR ${CMAKE_BINARY_DIR}/fuzz)
   set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml
-      fuzz_position fuzz_xbus fuzz_ekf fuzz_tracking fuzz_planner fuzz_terrain)
+      fuzz_position fuzz_xbus fuzz_ekf fuzz_tracking fuzz_planner fuzz_terrain fuzz_config)
   ExternalProject_Add(terraind_fuzz
     SOURCE_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz
     BINARY_DIR ${TERRAIND_FUZZ_DIR}
@@ -39,12 +39,17 @@ if(TERRAIND_FUZZ)
     # the terrain classifier: up to 455 points of 18 bytes, in up to four scans
     set(len_fuzz_terrain 8192)
     set(seed_fuzz_terrain "")
+    # the YAML readers: the shipped configurations, models and label maps (read only)
+    set(len_fuzz_config 16384)
+    set(seed_fuzz_config ${PROJECT_SOURCE_DIR}/config/examples ${PROJECT_SOURCE_DIR}/config/models
+        ${PROJECT_SOURCE_DIR}/config/labels)
     add_test(NAME fuzz_corpus_dirs
       COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIND_FUZZ_DIR}/corpus_fuzz_velodyne_decoder
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_pcap_source ${TERRAIND_FUZZ_DIR}/corpus_fuzz_calibration_xml
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_position ${TERRAIND_FUZZ_DIR}/corpus_fuzz_xbus
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_ekf ${TERRAIND_FUZZ_DIR}/corpus_fuzz_tracking
-              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_planner ${TERRAIND_FUZZ_DIR}/corpus_fuzz_terrain)
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_planner ${TERRAIND_FUZZ_DIR}/corpus_fuzz_terrain
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_config)
     set_tests_properties(fuzz_corpus_dirs PROPERTIES LABELS fuzz FIXTURES_SETUP terraind_fuzz_corpus)
     foreach(t ${TERRAIND_FUZZ_TARGETS})
       add_test(NAME ${t}

@@ -59,8 +59,15 @@ target_include_directories(fuzz_terrain_lib PUBLIC ${TERRAIND_ROOT}/pipeline/inc
 target_compile_options(fuzz_terrain_lib PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_terrain_lib PUBLIC Eigen3::Eigen Threads::Threads PRIVATE PkgConfig::HWY)
 
+# The YAML readers: configuration, model files, label maps.
+file(GLOB FUZZ_CONFIG_SOURCES ${TERRAIND_ROOT}/config/src/*.cpp)
+add_library(fuzz_config_lib STATIC ${FUZZ_CONFIG_SOURCES})
+target_include_directories(fuzz_config_lib PUBLIC ${TERRAIND_ROOT}/config/include)
+target_compile_options(fuzz_config_lib PRIVATE -fsanitize=fuzzer-no-link ${SAN})
+target_link_libraries(fuzz_config_lib PUBLIC fuzz_terrain_lib fuzz_egomotion yaml-cpp)
+
 foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
-        fuzz_tracking fuzz_planner fuzz_terrain)
+        fuzz_tracking fuzz_planner fuzz_terrain fuzz_config)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
   target_compile_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
@@ -68,3 +75,4 @@ foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_posit
   target_link_libraries(${t} PRIVATE fuzz_parsers)
 endforeach()
 target_link_libraries(fuzz_terrain PRIVATE fuzz_terrain_lib)
+target_link_libraries(fuzz_config PRIVATE fuzz_config_lib)
