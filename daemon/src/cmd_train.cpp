@@ -68,6 +68,7 @@ int train(int argc, char** argv) {
     dump << ",x_m,y_m,ground_reached\n";
   }
   long scan_index = 0;
+  std::size_t bad_intensity = 0, beyond_range = 0;  // corrupt returns, left out of training
   for (const auto& s : scans) {
     const auto pts = files::read_kitti_scan(s.scan);
     auto cls = files::read_label_classes(s.labels);
@@ -77,6 +78,8 @@ int train(int argc, char** argv) {
     }
     detail::keep_half(half, pts, cls, map, "train");
     classifier.compute_features(pts);
+    bad_intensity += classifier.stats().bad_intensity;
+    beyond_range += classifier.stats().beyond_range;
     trainer.add_scan(classifier, cls, map);
     if (dump.is_open()) dump_cells(dump, scan_index, classifier, cls, map);
     ++scan_index;
@@ -88,6 +91,10 @@ int train(int argc, char** argv) {
   info.min_purity = cfg.features.train_min_purity;
   for (int l = 1; l <= 3; ++l) info.cells[static_cast<std::size_t>(l)] = trainer.cells(static_cast<Terrain>(l));
   config::save_model_file(args.get("out"), model, info);
+  if (bad_intensity > 0 || beyond_range > 0) {
+    std::cout << "warning: " << bad_intensity << " returns with an intensity outside 0-1e6 or not a number and "
+              << beyond_range << " more than 1 km out were left out of training\n";
+  }
   std::cout << "trained on " << scans.size() << " scans: " << info.cells[1] << " street, "
             << info.cells[2] << " rough, " << info.cells[3] << " obstacle cells -> "
             << args.get("out") << "\n";

@@ -36,8 +36,10 @@ if(TERRAIND_FUZZ)
     # the planner: a 39x39-cell grid's labels, then up to 24 moving objects
     set(len_fuzz_planner 2600)
     set(seed_fuzz_planner "")
-    # the terrain classifier: up to 455 points of 18 bytes, in up to four scans
+    # the terrain classifier: up to 455 points of 18 bytes, in up to four scans; long inputs
+    # from the start (libFuzzer would otherwise begin with a few points and grow them slowly)
     set(len_fuzz_terrain 8192)
+    set(opts_fuzz_terrain -len_control=0)
     set(seed_fuzz_terrain "")
     # the YAML readers: the shipped configurations, models and label maps (read only)
     set(len_fuzz_config 16384)
@@ -55,7 +57,7 @@ if(TERRAIND_FUZZ)
       add_test(NAME ${t}
         COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
                 ${TERRAIND_FUZZ_DIR}/${t} -max_total_time=${TERRAIND_FUZZ_SECONDS}
-                -max_len=${len_${t}} -rss_limit_mb=2048 -print_final_stats=1
+                -max_len=${len_${t}} ${opts_${t}} -rss_limit_mb=2048 -print_final_stats=1
                 ${TERRAIND_FUZZ_DIR}/corpus_${t} ${seed_${t}})
       set_tests_properties(${t} PROPERTIES LABELS fuzz TIMEOUT 300
                            FIXTURES_REQUIRED terraind_fuzz_corpus)

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -196,6 +197,62 @@ TEST(TerrainTrainDump, RowsNameTheirCellAndWhetherTheGroundReachedIt) {
   };
   EXPECT_GT(share(1), 0.8);  // Street
   EXPECT_LT(share(3), 0.5);  // Obstacle
+  fs::remove_all(dir);
+}
+
+// `terraind train` leaves corrupt returns out and says how many: one return in 500 of a real
+// scan made 1e10 m out or 1e38 m below the sensor, or given a NaN or 2e6 intensity, and the
+// model is the clean scan's within a hundredth of a standard deviation (one 1e38 m return in a
+// cell gave it an infinite height difference; the label's mean and sd with it).
+TEST(TerrainTrain, CorruptReturnsAreLeftOutAndCounted) {
+  const fs::path dir = fresh_dir("terraind_train_corrupt");
+  const fs::path src = terraind::test::source_dir();
+  const fs::path d = terraind::test::data("semantickitti/sequences/00");
+  const fs::path clean_bin = d / "velodyne/000000.bin", labels = d / "labels/000000.label";
+  std::vector<float> pts(fs::file_size(clean_bin) / sizeof(float));
+  std::ifstream(clean_bin, std::ios::binary).read(reinterpret_cast<char*>(pts.data()), static_cast<std::streamsize>(pts.size() * sizeof(float)));
+  long bad_intensity = 0, beyond = 0;
+  for (std::size_t i = 0; i < pts.size() / 4; i += 500) {
+    float* p = pts.data() + 4 * i;
+    switch ((i / 500) % 4) {
+      case 0: p[0] = 1e10F; ++beyond; break;
+      case 1: p[2] = -1e38F; ++beyond; break;
+      case 2: p[3] = std::numeric_limits<float>::quiet_NaN(); ++bad_intensity; break;
+      default: p[3] = 2e6F; ++bad_intensity; break;
+    }
+  }
+  ASSERT_GT(beyond, 100);
+  std::ofstream(dir / "corrupt.bin", std::ios::binary)
+      .write(reinterpret_cast<const char*>(pts.data()), static_cast<std::streamsize>(pts.size() * sizeof(float)));
+  auto train = [&](const fs::path& bin, const fs::path& model) {
+    int st = 0;
+    const std::string out =
+        run(std::string(TERRAIND_BINARY) + " train --config " + (src / "config/examples/hdl64e-kitti.yaml").string() +
+                " --label-map " + (src / "config/labels/semantickitti.yaml").string() + " --scan " + bin.string() +
+                " --labels " + labels.string() + " --out " + model.string(),
+            st);
+    EXPECT_EQ(st, 0) << out;
+    return out;
+  };
+  const std::string said = train(dir / "corrupt.bin", dir / "corrupt.yaml");
+  EXPECT_NE(said.find("warning: " + std::to_string(bad_intensity) +
+                      " returns with an intensity outside 0-1e6 or not a number and " + std::to_string(beyond) +
+                      " more than 1 km out were left out of training"),
+            std::string::npos)
+      << said;
+  const std::string clean_said = train(clean_bin, dir / "clean.yaml");
+  EXPECT_EQ(clean_said.find("warning"), std::string::npos) << clean_said;
+  const auto corrupt = terraind::config::load_model_file(dir / "corrupt.yaml");
+  const auto clean = terraind::config::load_model_file(dir / "clean.yaml");
+  ASSERT_EQ(corrupt.num_features, clean.num_features);
+  for (std::size_t l = 1; l <= 3; ++l) {
+    for (int k = 0; k < clean.num_features; ++k) {
+      const auto ku = static_cast<std::size_t>(k);
+      const float sd = clean.gaussians.stddev[l][ku];
+      EXPECT_NEAR(corrupt.gaussians.mean[l][ku], clean.gaussians.mean[l][ku], 0.01F * sd) << l << " " << k;
+      EXPECT_NEAR(corrupt.gaussians.stddev[l][ku], sd, 0.01F * sd) << l << " " << k;
+    }
+  }
   fs::remove_all(dir);
 }
 

@@ -20,6 +20,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 using detail::has_return;
+using detail::within_range;
 
 double cpu_now_ms() {
   timespec ts{};
@@ -276,8 +277,7 @@ void TerrainClassifier::bin(std::span<const Point> points) {
       ++stats_.no_return;
       continue;
     }
-    if (!(std::abs(p.x_m) <= kMaxReturnRangeM && std::abs(p.y_m) <= kMaxReturnRangeM &&
-          std::abs(p.z_m) <= kMaxReturnRangeM)) {
+    if (!within_range(p)) {
       ++stats_.beyond_range;
       continue;
     }

@@ -11,6 +11,7 @@
 namespace terraind::terrain {
 
 using detail::has_return;
+using detail::within_range;
 
 // Scan-line roughness (Feature::ScanlineRoughness). The point order of a scan follows the
 // sensor: consecutive returns of one laser lie `stride` entries apart (1 for ring-major files
@@ -51,7 +52,7 @@ void TerrainClassifier::scanlines(std::span<const Point> points, bool follow) {
     before.fill(-1);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = points[i];
-      if (p.return_index != 0 || !has_return(p)) continue;
+      if (p.return_index != 0 || !has_return(p) || !within_range(p)) continue;
       const std::size_t l = p.laser;
       const std::int32_t a = before[l], b = last[l];
       before[l] = b;
@@ -132,7 +133,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points, bool follow) 
   std::array<int, kMaxRings> elev_n{};
   auto usable = [&](std::size_t i) {  // a return with an azimuth
     const Point& p = points[i];
-    return has_return(p) && (p.x_m != 0.0F || p.y_m != 0.0F);
+    return has_return(p) && within_range(p) && (p.x_m != 0.0F || p.y_m != 0.0F);
   };
   // Ring-major: azimuth relative to the scan's first return, in the sense of rotation (from
   // the first returns' steps): each ring runs from about 0 up to 4 and drops back at the next.
