@@ -288,5 +288,13 @@ TEST(Egomotion, VirtualScanTakesTheNearestMidHeightReadingAboveTheGround) {
   EXPECT_EQ(vs.valid, 2U);
   EXPECT_EQ(vs.xs().size(), 2U);
   EXPECT_NEAR(b.bearing_rad(rays / 4), M_PI / 2 + M_PI / rays, 1e-9);
+  // A corrupt return on the ground before the wall, 1e38 m down (or 2 km up), is left out: the
+  // ground model would follow it down (any descent continues the ground) and lose the wall.
+  add(pts, 8.0, 0.02, -1e38);
+  add(pts, 9.0, 0.02, 2000.0);
+  const ego::VirtualScan& again = b.build(pts);
+  EXPECT_NEAR(again.range_m[0], 12.15, 1e-3);
+  EXPECT_NEAR(again.ground_z_m[0], g, 1e-3);
+  EXPECT_EQ(again.valid, 2U);
   EXPECT_THROW(ego::VirtualScanBuilder({.rays = 720, .range_bin_m = 0.0}, 10), std::invalid_argument);
 }

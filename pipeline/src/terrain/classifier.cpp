@@ -20,7 +20,6 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 using detail::has_return;
-using detail::within_range;
 
 double cpu_now_ms() {
   timespec ts{};

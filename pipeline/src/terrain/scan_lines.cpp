@@ -11,7 +11,6 @@
 namespace terraind::terrain {
 
 using detail::has_return;
-using detail::within_range;
 
 // Scan-line roughness (Feature::ScanlineRoughness). The point order of a scan follows the
 // sensor: consecutive returns of one laser lie `stride` entries apart (1 for ring-major files

@@ -1,6 +1,7 @@
 // Points as every stage after decoding sees them.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace terraind {
@@ -17,5 +18,16 @@ struct Point {
   std::uint8_t laser = 0;          ///< laser (ring) index within the sensor
   std::uint8_t return_index = 0;   ///< 0 = strongest/last/single, 1 = second return of a dual pair
 };
+
+/// Farthest a return may lie from the sensor along x, y or z (m). No lidar measures that far:
+/// a point beyond it is corrupt (a damaged scan file, a wild calibration), and the stages
+/// leave it out (terrain::ScanStats::beyond_range counts it).
+inline constexpr float kMaxReturnRangeM = 1000.0F;
+
+/// Whether a point lies within kMaxReturnRangeM along every axis (false for NaN).
+inline bool within_range(const Point& p) {
+  return std::abs(p.x_m) <= kMaxReturnRangeM && std::abs(p.y_m) <= kMaxReturnRangeM &&
+         std::abs(p.z_m) <= kMaxReturnRangeM;
+}
 
 }  // namespace terraind

@@ -141,9 +141,6 @@ struct ClassifierConfig {
   std::size_t max_points = 1U << 19;  ///< points per scan the buffers hold (more are dropped)
 };
 
-/// Farthest a return may lie from the sensor along x, y or z (m; ScanStats::beyond_range).
-inline constexpr float kMaxReturnRangeM = 1000.0F;
-
 /// Highest intensity a return may have, in the sensor's units before intensity_scale
 /// (ScanStats::bad_intensity): 16-bit reflectivities are the largest any sensor reports.
 inline constexpr float kMaxIntensity = 1e6F;
