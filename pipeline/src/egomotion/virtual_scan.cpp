@@ -79,7 +79,8 @@ const VirtualScan& VirtualScanBuilder::build(std::span<const Point> points) {
     const Point& p = points[i];
     const float r2 = p.x_m * p.x_m + p.y_m * p.y_m;
     const float r = std::sqrt(r2);
-    if (!(r2 >= min_r2) || !(r < max_r) || !within_range(p)) {  // a corrupt z as well
+    // r < max_r bounds x and y; a corrupt z (1e38 m) is left out as beyond kMaxReturnRangeM
+    if (!(r2 >= min_r2) || !(r < max_r) || !(std::abs(p.z_m) <= kMaxReturnRangeM)) {
       point_cell_[i] = -1;
       continue;
     }

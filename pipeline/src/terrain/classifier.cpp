@@ -20,6 +20,7 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 using detail::has_return;
+using detail::usable_return;
 
 double cpu_now_ms() {
   timespec ts{};
@@ -272,16 +273,11 @@ void TerrainClassifier::bin(std::span<const Point> points) {
   for (std::size_t i = 0; i < n; ++i) {
     const Point& p = points[i];
     point_cell_[i] = -1;
-    if (!has_return(p)) {
-      ++stats_.no_return;
-      continue;
-    }
-    if (!within_range(p)) {
-      ++stats_.beyond_range;
-      continue;
-    }
-    if (!(p.intensity >= 0.0F && p.intensity <= kMaxIntensity)) {  // NaN too
-      ++stats_.bad_intensity;
+    // One test for the common case; the rare rejects are told apart after it.
+    if (!(usable_return(p) && p.intensity >= 0.0F && p.intensity <= kMaxIntensity)) {  // NaN too
+      if (!has_return(p)) ++stats_.no_return;
+      else if (!within_range(p)) ++stats_.beyond_range;
+      else ++stats_.bad_intensity;
       continue;
     }
     // The vehicle's own returns (sensor frame, before levelling): a car body or roof rack

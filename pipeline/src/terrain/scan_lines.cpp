@@ -10,7 +10,7 @@
 
 namespace terraind::terrain {
 
-using detail::has_return;
+using detail::usable_return;
 
 // Scan-line roughness (Feature::ScanlineRoughness). The point order of a scan follows the
 // sensor: consecutive returns of one laser lie `stride` entries apart (1 for ring-major files
@@ -51,7 +51,7 @@ void TerrainClassifier::scanlines(std::span<const Point> points, bool follow) {
     before.fill(-1);
     for (std::size_t i = 0; i < n; ++i) {
       const Point& p = points[i];
-      if (p.return_index != 0 || !has_return(p) || !within_range(p)) continue;
+      if (p.return_index != 0 || !usable_return(p)) continue;
       const std::size_t l = p.laser;
       const std::int32_t a = before[l], b = last[l];
       before[l] = b;
@@ -132,7 +132,7 @@ void TerrainClassifier::ring_slopes(std::span<const Point> points, bool follow) 
   std::array<int, kMaxRings> elev_n{};
   auto usable = [&](std::size_t i) {  // a return with an azimuth
     const Point& p = points[i];
-    return has_return(p) && within_range(p) && (p.x_m != 0.0F || p.y_m != 0.0F);
+    return within_range(p) && (p.x_m != 0.0F || p.y_m != 0.0F);  // finite, not the zero point
   };
   // Ring-major: azimuth relative to the scan's first return, in the sense of rotation (from
   // the first returns' steps): each ring runs from about 0 up to 4 and drops back at the next.
