@@ -46,7 +46,9 @@ void summary(std::ostringstream& o, const char* name, const char* help, const Pi
   }
 }
 
-void family(std::ostringstream& o, const char* name, const char* help, const char* type, std::uint64_t v) {
+// One metric family of a single sample; v an integer or num()'s text of a real value.
+template <typename V>
+void family(std::ostringstream& o, const char* name, const char* help, const char* type, const V& v) {
   o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n'
     << name << ' ' << v << '\n';
 }
@@ -57,7 +59,7 @@ void gauge(std::ostringstream& o, const char* name, const char* help, std::uint6
   family(o, name, help, "gauge", v);
 }
 void real_gauge(std::ostringstream& o, const char* name, const char* help, double v) {
-  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << " gauge\n" << name << ' ' << num(v) << '\n';
+  family(o, name, help, "gauge", num(v));
 }
 
 /// The serial readers' counts, one family per quantity, labelled by sensor.

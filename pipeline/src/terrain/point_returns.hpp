@@ -14,7 +14,7 @@ inline bool has_return(const Point& p) {
 }
 
 /// A return within kMaxReturnRangeM along every axis (so finite), not the all-zero "no return":
-/// what the features, the rings and the scan lines use. One test on the hot path; where it
+/// what the binning and the lasers' scan lines use. One test on the hot path; where it
 /// fails, has_return() tells a corrupt return (ScanStats::beyond_range) from no return.
 inline bool usable_return(const Point& p) {
   return within_range(p) && !(p.x_m == 0.0F && p.y_m == 0.0F && p.z_m == 0.0F);
