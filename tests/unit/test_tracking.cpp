@@ -184,6 +184,46 @@ TEST(TrackingTracker, MaskMovingClearsTheMovingCarsCellsOnly) {
   EXPECT_EQ(labels[static_cast<std::size_t>(iy * g.cells + ix)], terraind::Terrain::Obstacle);
 }
 
+// The cells under a shape, for shapes however far or large: a track's state is finite but
+// need not be sane (a detection 1e30 m out, a box 1e12 m long). Each cell once, none outside
+// the grid, and a shape larger than the grid covers all of it (the bounds of the loop were ints
+// cast from doubles beyond any int: it covered none).
+TEST(TrackingObjects, ShapesFarOrHugeCoverTheRightCells) {
+  const GridGeometry g = GridGeometry::from_size(20.0, 0.51282);
+  auto count = [&](tk::ObjectClass cls, double x, double y, double length, double width) {
+    std::vector<int> hits(static_cast<std::size_t>(g.num_cells()), 0);
+    int n = 0;
+    tk::for_each_covered_cell(g, cls, x, y, 0.3, length, width, [&](int c) {
+      EXPECT_GE(c, 0);
+      EXPECT_LT(c, g.num_cells());
+      if (c >= 0 && c < g.num_cells()) {
+        EXPECT_EQ(++hits[static_cast<std::size_t>(c)], 1);
+      }
+      ++n;
+    });
+    return n;
+  };
+  for (const auto cls : {tk::ObjectClass::Vehicle, tk::ObjectClass::Pedestrian}) {
+    const int car = count(cls, 2.0, -3.0, 4.4, 1.8);
+    EXPECT_GT(car, 10);
+    EXPECT_LT(car, 80);
+    for (const double far : {1e30, -1e30, 3e9, -3e9, std::nan("")}) {
+      EXPECT_EQ(count(cls, far, 0.0, 4.4, 1.8), 0) << far;
+      EXPECT_EQ(count(cls, 0.0, far, 4.4, 1.8), 0) << far;
+    }
+    EXPECT_EQ(count(cls, 0.0, 0.0, 1e12, 1e12), g.num_cells());
+    EXPECT_EQ(count(cls, 1e9, -1e9, 1e12, 1e12), g.num_cells());
+    EXPECT_EQ(count(cls, 0.0, 0.0, std::nan(""), 1.8), 0);
+  }
+  EXPECT_EQ(g.clamped_index(-1e300), -1);
+  EXPECT_EQ(g.clamped_index(std::nan("")), -1);
+  EXPECT_EQ(g.clamped_index(1e300), g.cells);
+  EXPECT_EQ(g.clamped_index(g.origin_m()), 0);
+  EXPECT_EQ(g.clamped_index(-g.origin_m() - 1e-9), g.cells - 1);
+  EXPECT_EQ(g.clamped_index(-g.origin_m()), g.cells);
+  EXPECT_EQ(g.clamped_index(g.origin_m() - 1e-9), -1);
+}
+
 // Vehicles drive along their length: a long box sliding sideways (the outline of a hedge that
 // wanders with the segmentation) is not a moving car, unless the test is off.
 TEST(TrackingTracker, AnElongatedBoxMovingSidewaysIsNotAVehicle) {

@@ -31,6 +31,15 @@ struct GridGeometry {
   [[nodiscard]] double origin_m() const { return -0.5 * size_m(); }
   [[nodiscard]] int num_cells() const { return cells * cells; }
   [[nodiscard]] double center_m(int i) const { return origin_m() + (i + 0.5) * cell_m; }
+  /// Column (or row) of a coordinate, clamped to [-1, cells]: -1 before the grid (NaN too),
+  /// cells beyond it. Compared as a double before it becomes an int, so that the bounds of a
+  /// loop over a shape's cells hold for any shape, however far away.
+  [[nodiscard]] int clamped_index(double v_m) const {
+    const double f = std::floor((v_m - origin_m()) / cell_m);
+    if (!(f >= 0.0)) return -1;
+    if (f >= cells) return cells;
+    return static_cast<int>(f);
+  }
   /// Cell of a point; false when it lies outside the grid (however far, or NaN).
   [[nodiscard]] bool cell_of(double x_m, double y_m, int& ix, int& iy) const {
     const double fx = (x_m - origin_m()) / cell_m;

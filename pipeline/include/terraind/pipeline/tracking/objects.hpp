@@ -144,10 +144,11 @@ void for_each_cell_in_shape(const GridGeometry& geometry, ObjectClass cls, doubl
   const double reach = cls == ObjectClass::Pedestrian ? hl : std::hypot(hl, hw);
   const double origin = geometry.origin_m();
   const int n = geometry.cells;
-  const int x0 = std::max(0, static_cast<int>(std::floor((x - reach - origin) / geometry.cell_m)));
-  const int x1 = std::min(n - 1, static_cast<int>(std::floor((x + reach - origin) / geometry.cell_m)));
-  const int y0 = std::max(0, static_cast<int>(std::floor((y - reach - origin) / geometry.cell_m)));
-  const int y1 = std::min(n - 1, static_cast<int>(std::floor((y + reach - origin) / geometry.cell_m)));
+  // clamped as doubles: a shape 1e30 m out (or NaN) covers no cell and casts no huge value
+  const int x0 = std::max(0, geometry.clamped_index(x - reach));
+  const int x1 = std::min(n - 1, geometry.clamped_index(x + reach));
+  const int y0 = std::max(0, geometry.clamped_index(y - reach));
+  const int y1 = std::min(n - 1, geometry.clamped_index(y + reach));
   const double c = std::cos(yaw), s = std::sin(yaw);
   for (int iy = y0; iy <= y1; ++iy) {
     const double dy = origin + (iy + 0.5) * geometry.cell_m - y;
