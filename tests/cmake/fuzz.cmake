@@ -5,7 +5,7 @@ if(TERRAIND_FUZZ)
   include(ExternalProject)
   find_program(TERRAIND_CLANGXX NAMES clang++-14 clang++ REQUIRED)
   set(TERRAIND_FUZZ_DIR ${CMAKE_BINARY_DIR}/fuzz)
-  set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml
+  set(TERRAIND_FUZZ_TARGETS fuzz_velodyne_decoder fuzz_scan_assembler fuzz_pcap_source fuzz_calibration_xml
       fuzz_position fuzz_xbus fuzz_ekf fuzz_tracking fuzz_planner fuzz_terrain fuzz_config)
   ExternalProject_Add(terraind_fuzz
     SOURCE_DIR ${PROJECT_SOURCE_DIR}/tests/fuzz
@@ -25,6 +25,9 @@ if(TERRAIND_FUZZ)
     # Xbus: the five MTi captures (output.bin, outputconfig.bin; cut to 4 KiB by -max_len).
     set(seed_fuzz_xbus ${TERRAIND_DATA_DIR}/imu-xsens-mtdata2/1 ${TERRAIND_DATA_DIR}/imu-xsens-mtdata2/5)
     set(len_fuzz_velodyne_decoder 1400)
+    # scan assembly: a 4-byte header, then up to 511 packets of 8-byte records
+    set(len_fuzz_scan_assembler 4096)
+    set(seed_fuzz_scan_assembler "")
     set(len_fuzz_pcap_source 8192)
     set(len_fuzz_calibration_xml 65536)
     set(len_fuzz_position 1024)
@@ -47,6 +50,7 @@ if(TERRAIND_FUZZ)
         ${PROJECT_SOURCE_DIR}/config/labels)
     add_test(NAME fuzz_corpus_dirs
       COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIND_FUZZ_DIR}/corpus_fuzz_velodyne_decoder
+              ${TERRAIND_FUZZ_DIR}/corpus_fuzz_scan_assembler
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_pcap_source ${TERRAIND_FUZZ_DIR}/corpus_fuzz_calibration_xml
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_position ${TERRAIND_FUZZ_DIR}/corpus_fuzz_xbus
               ${TERRAIND_FUZZ_DIR}/corpus_fuzz_ekf ${TERRAIND_FUZZ_DIR}/corpus_fuzz_tracking

@@ -26,7 +26,8 @@ add_library(fuzz_parsers STATIC
   ${TERRAIND_ROOT}/hal/src/pcap/pcap_source.cpp
   ${TERRAIND_ROOT}/hal/src/position/nmea.cpp
   ${TERRAIND_ROOT}/hal/src/position/velodyne_position.cpp
-  ${TERRAIND_ROOT}/hal/src/imu/xbus.cpp)
+  ${TERRAIND_ROOT}/hal/src/imu/xbus.cpp
+  ${TERRAIND_ROOT}/pipeline/src/scan/scan_assembler.cpp)
 target_include_directories(fuzz_parsers PUBLIC
   ${TERRAIND_ROOT}/hal/include ${TERRAIND_ROOT}/pipeline/include)
 target_compile_options(fuzz_parsers PRIVATE -fsanitize=fuzzer-no-link ${SAN})
@@ -66,7 +67,7 @@ target_include_directories(fuzz_config_lib PUBLIC ${TERRAIND_ROOT}/config/includ
 target_compile_options(fuzz_config_lib PRIVATE -fsanitize=fuzzer-no-link ${SAN})
 target_link_libraries(fuzz_config_lib PUBLIC fuzz_terrain_lib fuzz_egomotion yaml-cpp)
 
-foreach(t fuzz_velodyne_decoder fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
+foreach(t fuzz_velodyne_decoder fuzz_scan_assembler fuzz_pcap_source fuzz_calibration_xml fuzz_position fuzz_xbus fuzz_ekf
         fuzz_tracking fuzz_planner fuzz_terrain fuzz_config)
   add_executable(${t} ${t}.cpp)
   target_include_directories(${t} PRIVATE ${TERRAIND_ROOT}/hal/src/velodyne)
