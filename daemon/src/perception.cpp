@@ -187,9 +187,12 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     m_.points_bad_intensity.add(counts.bad_intensity);
     m_.points_beyond_range.add(counts.beyond_range);
     if (counts.egomotion == egomotion::MotionStatus::Lost) {
-      // Said on the first loss and every 100th after it; counted every time.
+      // Said on the first loss and every 100th after it; counted every time. A partial
+      // revolution (the last of a replay, or one cut short when the sensor stops) covers too
+      // little of the turn to register against a whole one: expected, so not a warning.
       if (m_.egomotion_lost.get() % 100 == 0) {
-        log_.log(LogLevel::Warn, "scan %llu%s: egomotion lost (registration failed or implausible): "
+        log_.log(scan.partial ? LogLevel::Info : LogLevel::Warn,
+                 "scan %llu%s: egomotion lost (registration failed or implausible): "
                  "the carried-over classification is forgotten",
                  static_cast<unsigned long long>(scan.index), scan.partial ? " (a partial revolution)" : "");
       }

@@ -89,6 +89,13 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_EQ(plan.rfind("scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused\n0,", 0), 0U)
       << plan.substr(0, 120);
 
+  // A clean capture replays without a warning. The last, partial revolution covers too little
+  // of the turn to register against a whole one: its lost egomotion is said at info level.
+  const std::string run_log = slurp(dir.string() + "/a.log");
+  EXPECT_EQ(run_log.find(" warning "), std::string::npos) << run_log;
+  EXPECT_EQ(run_log.find(" error "), std::string::npos) << run_log;
+  EXPECT_NE(run_log.find(" info scan 18 (a partial revolution): egomotion lost"), std::string::npos) << run_log;
+
   EXPECT_EQ(a, outputs(dir / "b"));  // same input, seed, threads: byte-identical
   const auto c = outputs(dir / "c");
   bool grids_differ = false;
