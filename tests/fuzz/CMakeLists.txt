@@ -40,6 +40,7 @@ add_library(fuzz_egomotion STATIC
   ${TERRAIND_ROOT}/pipeline/src/egomotion/geodetic.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/navigator.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/icp2d.cpp
+  ${TERRAIND_ROOT}/pipeline/src/egomotion/label_memory.cpp
   ${TERRAIND_ROOT}/pipeline/src/tracking/tracker.cpp
   ${TERRAIND_ROOT}/pipeline/src/tracking/objects.cpp
   ${TERRAIND_ROOT}/pipeline/src/planner/planner.cpp
@@ -75,5 +76,5 @@ foreach(t fuzz_velodyne_decoder fuzz_scan_assembler fuzz_pcap_source fuzz_calibr
   target_link_options(${t} PRIVATE -fsanitize=fuzzer ${SAN})
   target_link_libraries(${t} PRIVATE fuzz_parsers)
 endforeach()
-target_link_libraries(fuzz_terrain PRIVATE fuzz_terrain_lib)
+target_link_libraries(fuzz_terrain PRIVATE fuzz_terrain_lib fuzz_egomotion)
 target_link_libraries(fuzz_config PRIVATE fuzz_config_lib)

@@ -10,20 +10,31 @@
 // every grid label valid, Unknown where a cell is never sampled; every measured feature of a
 // cell with features finite; and the sampler either ran or said why not. The classifier's
 // configuration is the shipped HDL-64E one's (rules, ground surface, self-filter, blind zone)
-// on a 20 m grid, with all twelve feature kinds. Built by tests/fuzz/CMakeLists.txt under
-// -DTERRAIND_FUZZ=ON.
+// on a 20 m grid, with all twelve feature kinds. Between the features and the sampler, as the
+// daemon's classify stage does it, the scan's moving objects are extracted, the change maps
+// and the tracker updated with a motion the scan's last record gives (or none: egomotion lost,
+// the label memory forgotten), the trail prior and the carried labels handed to the sampler;
+// after it the labels, less the moving objects' cells, are remembered. The detections must be
+// finite boxes on the grid, the clusters and change counts in range, the tracks finite.
+// Built by tests/fuzz/CMakeLists.txt under -DTERRAIND_FUZZ=ON.
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <vector>
 
+#include "terraind/pipeline/egomotion/label_memory.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
+#include "terraind/pipeline/tracking/objects.hpp"
+#include "terraind/pipeline/tracking/tracker.hpp"
 #include "fuzz_util.hpp"
 
 namespace tt = terraind::terrain;
+namespace tk = terraind::tracking;
+namespace ego = terraind::egomotion;
 
 using terraind::fuzz::check;
 using terraind::fuzz::f32;
@@ -92,12 +103,60 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // reproduces from its input alone.
   auto classifier = std::make_unique<tt::TerrainClassifier>(cfg, all_features_model());
   const int n = cfg.geometry.cells;
+  const auto cells_u = static_cast<std::size_t>(n * n);
+  // The classify stage's tracking and carry-over, as stage_factory.cpp wires them.
+  tk::ObjectExtractor objects(cfg.geometry, tk::ObjectConfig{}, cfg.max_points);
+  tk::ChangeMaps change(cfg.geometry);
+  static tk::Tracker* tracker = nullptr;  // one per process: its tables are large
+  if (tracker == nullptr) {
+    tk::TrackerConfig tc;
+    tc.max_tracks = 8;
+    tc.max_detections = 16;
+    tc.max_lost_trails = 4;
+    tc.trail_capacity = 8;
+    tracker = new tk::Tracker(tc);
+  }
+  tracker->reset();
+  ego::LabelMemory memory(cfg.geometry, ego::LabelMemoryConfig{});
+  std::vector<float> prior(cells_u, 0.0F);
+  std::vector<terraind::Terrain> record(cells_u, terraind::Terrain::Unknown);
   std::vector<terraind::Point> points;
   std::vector<std::uint8_t> out;
   int scans = 0;
+  ego::Pose2d motion{};
+  bool motion_ok = false;
+  const std::function<void()> before_problem = [&] {
+    if (motion_ok) memory.advance(motion);
+    else memory.reset();
+    classifier->set_carried(memory.carried(), 0.5F);
+    const std::span<const tk::Detection> d = objects.extract(points, *classifier);
+    const tk::ObjectStats& os = objects.stats();
+    check(os.object_points >= 0 && static_cast<std::size_t>(os.object_points) <= points.size());
+    check(os.detections >= 0 && os.detections <= os.clusters && d.size() == static_cast<std::size_t>(os.detections));
+    for (const std::int32_t k : objects.cluster_of_cell()) check(k >= -1 && k < os.clusters);
+    const ego::Pose2d* m = motion_ok ? &motion : nullptr;
+    change.update(objects, *classifier, m);
+    for (const tk::Detection& det : d) {
+      check(std::isfinite(det.x_m) && std::isfinite(det.y_m) && std::isfinite(det.yaw_rad));
+      check(std::isfinite(det.length_m) && det.length_m >= det.width_m && det.width_m >= 0.0F);
+      check(std::isfinite(det.top_m));
+      check(det.cluster >= 0 && det.cluster < os.clusters);
+      check(det.ix0 >= 0 && det.ix0 <= det.ix1 && det.ix1 < n && det.iy0 >= 0 && det.iy0 <= det.iy1 && det.iy1 < n);
+      const int fresh = change.newly_occupied(objects, det);
+      check(fresh >= 0 && fresh <= n * n);
+    }
+    tracker->update(d, static_cast<std::int64_t>(scans) * 100'000'000, m, &objects, &change);
+    for (const tk::Track& k : tracker->tracks()) check(k.x.allFinite() && k.P.allFinite());
+    tracker->trail_prior(cfg.geometry, prior);
+    classifier->set_trail_prior(prior);  // throws, and so fails, on a value not finite and >= 0
+  };
   auto classify = [&] {
     out.assign(points.size(), 0xFF);
-    const tt::ScanStats& st = classifier->classify(points, out);
+    const tt::ScanStats& st = classifier->classify(points, out, &before_problem);
+    std::copy(classifier->grid().labels.begin(), classifier->grid().labels.end(), record.begin());
+    tracker->mask_moving(cfg.geometry, record);
+    memory.record(record, classifier->problem().state);
+    check(memory.carried_cells() >= 0 && memory.carried_cells() <= n * n);
     const std::span<const std::int32_t> cells = classifier->point_cells();
     check(st.points == points.size());
     check(st.no_return + st.bad_intensity + st.beyond_range + st.self_filtered + st.in_grid + st.dropped <= st.points);
@@ -145,7 +204,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     p.azimuth_cdeg = static_cast<std::uint16_t>(r[14] | ((r[15] & 0x7F) << 8)) % 36000U;
     points.push_back(p);
-    if ((r[0] & 2) != 0) classify();
+    if ((r[0] & 2) != 0) {
+      // This record also gives the motion since the scan before: up to 2 m and 0.3 rad, or
+      // none (flag 4: egomotion lost).
+      motion_ok = (r[0] & 4) == 0;
+      motion = {static_cast<std::int8_t>(r[16]) / 64.0, static_cast<std::int8_t>(r[12]) / 64.0,
+                static_cast<std::int8_t>(r[8]) / 420.0};
+      classify();
+    }
   }
   if (!points.empty() && scans < kMaxScans) classify();
   return 0;
