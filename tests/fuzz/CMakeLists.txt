@@ -41,6 +41,8 @@ add_library(fuzz_egomotion STATIC
   ${TERRAIND_ROOT}/pipeline/src/egomotion/navigator.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/icp2d.cpp
   ${TERRAIND_ROOT}/pipeline/src/egomotion/label_memory.cpp
+  ${TERRAIND_ROOT}/pipeline/src/egomotion/scan_matcher.cpp
+  ${TERRAIND_ROOT}/pipeline/src/egomotion/virtual_scan.cpp
   ${TERRAIND_ROOT}/pipeline/src/tracking/tracker.cpp
   ${TERRAIND_ROOT}/pipeline/src/tracking/objects.cpp
   ${TERRAIND_ROOT}/pipeline/src/planner/planner.cpp

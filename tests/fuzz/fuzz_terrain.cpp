@@ -11,11 +11,14 @@
 // cell with features finite; and the sampler either ran or said why not. The classifier's
 // configuration is the shipped HDL-64E one's (rules, ground surface, self-filter, blind zone)
 // on a 20 m grid, with all twelve feature kinds. Between the features and the sampler, as the
-// daemon's classify stage does it, the scan's moving objects are extracted, the change maps
-// and the tracker updated with a motion the scan's last record gives (or none: egomotion lost,
-// the label memory forgotten), the trail prior and the carried labels handed to the sampler;
-// after it the labels, less the moving objects' cells, are remembered. The detections must be
-// finite boxes on the grid, the clusters and change counts in range, the tracks finite.
+// daemon's classify stage does it, the scan is registered against the one before (virtual
+// scan and ICP, from a guess the scan's last record may give, raw floats included), the
+// scan's moving objects are extracted, the change maps and the tracker updated with the
+// registered motion (else one the last record gives, or none: egomotion lost, the label
+// memory forgotten), the trail prior and the carried labels handed to the sampler; after it
+// the labels, less the moving objects' cells, are remembered. A registered motion must be
+// finite and within the believable step, the detections finite boxes on the grid, the
+// clusters and change counts in range, the tracks finite.
 // Built by tests/fuzz/CMakeLists.txt under -DTERRAIND_FUZZ=ON.
 #include <array>
 #include <cmath>
@@ -24,9 +27,11 @@
 #include <cstring>
 #include <functional>
 #include <memory>
+#include <numbers>
 #include <vector>
 
 #include "terraind/pipeline/egomotion/label_memory.hpp"
+#include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
 #include "terraind/pipeline/tracking/objects.hpp"
 #include "terraind/pipeline/tracking/tracker.hpp"
@@ -118,6 +123,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   tracker->reset();
   ego::LabelMemory memory(cfg.geometry, ego::LabelMemoryConfig{});
+  // fewer matches than the shipped 30 suffice: a few hundred points give few bearings
+  static const ego::ScanMatcherConfig match_cfg = [] {
+    ego::ScanMatcherConfig m;
+    m.icp.min_matches = 6;
+    return m;
+  }();
+  ego::ScanMatcher matcher(match_cfg, cfg.max_points);
+  ego::Pose2d guess{};
+  bool have_guess = false;
   std::vector<float> prior(cells_u, 0.0F);
   std::vector<terraind::Terrain> record(cells_u, terraind::Terrain::Unknown);
   std::vector<terraind::Point> points;
@@ -126,6 +140,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ego::Pose2d motion{};
   bool motion_ok = false;
   const std::function<void()> before_problem = [&] {
+    const ego::MotionEstimate& e = matcher.match(points, have_guess ? &guess : nullptr);
+    check(e.scan_points <= static_cast<std::size_t>(matcher.config().virtual_scan.rays));
+    if (e.status == ego::MotionStatus::Ok) {
+      const ego::Pose2d& p = e.previous_from_current;
+      check(std::isfinite(p.x_m) && std::isfinite(p.y_m) && std::isfinite(p.yaw_rad));
+      check(std::hypot(p.x_m, p.y_m) <= matcher.config().max_step_m + 1e-9);
+      check(std::abs(p.yaw_rad) <= matcher.config().max_step_deg * std::numbers::pi / 180.0 + 1e-9);
+      check(std::isfinite(e.icp.rms_m) && e.icp.rms_m <= matcher.config().max_rms_m);
+      motion = p;
+      motion_ok = true;
+    }
     if (motion_ok) memory.advance(motion);
     else memory.reset();
     classifier->set_carried(memory.carried(), 0.5F);
@@ -201,6 +226,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       p.z_m = static_cast<float>(i16(r + 9)) / 10000.0F - 1.7F;  // 1.7 m below the sensor +-3.3 m
       p.intensity = static_cast<float>(r[13]) / 255.0F;
       p.laser = static_cast<std::uint8_t>(r[17] & 63U);
+      if ((r[17] & 64U) != 0) {
+        // A return 0.5-2 m above a ground return at the same place (a wall, a trunk): what
+        // the egomotion's virtual scan is made of.
+        terraind::Point g = p;
+        g.z_m = -1.73F;
+        points.push_back(g);
+        p.z_m = -1.23F + static_cast<float>(static_cast<std::uint16_t>(i16(r + 9))) / 43690.0F;
+      }
     }
     p.azimuth_cdeg = static_cast<std::uint16_t>(r[14] | ((r[15] & 0x7F) << 8)) % 36000U;
     points.push_back(p);
@@ -210,7 +243,26 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       motion_ok = (r[0] & 4) == 0;
       motion = {static_cast<std::int8_t>(r[16]) / 64.0, static_cast<std::int8_t>(r[12]) / 64.0,
                 static_cast<std::int8_t>(r[8]) / 420.0};
+      // ... and the guess the registration starts from (flag 8; the EKF's prediction in the
+      // daemon): this point's raw floats, as a broken prediction could make them.
+      have_guess = (r[0] & 8) != 0;
+      guess = {f32(r + 1), f32(r + 5), f32(r + 9)};
+      const std::vector<terraind::Point> seen = points;
       classify();
+      if ((r[0] & 16) != 0 && scans < kMaxScans) {
+        // Flag 16: the same scene again, seen from `motion` further on (a current point p maps
+        // to R p + t in the scan before), so that the registration has something to find.
+        const double c = std::cos(motion.yaw_rad), sn = std::sin(motion.yaw_rad);
+        for (terraind::Point q : seen) {
+          const double dx = q.x_m - motion.x_m, dy = q.y_m - motion.y_m;
+          q.x_m = static_cast<float>(c * dx + sn * dy);
+          q.y_m = static_cast<float>(-sn * dx + c * dy);
+          points.push_back(q);
+        }
+        motion_ok = false;  // only what the registration finds
+        have_guess = false;
+        classify();
+      }
     }
   }
   if (!points.empty() && scans < kMaxScans) classify();
