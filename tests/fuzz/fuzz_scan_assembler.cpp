@@ -11,6 +11,7 @@
 #include <memory>
 
 #include "fuzz_util.hpp"
+#include "fuzz_velodyne.hpp"
 #include "terraind/hal/velodyne/decoder.hpp"
 #include "terraind/pipeline/scan_assembler.hpp"
 
@@ -22,19 +23,6 @@ namespace {
 constexpr std::size_t kHeaderBytes = 4;  // model, capacity, cut angle (2)
 constexpr std::size_t kRecordBytes = 8;
 
-vd::Calibration calibration_64() {
-  vd::Calibration c;
-  c.lasers.resize(64);
-  for (std::size_t i = 0; i < 64; ++i) {
-    auto& l = c.lasers[i];
-    l.vert_correction_rad = -0.4 + 0.01 * static_cast<double>(i);
-    l.rot_correction_rad = (i % 2 ? 0.05 : -0.05);
-    l.dist_correction_m = 1.2;
-    l.max_intensity = 255;
-  }
-  return c;
-}
-
 struct Decoders {
   std::unique_ptr<vd::PacketDecoder> d32, d16, d64;
   Decoders()
@@ -42,7 +30,7 @@ struct Decoders {
                                                 vd::default_calibration(vd::SensorModel::Hdl32e))),
         d16(std::make_unique<vd::PacketDecoder>(vd::SensorModel::Vlp16,
                                                 vd::default_calibration(vd::SensorModel::Vlp16))),
-        d64(std::make_unique<vd::PacketDecoder>(vd::SensorModel::Hdl64e, calibration_64())) {}
+        d64(std::make_unique<vd::PacketDecoder>(vd::SensorModel::Hdl64e, terraind::fuzz::hdl64e_calibration())) {}
 };
 
 /// What the stream has handed out, summed, to compare with the assembler's own counters.

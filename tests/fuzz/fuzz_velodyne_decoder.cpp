@@ -8,6 +8,7 @@
 #include <cstring>
 #include <memory>
 
+#include "fuzz_velodyne.hpp"
 #include "terraind/hal/velodyne/decoder.hpp"
 #include "terraind/hal/velodyne/sensor_detect.hpp"
 #include "terraind/hal/velodyne/unit_status.hpp"
@@ -16,26 +17,10 @@ namespace vd = terraind::hal::velodyne;
 
 namespace {
 struct Decoders {
-  vd::Calibration cal64;
+  vd::Calibration cal64 = terraind::fuzz::hdl64e_calibration();
   std::unique_ptr<vd::PacketDecoder> d64, d64dual, d32, d16;
   std::unique_ptr<terraind::DecodedPacket> out = std::make_unique<terraind::DecodedPacket>();
   Decoders() {
-    cal64.lasers.resize(64);
-    for (std::size_t i = 0; i < 64; ++i) {
-      auto& l = cal64.lasers[i];
-      l.vert_correction_rad = -0.4 + 0.01 * static_cast<double>(i);
-      l.rot_correction_rad = (i % 2 ? 0.08 : -0.08);
-      l.dist_correction_m = 1.2;
-      l.two_pt_correction = i % 3 == 0;
-      l.dist_correction_x_m = 1.25;
-      l.dist_correction_y_m = 1.15;
-      l.vert_offset_m = 0.2;
-      l.horiz_offset_m = 0.026;
-      l.focal_distance_m = 10.0;
-      l.focal_slope = 1.2;
-      l.min_intensity = 5;
-      l.max_intensity = 250;
-    }
     d64 = std::make_unique<vd::PacketDecoder>(vd::SensorModel::Hdl64e, cal64);
     vd::DecoderConfig dual;
     dual.hdl64_return_mode = vd::Hdl64ReturnMode::Dual;
