@@ -221,6 +221,34 @@ TEST(PlannerMoving, RefusesEveryTemplateThatTouchesAMovingBoxAndLittleMore) {
   EXPECT_GT(clear, 50);
 }
 
+// A needle: a box 4 m long and 1e-20 m wide (a corrupt track's width). Its covering circles
+// were counted as the int of 4e20, a value no int holds (UBSan in the sanitizer build and in
+// fuzz_planner); as many circles as a box may have, it is still met wherever a template comes
+// within the safety distance of it.
+TEST(PlannerMoving, ANeedleThinBoxIsMetLikeAnyOther) {
+  const LabelGrid g = street_grid();
+  Planner p(exact_params(), g.geometry);
+  const double d = p.params().templates.robot.safety_distance_m;
+  int met = 0;
+  for (const double y : {-6.0, -2.0, 0.0, 3.0}) {
+    MovingObstacle o = car(10.0, y, 0.0, 0.0);
+    o.width_m = 1e-20;
+    o.yaw_rad = 1.2;
+    for (int t = 0; t < p.templates().size(); t += 2) {
+      const double gap = closest_approach(p, t, o);
+      const bool refused = p.meets_moving(t, std::array{o});
+      if (gap < d - 1e-6) {
+        EXPECT_TRUE(refused) << "y " << y << " template " << t << " gap " << gap;
+      }
+      if (refused) {
+        ++met;
+        EXPECT_LT(gap, d + 1.2) << "y " << y << " template " << t;
+      }
+    }
+  }
+  EXPECT_GT(met, 10);
+}
+
 TEST(PlannerMoving, ObjectsThatAreNotFiniteOrTooManyAreCountedAndLeftOut) {
   const LabelGrid g = street_grid();
   Planner p({}, g.geometry);

@@ -64,7 +64,8 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   }
   // The robot's footprint, widened by d, covered by circles along its length.
   const RobotParams& rb = params.templates.robot;
-  robot_circles_ = std::clamp(static_cast<int>(std::ceil(rb.length_m / rb.width_m)), 1, kMaxObstacleCircles);
+  robot_circles_ = static_cast<int>(
+      std::clamp(std::ceil(rb.length_m / rb.width_m), 1.0, static_cast<double>(kMaxObstacleCircles)));
   const double piece = rb.length_m / robot_circles_;
   for (int i = 0; i < robot_circles_; ++i) {
     robot_offsets_[static_cast<std::size_t>(i)] = -0.5 * rb.length_m + piece * (i + 0.5);
@@ -99,7 +100,10 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
     MovingObject mo;
     mo.first = static_cast<int>(circles_.size());
     // a box: circles circumscribing equal pieces along its length; a cylinder: itself
-    const int n = o.cylinder ? 1 : std::clamp(static_cast<int>(std::ceil(o.length_m / o.width_m)), 1, kMaxObstacleCircles);
+    // clamped as a double: a needle (width 1e-20 m) would need more circles than an int holds
+    const int n = o.cylinder ? 1
+                             : static_cast<int>(std::clamp(std::ceil(o.length_m / o.width_m), 1.0,
+                                                           static_cast<double>(kMaxObstacleCircles)));
     const double piece = o.length_m / n;
     const double r = o.cylinder ? 0.5 * o.length_m : std::hypot(0.5 * piece, 0.5 * o.width_m);
     const double c = std::cos(o.yaw_rad);
