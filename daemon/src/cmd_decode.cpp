@@ -180,7 +180,7 @@ int decode(int argc, char** argv) {
       "dropped blocks: bad_block_id %llu  bad_azimuth %llu\n"
       "dropped returns: zero_distance %llu  out_of_range %llu  overflow %llu  "
       "dual_duplicates %llu\n"
-      "estimated lost packets: %llu  other ports skipped: %llu\n",
+      "estimated lost packets: %llu  azimuth resyncs: %llu  other ports skipped: %llu\n",
       static_cast<unsigned long long>(ss.datagrams), static_cast<unsigned long long>(ds.decoded),
       static_cast<unsigned long long>(ds.short_datagrams),
       static_cast<unsigned long long>(ds.long_datagrams),
@@ -197,6 +197,7 @@ int decode(int argc, char** argv) {
       static_cast<unsigned long long>(as.overflow_points),
       static_cast<unsigned long long>(ds.dual_duplicates),
       static_cast<unsigned long long>(as.lost_packets),
+      static_cast<unsigned long long>(as.azimuth_resyncs),
       static_cast<unsigned long long>(ss.filtered));
   if (!src.warning().empty()) std::printf("warning: %s\n", src.warning().c_str());
   std::fflush(stdout);

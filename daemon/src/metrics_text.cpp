@@ -113,6 +113,12 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
     o << "terraind_packets_dropped_total{reason=\"" << drop_reason_name(r) << "\"} "
       << m.packets_dropped[static_cast<std::size_t>(i)].get() << '\n';
   }
+  counter(o, "terraind_packets_lost_total",
+          "Lidar data packets never received, estimated from the gaps in their azimuths.",
+          m.packets_lost.get());
+  counter(o, "terraind_lidar_azimuth_resyncs_total",
+          "Times the lidar's azimuth went back and the scan assembly followed it (a sensor restart).",
+          m.azimuth_resyncs.get());
   counter(o, "terraind_socket_errors_total",
           "Failed reads of the lidar sockets (the rx thread pauses 10 ms after each).",
           m.socket_errors.get());
@@ -236,7 +242,9 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
   std::ostringstream o;
   o << "{\n  \"packets_received\": " << m.packets_received.get()
     << ",\n  \"packets_decoded\": " << m.packets_decoded.get()
-    << ",\n  \"packets_position\": " << m.packets_position.get() << ",\n  \"packets_dropped\": {";
+    << ",\n  \"packets_position\": " << m.packets_position.get()
+    << ",\n  \"packets_lost\": " << m.packets_lost.get()
+    << ",\n  \"azimuth_resyncs\": " << m.azimuth_resyncs.get() << ",\n  \"packets_dropped\": {";
   for (int i = 0; i < kNumDropReasons; ++i) {
     o << (i ? ", " : "") << '"' << drop_reason_name(static_cast<DropReason>(i))
       << "\": " << m.packets_dropped[static_cast<std::size_t>(i)].get();

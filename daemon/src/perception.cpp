@@ -101,16 +101,20 @@ void Perception::on_packet(const hal::Datagram& d, std::int64_t arrival_mono_ns,
     m_.dropped(DropReason::Malformed).add();
     return;
   }
-  m_.packets_decoded.add();
-  ++packets_in_scan_;
-  bool done = false;
+  LidarFrontEnd::AssembleResult a;
   {
     ScopeTimer t(assemble_acc_);
-    done = fe->assemble();
+    a = fe->assemble();
   }
+  if (a == LidarFrontEnd::AssembleResult::Late) {
+    m_.dropped(DropReason::Late).add();
+    return;
+  }
+  m_.packets_decoded.add();
+  ++packets_in_scan_;
   // The packet that completes a revolution is the first one past the cut angle: its arrival is
   // within one packet period (0.55 ms on an HDL-32E) of the revolution's last packet.
-  if (done) scan_complete(arrival_mono_ns, backlog_packets);
+  if (a == LidarFrontEnd::AssembleResult::Revolution) scan_complete(arrival_mono_ns, backlog_packets);
 }
 
 void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog_packets) {
@@ -119,6 +123,7 @@ void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog
   (void)assemble_acc_.commit(m_.stage(Stage::Assemble));
   last_scan_packets_ = packets_in_scan_;
   packets_in_scan_ = 0;
+  note_assembly();
   const std::uint64_t allowed =
       static_cast<std::uint64_t>(max_backlog_scans_) * std::max<std::uint64_t>(last_scan_packets_, 1);
   if (backlog_packets > allowed) {
@@ -138,8 +143,16 @@ void Perception::on_scan(const ScanView& scan, std::int64_t arrival_mono_ns) {
   run_scan(scan, arrival_mono_ns, 0);
 }
 
+void Perception::note_assembly() {
+  const LidarFrontEnd::AssemblyCounts ac = stages_.front_end->assembly_counts();
+  m_.packets_lost.set(ac.lost_packets);
+  m_.azimuth_resyncs.set(ac.azimuth_resyncs);
+}
+
 void Perception::finish(std::int64_t now_mono_ns) {
-  if (stages_.front_end && stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
+  if (!stages_.front_end) return;
+  if (stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
+  note_assembly();
 }
 
 std::int64_t Perception::idle(std::int64_t now_mono_ns) {

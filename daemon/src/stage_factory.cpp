@@ -60,10 +60,17 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
     current_arrival_ns_ = d.arrival_ns;
     return PacketResult::Decoded;
   }
-  bool assemble() override {
+  AssembleResult assemble() override {
+    const std::uint64_t late = assembler_.stats().late_or_duplicate;
     const bool done = assembler_.add(*packet_, scan_);
-    if (done) scan_stamp_ns_ = current_arrival_ns_;
-    return done;
+    if (done) {
+      scan_stamp_ns_ = current_arrival_ns_;
+      return AssembleResult::Revolution;
+    }
+    return assembler_.stats().late_or_duplicate != late ? AssembleResult::Late : AssembleResult::Taken;
+  }
+  [[nodiscard]] AssemblyCounts assembly_counts() const override {
+    return {assembler_.stats().lost_packets, assembler_.stats().azimuth_resyncs};
   }
   bool flush() override {
     const bool done = assembler_.flush(scan_);

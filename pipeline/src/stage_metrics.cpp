@@ -82,6 +82,7 @@ std::string_view drop_reason_name(DropReason r) noexcept {
     case DropReason::NotLidar: return "not_lidar";
     case DropReason::Malformed: return "malformed";
     case DropReason::NoDecoder: return "no_decoder";
+    case DropReason::Late: return "late_or_duplicate";
   }
   return "?";
 }

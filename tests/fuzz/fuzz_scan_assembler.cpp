@@ -2,8 +2,9 @@
 // input describes (each record builds one well-formed data packet: start azimuth, step,
 // block ids, missing echoes, dual-return pairs, time), interleaved with end-of-stream flushes.
 // It checks what the stages after it rely on: revolutions numbered in order, none without
-// a block, none over capacity, the cut flags where the revolution really began and ended,
-// and every point and block of an accepted packet either in a revolution or counted.
+// a block, none over capacity, the cut flags where the revolution really began and ended
+// (a resync, when the azimuth goes back, ends one and begins the next away from the cut), and
+// every point and block of an accepted packet either in a revolution or counted.
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -43,7 +44,8 @@ struct Tally {
   bool fresh = true;  ///< the next revolution is the first of a stream (or after a flush)
 };
 
-void check_scan(const terraind::Scan& s, std::size_t capacity, bool from_flush, Tally& t) {
+/// `at_cut`: the revolution must end at the cut (not handed out by a flush or a resync).
+void check_scan(const terraind::Scan& s, std::size_t capacity, bool at_cut, Tally& t) {
   check(s.index == t.next_index);
   ++t.next_index;
   ++t.scans;
@@ -51,10 +53,11 @@ void check_scan(const terraind::Scan& s, std::size_t capacity, bool from_flush, 
   check(s.packets >= 1 && s.packets <= s.blocks);
   check(s.points.size() <= capacity);
   check(s.first_azimuth_cdeg < 36000 && s.last_azimuth_cdeg < 36000);
-  // Only the first revolution of a stream begins anywhere; only the last ends anywhere.
+  // Only the first revolution of a stream, or the one after a resync, begins anywhere; only
+  // the last, or the one a resync cut short, ends anywhere.
   check(s.starts_at_cut == !t.fresh);
-  check(s.ends_at_cut == !from_flush);
-  check(s.partial() == (t.fresh || from_flush));
+  check(s.ends_at_cut == at_cut);
+  check(s.partial() == (t.fresh || !at_cut));
   if (!s.points.empty()) {
     check(s.first_stamp_ns <= s.last_stamp_ns);
     for (const auto& p : s.points) check(p.stamp_ns >= s.first_stamp_ns && p.stamp_ns <= s.last_stamp_ns);
@@ -64,17 +67,21 @@ void check_scan(const terraind::Scan& s, std::size_t capacity, bool from_flush, 
   t.overflow += s.overflow_points;
   t.blocks_out += s.blocks;
   t.lost += s.lost_packets;
-  t.fresh = from_flush;
+  t.fresh = !at_cut;
 }
 
 /// One data packet from an 8-byte record: [flags, azimuth lo, azimuth hi, step, missing-echo
-/// mask, distance, time step, intensity].
+/// mask, distance, time step, intensity]. The azimuth's top bit makes it relative: the last
+/// packet's plus 4 x its low byte, so that runs of packets in order (after a jump back, a
+/// resync) come easily.
 void build_packet(vd::SensorModel model, const std::uint8_t* r, std::uint32_t& clock_us,
-                  std::array<std::uint8_t, vd::kDataPacketBytes>& pkt) {
+                  std::uint32_t& last_az0, std::array<std::uint8_t, vd::kDataPacketBytes>& pkt) {
   pkt.fill(0);
   const std::uint8_t flags = r[0];
   const bool dual = (flags & 0x04) != 0;
-  const std::uint32_t az0 = static_cast<std::uint32_t>(r[1] | (r[2] << 8));  // up to 65535
+  const std::uint32_t az0 = (r[2] & 0x80) != 0 ? (last_az0 + 4u * r[1]) % 36000u
+                                               : static_cast<std::uint32_t>(r[1] | (r[2] << 8));  // up to 32767
+  last_az0 = az0;
   const std::uint32_t step = r[3];
   for (std::size_t b = 0; b < 12; ++b) {
     std::uint8_t* blk = pkt.data() + b * 100;
@@ -137,17 +144,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(capacity >= cfg.max_points);
 
   Tally t;
-  std::uint32_t clock_us = 0;
+  std::uint32_t clock_us = 0, last_az0 = 0;
   std::array<std::uint8_t, vd::kDataPacketBytes> pkt{};
   std::uint64_t offered = 0;
   for (std::size_t off = kHeaderBytes; off + kRecordBytes <= size; off += kRecordBytes) {
     const std::uint8_t* r = data + off;
     if ((r[0] & 0x03) == 0x03) {  // end of stream
-      if (a.flush(scan)) check_scan(scan, capacity, true, t);
+      if (a.flush(scan)) check_scan(scan, capacity, false, t);
       t.fresh = true;
       continue;
     }
-    build_packet(model, r, clock_us, pkt);
+    build_packet(model, r, clock_us, last_az0, pkt);
     const auto st = d.decode(pkt.data(), pkt.size(), 1'000'000'000, *pkt_out);
     if (st != vd::DecodeStatus::Ok) check(pkt_out->point_count == 0);
     std::uint64_t valid_blocks = 0, valid_points = 0;
@@ -164,14 +171,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     check(after.packets == offered);
     const bool dropped = after.empty_packets != before.empty_packets ||
                          after.late_or_duplicate != before.late_or_duplicate;
+    const bool resync = after.azimuth_resyncs != before.azimuth_resyncs;
+    check(!(resync && dropped));
+    check(after.azimuth_resyncs <= before.azimuth_resyncs + 1);
     check(dropped || valid_blocks > 0);
     if (!dropped) {
       t.blocks_in += valid_blocks;
       t.points_in += valid_points;
     }
-    if (done) check_scan(scan, capacity, false, t);
+    if (done) check_scan(scan, capacity, !resync, t);
   }
-  if (a.flush(scan)) check_scan(scan, capacity, true, t);
+  if (a.flush(scan)) check_scan(scan, capacity, false, t);
 
   // Nothing lost silently: every accepted block and point is in a revolution or counted.
   const terraind::ScanStats& s = a.stats();

@@ -79,7 +79,7 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   auto m = *settled;
   const double rx = m["terraind_packets_received_total"];
   double dropped = 0;
-  for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder"}) {
+  for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder", "late_or_duplicate"}) {
     const std::string key = std::string("terraind_packets_dropped_total{reason=\"") + r + "\"}";
     ASSERT_EQ(m.count(key), 1U) << key;
     dropped += m[key];

@@ -7,6 +7,8 @@
 
 #include "daemon_test_util.hpp"
 #include "terraind/daemon/grid_files.hpp"
+#include "terraind/hal/pcap_source.hpp"
+#include "terraind/hal/pcap_writer.hpp"
 
 namespace t = terraind::test;
 namespace fs = std::filesystem;
@@ -109,6 +111,79 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   EXPECT_NE(mj.find("\"packets_decoded\": 2702"), std::string::npos);
   EXPECT_NE(mj.find("\"scans_total\": 19"), std::string::npos);
   EXPECT_NE(mj.find("\"stages\": {\"present\": [\"decode"), std::string::npos);  // names the stages
+}
+
+// The real HDL-32E capture edited the two ways a stream goes wrong in its order: the network
+// repeats three packets (late: dropped and counted), and the sensor restarts mid-turn, its
+// azimuth a quarter turn back (packets from earlier in the capture follow, at later arrival
+// times). The assembler drops seven of the restarted stream as late, then follows it; every
+// datagram is counted once, decoded or dropped by reason, and the restart is reported.
+TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
+  const t::TempDir tmp("replay_restart");
+  const auto& dir = tmp.path();
+  struct Packet {
+    std::vector<std::uint8_t> bytes;
+    std::int64_t arrival_ns;
+  };
+  std::vector<Packet> in;
+  {
+    terraind::hal::PcapSource src({t::data("velodyne/pcap/hdl32e-monterey.pcap"), 2368, 0});
+    terraind::hal::Datagram d;
+    while (src.next(d, 0) == terraind::hal::ReadStatus::Ok) {
+      in.push_back({std::vector<std::uint8_t>(d.bytes.begin(), d.bytes.begin() + static_cast<long>(d.size)), d.arrival_ns});
+    }
+  }
+  ASSERT_EQ(in.size(), 2702U);
+  auto azimuth = [&](std::size_t i) { return static_cast<int>(in[i].bytes[2] | (in[i].bytes[3] << 8)); };
+  // the restart: the earliest packet 80-100 degrees behind packet 1499
+  std::size_t restart = 0;
+  for (std::size_t j = 100; j < 1400 && restart == 0; ++j) {
+    const int behind = ((azimuth(1499) - azimuth(j)) % 36000 + 36000) % 36000;
+    if (behind >= 8000 && behind <= 10000) restart = j;
+  }
+  ASSERT_GT(restart, 0U);
+  const auto pcap = dir / "restart.pcap";
+  std::size_t written = 0;
+  {
+    terraind::hal::PcapWriter w(pcap);
+    terraind::hal::Datagram d;
+    d.src_ip = 0xC0A8010A;  // 192.168.1.10 -> broadcast, as the sensor sends
+    d.dst_ip = 0xFFFFFFFF;
+    d.src_port = 2368;
+    d.dst_port = 2368;
+    std::int64_t last_ns = 0;
+    auto put = [&](std::size_t i, std::int64_t at_ns) {
+      std::copy(in[i].bytes.begin(), in[i].bytes.end(), d.bytes.begin());
+      d.size = in[i].bytes.size();
+      d.arrival_ns = at_ns;
+      last_ns = at_ns;
+      ASSERT_TRUE(w.write(d)) << w.error();
+      ++written;
+    };
+    for (std::size_t i = 0; i < 1000; ++i) put(i, in[i].arrival_ns);
+    for (int k = 0; k < 3; ++k) put(990 + static_cast<std::size_t>(k), last_ns + 1000);  // repeated
+    for (std::size_t i = 1000; i < 1500; ++i) put(i, in[i].arrival_ns);
+    const std::int64_t shift = last_ns + 553'000 - in[restart].arrival_ns;  // one packet period on
+    for (std::size_t i = restart; i < restart + 700; ++i) put(i, in[i].arrival_ns + shift);
+    ASSERT_TRUE(w.close()) << w.error();
+  }
+  ASSERT_EQ(written, 2203U);
+  const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
+  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml"), 0) << slurp(dir.string() + "/a.log");
+  const std::string mj = slurp(dir / "a" / "metrics.json");
+  EXPECT_NE(mj.find("\"packets_received\": 2203,"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"packets_decoded\": 2193,"), std::string::npos) << mj;  // 2203 - 3 - 7
+  EXPECT_NE(mj.find("\"late_or_duplicate\": 10"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"azimuth_resyncs\": 1,"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"packets_lost\": 0,"), std::string::npos) << mj;
+  // The same counts from terraind decode, without the rest of the pipeline.
+  const std::string cmd = std::string(TERRAIND_BINARY) + " decode --pcap " + pcap.string() +
+                          " --calibration " + t::data("velodyne/calibration/32db.yaml").string() +
+                          " --out " + (dir / "frames").string() + " > " + (dir / "decode.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "decode.log");
+  const std::string dl = slurp(dir / "decode.log");
+  EXPECT_NE(dl.find("late_or_duplicate 10 "), std::string::npos) << dl;
+  EXPECT_NE(dl.find("azimuth resyncs: 1 "), std::string::npos) << dl;
 }
 
 // vlp16.yaml on the VLP-16 capture (PROVENANCE.md: 50 full + 2 partial revolutions, indoors)

@@ -132,3 +132,74 @@ TEST(ScanAssembler, DualReturnPairsAndCapacity) {
   EXPECT_EQ(s.points.capacity(), cap);         // never grew
   EXPECT_LE(s.points.size(), 1000U);
 }
+
+// A sensor that restarts mid-turn: its azimuth goes back 90 degrees and carries on from there.
+// Eight packets in a row behind the last one, in order among themselves, and the assembler
+// follows the stream: the revolution in progress ends before the eighth (partial), the next
+// begins with it (partial too), and the turns after it are whole again. Without this, every
+// packet up to the old azimuth (a quarter turn here, up to half a turn) was dropped as late.
+TEST(ScanAssembler, FollowsTheStreamWhenTheAzimuthGoesBack) {
+  ScanAssembler a;
+  Scan s = a.make_scan();
+  auto p = std::make_unique<DecodedPacket>();
+  std::vector<Scan> done;
+  auto feed = [&](std::uint32_t az) {
+    make_packet(*p, az % 36000, 20);
+    if (a.add(*p, s)) done.push_back(s);
+  };
+  std::uint32_t az = 0;
+  for (int i = 0; i < 200; ++i, az += 240) feed(az);  // 48,000 cdeg: one turn and a third
+  ASSERT_EQ(done.size(), 1U);
+  const std::size_t before_jump = a.stats().packets;
+  az -= 240 + 9000;  // the next packet 90 degrees behind the last one
+  for (int i = 0; i < 400; ++i, az += 240) feed(az);
+  EXPECT_EQ(a.stats().azimuth_resyncs, 1U);
+  EXPECT_EQ(a.stats().late_or_duplicate, ScanAssembler::kResyncPackets - 1);
+  ASSERT_GE(done.size(), 3U);
+  // done[1]: from the cut to the jump, ended there (not at the cut).
+  EXPECT_TRUE(done[1].starts_at_cut);
+  EXPECT_FALSE(done[1].ends_at_cut);
+  EXPECT_TRUE(done[1].partial());
+  EXPECT_EQ(done[1].points.size(), (200U - 150U) * 12U);  // packets 150-199 of the first stretch
+  // done[2]: from the eighth packet behind up to the next cut, partial; then whole turns.
+  EXPECT_FALSE(done[2].starts_at_cut);
+  EXPECT_TRUE(done[2].ends_at_cut);
+  EXPECT_EQ(done[2].points.front().x_m,
+            static_cast<float>((48000U - 240U - 9000U + (ScanAssembler::kResyncPackets - 1) * 240U) % 36000U));
+  for (std::size_t k = 3; k < done.size(); ++k) {
+    EXPECT_FALSE(done[k].partial()) << k;
+    EXPECT_EQ(done[k].points.size(), 36000U / 20U) << k;
+  }
+  // Every block of every packet taken is in a revolution (the late ones were dropped).
+  ASSERT_TRUE(a.flush(s));
+  done.push_back(s);
+  std::size_t points = 0;
+  for (const Scan& d : done) points += d.points.size();
+  EXPECT_EQ(points, (200U + 400U - (ScanAssembler::kResyncPackets - 1)) * 12U);
+  EXPECT_EQ(a.stats().packets, before_jump + 400U);
+  EXPECT_EQ(a.stats().lost_packets, 0U);
+}
+
+// Repeats and stragglers are dropped and never taken for a jump: the same packet again and
+// again (no order among them), and a few packets overtaken on the way.
+TEST(ScanAssembler, RepeatsAndStragglersNeverResync) {
+  ScanAssembler a;
+  Scan s = a.make_scan();
+  auto p = std::make_unique<DecodedPacket>();
+  std::uint32_t az = 100;
+  for (int i = 0; i < 20; ++i, az += 240) {
+    make_packet(*p, az, 20);
+    (void)a.add(*p, s);
+  }
+  for (int k = 0; k < 30; ++k) EXPECT_FALSE(a.add(*p, s));  // the last packet, 30 more times
+  for (std::uint32_t k = 1; k < ScanAssembler::kResyncPackets; ++k) {  // 7 old ones, in order
+    make_packet(*p, az - 240 * (10 - k), 20);
+    EXPECT_FALSE(a.add(*p, s));
+  }
+  make_packet(*p, az, 20);  // and the stream goes on
+  EXPECT_FALSE(a.add(*p, s));
+  EXPECT_EQ(a.stats().late_or_duplicate, 30U + ScanAssembler::kResyncPackets - 1);
+  EXPECT_EQ(a.stats().azimuth_resyncs, 0U);
+  EXPECT_EQ(s.points.size(), 21U * 12U);
+  EXPECT_EQ(s.lost_packets, 0U);
+}

@@ -58,7 +58,8 @@ void ScanAssembler::push_point(const Point& p, Scan& out) {
 
 void ScanAssembler::start_from_spill(Scan& out) {
   begin(out);
-  out.starts_at_cut = true;
+  out.starts_at_cut = spill_at_cut_;
+  spill_at_cut_ = true;
   if (spill_.blocks > 0) {
     out.first_azimuth_cdeg = spill_.first_azimuth_cdeg;
     out.last_azimuth_cdeg = spill_.last_azimuth_cdeg;
@@ -99,13 +100,27 @@ bool ScanAssembler::add(const DecodedPacket& pkt, Scan& out) {
     return false;
   }
   const std::uint32_t az0 = first->azimuth_cdeg % kTurn;
+  bool resync = false;
   if (have_prev_packet_) {
     const std::uint32_t d = forward(prev_packet_az_, az0);
     if (d == 0 || d > kHalfTurn) {
-      // At or behind the previous packet: a duplicate or a packet overtaken on the way.
-      ++stats_.late_or_duplicate;
-      return false;
+      // At or behind the previous packet: a duplicate or a packet overtaken on the way,
+      // unless a run of them goes on in order from there: then the azimuth went back.
+      const std::uint32_t dl = forward(late_az_, az0);
+      late_run_ = (late_run_ > 0 && dl > 0 && dl <= kHalfTurn) ? late_run_ + 1 : 1;
+      late_az_ = az0;
+      if (late_run_ < kResyncPackets) {
+        ++stats_.late_or_duplicate;
+        return false;
+      }
+      resync = true;
+      ++stats_.azimuth_resyncs;
+      have_prev_block_ = false;  // no wrap to find against the blocks before the jump
     }
+  }
+  late_run_ = 0;
+  if (have_prev_packet_ && !resync) {
+    const std::uint32_t d = forward(prev_packet_az_, az0);
     if (step_cdeg_ > 0.0 && static_cast<double>(d) > cfg_.gap_factor * step_cdeg_) {
       const auto lost = static_cast<std::uint32_t>(
           std::max(0L, std::lround(static_cast<double>(d) / step_cdeg_) - 1));
@@ -118,7 +133,10 @@ bool ScanAssembler::add(const DecodedPacket& pkt, Scan& out) {
   have_prev_packet_ = true;
   prev_packet_az_ = az0;
 
-  bool split = false;
+  // A resync ends the revolution in progress before this packet (it did not reach the cut);
+  // this packet's blocks open the next one, which does not start at the cut either.
+  bool split = resync && out.blocks > 0;
+  if (split) spill_at_cut_ = false;
   bool counted_packet = false;
   for (std::size_t i = 0; i < pkt.block_count && i < kMaxBlocksPerPacket; ++i) {
     const DecodedBlock& b = pkt.blocks[i];
@@ -175,6 +193,8 @@ bool ScanAssembler::flush(Scan& out) {
   have_prev_packet_ = false;
   have_prev_block_ = false;
   step_cdeg_ = 0.0;
+  late_run_ = 0;
+  spill_at_cut_ = true;
   return have;
 }
 

@@ -76,8 +76,20 @@ class LidarFrontEnd {
   virtual ~LidarFrontEnd() = default;
   /// Decode stage: one datagram into the front end's packet buffer.
   [[nodiscard]] virtual PacketResult decode(const hal::Datagram& d) = 0;
-  /// Assemble stage: adds the packet decoded last; true when a revolution is complete.
-  [[nodiscard]] virtual bool assemble() = 0;
+  enum class AssembleResult : std::uint8_t {
+    Taken,       ///< added to the revolution in progress
+    Revolution,  ///< ... and a revolution is complete: scan()
+    Late,        ///< at or behind the last packet assembled: a duplicate or overtaken (dropped, counted)
+  };
+  /// Assemble stage: adds the packet decoded last.
+  [[nodiscard]] virtual AssembleResult assemble() = 0;
+  /// Totals since the start: packets never received, estimated from the azimuth gaps, and the
+  /// times the azimuth went back and the assembler followed it (ScanStats::azimuth_resyncs).
+  struct AssemblyCounts {
+    std::uint64_t lost_packets = 0;
+    std::uint64_t azimuth_resyncs = 0;
+  };
+  [[nodiscard]] virtual AssemblyCounts assembly_counts() const = 0;
   /// End of input: true when a final partial revolution is ready.
   [[nodiscard]] virtual bool flush() = 0;
   /// The revolution completed by the last assemble() / flush().

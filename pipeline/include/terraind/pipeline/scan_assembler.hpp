@@ -46,6 +46,11 @@ struct ScanStats {
   std::uint64_t packets = 0;            ///< packets offered
   std::uint64_t empty_packets = 0;      ///< no valid block: nothing to assemble
   std::uint64_t late_or_duplicate = 0;  ///< azimuth at or behind the previous packet: dropped
+  /// The azimuth went back and the stream went on from there (kResyncPackets in a row behind
+  /// the last accepted packet, in order among themselves: a sensor restart, a capture that
+  /// starts over): the revolution in progress ends there, partial, and the stream is followed
+  /// from the new azimuth. The packets of the run before the last were counted late.
+  std::uint64_t azimuth_resyncs = 0;
   std::uint64_t lost_packets = 0;       ///< estimated from azimuth gaps
   std::uint64_t azimuth_backsteps = 0;  ///< blocks slightly behind their predecessor (kept)
   std::uint64_t scans = 0;              ///< revolutions handed out (complete or partial)
@@ -54,6 +59,12 @@ struct ScanStats {
 
 class ScanAssembler {
  public:
+  /// Packets in a row, in order among themselves and all behind the last accepted one, that
+  /// make the assembler follow the stream from their azimuth (ScanStats::azimuth_resyncs).
+  /// Eight: a packet overtaken on the way, or a few repeated, never make such a run; a sensor
+  /// that restarts costs 1.6 ms (HDL-32E) to 4.4 ms of its stream.
+  static constexpr std::uint32_t kResyncPackets = 8;
+
   explicit ScanAssembler(const ScanAssemblerConfig& cfg = {});
 
   /// A scan with the configured capacity (the only allocation; do it at start-up).
@@ -86,6 +97,9 @@ class ScanAssembler {
   double step_cdeg_ = 0.0;     ///< usual azimuth step from packet to packet (running mean)
   bool have_prev_block_ = false;
   std::uint32_t prev_rel_ = 0;  ///< previous block's azimuth relative to the cut
+  std::uint32_t late_run_ = 0;  ///< packets in a row behind the last accepted one, in order
+  std::uint32_t late_az_ = 0;   ///< the last of them
+  bool spill_at_cut_ = true;    ///< the spilled blocks start at the cut (not at a resync)
   // Blocks after a split wait here (one packet at most) for the next revolution.
   Scan spill_;
 };

@@ -160,8 +160,10 @@ enum class DropReason : int {
   NotLidar,       ///< not a data packet of the configured sensor (wrong size / port)
   Malformed,      ///< the decoder rejected it
   NoDecoder,      ///< no decoding stage in this build: counted, never turned into points
+  Late,           ///< decoded, but at or behind the last packet assembled: a duplicate or
+                  ///< a packet overtaken on the way (ScanStats::late_or_duplicate)
 };
-inline constexpr int kNumDropReasons = 5;
+inline constexpr int kNumDropReasons = 6;
 [[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
 
 /// The egomotion EKF's serial inputs (docs/egomotion.md "In the daemon").
@@ -200,7 +202,9 @@ struct PipelineMetrics {
   Counter kernel_drops;         ///< datagrams the kernel dropped before the socket (SO_RXQ_OVFL):
                                 ///< never received, so outside received = decoded + dropped
   // perception thread writes the rest.
-  Counter packets_decoded;
+  Counter packets_decoded;      ///< decoded and assembled into a revolution
+  Counter packets_lost;         ///< set per scan: packets never received, from azimuth gaps (estimated)
+  Counter azimuth_resyncs;      ///< set per scan: times the azimuth went back and the assembler followed it
   Counter packets_position;     ///< position packets taken as GPS input (egomotion.lidar_gps):
                                 ///< received = decoded + position + dropped
   Counter scans_total;          ///< scans that completed the pipeline
