@@ -124,6 +124,7 @@ TEST(VelodyneCaptures, FrameCountsAndPointsPerRevolution) {
                   d.decode.long_datagrams,
               0U);
     EXPECT_EQ(d.scan.late_or_duplicate, 0U);
+    EXPECT_EQ(d.scan.azimuth_resyncs, 0U);  // no real capture here restarts
   }
 }
 
