@@ -119,6 +119,16 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_lidar_azimuth_resyncs_total",
           "Times the lidar's azimuth went back and the scan assembly followed it (a sensor restart).",
           m.azimuth_resyncs.get());
+  o << "# HELP terraind_lidar_blocks_dropped_total Firing blocks of decoded packets dropped, by reason.\n"
+       "# TYPE terraind_lidar_blocks_dropped_total counter\n"
+       "terraind_lidar_blocks_dropped_total{reason=\"bad_block_id\"} " << m.blocks_bad_id.get() << "\n"
+       "terraind_lidar_blocks_dropped_total{reason=\"bad_azimuth\"} " << m.blocks_bad_azimuth.get() << "\n";
+  counter(o, "terraind_lidar_returns_out_of_range_total",
+          "Returns outside lidar.min_range_m and lidar.max_range_m, dropped by the decoder.",
+          m.returns_out_of_range.get());
+  counter(o, "terraind_lidar_bad_gps_time_total",
+          "Lidar packets whose GPS time lay beyond an hour: stamped with their arrival instead.",
+          m.packets_bad_gps_time.get());
   counter(o, "terraind_socket_errors_total",
           "Failed reads of the lidar sockets (the rx thread pauses 10 ms after each).",
           m.socket_errors.get());
@@ -244,7 +254,11 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"packets_decoded\": " << m.packets_decoded.get()
     << ",\n  \"packets_position\": " << m.packets_position.get()
     << ",\n  \"packets_lost\": " << m.packets_lost.get()
-    << ",\n  \"azimuth_resyncs\": " << m.azimuth_resyncs.get() << ",\n  \"packets_dropped\": {";
+    << ",\n  \"azimuth_resyncs\": " << m.azimuth_resyncs.get()
+    << ",\n  \"blocks_dropped\": {\"bad_block_id\": " << m.blocks_bad_id.get()
+    << ", \"bad_azimuth\": " << m.blocks_bad_azimuth.get() << '}'
+    << ",\n  \"returns_out_of_range\": " << m.returns_out_of_range.get()
+    << ",\n  \"packets_bad_gps_time\": " << m.packets_bad_gps_time.get() << ",\n  \"packets_dropped\": {";
   for (int i = 0; i < kNumDropReasons; ++i) {
     o << (i ? ", " : "") << '"' << drop_reason_name(static_cast<DropReason>(i))
       << "\": " << m.packets_dropped[static_cast<std::size_t>(i)].get();

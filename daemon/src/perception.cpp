@@ -123,7 +123,7 @@ void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog
   (void)assemble_acc_.commit(m_.stage(Stage::Assemble));
   last_scan_packets_ = packets_in_scan_;
   packets_in_scan_ = 0;
-  note_assembly();
+  note_front_end();
   const std::uint64_t allowed =
       static_cast<std::uint64_t>(max_backlog_scans_) * std::max<std::uint64_t>(last_scan_packets_, 1);
   if (backlog_packets > allowed) {
@@ -143,16 +143,20 @@ void Perception::on_scan(const ScanView& scan, std::int64_t arrival_mono_ns) {
   run_scan(scan, arrival_mono_ns, 0);
 }
 
-void Perception::note_assembly() {
-  const LidarFrontEnd::AssemblyCounts ac = stages_.front_end->assembly_counts();
-  m_.packets_lost.set(ac.lost_packets);
-  m_.azimuth_resyncs.set(ac.azimuth_resyncs);
+void Perception::note_front_end() {
+  const LidarFrontEnd::FrontEndCounts c = stages_.front_end->front_end_counts();
+  m_.packets_lost.set(c.lost_packets);
+  m_.azimuth_resyncs.set(c.azimuth_resyncs);
+  m_.blocks_bad_id.set(c.bad_block_id);
+  m_.blocks_bad_azimuth.set(c.bad_azimuth);
+  m_.returns_out_of_range.set(c.out_of_range);
+  m_.packets_bad_gps_time.set(c.bad_gps_time);
 }
 
 void Perception::finish(std::int64_t now_mono_ns) {
   if (!stages_.front_end) return;
   if (stages_.front_end->flush()) scan_complete(now_mono_ns, 0);
-  note_assembly();
+  note_front_end();
 }
 
 std::int64_t Perception::idle(std::int64_t now_mono_ns) {

@@ -69,8 +69,10 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
     }
     return assembler_.stats().late_or_duplicate != late ? AssembleResult::Late : AssembleResult::Taken;
   }
-  [[nodiscard]] AssemblyCounts assembly_counts() const override {
-    return {assembler_.stats().lost_packets, assembler_.stats().azimuth_resyncs};
+  [[nodiscard]] FrontEndCounts front_end_counts() const override {
+    const vd::DecodeStats& d = decoder_.stats();
+    return {assembler_.stats().lost_packets, assembler_.stats().azimuth_resyncs, d.bad_block_id,
+            d.bad_azimuth, d.out_of_range, d.bad_gps_time};
   }
   bool flush() override {
     const bool done = assembler_.flush(scan_);

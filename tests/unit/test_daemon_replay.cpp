@@ -9,9 +9,12 @@
 #include "terraind/daemon/grid_files.hpp"
 #include "terraind/hal/pcap_source.hpp"
 #include "terraind/hal/pcap_writer.hpp"
+#include "terraind/hal/velodyne/calibration.hpp"
+#include "terraind/hal/velodyne/decoder.hpp"
 
 namespace t = terraind::test;
 namespace fs = std::filesystem;
+namespace vd = terraind::hal::velodyne;
 
 namespace {
 
@@ -117,7 +120,9 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
 // repeats three packets (late: dropped and counted), and the sensor restarts mid-turn, its
 // azimuth a quarter turn back (packets from earlier in the capture follow, at later arrival
 // times). The assembler drops seven of the restarted stream as late, then follows it; every
-// datagram is counted once, decoded or dropped by reason, and the restart is reported.
+// datagram is counted once, decoded or dropped by reason, and the restart is reported. Inside
+// the packets: five blocks get a wrong id and three an azimuth over 36000, and the range is
+// cut at 30 m; the blocks and returns the decoder drops are reported as it counts them.
 TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
   const t::TempDir tmp("replay_restart");
   const auto& dir = tmp.path();
@@ -142,6 +147,11 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
     if (behind >= 8000 && behind <= 10000) restart = j;
   }
   ASSERT_GT(restart, 0U);
+  for (std::size_t k = 0; k < 5; ++k) in[200 + 37 * k].bytes[100 * (k + 1) + 1] = 0x42;  // id 0x42FF
+  for (std::size_t k = 0; k < 3; ++k) {  // azimuth 36500 in block 3 (little-endian 0x8E94)
+    in[700 + 51 * k].bytes[300 + 2] = 0x94;
+    in[700 + 51 * k].bytes[300 + 3] = 0x8E;
+  }
   const auto pcap = dir / "restart.pcap";
   std::size_t written = 0;
   {
@@ -168,14 +178,37 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
     ASSERT_TRUE(w.close()) << w.error();
   }
   ASSERT_EQ(written, 2203U);
+  // What the decoder drops, counted by one of its own over the edited capture.
+  vd::DecoderConfig dc;
+  dc.min_range_m = 0.9;
+  dc.max_range_m = 30.0;
+  vd::PacketDecoder dec(vd::SensorModel::Hdl32e, vd::load_calibration(t::data("velodyne/calibration/32db.yaml")), dc);
+  {
+    terraind::hal::PcapSource src({pcap, 2368, 0});
+    terraind::hal::Datagram d;
+    auto pkt = std::make_unique<terraind::DecodedPacket>();
+    while (src.next(d, 0) == terraind::hal::ReadStatus::Ok) (void)dec.decode(d.bytes.data(), d.size, d.arrival_ns, *pkt);
+  }
+  // (an edited packet can be written twice: in the stretch the restart repeats)
+  ASSERT_GE(dec.stats().bad_block_id, 5U);
+  ASSERT_GE(dec.stats().bad_azimuth, 3U);
+  ASSERT_GT(dec.stats().out_of_range, 1000U);
   const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
-  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml"), 0) << slurp(dir.string() + "/a.log");
+  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml --set lidar.max_range_m=30"), 0)
+      << slurp(dir.string() + "/a.log");
   const std::string mj = slurp(dir / "a" / "metrics.json");
   EXPECT_NE(mj.find("\"packets_received\": 2203,"), std::string::npos) << mj;
   EXPECT_NE(mj.find("\"packets_decoded\": 2193,"), std::string::npos) << mj;  // 2203 - 3 - 7
   EXPECT_NE(mj.find("\"late_or_duplicate\": 10"), std::string::npos) << mj;
   EXPECT_NE(mj.find("\"azimuth_resyncs\": 1,"), std::string::npos) << mj;
   EXPECT_NE(mj.find("\"packets_lost\": 0,"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"blocks_dropped\": {\"bad_block_id\": " + std::to_string(dec.stats().bad_block_id) +
+                    ", \"bad_azimuth\": " + std::to_string(dec.stats().bad_azimuth) + "}"),
+            std::string::npos)
+      << mj;
+  EXPECT_NE(mj.find("\"returns_out_of_range\": " + std::to_string(dec.stats().out_of_range) + ","), std::string::npos)
+      << mj;
+  EXPECT_NE(mj.find("\"packets_bad_gps_time\": 0,"), std::string::npos) << mj;
   // The same counts from terraind decode, without the rest of the pipeline.
   const std::string cmd = std::string(TERRAIND_BINARY) + " decode --pcap " + pcap.string() +
                           " --calibration " + t::data("velodyne/calibration/32db.yaml").string() +

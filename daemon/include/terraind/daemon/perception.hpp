@@ -112,8 +112,8 @@ class Perception {
 
  private:
   void scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog_packets);
-  /// The front end's lost-packet and resync totals into the metrics (once per revolution).
-  void note_assembly();
+  /// The front end's totals (FrontEndCounts) into the metrics (once per revolution).
+  void note_front_end();
   void run_scan(const ScanView& scan, std::int64_t arrival_mono_ns, std::int64_t front_cpu_ns);
   void poll_radar();
 

@@ -83,13 +83,17 @@ class LidarFrontEnd {
   };
   /// Assemble stage: adds the packet decoded last.
   [[nodiscard]] virtual AssembleResult assemble() = 0;
-  /// Totals since the start: packets never received, estimated from the azimuth gaps, and the
-  /// times the azimuth went back and the assembler followed it (ScanStats::azimuth_resyncs).
-  struct AssemblyCounts {
-    std::uint64_t lost_packets = 0;
-    std::uint64_t azimuth_resyncs = 0;
+  /// Totals since the start of what the decoder and the assembler left out inside packets
+  /// they took, or never saw: for the metrics, read once per revolution.
+  struct FrontEndCounts {
+    std::uint64_t lost_packets = 0;     ///< never received, estimated from the azimuth gaps
+    std::uint64_t azimuth_resyncs = 0;  ///< the azimuth went back and the assembler followed it
+    std::uint64_t bad_block_id = 0;     ///< blocks dropped: an id the sensor does not send
+    std::uint64_t bad_azimuth = 0;      ///< blocks dropped: an azimuth above 36000
+    std::uint64_t out_of_range = 0;     ///< returns outside lidar.min_range_m / max_range_m
+    std::uint64_t bad_gps_time = 0;     ///< packets whose GPS time was beyond an hour (stamped on arrival)
   };
-  [[nodiscard]] virtual AssemblyCounts assembly_counts() const = 0;
+  [[nodiscard]] virtual FrontEndCounts front_end_counts() const = 0;
   /// End of input: true when a final partial revolution is ready.
   [[nodiscard]] virtual bool flush() = 0;
   /// The revolution completed by the last assemble() / flush().

@@ -205,6 +205,10 @@ struct PipelineMetrics {
   Counter packets_decoded;      ///< decoded and assembled into a revolution
   Counter packets_lost;         ///< set per scan: packets never received, from azimuth gaps (estimated)
   Counter azimuth_resyncs;      ///< set per scan: times the azimuth went back and the assembler followed it
+  Counter blocks_bad_id;        ///< set per scan: blocks of decoded packets dropped for their id
+  Counter blocks_bad_azimuth;   ///< ... for an azimuth above 36000
+  Counter returns_out_of_range; ///< set per scan: returns outside lidar.min_range_m / max_range_m
+  Counter packets_bad_gps_time; ///< set per scan: packets stamped on arrival, their GPS time beyond an hour
   Counter packets_position;     ///< position packets taken as GPS input (egomotion.lidar_gps):
                                 ///< received = decoded + position + dropped
   Counter scans_total;          ///< scans that completed the pipeline
