@@ -101,26 +101,23 @@ bool ScanAssembler::add(const DecodedPacket& pkt, Scan& out) {
   }
   const std::uint32_t az0 = first->azimuth_cdeg % kTurn;
   bool resync = false;
-  if (have_prev_packet_) {
-    const std::uint32_t d = forward(prev_packet_az_, az0);
-    if (d == 0 || d > kHalfTurn) {
-      // At or behind the previous packet: a duplicate or a packet overtaken on the way,
-      // unless a run of them goes on in order from there: then the azimuth went back.
-      const std::uint32_t dl = forward(late_az_, az0);
-      late_run_ = (late_run_ > 0 && dl > 0 && dl <= kHalfTurn) ? late_run_ + 1 : 1;
-      late_az_ = az0;
-      if (late_run_ < kResyncPackets) {
-        ++stats_.late_or_duplicate;
-        return false;
-      }
-      resync = true;
-      ++stats_.azimuth_resyncs;
-      have_prev_block_ = false;  // no wrap to find against the blocks before the jump
+  const std::uint32_t d = have_prev_packet_ ? forward(prev_packet_az_, az0) : 0;
+  if (have_prev_packet_ && (d == 0 || d > kHalfTurn)) {
+    // At or behind the previous packet: a duplicate or a packet overtaken on the way,
+    // unless a run of them goes on in order from there: then the azimuth went back.
+    const std::uint32_t dl = forward(late_az_, az0);
+    late_run_ = (late_run_ > 0 && dl > 0 && dl <= kHalfTurn) ? late_run_ + 1 : 1;
+    late_az_ = az0;
+    if (late_run_ < kResyncPackets) {
+      ++stats_.late_or_duplicate;
+      return false;
     }
+    resync = true;
+    ++stats_.azimuth_resyncs;
+    have_prev_block_ = false;  // no wrap to find against the blocks before the jump
   }
   late_run_ = 0;
   if (have_prev_packet_ && !resync) {
-    const std::uint32_t d = forward(prev_packet_az_, az0);
     if (step_cdeg_ > 0.0 && static_cast<double>(d) > cfg_.gap_factor * step_cdeg_) {
       const auto lost = static_cast<std::uint32_t>(
           std::max(0L, std::lround(static_cast<double>(d) / step_cdeg_) - 1));
