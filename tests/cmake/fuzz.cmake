@@ -43,7 +43,15 @@ if(TERRAIND_FUZZ)
     # from the start (libFuzzer would otherwise begin with a few points and grow them slowly)
     set(len_fuzz_terrain 8192)
     set(opts_fuzz_terrain -len_control=0)
-    set(seed_fuzz_terrain "")
+    # ... seeded with consecutive real scans cut to fit (tests/fuzz/terrain_seeds.py), from
+    # which the registration starts on a real scene and motion
+    set(seed_fuzz_terrain ${TERRAIND_FUZZ_DIR}/seed_fuzz_terrain)
+    find_program(TERRAIND_PYTHON3 NAMES python3 REQUIRED)
+    file(GLOB kitti_sequences ${TERRAIND_DATA_DIR}/semantickitti/sequences/*)
+    add_test(NAME fuzz_terrain_seeds
+      COMMAND ${TERRAIND_PYTHON3} ${PROJECT_SOURCE_DIR}/tests/fuzz/terrain_seeds.py
+              ${TERRAIND_FUZZ_DIR}/seed_fuzz_terrain ${kitti_sequences})
+    set_tests_properties(fuzz_terrain_seeds PROPERTIES LABELS fuzz FIXTURES_SETUP terraind_fuzz_corpus)
     # the YAML readers: the shipped configurations, models and label maps (read only)
     set(len_fuzz_config 16384)
     set(seed_fuzz_config ${PROJECT_SOURCE_DIR}/config/examples ${PROJECT_SOURCE_DIR}/config/models
