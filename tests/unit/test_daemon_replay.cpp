@@ -178,7 +178,8 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
     ASSERT_TRUE(w.close()) << w.error();
   }
   ASSERT_EQ(written, 2203U);
-  // What the decoder drops, counted by one of its own over the edited capture.
+  // What the decoder drops, counted by one of its own over the edited capture (the range the
+  // replay below is given).
   vd::DecoderConfig dc;
   dc.min_range_m = 0.9;
   dc.max_range_m = 30.0;
@@ -194,7 +195,7 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
   ASSERT_GE(dec.stats().bad_azimuth, 3U);
   ASSERT_GT(dec.stats().out_of_range, 1000U);
   const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
-  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml --set lidar.max_range_m=30"), 0)
+  ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml --set lidar.min_range_m=0.9 --set lidar.max_range_m=30"), 0)
       << slurp(dir.string() + "/a.log");
   const std::string mj = slurp(dir / "a" / "metrics.json");
   EXPECT_NE(mj.find("\"packets_received\": 2203,"), std::string::npos) << mj;

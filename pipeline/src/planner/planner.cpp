@@ -14,6 +14,13 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Cost-to-go resolution: 1/100 of a street metre.
 constexpr double kCostQuantum = 100.0;
+/// Circles covering a box along its length, one per piece no longer than its width, 1 to
+/// kMaxObstacleCircles; clamped as a double: a needle (width 1e-20 m) would need more than an
+/// int holds.
+int circles_along(double length_m, double width_m) {
+  return static_cast<int>(
+      std::clamp(std::ceil(length_m / width_m), 1.0, static_cast<double>(kMaxObstacleCircles)));
+}
 }
 
 Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
@@ -64,8 +71,7 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   }
   // The robot's footprint, widened by d, covered by circles along its length.
   const RobotParams& rb = params.templates.robot;
-  robot_circles_ = static_cast<int>(
-      std::clamp(std::ceil(rb.length_m / rb.width_m), 1.0, static_cast<double>(kMaxObstacleCircles)));
+  robot_circles_ = circles_along(rb.length_m, rb.width_m);
   const double piece = rb.length_m / robot_circles_;
   for (int i = 0; i < robot_circles_; ++i) {
     robot_offsets_[static_cast<std::size_t>(i)] = -0.5 * rb.length_m + piece * (i + 0.5);
@@ -100,10 +106,7 @@ int Planner::prepare_moving(std::span<const MovingObstacle> moving, int& ignored
     MovingObject mo;
     mo.first = static_cast<int>(circles_.size());
     // a box: circles circumscribing equal pieces along its length; a cylinder: itself
-    // clamped as a double: a needle (width 1e-20 m) would need more circles than an int holds
-    const int n = o.cylinder ? 1
-                             : static_cast<int>(std::clamp(std::ceil(o.length_m / o.width_m), 1.0,
-                                                           static_cast<double>(kMaxObstacleCircles)));
+    const int n = o.cylinder ? 1 : circles_along(o.length_m, o.width_m);
     const double piece = o.length_m / n;
     const double r = o.cylinder ? 0.5 * o.length_m : std::hypot(0.5 * piece, 0.5 * o.width_m);
     const double c = std::cos(o.yaw_rad);
