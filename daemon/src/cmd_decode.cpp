@@ -173,7 +173,7 @@ int decode(int argc, char** argv) {
               std::string(vd::to_string(decoder.last_return_mode())).c_str(), frames,
               frames - partial, partial, static_cast<unsigned long long>(ds.points));
   std::printf(
-      "packets: datagrams %llu  decoded %llu\n"
+      "packets: datagrams %llu  decoded %llu  bad_gps_time %llu\n"
       "dropped datagrams: short %llu  long %llu  no_valid_block %llu  late_or_duplicate %llu  "
       "oversized %llu  malformed %llu  non_udp %llu  ip_fragments %llu  snapped_records %llu  "
       "truncated_records %llu\n"
@@ -182,6 +182,7 @@ int decode(int argc, char** argv) {
       "dual_duplicates %llu\n"
       "estimated lost packets: %llu  azimuth resyncs: %llu  other ports skipped: %llu\n",
       static_cast<unsigned long long>(ss.datagrams), static_cast<unsigned long long>(ds.decoded),
+      static_cast<unsigned long long>(ds.bad_gps_time),
       static_cast<unsigned long long>(ds.short_datagrams),
       static_cast<unsigned long long>(ds.long_datagrams),
       static_cast<unsigned long long>(ds.no_valid_block),

@@ -70,6 +70,12 @@ int record(int argc, char** argv) {
               src.arrival_clock() == hal::ArrivalClock::KernelRealtime
                   ? "kernel (SO_TIMESTAMPNS, CLOCK_REALTIME)"
                   : "user space (CLOCK_REALTIME after recvmsg)");
+  if (src.usable_rcvbuf_bytes() < uc.rcvbuf_bytes) {
+    std::fprintf(stderr,
+                 "terraind record: warning: receive buffer capped at %d bytes, %d requested "
+                 "(raise net.core.rmem_max)\n",
+                 src.usable_rcvbuf_bytes(), uc.rcvbuf_bytes);
+  }
   std::fflush(stdout);
 
   std::uint64_t data_packets = 0;

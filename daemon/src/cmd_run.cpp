@@ -84,7 +84,7 @@ class RxThread {
            Wakeup& wake)
       : ring_(ring), m_(m), log_(log), wake_(wake), udp_(udp_config(cfg)) {}
 
-  [[nodiscard]] int rcvbuf_bytes() const { return udp_.granted_rcvbuf_bytes(); }
+  [[nodiscard]] int rcvbuf_bytes() const { return udp_.usable_rcvbuf_bytes(); }
   [[nodiscard]] std::uint16_t port() const { return udp_.data_port(); }
   [[nodiscard]] bool kernel_stamps() const {
     return udp_.arrival_clock() == hal::ArrivalClock::KernelRealtime;
@@ -137,6 +137,9 @@ class RxThread {
     u.position_port = cfg.lidar.position_port;
     u.source_address = cfg.lidar.source_address;
     u.rcvbuf_bytes = cfg.lidar.rcvbuf_bytes;
+    // With the position port, a lone datagram waits up to the hold for an earlier one on the
+    // other socket (so a fix is not queued behind the scan it precedes); 0 turns it off.
+    u.reorder_hold_ns = static_cast<std::int64_t>(cfg.lidar.reorder_hold_us) * 1000;
     u.kernel_timestamps = true;
     return u;
   }
@@ -258,7 +261,8 @@ int run(int argc, char** argv) {
   std::atomic<bool> perception_stop{false};
   RxThread rx(cfg, ring, metrics, rx_log, wake);
   if (rx.rcvbuf_bytes() < cfg.lidar.rcvbuf_bytes) {
-    logger->warn("lidar socket receive buffer is {} bytes, {} requested (raise net.core.rmem_max)",
+    logger->warn("lidar socket receive buffer is {} bytes, {} requested (raise net.core.rmem_max; "
+                 "the kernel reports twice the size it grants)",
                  rx.rcvbuf_bytes(), cfg.lidar.rcvbuf_bytes);
   }
 

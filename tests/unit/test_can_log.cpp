@@ -45,6 +45,13 @@ TEST(CanLog, FormatsExtendedRtrShortAndEarlyStamps) {
   r.stamp_ns = 1;
   EXPECT_EQ(std::string(line, format_can_log_line(r, "can0", line)),
             "(0000000000.000000) can0 7FF#R\n");
+  r.dlc = 4;  // a remote request for four bytes keeps its length, as candump -l writes it
+  const std::string with_dlc(line, format_can_log_line(r, "can0", line));
+  EXPECT_EQ(with_dlc, "(0000000000.000000) can0 7FF#R4\n");
+  CanFrame back;
+  ASSERT_EQ(parse_can_log_line(with_dlc.data(), with_dlc.size(), back), CanLogParse::Ok);
+  EXPECT_TRUE(back.rtr);
+  EXPECT_EQ(back.dlc, 4);
   CanFrame z;
   z.id = 0x1;
   z.dlc = 0;

@@ -2,6 +2,7 @@
 // seed and thread count; a different seed changes the grids; counters add up.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 
@@ -152,6 +153,9 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
     in[700 + 51 * k].bytes[300 + 2] = 0x94;
     in[700 + 51 * k].bytes[300 + 3] = 0x8E;
   }
+  for (std::size_t k = 0; k < 4; ++k) {  // GPS time 0xFFFFFFFF us, beyond the hour
+    std::fill_n(in[400 + 60 * k].bytes.begin() + 1200, 4, std::uint8_t{0xFF});
+  }
   const auto pcap = dir / "restart.pcap";
   std::size_t written = 0;
   {
@@ -194,6 +198,7 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
   ASSERT_GE(dec.stats().bad_block_id, 5U);
   ASSERT_GE(dec.stats().bad_azimuth, 3U);
   ASSERT_GT(dec.stats().out_of_range, 1000U);
+  ASSERT_GE(dec.stats().bad_gps_time, 4U);
   const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
   ASSERT_EQ(replay(dir / "a", model, "1", "--pcap", pcap, "hdl32e.yaml --set lidar.min_range_m=0.9 --set lidar.max_range_m=30"), 0)
       << slurp(dir.string() + "/a.log");
@@ -209,7 +214,9 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
       << mj;
   EXPECT_NE(mj.find("\"returns_out_of_range\": " + std::to_string(dec.stats().out_of_range) + ","), std::string::npos)
       << mj;
-  EXPECT_NE(mj.find("\"packets_bad_gps_time\": 0,"), std::string::npos) << mj;
+  EXPECT_NE(mj.find("\"packets_bad_gps_time\": " + std::to_string(dec.stats().bad_gps_time) + ","),
+            std::string::npos)
+      << mj;
   // The same counts from terraind decode, without the rest of the pipeline.
   const std::string cmd = std::string(TERRAIND_BINARY) + " decode --pcap " + pcap.string() +
                           " --calibration " + t::data("velodyne/calibration/32db.yaml").string() +
@@ -218,6 +225,15 @@ TEST(DaemonReplay, RepeatedPacketsAndASensorRestartAreCountedAndFollowed) {
   const std::string dl = slurp(dir / "decode.log");
   EXPECT_NE(dl.find("late_or_duplicate 10 "), std::string::npos) << dl;
   EXPECT_NE(dl.find("azimuth resyncs: 1 "), std::string::npos) << dl;
+  EXPECT_NE(dl.find("bad_gps_time " + std::to_string(dec.stats().bad_gps_time) + "\n"), std::string::npos) << dl;
+  // The packets without a valid time stay on the sensor's clock: no revolution spans more
+  // than its tenth of a second (the capture's clock lies decades from the sensor's hour).
+  std::size_t frames = 0;
+  for (std::size_t at = dl.find("time_span_s "); at != std::string::npos; at = dl.find("time_span_s ", at + 1)) {
+    ++frames;
+    EXPECT_LT(std::stod(dl.substr(at + 12, 16)), 0.11) << dl.substr(at > 40 ? at - 40 : 0, 80);
+  }
+  EXPECT_GE(frames, 15U);
 }
 
 // vlp16.yaml on the VLP-16 capture (PROVENANCE.md: 50 full + 2 partial revolutions, indoors)

@@ -301,3 +301,17 @@ TEST(SafetyState, NoPathStopsWithoutDelayAndShutdownSendsAFinalStop) {
   EXPECT_EQ(f.back().cmd.mode, DriveMode::Stop);     // the last word is a stop
   EXPECT_DOUBLE_EQ(f.back().cmd.steering_deg, -3.0);
 }
+
+TEST(SafetyState, EveryFrameTheBusRefusesIsCountedAndTheNextStatusSaysSo) {
+  // /dev/full refuses every write: both frames of each tick fail, and each is counted.
+  auto bus = hal::open_can_log("/dev/full", "can0");
+  vehicle::VehicleController controller({});
+  hal::VehicleLink link(*bus, nullptr, controller);
+  for (int k = 0; k < 3; ++k) (void)link.tick(k * kPeriod, kEpochNs + k * kPeriod);
+  EXPECT_EQ(link.stats().ticks, 3U);
+  EXPECT_EQ(link.stats().send_failures, 6U);
+  EXPECT_EQ(link.stats().send_failures, bus->stats().send_errors);
+  EXPECT_EQ(link.stats().drive_frames, 0U);
+  const vehicle::ControllerOutput& out = link.tick(3 * kPeriod, kEpochNs + 3 * kPeriod);
+  EXPECT_TRUE(out.status.reasons & vehicle::kReasonBusError);
+}

@@ -1,6 +1,7 @@
 // Scan folders on the real KITTI / SemanticKITTI scans in ../shared/data.
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
@@ -173,7 +174,42 @@ TEST(ScanFolder, StartUpErrorsNameWhatIsWrong) {
   ScanFolderSource inner({.path = (seq / "velodyne").string() + "/"});
   EXPECT_TRUE(inner.has_times());
   EXPECT_EQ(inner.info(1).stamp_ns, 250'000'000);
+  // A scan that is a dangling link, and one that is a folder: each is named, the listing
+  // of the folder around them is not blamed.
+  const fs::path linked = temp_dir("dangling");
+  write_bytes(linked / "000000.bin", 16);
+  fs::create_symlink(linked / "no-such-scan", linked / "000001.bin");
+  const std::string dangling = message(linked);
+  EXPECT_NE(dangling.find("000001.bin: No such file"), std::string::npos) << dangling;
+  EXPECT_EQ(dangling.find("cannot list"), std::string::npos) << dangling;
+  fs::remove(linked / "000001.bin");
+  fs::create_directory(linked / "000001.bin");
+  EXPECT_NE(message(linked).find("000001.bin is not a regular file"), std::string::npos) << message(linked);
   fs::remove_all(empty.parent_path());
+}
+
+TEST(ScanFolder, AReadErrorIsNamedAsSuchNotAsAShortFile) {
+  // A folder (opened, but read() fails with EISDIR) stands in for a failing disk: the file is
+  // listed as a scan, then reading it reports the error itself.
+  const fs::path d = temp_dir("read-error");
+  write_bytes(d / "000000.bin", 32);
+  ScanFolderSource src({.path = d});
+  ASSERT_EQ(src.size(), 1U);
+  fs::remove(d / "000000.bin");
+  fs::create_directory(d / "000000.bin");
+  // Its size (the file system's own measure of a folder) must look like whole points.
+  for (int k = 0; k < 64; ++k) {
+    struct stat st {};
+    ASSERT_EQ(::stat((d / "000000.bin").c_str(), &st), 0);
+    if (st.st_size > 0 && st.st_size % 16 == 0) break;
+    write_bytes(d / "000000.bin" / std::to_string(k), 0);
+  }
+  std::vector<Point> pts;
+  EXPECT_EQ(src.read(0, pts), ScanReadStatus::Error);
+  EXPECT_NE(src.error().find("000000.bin: "), std::string::npos) << src.error();
+  EXPECT_NE(src.error().find("read failed: Is a directory"), std::string::npos) << src.error();
+  EXPECT_EQ(src.stats().rejected_files, 1U);
+  fs::remove_all(d.parent_path());
 }
 
 TEST(ScanFolder, ScalesIntensityWhenAsked) {

@@ -287,6 +287,10 @@ TEST(UdpSource, LargeReceiveBufferHoldsABurst) {
   // at net.core.rmem_max.
   const long expect = 2 * std::min<long>(c.rcvbuf_bytes, rmem_max());
   EXPECT_GE(src.granted_rcvbuf_bytes(), expect);
+  // In the request's units: what the daemon's "receive buffer capped" warning compares.
+  EXPECT_EQ(src.usable_rcvbuf_bytes(), src.granted_rcvbuf_bytes() / 2);
+  EXPECT_GE(src.usable_rcvbuf_bytes(), std::min<long>(c.rcvbuf_bytes, rmem_max()));
+  EXPECT_LT(src.usable_rcvbuf_bytes(), src.granted_rcvbuf_bytes());
   // A burst of sensor packets sent before any read is held whole. The kernel charges each
   // datagram its buffer's true size (about 2.3 KiB for 1206 bytes on loopback; 4.5 KiB is
   // assumed), so the burst is sized to the buffer granted: 1820 packets, about one second

@@ -143,6 +143,14 @@ TEST(VelodyneCalibration, RejectsMalformedFilesNamingLaserAndField) {
     EXPECT_NE(e.find("laser 5"), std::string::npos) << e;
     EXPECT_NE(e.find("missing mandatory field rotCorrection_"), std::string::npos) << e;
   }
+  {  // a rotational correction beyond half a turn (the decoder folds the azimuth once)
+    std::string bad = xml;
+    const auto at = bad.find("<rotCorrection_>0</rotCorrection_>", bad.find("<id_>5</id_>"));
+    bad.replace(at, 34, "<rotCorrection_>800</rotCorrection_>");
+    const auto e = error_of(bad, true);
+    EXPECT_NE(e.find("laser 5: rot_correction 800"), std::string::npos) << e;
+    EXPECT_NE(e.find("outside +-180"), std::string::npos) << e;
+  }
   {
     std::string bad = xml;
     bad.replace(bad.find("</points_>"), 10, "</pointz_>");
@@ -173,6 +181,13 @@ TEST(VelodyneCalibration, RejectsMalformedFilesNamingLaserAndField) {
     const auto e = error_of(bad, false);
     EXPECT_NE(e.find("laser 7 rot_correction"), std::string::npos) << e;
     EXPECT_NE(e.find("line"), std::string::npos) << e;
+  }
+  {  // ROS yaml holds radians: 4 rad is 229 degrees
+    std::string bad = yaml;
+    const auto at = bad.find("rot_correction: 0.0", bad.find("laser_id: 7,"));
+    bad.replace(at, 19, "rot_correction: 4.0");
+    const auto e = error_of(bad, false);
+    EXPECT_NE(e.find("laser 7: rot_correction 229"), std::string::npos) << e;
   }
   EXPECT_NE(error_of("lasers: [{laser_id: 0, rot_correction: 0}]", false).find(
                 "missing mandatory field vert_correction"),

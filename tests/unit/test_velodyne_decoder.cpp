@@ -369,6 +369,66 @@ TEST(VelodyneDecoder, HourClockWrapsAtTheTopOfTheHour) {
   EXPECT_EQ(c.to_ns(1'500U), 3'600'001'500'000LL);
 }
 
+TEST(VelodyneDecoder, AnOutOfRangeGpsTimeStaysOnTheSensorsClock) {
+  // HDL-32E packets 553 us apart on the sensor's clock, arriving on a host clock far from
+  // it; the second carries a time beyond the hour. It is counted and stamped from the first
+  // packet's time plus the arrival gap, not with the host time.
+  const auto cal = vd::default_calibration(vd::SensorModel::Hdl32e);
+  vd::PacketDecoder dec(vd::SensorModel::Hdl32e, cal);
+  auto pkt = std::make_unique<DecodedPacket>();
+  const auto packet = [](std::uint32_t gps_us) {
+    PacketBuilder pb;
+    for (std::size_t i = 0; i < 12; ++i) {
+      pb.block(i, 0xEEFF, static_cast<std::uint16_t>(1000 + 20 * i)).ret(i, 0, 5000, 1);
+    }
+    pb.trailer(gps_us, vd::kFactoryStrongest, vd::kProductHdl32e);
+    return pb;
+  };
+  constexpr std::int64_t kHost = 1'700'000'000'000'000'000LL;
+  PacketBuilder good = packet(2'000'000U);
+  ASSERT_EQ(dec.decode(good.b.data(), good.b.size(), kHost, *pkt), vd::DecodeStatus::Ok);
+  EXPECT_EQ(pkt->stamp_ns, 2'000'000'000LL);
+  PacketBuilder bad = packet(0xFFFFFFFFU);
+  ASSERT_EQ(dec.decode(bad.b.data(), bad.b.size(), kHost + 553'000, *pkt), vd::DecodeStatus::Ok);
+  EXPECT_EQ(dec.stats().bad_gps_time, 1U);
+  EXPECT_EQ(pkt->stamp_ns, 2'000'553'000LL);
+  EXPECT_EQ(pkt->points[0].stamp_ns, 2'000'553'000LL);
+  // A host clock that steps back does not move the stamp back.
+  ASSERT_EQ(dec.decode(bad.b.data(), bad.b.size(), kHost - 5'000'000, *pkt), vd::DecodeStatus::Ok);
+  EXPECT_EQ(pkt->stamp_ns, 2'000'000'000LL);
+  PacketBuilder next = packet(2'001'106U);
+  ASSERT_EQ(dec.decode(next.b.data(), next.b.size(), kHost + 1'106'000, *pkt), vd::DecodeStatus::Ok);
+  EXPECT_EQ(pkt->stamp_ns, 2'001'106'000LL);
+  EXPECT_EQ(dec.stats().bad_gps_time, 2U);
+  // With no good time yet there is no sensor clock to stay on: the arrival stamps it.
+  vd::PacketDecoder fresh(vd::SensorModel::Hdl32e, cal);
+  ASSERT_EQ(fresh.decode(bad.b.data(), bad.b.size(), kHost, *pkt), vd::DecodeStatus::Ok);
+  EXPECT_EQ(pkt->stamp_ns, kHost);
+}
+
+TEST(VelodyneDecoder, AnyRotationalCorrectionKeepsTheAzimuthInATurn) {
+  // A hand-built calibration is not checked by a loader: corrections of a turn and more
+  // still give point azimuths in 0..35999, the same as their equivalent within half a turn.
+  for (const double rot_deg : {400.0, -400.0, 720.5, 179.0, -181.0}) {
+    vd::Calibration cal = vd::default_calibration(vd::SensorModel::Hdl32e);
+    cal.lasers[0].rot_correction_rad = rot_deg * kDeg;
+    vd::PacketDecoder dec(vd::SensorModel::Hdl32e, cal);
+    auto pkt = std::make_unique<DecodedPacket>();
+    PacketBuilder pb;
+    for (std::size_t i = 0; i < 12; ++i) pb.block(i, 0xEEFF, static_cast<std::uint16_t>(35000 + 80 * i)).ret(i, 0, 5000, 1);
+    pb.trailer(1000, vd::kFactoryStrongest, vd::kProductHdl32e);
+    ASSERT_EQ(dec.decode(pb.b.data(), pb.b.size(), 0, *pkt), vd::DecodeStatus::Ok);
+    ASSERT_EQ(pkt->point_count, 12U);
+    for (std::size_t i = 0; i < 12; ++i) {
+      const int az = pkt->points[i].azimuth_cdeg;
+      ASSERT_GE(az, 0) << rot_deg;
+      ASSERT_LT(az, 36000) << rot_deg;
+      const long want = ((35000L + 80L * static_cast<long>(i) - std::lround(rot_deg * 100.0)) % 36000 + 36000) % 36000;
+      EXPECT_EQ(az, want) << rot_deg << " block " << i;
+    }
+  }
+}
+
 TEST(VelodyneDecoder, MalformedPacketsAreCountedByReason) {
   const auto cal = vd::default_calibration(vd::SensorModel::Hdl32e);
   vd::PacketDecoder dec(vd::SensorModel::Hdl32e, cal);

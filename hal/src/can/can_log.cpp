@@ -111,6 +111,8 @@ std::size_t format_can_log_line(const CanFrame& f, const char* iface, char* out)
   *p++ = '#';
   if (f.rtr) {
     *p++ = 'R';
+    // can-utils writes a remote request's DLC after the R when it is not zero
+    if (f.dlc > 0 && f.dlc <= 8) *p++ = static_cast<char>('0' + f.dlc);
   } else {
     const std::size_t dlc = f.dlc > 8 ? 8 : f.dlc;
     for (std::size_t i = 0; i < dlc; ++i) {

@@ -18,20 +18,17 @@ void VehicleLink::send(const vehicle::ControllerOutput& out, std::int64_t stamp_
   f.dlc = static_cast<std::uint8_t>(vehicle::kFrameBytes);
   f.stamp_ns = stamp_ns;
   f.data = out.drive_bytes;
-  bool failed = false;
+  const std::uint64_t failures_before = stats_.send_failures;
   if (bus_.send(f) == 1) {
     ++stats_.drive_frames;
     if (out.command.mode != vehicle::DriveMode::Drive) ++stats_.stop_frames;
   } else {
-    failed = true;
+    ++stats_.send_failures;
   }
   f.id = status_id_;
   f.data = out.status_bytes;
-  if (bus_.send(f) != 1) failed = true;
-  if (failed) {
-    ++stats_.send_failures;
-    controller_.report_bus_error();
-  }
+  if (bus_.send(f) != 1) ++stats_.send_failures;
+  if (stats_.send_failures != failures_before) controller_.report_bus_error();  // once a tick
 }
 
 const vehicle::ControllerOutput& VehicleLink::tick(std::int64_t now_ns, std::int64_t stamp_ns) {

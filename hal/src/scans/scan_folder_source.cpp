@@ -70,12 +70,15 @@ struct Fd {
   }
 };
 
-/// Reads exactly `n` bytes unless the file ends or fails first; returns the bytes read.
-std::size_t read_full(int fd, std::uint8_t* buf, std::size_t n) {
+/// Reads exactly `n` bytes unless the file ends or fails first; returns the bytes read and
+/// sets `err` to the errno of a failed read (0 when the file ended).
+std::size_t read_full(int fd, std::uint8_t* buf, std::size_t n, int& err) {
   std::size_t got = 0;
+  err = 0;
   while (got < n) {
     const ssize_t r = ::read(fd, buf + got, n - got);
     if (r < 0 && errno == EINTR) continue;
+    if (r < 0) err = errno;
     if (r <= 0) break;
     got += static_cast<std::size_t>(r);
   }
@@ -102,13 +105,21 @@ ScanFolderSource::ScanFolderSource(const ScanFolderConfig& config) : cfg_(config
     times = fs::exists(p / "times.txt", ec) ? p / "times.txt" : p.parent_path() / "times.txt";
     if (p.filename() != "velodyne" && !fs::exists(p / "times.txt", ec)) times.clear();
   }
-  for (const auto& e : fs::directory_iterator(scan_dir_, ec)) {
-    if (e.path().extension() == ".bin" && e.is_regular_file(ec)) {
-      ScanFileInfo info;
-      info.file = e.path();
-      info.bytes = e.file_size(ec);
-      files_.push_back(std::move(info));
-    }
+  // One error code for the listing, one per entry: a .bin that cannot be taken as a scan is
+  // named, never skipped or blamed on the folder.
+  fs::directory_iterator it(scan_dir_, ec);
+  for (; !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const fs::directory_entry& e = *it;
+    if (e.path().extension() != ".bin") continue;
+    std::error_code fe;
+    const bool regular = e.is_regular_file(fe);
+    if (fe) throw std::runtime_error("scan folder: " + e.path().string() + ": " + fe.message());
+    if (!regular) throw std::runtime_error("scan folder: " + e.path().string() + " is not a regular file");
+    ScanFileInfo info;
+    info.file = e.path();
+    info.bytes = e.file_size(fe);
+    if (fe) throw std::runtime_error("scan folder: " + e.path().string() + ": " + fe.message());
+    files_.push_back(std::move(info));
   }
   if (ec) throw std::runtime_error("scan folder: cannot list " + scan_dir_.string() + ": " + ec.message());
   if (files_.empty()) throw std::runtime_error("scan folder: no .bin scans in " + scan_dir_.string());
@@ -167,9 +178,11 @@ ScanReadStatus ScanFolderSource::read(std::size_t i, std::vector<Point>& points)
   std::size_t done = 0;
   while (done < n) {
     const std::size_t want = std::min(kChunkPoints, n - done);
-    if (read_full(f.fd, chunk.data(), want * kPointBytes) != want * kPointBytes) {
-      error_ = "scan folder: " + info.file.string() + " ended early (read " +
-               std::to_string(done) + " of " + std::to_string(n) + " points)";
+    int err = 0;
+    if (read_full(f.fd, chunk.data(), want * kPointBytes, err) != want * kPointBytes) {
+      error_ = "scan folder: " + info.file.string() +
+               (err != 0 ? std::string(": read failed: ") + std::strerror(err) : std::string(" ended early")) +
+               " (read " + std::to_string(done) + " of " + std::to_string(n) + " points)";
       points.resize(done);
       ++stats_.rejected_files;
       return ScanReadStatus::Error;

@@ -74,6 +74,12 @@ Calibration finish(Calibration cal, std::size_t real_count, SensorModel expected
     if (std::abs(l.vert_correction_rad) > std::numbers::pi / 2.0) {
       fail(origin, "laser " + std::to_string(i) + ": vert_correction outside +-90 degrees");
     }
+    // Real sensors need a few degrees; a turn's worth is a unit mix-up (radians, hundredths).
+    if (std::abs(l.rot_correction_rad) > std::numbers::pi) {
+      fail(origin, "laser " + std::to_string(i) + ": rot_correction " +
+                       std::to_string(l.rot_correction_rad * 180.0 / std::numbers::pi) +
+                       " degrees, outside +-180");
+    }
   }
   cal.source = origin;
   return cal;

@@ -122,8 +122,10 @@ PacketDecoder::PacketDecoder(SensorModel model, const Calibration& cal, const De
     l.sin_vert = static_cast<float>(std::sin(c.vert_correction_rad));
     l.cos_rot = static_cast<float>(std::cos(c.rot_correction_rad));
     l.sin_rot = static_cast<float>(std::sin(c.rot_correction_rad));
-    l.rot_cdeg = static_cast<std::int32_t>(
-        std::lround(c.rot_correction_rad * 18000.0 / std::numbers::pi));
+    // Folded into [-180, 180] degrees, so that one fold of the point azimuth below brings
+    // it into 0..35999 whatever a hand-built calibration holds (the loaders reject more).
+    const double rot_cdeg = std::remainder(c.rot_correction_rad * 18000.0 / std::numbers::pi, 36000.0);
+    l.rot_cdeg = static_cast<std::int32_t>(std::lround(std::isfinite(rot_cdeg) ? rot_cdeg : 0.0));
     l.dist_corr_m = static_cast<float>(c.dist_correction_m);
     l.two_pt = c.two_pt_correction;
     l.dist_corr_x_m = static_cast<float>(c.dist_correction_x_m);
@@ -344,8 +346,16 @@ DecodeStatus PacketDecoder::decode(const std::uint8_t* data, std::size_t size,
       // HDL-32E / VLP-16: the time of the first firing. HDL-64E S2/S3: written when the
       // packet is complete, after its last firing.
       if (is64) stamp -= firings * firing_ns;
+      last_good_stamp_ns_ = stamp;
+      last_good_arrival_ns_ = arrival_ns;
+      have_good_stamp_ = true;
     } else {
       ++stats_.bad_gps_time;
+      // Stay on the sensor's clock: the last good stamp carried on by the arrival gap (never
+      // back). Only before any good time is the packet stamped on its arrival.
+      if (have_good_stamp_) {
+        stamp = last_good_stamp_ns_ + std::max<std::int64_t>(arrival_ns - last_good_arrival_ns_, 0);
+      }
     }
   } else {
     // No sensor clock: the datagram left after its last firing.

@@ -79,6 +79,9 @@ class UdpSource final : public PacketSource {
   /// Receive buffer as the kernel reports it (Linux doubles the request for bookkeeping
   /// and caps it at net.core.rmem_max unless CAP_NET_ADMIN allows SO_RCVBUFFORCE).
   [[nodiscard]] int granted_rcvbuf_bytes() const;
+  /// The buffer granted in the units of the request (`UdpConfig::rcvbuf_bytes`): half what
+  /// the kernel reports. Less than the request means net.core.rmem_max capped it.
+  [[nodiscard]] int usable_rcvbuf_bytes() const { return granted_rcvbuf_bytes() / 2; }
   /// KernelRealtime when SO_TIMESTAMPNS was accepted on every socket.
   [[nodiscard]] ArrivalClock arrival_clock() const;
 

@@ -61,7 +61,7 @@ struct DecodeStats {
   std::uint64_t bad_azimuth = 0;      ///< blocks: azimuth above 36000
   std::uint64_t zero_distance = 0;    ///< returns with distance 0 (no echo)
   std::uint64_t out_of_range = 0;     ///< returns outside [min_range_m, max_range_m]
-  std::uint64_t bad_gps_time = 0;     ///< GPS time beyond an hour (packet stamped on arrival)
+  std::uint64_t bad_gps_time = 0;     ///< GPS time beyond an hour (stamped from the last good one)
   std::uint64_t dual_duplicates = 0;  ///< dual mode: strongest return equal to the last one
   std::uint64_t hdl64_mode_from_layout = 0;  ///< 64E packets whose mode the layout decided
   std::uint64_t points = 0;           ///< points produced
@@ -146,6 +146,10 @@ class PacketDecoder {
   std::array<std::array<float, 2>, kAzimuthFullTurnCdeg> trig_az_{};
   std::array<std::array<std::int64_t, kReturnsPerBlock>, kSchedules> laser_offset_ns_{};
   HourClock clock_;
+  /// The last packet with a valid GPS time: its stamp and arrival, which carry the sensor's
+  /// clock over a packet whose time is out of range.
+  std::int64_t last_good_stamp_ns_ = 0, last_good_arrival_ns_ = 0;
+  bool have_good_stamp_ = false;
   DecodeStats stats_;
   UnitStatus unit_status_;
   ReturnMode last_return_mode_ = ReturnMode::Strongest;
