@@ -297,4 +297,12 @@ TEST(Egomotion, VirtualScanTakesTheNearestMidHeightReadingAboveTheGround) {
   EXPECT_NEAR(again.ground_z_m[0], g, 1e-3);
   EXPECT_EQ(again.valid, 2U);
   EXPECT_THROW(ego::VirtualScanBuilder({.rays = 720, .range_bin_m = 0.0}, 10), std::invalid_argument);
+  // With no minimum range (allowed), points on the sensor's axis, as the self-filter leaves
+  // the vehicle's returns, have no bearing: left out, the rest as before.
+  for (int k = 0; k < 50; ++k) add(pts, 0.0, 0.0, g + 0.02 * k);
+  ego::VirtualScanBuilder near({.min_range_m = 0.0}, 10000);
+  const ego::VirtualScan& axis = near.build(pts);
+  EXPECT_NEAR(axis.range_m[0], 12.15, 1e-3);
+  EXPECT_NEAR(axis.range_m[static_cast<std::size_t>(rays / 4)], 20.1, 0.05);
+  EXPECT_EQ(axis.valid, 2U);
 }

@@ -399,6 +399,26 @@ TEST(MrfEnergy, AllVariantsHaveTheSameConditionalEnergiesWithMixtures) {
   }
 }
 
+// Far from every component of every label (each component's energy above the 745 at which
+// exp(-E) is 0 in double), the plain energy of a mixture stays finite and every variant still
+// conditions on it: a density summed as it stands would be 0 and its -log +inf.
+TEST(MrfEnergy, MixtureEnergyFarFromEveryComponentStaysFinite) {
+  std::mt19937 rng(23);
+  const auto samplers = all_variants();
+  Problem p = random_problem(rng, 9, 7, 3);
+  add_mixtures(rng, p, 4);
+  for (std::size_t i = 0; i < p.features.size(); ++i) p.features[i] = 200.0F + static_cast<float>(i % 5);
+  for (int cell = 0; cell < p.width * p.height; ++cell) {
+    if (p.state[static_cast<std::size_t>(cell)] != CellState::Data) continue;
+    for (const Terrain t : kSampledLabels) {
+      const double e = feature_energy(p, cell, t);
+      ASSERT_TRUE(std::isfinite(e)) << cell;
+      ASSERT_GT(e, 745.0) << cell;
+    }
+  }
+  expect_same_conditionals(samplers, p, random_labels(rng, p));
+}
+
 TEST(MrfEnergy, BadInputIsReportedAndLabelsUntouched) {
   std::mt19937 rng(3);
   const Problem good = random_problem(rng, 6, 5, 2);

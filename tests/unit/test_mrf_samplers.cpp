@@ -117,6 +117,36 @@ TEST(MrfSamplers, FixedSeedRepeatsAndOtherSeedDiffers) {
   }
 }
 
+// The runs of a consensus (run_seed) must draw unrelated numbers in every variant. On NoData
+// cells without neighbour weights each draw is uniform and independent of the others, so
+// run 1's label at cell i matches run 0's at the next cell in storage order by chance only (a
+// third): a stream that were run 0's shifted by one draw would match at every cell.
+TEST(MrfSamplers, ConsensusRunsDrawUnrelatedNumbers) {
+  Problem p;
+  p.width = 64;
+  p.height = 8;
+  p.model = test::thesis_like_model();
+  p.beta = 0.0F;
+  p.beta_diag = 0.0F;
+  p.state.assign(512, CellState::NoData);
+  p.features.assign(1024, 0.0F);
+  Schedule one;
+  one.sweeps = 1;
+  one.t_start = 1.0F;
+  one.t_end = 1.0F;
+  for (const char* name : kVariants) {
+    const auto s = make_sampler(name, config_for(1));
+    std::vector<Terrain> r0(512, Terrain::Unknown), r1(512, Terrain::Unknown);
+    ASSERT_TRUE(s->run(p, r0, one, terrain::run_seed(7, 0)).ok());
+    ASSERT_TRUE(s->run(p, r1, one, terrain::run_seed(7, 1)).ok());
+    int shifted = 0, same = 0;
+    for (std::size_t i = 0; i + 1 < 512; ++i) shifted += r1[i] == r0[i + 1] ? 1 : 0;
+    for (std::size_t i = 0; i < 512; ++i) same += r1[i] == r0[i] ? 1 : 0;
+    EXPECT_LT(shifted, 230) << name;  // chance: 170 +- 11
+    EXPECT_LT(same, 230) << name;
+  }
+}
+
 // Multicore and Production draw their random numbers by (seed, sweep, row or cell), so even
 // the thread count does not change their labels.
 TEST(MrfSamplers, ParallelVariantsIndependentOfThreadCount) {

@@ -185,6 +185,28 @@ TEST(PlannerGrid, GoalPointAndHeadingSteerTowardsTheGoal) {
   EXPECT_LT(p.cost_to_go(c, c - 20), p.cost_to_go(c, c + 20));
 }
 
+// A goal point however far (a waypoint thousands of km off, 2^32 cost quanta and more) steers
+// as a near one in its direction does, and the cost-to-go stays the straight-line cost.
+TEST(PlannerGrid, AGoalPointFarBeyondTheGridSteersLikeANearOne) {
+  const LabelGrid g = make_grid(Terrain::Street);
+  Planner p({}, g.geometry);
+  const int c = g.geometry.cells / 2;
+  for (const double d : {200.0, 1e4, 1e7, 1e9}) {
+    PlanResult ahead, left, right;
+    p.plan(g, {.goal = Goal::point(d, 0.0)}, ahead);
+    p.plan(g, {.goal = Goal::point(d, d)}, left);
+    p.plan(g, {.goal = Goal::point(d, -d)}, right);
+    ASSERT_TRUE(ahead.ok && left.ok && right.ok) << d;
+    EXPECT_NEAR(ahead.steering_deg, 0.0, 1e-9) << d;
+    EXPECT_GT(left.steering_deg, 5.0) << d;
+    EXPECT_LT(right.steering_deg, -5.0) << d;
+    // the last plan's (goal to the right, behind the grid's border) cost-to-go falls towards it
+    EXPECT_LT(p.cost_to_go(c + 20, c - 20), p.cost_to_go(c - 20, c + 20)) << d;
+    EXPECT_GT(p.cost_to_go(c, c), p.params().cost_unknown * d) << d;
+    EXPECT_LT(p.cost_to_go(c, c), p.params().cost_unknown * d * 1.5) << d;
+  }
+}
+
 TEST(PlannerGrid, SmoothnessKeepsTheLastSteeringWhenCostsTie) {
   // Symmetric pillar straight ahead: left and right detours cost the same; the last command
   // decides.

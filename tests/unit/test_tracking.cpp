@@ -318,6 +318,34 @@ TEST(TrackingTracker, LostTrailsStayAndPredictionsFollowEq64) {
   for (const float v : prior) ASSERT_EQ(v, 0.0F);
 }
 
+// A full trail is thinned and stays within its capacity, however small: it keeps its oldest
+// entry (the trail's extent) and takes the newest.
+TEST(TrackingTracker, FullTrailsOfAnyCapacityKeepTheirEndsAndTheirBounds) {
+  const ego::Pose2d still{};
+  for (const int capacity : {2, 3, 4, 5, 16}) {
+    tk::TrackerConfig cfg;
+    cfg.trail_capacity = capacity;
+    tk::Tracker t(cfg);
+    for (int k = 0; k < 40; ++k) {
+      std::vector<tk::Detection> d = {vehicle_at(-20.0 + 1.0 * k, 2.0)};  // 10 m/s along x
+      t.update(d, k * kPeriod, k == 0 ? nullptr : &still);
+      for (const tk::Trail& tr : t.trails()) {
+        if (!tr.in_use) continue;
+        ASSERT_LE(tr.count, capacity) << "capacity " << capacity << " scan " << k;
+        ASSERT_EQ(tr.entries.size(), static_cast<std::size_t>(capacity));
+      }
+    }
+    ASSERT_EQ(t.tracks().size(), 1U);
+    const tk::Trail& tr = t.trails()[static_cast<std::size_t>(t.tracks()[0].trail)];
+    ASSERT_GE(tr.count, 2) << capacity;
+    EXPECT_LT(tr.entries[0].x_m, -15.0) << capacity;  // the trail still reaches back to its start
+    EXPECT_NEAR(tr.entries[static_cast<std::size_t>(tr.count - 1)].x_m, t.tracks()[0].x(0), 0.5) << capacity;
+    for (int i = 1; i < tr.count; ++i) {
+      EXPECT_GT(tr.entries[static_cast<std::size_t>(i)].x_m, tr.entries[static_cast<std::size_t>(i - 1)].x_m) << capacity;
+    }
+  }
+}
+
 TEST(TrackingTracker, FullTablesAreCountedAndBadConfigsRefused) {
   tk::TrackerConfig cfg;
   cfg.max_tracks = 2;

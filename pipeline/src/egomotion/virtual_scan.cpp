@@ -79,13 +79,14 @@ const VirtualScan& VirtualScanBuilder::build(std::span<const Point> points) {
     const Point& p = points[i];
     const float r2 = p.x_m * p.x_m + p.y_m * p.y_m;
     const float r = std::sqrt(r2);
-    // r < max_r bounds x and y; a corrupt z (1e38 m) is left out as beyond kMaxReturnRangeM
-    if (!(r2 >= min_r2) || !(r < max_r) || !(std::abs(p.z_m) <= kMaxReturnRangeM)) {
+    // r < max_r bounds x and y; a corrupt z (1e38 m) is left out as beyond kMaxReturnRangeM;
+    // a point on the axis (r = 0, the self-filter's zeroed returns) has no bearing
+    if (!(r2 >= min_r2) || !(r2 > 0.0F) || !(r < max_r) || !(std::abs(p.z_m) <= kMaxReturnRangeM)) {
       point_cell_[i] = -1;
       continue;
     }
     const float a = bearing(p.x_m, p.y_m);
-    const int ray = std::min(static_cast<int>(a * rays_per_rad), rays - 1);
+    const int ray = std::clamp(static_cast<int>(a * rays_per_rad), 0, rays - 1);
     const int bin = std::min(static_cast<int>(r * inv_bin), bins_ - 1);
     const int c = ray * bins_ + bin;
     point_cell_[i] = c;

@@ -100,12 +100,14 @@ inline int heat_bath(const double* e, double t, double u) {
 /// The sequential raster scan of Basic and Feature (thesis 4.4.1): sweeps over the cells in
 /// storage order with the annealing schedule and its stopping rule, drawing each sampled cell
 /// by heat bath from the kNumSampled site energies that site_energies(ix, iy, i, e) writes into
-/// e; one SplitMix64 stream seeded with `seed`. Fills sweeps, changes_last_sweep and
-/// stopped_early of `stats` (whose sampled_cells must be set).
+/// e; one SplitMix64 stream per seed, started from the seed's hash: SplitMix64 steps its state
+/// by the golden-ratio constant that run_seed() steps the seeds of a consensus by, so seeded
+/// with the raw seed, run r would draw run 0's numbers shifted by r. Fills sweeps,
+/// changes_last_sweep and stopped_early of `stats` (whose sampled_cells must be set).
 template <class SiteEnergies>
 void raster_sweeps(const Problem& problem, std::span<Terrain> labels, const Schedule& schedule,
                    std::uint64_t seed, SampleStats& stats, SiteEnergies site_energies) {
-  SplitMix64 rng(seed);
+  SplitMix64 rng(stream_seed(seed, 0, 0));
   for (int sweep = 0; sweep < schedule.sweeps; ++sweep) {
     const double t = temperature(schedule, sweep);
     int changes = 0;

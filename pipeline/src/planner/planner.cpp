@@ -289,20 +289,29 @@ void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
   seeds_.clear();
   int gx = 0;
   int gy = 0;
+  // Costs are quantised relative to the cheapest seed: a goal thousands of km away costs more
+  // than 2^32 quanta, though the seeds differ by a grid's width at most.
+  double offset = 0.0;
   if (goal.kind == Goal::Kind::Point && grid_.cell_of(goal.x_m, goal.y_m, gx, gy)) {
     seeds_.emplace_back(0U, gy * n + gx);
   } else {
     // Heading, or a point beyond the grid: every free border cell, with the straight-line
     // cost from there to the goal.
-    for (int i = 0; i < n; ++i) {
-      const int border[4][2] = {{i, 0}, {i, n - 1}, {0, i}, {n - 1, i}};
-      for (const auto& b : border) {
-        const std::int32_t idx = b[1] * n + b[0];
-        if (blocked_[static_cast<std::size_t>(idx)] != 0) continue;
-        const double c = outside_cost(grid_.center_m(b[0]), grid_.center_m(b[1]), goal);
-        seeds_.emplace_back(static_cast<std::uint32_t>(std::round(c * kCostQuantum)), idx);
+    auto for_free_border = [&](auto&& f) {
+      for (int i = 0; i < n; ++i) {
+        const int border[4][2] = {{i, 0}, {i, n - 1}, {0, i}, {n - 1, i}};
+        for (const auto& b : border) {
+          const std::int32_t idx = b[1] * n + b[0];
+          if (blocked_[static_cast<std::size_t>(idx)] != 0) continue;
+          f(idx, outside_cost(grid_.center_m(b[0]), grid_.center_m(b[1]), goal));
+        }
       }
-    }
+    };
+    offset = std::numeric_limits<double>::infinity();
+    for_free_border([&](std::int32_t, double c) { offset = std::min(offset, c); });
+    for_free_border([&](std::int32_t idx, double c) {
+      seeds_.emplace_back(static_cast<std::uint32_t>(std::round((c - offset) * kCostQuantum)), idx);
+    });
     std::sort(seeds_.begin(), seeds_.end());
   }
   const std::size_t mask = bucket_head_.size() - 1;
@@ -364,7 +373,7 @@ void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
     }
   }
   for (std::size_t i = 0; i < N; ++i) {
-    ctg_[i] = dist_q_[i] == kNone ? kInf : static_cast<double>(dist_q_[i]) / kCostQuantum;
+    ctg_[i] = dist_q_[i] == kNone ? kInf : offset + static_cast<double>(dist_q_[i]) / kCostQuantum;
   }
 }
 

@@ -154,6 +154,11 @@ void Tracker::append_trail(Track& t, std::int64_t now_ns) {
     const int half = tr.count / 2;
     for (int r = 2; r < half; r += 2) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
     for (int r = half; r < tr.count; ++r) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
+    if (w == tr.count) {
+      // 2 or 3 entries have no older half to thin: the second oldest goes
+      for (int r = 2; r < tr.count; ++r) tr.entries[static_cast<std::size_t>(r - 1)] = tr.entries[static_cast<std::size_t>(r)];
+      w = tr.count - 1;
+    }
     tr.count = w;
   }
   tr.entries[static_cast<std::size_t>(tr.count++)] = e;

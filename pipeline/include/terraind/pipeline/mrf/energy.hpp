@@ -45,10 +45,12 @@
 // samples exactly exp(-E(x)/T) / Z. Pairs with a Fixed cell are a constant and left out of E.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <span>
 
@@ -133,12 +135,21 @@ inline double feature_energy(const FeatureModel& model, const float* f, Terrain 
   if (nc <= 1) {
     e = gaussian_energy(model.mean[l], model.stddev[l]);
   } else {
+    // -log sum_c w_c exp(-g_c), taken relative to the smallest g_c: far from every component
+    // (g_c above about 745) the density itself is 0 in double and its log -inf.
+    std::array<double, kMaxComponents> g{};
+    double gmin = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < nc; ++c) {
+      const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
+      g[static_cast<std::size_t>(c)] = gaussian_energy(m.mean, m.stddev);
+      gmin = std::min(gmin, g[static_cast<std::size_t>(c)]);
+    }
     double density = 0.0;
     for (int c = 0; c < nc; ++c) {
       const MixtureComponent& m = model.mixture[l][static_cast<std::size_t>(c)];
-      density += static_cast<double>(m.weight) * std::exp(-gaussian_energy(m.mean, m.stddev));
+      density += static_cast<double>(m.weight) * std::exp(gmin - g[static_cast<std::size_t>(c)]);
     }
-    e = -std::log(density);
+    e = gmin - std::log(density);
   }
   e += model.bias[l];
   // FeatureModel::unmeasured
