@@ -47,6 +47,8 @@ void parse_daemon(MapReader& root, Config& c) {
     r.get_endpoint("address", c.status.address, true);
     r.get_endpoint("grid_publish_address", c.status.grid_publish_address, true);
     r.get("period_s", c.status.period_s, 0.01, 60.0);
+    r.get("client_timeout_s", c.status.client_timeout_s, 0.05, 300.0);
+    r.get("max_clients", c.status.max_clients, 1, 1024);
     r.finish();
   }
   {

@@ -154,7 +154,7 @@ class RxThread {
     const hal::SourceStats& s = udp_.stats();
     if (s.filtered != filtered_) {
       m_.packets_received.add(s.filtered - filtered_);
-      m_.dropped(DropReason::NotLidar).add(s.filtered - filtered_);
+      m_.dropped(DropReason::OtherSender).add(s.filtered - filtered_);
       filtered_ = s.filtered;
     }
     if (s.oversized != oversized_) {

@@ -140,6 +140,15 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_scans_dropped_total", "Whole scans skipped because work piled up.",
           m.scans_dropped.get());
   counter(o, "terraind_commands_total", "Drive commands sent.", m.commands_total.get());
+  counter(o, "terraind_commands_failed_total",
+          "Drive commands the vehicle bus refused (write error, no receiver, queue full).",
+          m.commands_failed.get());
+  counter(o, "terraind_grids_published_total",
+          "Classified grids handed to the status endpoint and the grid datagram socket.",
+          m.grids_published.get());
+  counter(o, "terraind_status_clients_refused_total",
+          "Status connections closed at once because status.max_clients were open.",
+          m.status_clients_refused.get());
   counter(o, "terraind_status_accept_errors_total",
           "Connections the status endpoint failed to accept (descriptors exhausted, ...); it tries again.",
           m.status_accept_errors.get());
@@ -267,6 +276,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"scans_dropped\": " << m.scans_dropped.get()
     << ",\n  \"commands_total\": " << m.commands_total.get()
     << ",\n  \"commands_failed\": " << m.commands_failed.get()
+    << ",\n  \"socket_kernel_drops\": " << m.kernel_drops.get()
     << ",\n  \"points_truncated\": " << m.points_truncated.get()
     << ",\n  \"points_self_filtered\": " << m.points_self_filtered.get()
     << ",\n  \"points_bad_intensity\": " << m.points_bad_intensity.get()
@@ -310,6 +320,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
 
     << ",\n  \"grids_published\": " << m.grids_published.get()
     << ",\n  \"status_accept_errors\": " << m.status_accept_errors.get()
+    << ",\n  \"status_clients_refused\": " << m.status_clients_refused.get()
     << ",\n  \"socket_errors\": " << m.socket_errors.get()
     << ",\n  \"deadline_miss_longest_run\": " << m.miss_run_longest.get()
     << ",\n  \"stages\": {\"present\": [";

@@ -127,8 +127,10 @@ void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog
   const std::uint64_t allowed =
       static_cast<std::uint64_t>(max_backlog_scans_) * std::max<std::uint64_t>(last_scan_packets_, 1);
   if (backlog_packets > allowed) {
-    // Work piled up: skip this revolution whole, catch up with the sensor.
+    // Work piled up: skip this revolution whole, catch up with the sensor. No command goes
+    // out for it: an end-to-end deadline miss as well.
     m_.scans_dropped.add();
+    m_.record_end_to_end_dropped();
     if (scan_drops_logged_++ % 100 == 0) {
       log_.log(LogLevel::Warn, "scan %llu dropped: %zu packets waiting (more than %d scans)",
                static_cast<unsigned long long>(stages_.front_end->scan().index), backlog_packets,
@@ -165,8 +167,7 @@ std::int64_t Perception::idle(std::int64_t now_mono_ns) {
   const std::int64_t period = std::max<std::int64_t>(stages_.command->period_ns(), 5'000'000);
   if (now_mono_ns - last_command_mono_ns_ >= period) {
     // Not timed into the per-scan stage histograms: no scan goes with it.
-    if (stages_.command->idle(now_mono_ns, 0) >= 0) m_.commands_total.add();
-    else m_.commands_failed.add();
+    count_command(stages_.command->idle(now_mono_ns, 0));
     poll_radar();
     last_command_mono_ns_ = now_mono_ns;
   }
@@ -178,8 +179,22 @@ void Perception::shutdown(std::int64_t now_mono_ns) {
   const int r = capture_clock_ ? stages_.command->shutdown(last_stamp_ns_,
                                                           std::max<std::int64_t>(last_stamp_ns_, 1))
                               : stages_.command->shutdown(now_mono_ns, 0);
-  if (r >= 0) m_.commands_total.add();
-  else m_.commands_failed.add();
+  count_command(r);
+}
+
+void Perception::count_command(int result) {
+  if (result >= 0) {
+    m_.commands_total.add();
+    return;
+  }
+  m_.commands_failed.add();
+  const std::uint64_t n = m_.commands_failed.get();
+  if (n == 1 || n % 100 == 0) {
+    log_.log(LogLevel::Error,
+             "drive command not sent: the vehicle bus refused it (%llu so far; "
+             "terraind_commands_failed_total)",
+             static_cast<unsigned long long>(n));
+  }
 }
 
 void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
@@ -300,8 +315,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     poll_radar();
     res.command_payload = payload_;
     res.command_stamp_ns = scan.stamp_ns;
-    if (res.command_bytes >= 0) m_.commands_total.add();
-    else m_.commands_failed.add();
+    count_command(res.command_bytes);
     last_command_mono_ns_ = now;
     last_stamp_ns_ = scan.stamp_ns;
   }

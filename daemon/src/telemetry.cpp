@@ -117,6 +117,9 @@ struct Telemetry::Impl {
   std::unique_ptr<udp::socket> grid_socket;
   udp::endpoint grid_dest;
   std::chrono::nanoseconds period{};
+  std::chrono::nanoseconds client_timeout{};  ///< status.client_timeout_s: a request and its reply
+  int max_clients = 0;                        ///< status.max_clients
+  int clients = 0;                            ///< connections open now
   std::function<void()> on_stop;
   bool stopping = false;
   std::atomic<bool> stop_requested{false};
@@ -239,8 +242,20 @@ struct Telemetry::Impl {
         });
         return;
       }
-      auto conn = std::make_shared<Connection>(std::move(s), this);
-      conn->read();
+      if (clients >= max_clients) {
+        // Idle or slow clients hold every slot (each is closed after client_timeout): this
+        // one is turned away at once rather than let descriptors run out.
+        const std::uint64_t n = in.metrics->status_clients_refused.get();
+        in.metrics->status_clients_refused.add();
+        if (n % 100 == 0) {
+          in.logger->warn("status endpoint: {} connections open (status.max_clients), one refused", clients);
+        }
+        boost::system::error_code ignored;
+        s.close(ignored);
+      } else {
+        auto conn = std::make_shared<Connection>(std::move(s), this);
+        conn->read();
+      }
       if (!stopping) accept();
     });
   }
@@ -277,15 +292,21 @@ struct Telemetry::Impl {
     return o.str();
   }
 
+  /// One request and its reply, each within client_timeout: a client that sends nothing, or
+  /// reads nothing, is closed then (beast::tcp_stream's expiry), its descriptor freed.
   struct Connection : std::enable_shared_from_this<Connection> {
-    tcp::socket sock;
+    beast::tcp_stream stream;
     Impl* owner;
     beast::flat_buffer buf;
     http::request<http::string_body> req;
     http::response<http::string_body> res;
-    Connection(tcp::socket s, Impl* o) : sock(std::move(s)), owner(o) {}
+    Connection(tcp::socket s, Impl* o) : stream(std::move(s)), owner(o) { ++owner->clients; }
+    ~Connection() { --owner->clients; }
+    Connection(const Connection&) = delete;
+    Connection& operator=(const Connection&) = delete;
     void read() {
-      http::async_read(sock, buf, req,
+      stream.expires_after(owner->client_timeout);
+      http::async_read(stream, buf, req,
                        [self = shared_from_this()](const boost::system::error_code& ec,
                                                    std::size_t) {
                          if (!ec) self->respond();
@@ -323,10 +344,11 @@ struct Telemetry::Impl {
         res.body() = "not found\n";
       }
       res.prepare_payload();
-      http::async_write(sock, res,
+      stream.expires_after(owner->client_timeout);
+      http::async_write(stream, res,
                         [self = shared_from_this()](const boost::system::error_code&, std::size_t) {
                           boost::system::error_code ec;
-                          self->sock.shutdown(tcp::socket::shutdown_both, ec);
+                          self->stream.socket().shutdown(tcp::socket::shutdown_both, ec);
                         });
     }
   };
@@ -336,6 +358,8 @@ Telemetry::Telemetry(const config::Config& cfg, TelemetryInputs in) : impl_(std:
   impl_->in = std::move(in);
   impl_->period = std::chrono::nanoseconds(
       static_cast<std::int64_t>(std::min(cfg.status.period_s, 0.1) * 1e9));
+  impl_->client_timeout = std::chrono::nanoseconds(static_cast<std::int64_t>(cfg.status.client_timeout_s * 1e9));
+  impl_->max_clients = cfg.status.max_clients;
   if (!cfg.status.address.empty()) {
     const auto [host, port] = split_endpoint(cfg.status.address);
     try {

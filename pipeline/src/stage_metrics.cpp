@@ -83,6 +83,7 @@ std::string_view drop_reason_name(DropReason r) noexcept {
     case DropReason::Malformed: return "malformed";
     case DropReason::NoDecoder: return "no_decoder";
     case DropReason::Late: return "late_or_duplicate";
+    case DropReason::OtherSender: return "other_sender";
   }
   return "?";
 }

@@ -5,7 +5,8 @@
 // the real-time log ring) runs the real HDL-32E capture three times over; after a warm-up of a
 // few scans, not one allocation may happen on any thread. Then SemanticKITTI sequence 04 runs
 // through the scan path with tracking, where cars are tracked as moving and handed to the
-// MRF prior and the planner: none there either. The HDL-32E part classifies with the
+// MRF prior and the planner: none there either, and none again when the CAN bus refuses
+// every frame (the log back-end on /dev/full: counted and logged). The HDL-32E part classifies with the
 // consensus of three annealing runs (mrf.runs 3), the KITTI part with one.
 // Own executable (tests/cmake/daemon.cmake): the replaced operators must not disturb the other
 // tests. Usage: terraind_alloc_test MODEL_FILE OUT_DIR
@@ -16,6 +17,7 @@
 #include <new>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "terraind/config/config.hpp"
@@ -70,8 +72,10 @@ namespace {
 
 /// SemanticKITTI sequence 04 (traffic both ways) through the scan path with tracking on: the
 /// moving tracks reach the MRF prior and the planner (planner.avoid_moving), and from the
-/// fourth scan on nothing allocates.
-int kitti_traffic(const char* model, const std::filesystem::path& out) {
+/// fourth scan on nothing allocates. With `command_log` /dev/full the bus refuses every frame:
+/// each command is counted as failed and logged, and that costs no allocation either.
+int kitti_traffic(const char* model, const std::filesystem::path& command_log) {
+  const bool refused = command_log == "/dev/full";
   using namespace terraind;
   const config::Config cfg = config::load_file(test::source_dir() / "config/examples/hdl64e-kitti.yaml",
                                                {std::string("model.path=") + model, "tracking.enabled=true"});
@@ -85,7 +89,7 @@ int kitti_traffic(const char* model, const std::filesystem::path& out) {
   }
   daemon::StageOptions so;
   so.replay = true;
-  so.command_log = out / "commands-kitti.log";
+  so.command_log = command_log;
   daemon::Stages stages = daemon::make_stages(cfg, so);
   if (!stages.terrain || !stages.planner || !stages.command) {
     std::fprintf(stderr, "FAIL: a stage this test needs is absent\n");
@@ -95,17 +99,37 @@ int kitti_traffic(const char* model, const std::filesystem::path& out) {
   RtLog log(1024, LogLevel::Info);
   daemon::Perception perception(cfg, std::move(stages), metrics, log, nullptr, nullptr, true);
   std::uint64_t objects = 0;
+  int bus_errors_logged = 0;
+  g_allocations = 0;
   for (std::size_t i = 0; i < scans.size(); ++i) {
     g_counting = i >= 3;
     const daemon::ScanView v{scans[i].data(), scans[i].size(), i, src.info(i).stamp_ns, false};
     perception.on_scan(v, monotonic_ns());
     g_counting = false;
     objects += metrics.plan_moving_objects.get();
-    while (log.front() != nullptr) log.pop();
+    for (const LogRecord* r = log.front(); r != nullptr; r = log.front()) {
+      if (r->level == LogLevel::Error && std::string_view(r->text.data()).find("vehicle bus refused") != std::string_view::npos) {
+        ++bus_errors_logged;
+      }
+      log.pop();
+    }
   }
-  std::printf("SemanticKITTI 04: %zu scans, %llu tracks shown to move, %llu moving objects handed to the "
+  if (refused && (metrics.commands_failed.get() != scans.size() || metrics.commands_total.get() != 0 ||
+                  bus_errors_logged != 1)) {
+    std::fprintf(stderr, "FAIL: refused bus: %llu commands failed of %zu scans, %llu sent, %d logged\n",
+                 static_cast<unsigned long long>(metrics.commands_failed.get()), scans.size(),
+                 static_cast<unsigned long long>(metrics.commands_total.get()), bus_errors_logged);
+    return 1;
+  }
+  if (!refused && (metrics.commands_failed.get() != 0 || bus_errors_logged != 0)) {
+    std::fprintf(stderr, "FAIL: %llu commands failed on the log bus\n",
+                 static_cast<unsigned long long>(metrics.commands_failed.get()));
+    return 1;
+  }
+  std::printf("SemanticKITTI 04%s: %zu scans, %llu tracks shown to move, %llu moving objects handed to the "
               "planner over the scans, %llu allocations from the fourth scan on\n",
-              scans.size(), static_cast<unsigned long long>(metrics.tracks_confirmed.get()),
+              refused ? " (the bus refusing every frame)" : "", scans.size(),
+              static_cast<unsigned long long>(metrics.tracks_confirmed.get()),
               static_cast<unsigned long long>(objects), static_cast<unsigned long long>(g_allocations.load()));
   if (metrics.tracks_confirmed.get() == 0 || objects == 0) {
     std::fprintf(stderr, "FAIL: no moving track reached the planner\n");
@@ -246,5 +270,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("OK: zero heap allocations over %llu scans\n", static_cast<unsigned long long>(scans));
-  return kitti_traffic(argv[1], out);
+  if (const int r = kitti_traffic(argv[1], out / "commands-kitti.log"); r != 0) return r;
+  return kitti_traffic(argv[1], "/dev/full");
 }

@@ -5,12 +5,15 @@
 // - the rx thread: ppoll(2) fails (EINVAL: more descriptors than RLIMIT_NOFILE) at once on
 //   every call; the thread counts it and pauses instead of spinning on its core, and receives
 //   again once the limit is back.
+// And clients of the status endpoint that hold connections open without a request.
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <cstring>
 #include <fstream>
+#include <vector>
 
 #include "daemon_test_util.hpp"
 
@@ -94,6 +97,79 @@ TEST(DaemonStatus, AcceptFailingForWantOfDescriptorsIsRetriedAndTheEndpointComes
   EXPECT_EQ(d.wait(15s), 0) << t::slurp(dir / "terraind.log");
   const std::string log = t::slurp(dir / "terraind.log");
   EXPECT_NE(log.find("status endpoint: accept failed"), std::string::npos) << log;
+}
+
+namespace {
+
+/// A TCP connection to 127.0.0.1:port that sends nothing.
+int idle_client(std::uint16_t port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << std::strerror(errno);
+  return fd;
+}
+
+/// Seconds until the peer closes `fd` (recv returns 0 or an error), or -1 after `limit_s`.
+double seconds_until_closed(int fd, double limit_s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  pollfd p{fd, POLLIN, 0};
+  const int r = ::poll(&p, 1, static_cast<int>(limit_s * 1000));
+  if (r <= 0) return -1.0;
+  char c = 0;
+  if (::recv(fd, &c, 1, MSG_DONTWAIT) > 0) return -1.0;  // it sent something: not closed
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::size_t open_descriptors(pid_t pid) {
+  std::size_t n = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd")) ++n;
+  return n;
+}
+
+}  // namespace
+
+// Clients that connect and send nothing hold a descriptor each: they are closed after
+// status.client_timeout_s, and beyond status.max_clients a new one is closed at once, so no
+// number of them exhausts the daemon's descriptors or keeps the endpoint dark.
+TEST(DaemonStatus, IdleClientsAreClosedAndTheirNumberIsBounded) {
+  const t::TempDir dir("status-idle");
+  t::LoopbackDaemon ld(dir.path(), {"status.grid_publish_address=", "model.path=", "status.client_timeout_s=1",
+                                    "status.max_clients=4"});
+  ASSERT_TRUE(ld.notify.wait_for("READY=1", 20s)) << "see " << (dir / "terraind.log");
+  int code = 0;
+  (void)t::http_get(ld.status_port, "/metrics", &code);
+  ASSERT_EQ(code, 200);
+  const std::size_t fds_before = open_descriptors(ld.child.pid());
+  std::vector<int> idle;
+  for (int i = 0; i < 4; ++i) idle.push_back(idle_client(ld.status_port));
+  std::this_thread::sleep_for(200ms);  // accepted, each waiting for its request
+  EXPECT_EQ(open_descriptors(ld.child.pid()), fds_before + 4);
+  // A fifth and a sixth: turned away at once.
+  for (int i = 0; i < 2; ++i) {
+    const int extra = idle_client(ld.status_port);
+    const double closed = seconds_until_closed(extra, 0.8);
+    EXPECT_GE(closed, 0.0) << "connection beyond status.max_clients not closed";
+    ::close(extra);
+  }
+  // The four: closed by the daemon after about the timeout, not before.
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const int fd : idle) {
+    EXPECT_GE(seconds_until_closed(fd, 5.0), 0.0) << "an idle client was never closed";
+    ::close(fd);
+  }
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_GT(waited, 0.3);  // of the 1 s timeout, 0.2 + about 0.8 s had passed at t0 at most
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(open_descriptors(ld.child.pid()), fds_before);
+  const auto m = t::parse_metrics(t::http_get(ld.status_port, "/metrics", &code));
+  ASSERT_EQ(code, 200);
+  EXPECT_EQ(m.at("terraind_status_clients_refused_total"), 2.0);
+  ld.child.terminate();
+  EXPECT_EQ(ld.child.wait(15s), 0) << t::slurp(dir / "terraind.log");
+  EXPECT_NE(t::slurp(dir / "terraind.log").find("one refused"), std::string::npos);
 }
 
 TEST(DaemonRx, AFailingLidarSocketIsCountedAndPausedOnNotSpunOn) {

@@ -47,6 +47,32 @@ struct GridReceiver {
   }
 };
 
+/// Sends `count` datagrams of `size` bytes to 127.0.0.1:port from the loopback address `from`
+/// (all of 127/8 is this host). Returns the number sent.
+int send_from(const char* from, std::uint16_t port, std::size_t size, int count) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in src{};
+  src.sin_family = AF_INET;
+  ::inet_pton(AF_INET, from, &src.sin_addr);
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&src), sizeof src) != 0) {
+    ::close(fd);
+    return 0;
+  }
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(port);
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const std::vector<std::uint8_t> bytes(size, 0xAB);
+  int sent = 0;
+  for (int i = 0; i < count; ++i) {
+    sent += ::sendto(fd, bytes.data(), size, 0, reinterpret_cast<sockaddr*>(&to), sizeof to) ==
+                    static_cast<ssize_t>(size) ? 1 : 0;
+    std::this_thread::sleep_for(1ms);
+  }
+  ::close(fd);
+  return sent;
+}
+
 }  // namespace
 
 TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
@@ -60,7 +86,7 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   const auto can_log = dir / "commands.log";
   t::Child d({TERRAIND_BINARY, "run", "--config",
               (t::source_dir() / "config/examples/loopback.yaml").string(), "--set",
-              "lidar.port=" + std::to_string(lidar_port), "--set",
+              "lidar.port=" + std::to_string(lidar_port), "--set", "lidar.source_address=127.0.0.1", "--set",
               "status.address=127.0.0.1:" + std::to_string(status_port), "--set",
               "status.grid_publish_address=127.0.0.1:" + std::to_string(grids.port), "--set",
               "can.log_path=" + can_log.string(), "--set", "model.path=" + model.string()},
@@ -71,6 +97,12 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   const std::size_t sent = t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"),
                                            lidar_port, 1.0);
   ASSERT_EQ(sent, 2702U);
+  // A foreign sender's datagrams (from 127.0.0.2, not lidar.source_address) and the sensor's
+  // own of the wrong size: each dropped under its own reason, every one counted.
+  const int foreign = send_from("127.0.0.2", lidar_port, 1206, 30);
+  const int wrong_size = send_from("127.0.0.1", lidar_port, 100, 25);
+  ASSERT_EQ(foreign, 30);
+  ASSERT_EQ(wrong_size, 25);
 
   // Wait until every received datagram is accounted for (decoded or dropped) and the ring is
   // empty: then the counters must add up exactly.
@@ -79,15 +111,21 @@ TEST(DaemonE2E, LoopbackCaptureThroughRunCountsAddUpAndExitsCleanly) {
   auto m = *settled;
   const double rx = m["terraind_packets_received_total"];
   double dropped = 0;
-  for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder", "late_or_duplicate"}) {
+  for (const char* r : {"ring_full", "oversized", "not_lidar", "malformed", "no_decoder", "late_or_duplicate",
+                        "other_sender"}) {
     const std::string key = std::string("terraind_packets_dropped_total{reason=\"") + r + "\"}";
     ASSERT_EQ(m.count(key), 1U) << key;
     dropped += m[key];
   }
   EXPECT_EQ(rx, m["terraind_packets_decoded_total"] + dropped);
-  EXPECT_LE(rx, static_cast<double>(sent));  // loopback may drop in the kernel, never invent
+  EXPECT_LE(rx, static_cast<double>(sent) + foreign + wrong_size);  // loopback may drop in the kernel, never invent
   EXPECT_GE(m["terraind_packets_decoded_total"], 2000.0);
   EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"no_decoder\"}"], 0.0);
+  EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"other_sender\"}"], 30.0);
+  EXPECT_EQ(m["terraind_packets_dropped_total{reason=\"not_lidar\"}"], 25.0);
+  EXPECT_EQ(m["terraind_commands_failed_total"], 0.0);
+  EXPECT_EQ(m.count("terraind_commands_failed_total"), 1U);
+  EXPECT_GE(m["terraind_grids_published_total"], m["terraind_scans_total"]);
   // Every revolution completes; on a loaded machine some are dropped whole (counted) so the
   // pipeline keeps up, but most are processed.
   EXPECT_GE(m["terraind_scans_total"] + m["terraind_scans_dropped_total"], 15.0)

@@ -45,7 +45,8 @@ class CanLogBus final : public CanBus {
   int send(const CanFrame& frame) override {
     if (frame.dlc > 8) {
       ++stats_.send_errors;
-      error_ = "dlc above 8";
+      fail_ = "dlc above 8";
+      fail_errno_ = 0;
       return -1;
     }
     CanFrame f = frame;
@@ -56,8 +57,9 @@ class CanLogBus final : public CanBus {
     if (w != static_cast<ssize_t>(n)) {
       stats_.last_errno = errno;
       ++stats_.send_errors;
-      error_ = std::string("can log: write to '") + path_.string() + "' failed: " +
-               (w < 0 ? std::strerror(errno) : "short write");
+      // No message built here: a refused frame costs no allocation (error() formats it).
+      fail_ = "write failed";
+      fail_errno_ = w < 0 ? errno : 0;
       return -1;
     }
     ++stats_.sent;
@@ -65,7 +67,11 @@ class CanLogBus final : public CanBus {
   }
   int receive(CanFrame&, std::int64_t) override { return 0; }
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override { return error_; }
+  std::string error() const override {
+    if (fail_ == nullptr) return {};
+    return std::string("can log: ") + fail_ + " on '" + path_.string() + "': " +
+           (fail_errno_ != 0 ? std::strerror(fail_errno_) : "short write");
+  }
   std::string name() const override { return "log:" + path_.string(); }
 
  private:
@@ -73,7 +79,8 @@ class CanLogBus final : public CanBus {
   std::string iface_;
   int fd_ = -1;
   CanBusStats stats_;
-  std::string error_;
+  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
+  int fail_errno_ = 0;
 };
 
 }  // namespace

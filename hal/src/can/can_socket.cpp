@@ -72,7 +72,8 @@ class CanSocketBus final : public CanBus {
   int send(const CanFrame& frame) override {
     if (frame.dlc > 8) {
       ++stats_.send_errors;
-      error_ = "can socket: dlc above 8";
+      fail_ = "dlc above 8";
+      fail_errno_ = 0;
       return -1;
     }
     CanFrame f = frame;
@@ -91,20 +92,25 @@ class CanSocketBus final : public CanBus {
     }
     if (w < 0 && errno == ECONNREFUSED) ++stats_.no_ack;
     ++stats_.send_errors;
-    error_ = "can socket: send to " + address_ + ": " +
-             (w < 0 ? std::string(std::strerror(errno)) : std::string("short write"));
+    fail_ = "send failed";  // formatted by error(): a refused frame costs no allocation
+    fail_errno_ = w < 0 ? errno : 0;
     return -1;
   }
   int receive(CanFrame&, std::int64_t) override { return 0; }
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override { return error_; }
+  std::string error() const override {
+    if (fail_ == nullptr) return {};
+    return std::string("can socket: ") + fail_ + " to " + address_ + ": " +
+           (fail_errno_ != 0 ? std::strerror(fail_errno_) : "short write");
+  }
   std::string name() const override { return "socket:" + address_; }
 
  private:
   std::string address_;
   int fd_ = -1;
   CanBusStats stats_;
-  std::string error_;
+  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
+  int fail_errno_ = 0;
 };
 
 }  // namespace

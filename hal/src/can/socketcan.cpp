@@ -75,7 +75,8 @@ class SocketCanBus final : public CanBus {
   int send(const CanFrame& f) override {
     if (f.dlc > 8 || f.error) {
       ++stats_.send_errors;
-      error_ = "socketcan: refusing to send an error frame or dlc > 8";
+      fail_ = "refusing to send an error frame or dlc > 8 on";
+      fail_errno_ = 0;
       return -1;
     }
     can_frame cf{};
@@ -94,7 +95,8 @@ class SocketCanBus final : public CanBus {
       return 0;
     }
     ++stats_.send_errors;
-    error_ = std::string("socketcan: write on '") + iface_ + "': " + std::strerror(errno);
+    fail_ = w < 0 ? "write on" : "short write on";  // formatted by error(): no allocation here
+    fail_errno_ = w < 0 ? errno : 0;
     return -1;
   }
 
@@ -122,7 +124,8 @@ class SocketCanBus final : public CanBus {
       if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return 0;
       stats_.last_errno = errno;
       ++stats_.receive_errors;
-      error_ = std::string("socketcan: read on '") + iface_ + "': " + std::strerror(errno);
+      fail_ = "read on";
+      fail_errno_ = errno;
       return -1;
     }
     if (n != static_cast<ssize_t>(sizeof(cf)) || cf.can_dlc > 8) {
@@ -154,7 +157,11 @@ class SocketCanBus final : public CanBus {
   }
 
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override { return error_; }
+  std::string error() const override {
+    if (fail_ == nullptr) return {};
+    return std::string("socketcan: ") + fail_ + " '" + iface_ + "'" +
+           (fail_errno_ != 0 ? std::string(": ") + std::strerror(fail_errno_) : std::string());
+  }
   std::string name() const override { return "socketcan:" + iface_; }
 
  private:
@@ -174,7 +181,8 @@ class SocketCanBus final : public CanBus {
   std::string iface_;
   int fd_ = -1;
   CanBusStats stats_;
-  std::string error_;
+  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
+  int fail_errno_ = 0;
 };
 
 }  // namespace

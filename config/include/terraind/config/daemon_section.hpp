@@ -39,6 +39,8 @@ struct StatusConfig {
   std::string address = "127.0.0.1:8080";  ///< host:port of /metrics and /, empty = off
   std::string grid_publish_address;        ///< host:port of the grid datagram socket, empty = off
   double period_s = 0.5;                   ///< telemetry tick: metrics snapshot, grid publish
+  double client_timeout_s = 5.0;           ///< a client's request, and its reply, within this
+  int max_clients = 16;                    ///< connections open at once; more are refused
 };
 
 struct LogConfig {

@@ -116,6 +116,9 @@ class Perception {
   void note_front_end();
   void run_scan(const ScanView& scan, std::int64_t arrival_mono_ns, std::int64_t front_cpu_ns);
   void poll_radar();
+  /// Counts a command stage's result (>= 0 sent, < 0 refused by the bus); a refusal is logged
+  /// the first time and every 100th after, without allocating.
+  void count_command(int result);
 
   Stages stages_;
   PipelineMetrics& m_;

@@ -162,8 +162,9 @@ enum class DropReason : int {
   NoDecoder,      ///< no decoding stage in this build: counted, never turned into points
   Late,           ///< decoded, but at or behind the last packet assembled: a duplicate or
                   ///< a packet overtaken on the way (ScanStats::late_or_duplicate)
+  OtherSender,    ///< from another source address than lidar.source_address (rx side)
 };
-inline constexpr int kNumDropReasons = 6;
+inline constexpr int kNumDropReasons = 7;
 [[nodiscard]] std::string_view drop_reason_name(DropReason r) noexcept;
 
 /// The egomotion EKF's serial inputs (docs/egomotion.md "In the daemon").
@@ -195,7 +196,8 @@ inline constexpr int kNumEkfOutcomes = 5;
 
 /// Everything the status endpoint, metrics.json and the watchdog read.
 struct PipelineMetrics {
-  // rx thread writes these two groups' RingFull / Oversized and `received`.
+  // rx thread writes these two groups' RingFull / Oversized / OtherSender and `received`;
+  // each Counter has one writer thread.
   Counter packets_received;
   std::array<Counter, kNumDropReasons> packets_dropped{};
   Counter socket_errors;        ///< failed reads of the lidar sockets (rx thread; it pauses 10 ms)
@@ -253,6 +255,7 @@ struct PipelineMetrics {
   std::atomic<std::int64_t> last_scan_done_ns{0};  ///< monotonic time the last scan finished
   // telemetry thread writes this one.
   Counter status_accept_errors; ///< failed accepts of the status endpoint (each retried)
+  Counter status_clients_refused; ///< connections closed at once: status.max_clients were open
   std::array<StageStats, kNumStages> stages{};
 
   [[nodiscard]] StageStats& stage(Stage s) noexcept { return stages[static_cast<std::size_t>(s)]; }
@@ -270,13 +273,22 @@ struct PipelineMetrics {
   /// Records one end-to-end sample and keeps the consecutive-miss runs.
   void record_end_to_end(std::int64_t wall_ns, std::int64_t cpu_ns) noexcept {
     if (stage(Stage::EndToEnd).record(wall_ns, cpu_ns)) {
-      miss_run_current.add();
-      if (miss_run_current.get() > miss_run_longest.get()) {
-        miss_run_longest.set(miss_run_current.get());
-      }
+      add_to_miss_run();
     } else {
       miss_run_current.set(0);
     }
+  }
+  /// A scan skipped whole (scans_dropped): it got no command, so it missed its deadline too.
+  /// No time sample: it has no end-to-end time.
+  void record_end_to_end_dropped() noexcept {
+    stage(Stage::EndToEnd).misses.add();
+    add_to_miss_run();
+  }
+
+ private:
+  void add_to_miss_run() noexcept {
+    miss_run_current.add();
+    if (miss_run_current.get() > miss_run_longest.get()) miss_run_longest.set(miss_run_current.get());
   }
 };
 
