@@ -1,6 +1,8 @@
 // terraind replay: the same Perception object as `terraind run`, fed from a pcap capture or a
 // folder of KITTI-layout scans instead of the rx thread. Writes into --out:
-//   grids/NNNNNN.{pgm,yaml,png}, points/NNNNNN.u8 (one per processed scan, NNNNNN = scan index),
+//   grids/NNNNNN.{pgm,yaml,png}, points/NNNNNN.u8 (one per processed scan, NNNNNN = scan index:
+//   the revolution's number in a capture; a scan folder's file number, so points/000104.u8
+//   goes with 000104.bin and labels/000104.label),
 //   commands.log (can-utils log, stamped with the capture's clock), metrics.json.
 // As fast as possible by default; --realtime paces datagrams (or scans) at the capture's own
 // timing. Grids, per-point labels and command payloads depend only on the input, the seed and
@@ -218,6 +220,13 @@ int replay(int argc, char** argv) {
     const double period_s = 60.0 / cfg.lidar.rpm;
     std::vector<Point> pts;
     pts.reserve(src.max_points());
+    // Outputs are named by the scans' own numbers when every file has one and they rise with
+    // the name order (distinct); otherwise by position in the folder.
+    bool by_number = true;
+    for (std::size_t i = 0; i < src.size(); ++i) {
+      by_number = by_number && src.info(i).number >= 0 && (i == 0 || src.info(i).number > src.info(i - 1).number);
+    }
+    if (!by_number) logger->info("scan folder: outputs named by position (not every scan file is numbered in order)");
     for (std::size_t i = 0; i < src.size() && daemon::g_stop_signal.load() == 0; ++i) {
       if (src.read(i, pts) != hal::ScanReadStatus::Ok) throw std::runtime_error(src.error());
       // The folder's clock: times.txt when it has one, else the index times the scan period.
@@ -225,7 +234,8 @@ int replay(int argc, char** argv) {
           src.info(i).has_stamp ? src.info(i).stamp_ns
                                 : static_cast<std::int64_t>(static_cast<double>(i) * period_s * 1e9);
       if (realtime) std::this_thread::sleep_until(t_start + std::chrono::nanoseconds(stamp_ns));
-      daemon::ScanView v{pts.data(), pts.size(), i, stamp_ns, false};
+      const std::uint64_t index = by_number ? static_cast<std::uint64_t>(src.info(i).number) : i;
+      daemon::ScanView v{pts.data(), pts.size(), index, stamp_ns, false};
       perception.on_scan(v, monotonic_ns());
       drain(log, *logger);
     }

@@ -300,6 +300,17 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
   // Stamped with the folder's clock (times.txt of KITTI odometry starts at 0 s).
   EXPECT_EQ(a.at("commands.log").rfind("(0000000000.000000) can0 100#", 0), 0U)
       << a.at("commands.log").substr(0, 80);
+  // Files that are not all numbered: the outputs go by position in the folder, as logged.
+  const fs::path mixed = dir / "mixed";
+  fs::create_directories(mixed);
+  fs::copy_file(scans / "000003.bin", mixed / "000003.bin");
+  fs::copy_file(scans / "000004.bin", mixed / "scan-b.bin");
+  ASSERT_EQ(replay(dir / "m", model, "1", "--scans", mixed, "hdl64e-kitti.yaml"), 0);
+  const auto m = outputs(dir / "m");
+  EXPECT_EQ(m.count("points/000000.u8"), 1U);
+  EXPECT_EQ(m.count("points/000001.u8"), 1U);
+  EXPECT_EQ(m.count("points/000003.u8"), 0U);
+  EXPECT_NE(slurp(dir.string() + "/m.log").find("outputs named by position"), std::string::npos);
 }
 
 // A folder of scans from a lidar that is no Velodyne (RELLIS-3D's Ouster OS1-64, KITTI layout)
@@ -320,10 +331,12 @@ TEST(DaemonReplay, AScanFolderOfAnotherLidarNeedsNoVelodyneDecoder) {
                           (dir / "c.u8").string() + " --grid-out " + (dir / "c").string() + " > " +
                           (dir / "c.log").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(dir / "c.log");
-  const std::string replayed = slurp(dir / "a" / "points" / "000000.u8");
+  // Named by the scan's own number, so that they pair with 000104.label.
+  EXPECT_FALSE(fs::exists(dir / "a" / "points" / "000000.u8"));
+  const std::string replayed = slurp(dir / "a" / "points" / "000104.u8");
   EXPECT_EQ(replayed.size(), 131072U);
   EXPECT_EQ(replayed, slurp(dir / "c.u8"));
-  EXPECT_EQ(slurp(dir / "a" / "grids" / "000000.pgm"), slurp(dir / "c.pgm"));
+  EXPECT_EQ(slurp(dir / "a" / "grids" / "000104.pgm"), slurp(dir / "c.pgm"));
   const std::string mj = slurp(dir / "a" / "metrics.json");
   EXPECT_NE(mj.find("\"scans_total\": 1"), std::string::npos) << mj;
   // The nine runs of rellis-os1.yaml disagree on some cells; classify says on how many.

@@ -125,12 +125,15 @@ ScanFolderSource::ScanFolderSource(const ScanFolderConfig& config) : cfg_(config
   if (files_.empty()) throw std::runtime_error("scan folder: no .bin scans in " + scan_dir_.string());
   std::sort(files_.begin(), files_.end(),
             [](const ScanFileInfo& a, const ScanFileInfo& b) { return a.file.filename() < b.file.filename(); });
-  for (const auto& f : files_) max_points_ = std::max<std::size_t>(max_points_, f.bytes / kPointBytes);
+  for (auto& f : files_) {
+    max_points_ = std::max<std::size_t>(max_points_, f.bytes / kPointBytes);
+    f.number = scan_number(f.file);
+  }
 
   if (!times.empty() && fs::exists(times, ec)) {
     const std::vector<double> t = read_times(times);
     for (auto& f : files_) {
-      const long long k = scan_number(f.file);
+      const long long k = f.number;
       if (k < 0) continue;  // not a numbered scan: no time for it
       if (static_cast<std::size_t>(k) >= t.size()) {
         throw std::runtime_error("scan folder: " + times.string() + " has " + std::to_string(t.size()) +

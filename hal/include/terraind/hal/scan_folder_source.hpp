@@ -35,6 +35,7 @@ struct ScanFileInfo {
   std::uintmax_t bytes = 0;
   bool has_stamp = false;
   std::int64_t stamp_ns = 0;  ///< from times.txt (seconds since the sequence start)
+  long long number = -1;      ///< NNNNNN of NNNNNN.bin; -1 when the name is not a number
 };
 
 struct ScanFolderStats {
