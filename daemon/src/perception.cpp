@@ -69,8 +69,14 @@ void Perception::poll_radar() {
   std::int64_t t = 0;
   double v = 0.0;
   if (!radar_ || !stages_.command || !stages_.command->speed_pulses(edges, t)) return;
+  NavSensorMetrics& rm = m_.nav[static_cast<std::size_t>(NavSensor::Radar)];
+  std::uint64_t queue_full = 0, read_errors = 0;
+  if (stages_.command->pulse_faults(queue_full, read_errors)) {
+    rm.bad.set(queue_full);  // edges possibly lost: the kernel's queue was full when read
+    rm.read_errors.set(read_errors);
+  }
   if (radar_->update(edges, t, v)) {
-    m_.nav[static_cast<std::size_t>(NavSensor::Radar)].messages.add();
+    rm.messages.add();
     radar_sink_->put({egomotion::NavKind::Speed, t, {v, 0.0, 0.0}, radar_sigma_mps_, 0.0});
   }
 }

@@ -487,6 +487,13 @@ class VehicleCommand final : public CommandStage {
   [[nodiscard]] bool speed_pulses(std::uint64_t& edges, std::int64_t& polled_ns) const override {
     return has_pulse_line_ && link_.speed_pulses(edges, polled_ns);
   }
+  [[nodiscard]] bool pulse_faults(std::uint64_t& queue_full, std::uint64_t& read_errors) const override {
+    const hal::GpioStats* g = link_.gpio_stats();
+    if (!has_pulse_line_ || g == nullptr) return false;
+    queue_full = g->pulse_queue_full;
+    read_errors = g->pulse_read_errors;
+    return true;
+  }
   [[nodiscard]] std::int64_t period_ns() const override { return period_ns_; }
 
  private:

@@ -173,6 +173,11 @@ class CommandStage {
   [[nodiscard]] virtual bool speed_pulses(std::uint64_t& /*edges*/, std::int64_t& /*polled_ns*/) const {
     return false;
   }
+  /// The pulse line's trouble as of the last poll: reads that came back with the kernel's whole
+  /// event queue (edges behind them may be lost) and failed reads; false without a line.
+  [[nodiscard]] virtual bool pulse_faults(std::uint64_t& /*queue_full*/, std::uint64_t& /*read_errors*/) const {
+    return false;
+  }
 };
 
 struct Stages {

@@ -29,6 +29,10 @@ struct GpioStats {
   std::uint64_t read_errors = 0;       ///< each one is reported as e-stop active (fail-safe)
   std::uint64_t write_errors = 0;
   std::uint64_t pulse_edges = 0;       ///< edges counted on the ground-speed line
+  /// gpiod: reads of the pulse line that returned the kernel's whole queue (16 events): edges
+  /// behind them may have been lost (the counting thread woke too late).
+  std::uint64_t pulse_queue_full = 0;
+  std::uint64_t pulse_read_errors = 0;  ///< gpiod: failed waits / reads of the pulse line
 };
 
 struct GpioOpenError : std::runtime_error {
@@ -43,7 +47,8 @@ class VehicleGpio {
   [[nodiscard]] virtual int read_estop() = 0;
   /// Sets the system-OK output (true = OK, driving). False when the write failed.
   virtual bool set_system_ok(bool ok) = 0;
-  /// Collects pending edges on the pulse line; returns the total counted so far.
+  /// The edges counted on the pulse line so far (gpiod: by a counting thread of its own, as
+  /// they come; file: the changes seen at each poll), and updates stats().
   virtual std::uint64_t poll_speed_pulses() = 0;
   [[nodiscard]] virtual const GpioStats& stats() const = 0;
   [[nodiscard]] virtual std::string name() const = 0;

@@ -38,6 +38,8 @@ class VehicleLink {
   void shutdown(std::int64_t now_ns, std::int64_t stamp_ns = 0);
 
   [[nodiscard]] const VehicleLinkStats& stats() const { return stats_; }
+  /// The GPIO lines' counts as of the last tick; nullptr without GPIO.
+  [[nodiscard]] const GpioStats* gpio_stats() const { return gpio_ != nullptr ? &gpio_->stats() : nullptr; }
   /// The ground-speed pulse line's edges counted so far and the tick (now_ns) that polled
   /// them last; false without GPIO or before the first tick.
   [[nodiscard]] bool speed_pulses(std::uint64_t& edges, std::int64_t& polled_ns) const {
