@@ -104,6 +104,16 @@ std::string TtySerialPort::open_configured() {
     ::close(fd);
     return where + ": cannot set raw mode at " + std::to_string(baud_) + " baud: " + why;
   }
+  // tcsetattr succeeds when any of the settings took (POSIX): read them back, so that a
+  // driver that cannot run at the rate is named here, not later as checksum failures.
+  termios got{};
+  if (::tcgetattr(fd, &got) != 0 || ::cfgetispeed(&got) != static_cast<speed_t>(speed_) ||
+      ::cfgetospeed(&got) != static_cast<speed_t>(speed_) || (got.c_cflag & CSIZE) != CS8 ||
+      (got.c_lflag & ICANON) != 0) {
+    ::close(fd);
+    return where + ": the driver did not take raw 8N1 at " + std::to_string(baud_) +
+           " baud (the settings read back differ)";
+  }
   // Bytes that came in before the port was configured belong to no known rate: drop them.
   ::tcflush(fd, TCIFLUSH);
   fd_ = fd;
