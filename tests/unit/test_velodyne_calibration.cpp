@@ -143,6 +143,14 @@ TEST(VelodyneCalibration, RejectsMalformedFilesNamingLaserAndField) {
     EXPECT_NE(e.find("laser 5"), std::string::npos) << e;
     EXPECT_NE(e.find("missing mandatory field rotCorrection_"), std::string::npos) << e;
   }
+  {  // laser 0 disabled: the enabled lasers that lead the table are none (found by fuzzing)
+    std::string bad = xml;
+    const auto at = bad.find("<item>1</item>", bad.find("<enabled_"));
+    ASSERT_NE(at, std::string::npos);
+    bad.replace(at, 14, "<item>0</item>");
+    const auto e = error_of(bad, true, vd::SensorModel::Unknown);
+    EXPECT_NE(e.find("no enabled lasers"), std::string::npos) << e;
+  }
   {  // a rotational correction beyond half a turn (the decoder folds the azimuth once)
     std::string bad = xml;
     const auto at = bad.find("<rotCorrection_>0</rotCorrection_>", bad.find("<id_>5</id_>"));

@@ -51,6 +51,8 @@ std::optional<double> to_double(std::string_view s) {
 Calibration finish(Calibration cal, std::size_t real_count, SensorModel expected,
                    const std::string& origin) {
   if (cal.lasers.empty()) fail(origin, "no lasers");
+  // (a db.xml whose enabled_ starts with 0 leaves none: its lasers are padding from the first)
+  if (real_count == 0) fail(origin, "no enabled lasers (enabled_ of laser 0 is 0)");
   cal.lasers.resize(real_count);
   if (expected != SensorModel::Unknown) {
     const std::size_t need = laser_count(expected);
