@@ -8,14 +8,7 @@
 namespace terraind::config {
 
 terrain::LabelMap load_label_map_string(const std::string& yaml, const std::string& origin) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::ParserException& e) {
-    std::ostringstream o;
-    o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
-    throw ConfigError(o.str());
-  }
+  const YAML::Node root = detail::load_document(yaml, origin);
   if (!root || !root.IsMap()) throw ConfigError(origin + ": a label map must be a YAML mapping");
   const detail::Context ctx{origin, {}};
   detail::MapReader r(root, "", ctx);
@@ -30,7 +23,9 @@ terrain::LabelMap load_label_map_string(const std::string& yaml, const std::stri
       {"street", 1}, {"rough", 2}, {"obstacle", 3}, {"ignore", terrain::LabelMap::kIgnored}};
   for (const auto& [key, code] : sets) {
     std::vector<int> ids;
-    r.get(key, ids, 0, 65535);
+    const bool given = r.get(key, ids, 0, 65535);
+    r.require(given || code == terrain::LabelMap::kIgnored, key,
+              "missing: a label map lists the class ids of street, rough and obstacle ([] for none)");
     for (int id : ids) {
       const auto u = static_cast<std::size_t>(id);
       if (listed[u]) r.fail(key, "class id " + std::to_string(id) + " is listed under two labels");

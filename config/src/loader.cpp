@@ -111,15 +111,7 @@ Config load_string(const std::string& yaml, const std::string& origin,
                    const std::filesystem::path& base_dir,
                    const std::vector<std::string>& overrides) {
   Context ctx{origin, base_dir};
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::ParserException& e) {
-    std::ostringstream o;
-    o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1)
-      << ": YAML syntax error: " << e.msg;
-    throw ConfigError(o.str());
-  }
+  YAML::Node root = detail::load_document(yaml, origin);
   if (root && !root.IsNull() && !root.IsMap()) {
     throw ConfigError(origin + ": the configuration must be a YAML mapping");
   }
@@ -127,10 +119,15 @@ Config load_string(const std::string& yaml, const std::string& origin,
 }
 
 Config load_file(const std::filesystem::path& file, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::exists(file, ec) && !std::filesystem::is_regular_file(file, ec)) {
+    throw ConfigError(file.string() + ": not a regular file (a configuration file is wanted)");
+  }
   std::ifstream in(file, std::ios::binary);
   if (!in) throw ConfigError(file.string() + ": cannot open configuration file");
   std::ostringstream ss;
   ss << in.rdbuf();
+  if (in.bad()) throw ConfigError(file.string() + ": cannot read configuration file");
   const auto base = std::filesystem::absolute(file).parent_path();
   return load_string(ss.str(), file.string(), base, overrides);
 }

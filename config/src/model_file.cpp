@@ -15,15 +15,9 @@ namespace {
 constexpr const char* kLabelKeys[] = {"", "street", "rough", "obstacle"};
 
 YAML::Node parse_yaml(const std::string& yaml, const std::string& origin) {
-  try {
-    YAML::Node root = YAML::Load(yaml);
-    if (!root || !root.IsMap()) throw ConfigError(origin + ": a model file must be a YAML mapping");
-    return root;
-  } catch (const YAML::ParserException& e) {
-    std::ostringstream o;
-    o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
-    throw ConfigError(o.str());
-  }
+  YAML::Node root = detail::load_document(yaml, origin);
+  if (!root || !root.IsMap()) throw ConfigError(origin + ": a model file must be a YAML mapping");
+  return root;
 }
 
 std::string read_text(const std::filesystem::path& file, const char* what) {

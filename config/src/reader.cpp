@@ -2,11 +2,31 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 
 namespace terraind::config::detail {
 
 namespace {
+/// A YAML integer as written: decimal, or hexadecimal with 0x (CAN ids). A leading zero is
+/// refused, not read as octal as strtoll's base 0 would (port 02370 would be 1272).
+bool parse_integer(const std::string& s, long long& out) {
+  std::size_t i = (!s.empty() && (s[0] == '-' || s[0] == '+')) ? 1 : 0;
+  int base = 10;
+  if (s.size() > i + 2 && s[i] == '0' && (s[i + 1] == 'x' || s[i + 1] == 'X')) {
+    base = 16;
+  } else if (s.size() > i + 1 && s[i] == '0') {
+    return false;
+  }
+  try {
+    std::size_t used = 0;
+    out = std::stoll(s, &used, base);
+    return used == s.size();
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
 std::string line_of(const YAML::Node& n) {
   const YAML::Mark m = n.Mark();
   if (m.is_null() || m.line < 0) return "";
@@ -22,6 +42,23 @@ MapReader::MapReader(YAML::Node node, std::string prefix, const Context& ctx)
     if (auto l = line_of(node_); !l.empty()) o << ":" << l;
     o << ": key '" << (prefix_.empty() ? "<root>" : prefix_) << "': expected a mapping";
     throw ConfigError(o.str());
+  }
+  // yaml-cpp keeps a key given twice and finds the first: the second would be dropped unseen.
+  if (node_ && node_.IsMap()) {
+    std::map<std::string, std::string> first_line;
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      if (!it->first.IsScalar()) continue;
+      const std::string k = it->first.Scalar();
+      const std::string l = line_of(it->first);
+      if (const auto [at, fresh] = first_line.emplace(k, l); !fresh) {
+        std::ostringstream o;
+        o << ctx_.origin;
+        if (!l.empty()) o << ":" << l;
+        o << ": key '" << full(k) << "' given twice";
+        if (!at->second.empty()) o << " (first on line " << at->second << ")";
+        throw ConfigError(o.str());
+      }
+    }
   }
 }
 
@@ -50,12 +87,30 @@ void MapReader::fail(const std::string& key, const std::string& what) const {
   throw ConfigError(where(key) + ": " + what);
 }
 
-YAML::Node MapReader::find(const std::string& key) {
+YAML::Node MapReader::find_section(const std::string& key) {
   read_.insert(key);
   if (!node_ || !node_.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
   const YAML::Node& cn = node_;
   YAML::Node n = cn[key];
+  // `status:` with its keys commented out is an empty section
   if (!n || n.IsNull()) return YAML::Node(YAML::NodeType::Undefined);
+  return n;
+}
+
+YAML::Node MapReader::find(const std::string& key) {
+  YAML::Node n = find_section(key);
+  if (n.IsDefined()) return n;
+  // `size_m:` or `size_m: ~` says nothing: refused, so that it is not taken for the default
+  if (node_ && node_.IsMap()) {
+    for (auto it = node_.begin(); it != node_.end(); ++it) {
+      if (!it->first.IsScalar() || it->first.Scalar() != key || !it->second.IsNull()) continue;
+      std::ostringstream o;
+      o << ctx_.origin;  // the key's own line: a missing value has none of its own
+      if (const auto l = line_of(it->first); !l.empty()) o << ":" << l;
+      o << ": key '" << full(key) << "': has no value (leave the key out for its default)";
+      throw ConfigError(o.str());
+    }
+  }
   return n;
 }
 
@@ -85,6 +140,7 @@ bool MapReader::get(const std::string& key, double& out, double lo, double hi) {
   double v = 0.0;
   try {
     std::size_t used = 0;
+    if (n.Scalar().find_first_of("xX") != std::string::npos) throw std::invalid_argument("hex");
     v = std::stod(n.Scalar(), &used);
     if (used != n.Scalar().size()) throw std::invalid_argument("trailing");
   } catch (const std::exception&) {
@@ -104,12 +160,8 @@ bool MapReader::get(const std::string& key, int& out, int lo, int hi) {
   if (!n.IsDefined()) return false;
   if (!n.IsScalar()) fail(key, "expected an integer");
   long long v = 0;
-  try {
-    std::size_t used = 0;
-    v = std::stoll(n.Scalar(), &used, 0);
-    if (used != n.Scalar().size()) throw std::invalid_argument("trailing");
-  } catch (const std::exception&) {
-    fail(key, "expected an integer, got '" + n.Scalar() + "'");
+  if (!parse_integer(n.Scalar(), v)) {
+    fail(key, "expected an integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
   }
   if (v < lo || v > hi) {
     fail(key, "value " + n.Scalar() + " out of range [" + std::to_string(lo) + ", " +
@@ -131,15 +183,11 @@ bool MapReader::get(const std::string& key, std::uint32_t& out, std::uint32_t lo
   YAML::Node n = find(key);
   if (!n.IsDefined()) return false;
   if (!n.IsScalar()) fail(key, "expected an integer");
-  unsigned long long v = 0;
-  try {
-    std::size_t used = 0;
-    if (!n.Scalar().empty() && n.Scalar()[0] == '-') throw std::invalid_argument("neg");
-    v = std::stoull(n.Scalar(), &used, 0);
-    if (used != n.Scalar().size()) throw std::invalid_argument("trailing");
-  } catch (const std::exception&) {
-    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "'");
+  long long parsed = 0;
+  if (!parse_integer(n.Scalar(), parsed) || parsed < 0) {
+    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
   }
+  const auto v = static_cast<unsigned long long>(parsed);
   if (v < lo || v > hi) {
     fail(key, "value " + n.Scalar() + " out of range [" + std::to_string(lo) + ", " +
                   std::to_string(hi) + "]");
@@ -152,14 +200,19 @@ bool MapReader::get(const std::string& key, std::uint64_t& out) {
   YAML::Node n = find(key);
   if (!n.IsDefined()) return false;
   if (!n.IsScalar()) fail(key, "expected an integer");
-  try {
-    std::size_t used = 0;
-    if (!n.Scalar().empty() && n.Scalar()[0] == '-') throw std::invalid_argument("neg");
-    out = std::stoull(n.Scalar(), &used, 0);
-    if (used != n.Scalar().size()) throw std::invalid_argument("trailing");
-  } catch (const std::exception&) {
-    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "'");
+  const std::string& t = n.Scalar();
+  bool ok = !t.empty() && t[0] != '-' && t[0] != '+' && (t.size() == 1 || t[0] != '0' || t[1] == 'x' || t[1] == 'X');
+  if (ok) {
+    try {
+      std::size_t used = 0;
+      const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
+      out = std::stoull(t, &used, hex ? 16 : 10);
+      ok = used == t.size();
+    } catch (const std::exception&) {
+      ok = false;
+    }
   }
+  if (!ok) fail(key, "expected a non-negative integer, got '" + t + "' (decimal, or hex with 0x; no leading zero)");
   return true;
 }
 
@@ -170,12 +223,8 @@ bool MapReader::get(const std::string& key, std::vector<int>& out, int lo, int h
   std::vector<int> v;
   for (const auto& e : n) {
     long long x = 0;
-    try {
-      std::size_t used = 0;
-      x = std::stoll(e.Scalar(), &used, 0);
-      if (used != e.Scalar().size()) throw std::invalid_argument("trailing");
-    } catch (const std::exception&) {
-      fail(key, "expected a list of integers, got '" + e.Scalar() + "'");
+    if (!e.IsScalar() || !parse_integer(e.Scalar(), x)) {
+      fail(key, "expected a list of integers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "' (decimal, or hex with 0x; no leading zero)");
     }
     if (x < lo || x > hi) fail(key, "list value " + e.Scalar() + " out of range");
     v.push_back(static_cast<int>(x));
@@ -268,13 +317,13 @@ bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allo
 }
 
 MapReader MapReader::sub(const std::string& key) {
-  YAML::Node n = find(key);
+  YAML::Node n = find_section(key);
   if (n.IsDefined() && !n.IsMap()) fail(key, "expected a mapping");
   return MapReader(n.IsDefined() ? n : YAML::Node(YAML::NodeType::Undefined), full(key), ctx_);
 }
 
 std::vector<MapReader> MapReader::sub_list(const std::string& key) {
-  YAML::Node n = find(key);
+  YAML::Node n = find_section(key);
   std::vector<MapReader> out;
   if (!n.IsDefined()) return out;
   if (!n.IsSequence()) fail(key, "expected a list of mappings");
@@ -286,8 +335,37 @@ std::vector<MapReader> MapReader::sub_list(const std::string& key) {
   return out;
 }
 
+YAML::Node load_document(const std::string& yaml, const std::string& origin) {
+  std::vector<YAML::Node> docs;
+  try {
+    docs = YAML::LoadAll(yaml);
+  } catch (const YAML::ParserException& e) {
+    std::ostringstream o;
+    o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
+    throw ConfigError(o.str());
+  }
+  if (docs.size() > 1) {
+    std::ostringstream o;
+    o << origin;
+    if (const auto l = line_of(docs[1]); !l.empty()) o << ":" << l;
+    o << ": a second YAML document (after ---): a file holds one";
+    throw ConfigError(o.str());
+  }
+  return docs.empty() ? YAML::Node() : docs.front();
+}
+
+void MapReader::require(bool ok, const std::string& key, const std::string& what) {
+  if (ok || has_deferred_) return;
+  has_deferred_ = true;
+  deferred_key_ = key;
+  deferred_what_ = what;
+}
+
 void MapReader::finish() const {
-  if (!node_ || !node_.IsMap()) return;
+  if (!node_ || !node_.IsMap()) {
+    if (has_deferred_) fail(deferred_key_, deferred_what_);
+    return;
+  }
   for (auto it = node_.begin(); it != node_.end(); ++it) {
     const std::string k = it->first.Scalar();
     if (read_.count(k) == 0) {
@@ -299,6 +377,7 @@ void MapReader::finish() const {
       throw ConfigError(o.str());
     }
   }
+  if (has_deferred_) fail(deferred_key_, deferred_what_);
 }
 
 }  // namespace terraind::config::detail

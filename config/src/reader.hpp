@@ -46,18 +46,28 @@ class MapReader {
   /// A list of mappings, one reader each (named key[0], key[1], ...); absent: empty.
   std::vector<MapReader> sub_list(const std::string& key);
   /// Throws ConfigError for every key that was not read (the first one found).
+  /// Unknown keys first (a misspelt key must be named as such, not blamed on the default it
+  /// left), then the first failed require().
   void finish() const;
+  /// A check across keys of this mapping (`ok` false: `what` is wrong with `key`), reported by
+  /// finish() after the unknown keys.
+  void require(bool ok, const std::string& key, const std::string& what);
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const;
   [[nodiscard]] std::string where(const std::string& key) const;
 
  private:
+  /// The value of `key`, Undefined when absent; a key given without a value fails.
   YAML::Node find(const std::string& key);
+  /// The same for a section: one given without keys is taken as empty (absent).
+  YAML::Node find_section(const std::string& key);
   std::string full(const std::string& key) const;
   YAML::Node node_;
   std::string prefix_;
   const Context& ctx_;
   std::set<std::string> read_;
+  bool has_deferred_ = false;
+  std::string deferred_key_, deferred_what_;
 };
 
 // Section parsers, one per area (config/src/section_*.cpp).
@@ -71,5 +81,10 @@ void parse_tracking(MapReader& root, Config& c);  // after parse_egomotion
 void parse_self_filter(MapReader& lidar, SelfFilterConfig& out);
 /// Cross-section checks after everything is read (e.g. deadline vs. scan period).
 void validate(const Context& ctx, const Config& c);
+
+/// Parses `yaml` (a configuration, model or label map) as one YAML document: a syntax error
+/// names its line and column, and a second document (after `---`), which YAML::Load would
+/// drop unseen, is refused naming its line. Empty text gives a null node.
+YAML::Node load_document(const std::string& yaml, const std::string& origin);
 
 }  // namespace terraind::config::detail

@@ -29,7 +29,7 @@ void parse_daemon(MapReader& root, Config& c) {
       std::ostringstream o;
       o << p.deadline_ms << " ms exceeds the scan period of " << period_ms
         << " ms (lidar.rpm " << c.lidar.rpm << ")";
-      r.fail("deadline_ms", o.str());
+      r.require(false, "deadline_ms", o.str());
     }
     r.get("packet_ring_slots", p.packet_ring_slots, 16, 1 << 20);
     r.get("max_backlog_scans", p.max_backlog_scans, 1, 64);

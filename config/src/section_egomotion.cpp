@@ -35,7 +35,7 @@ void parse_egomotion(MapReader& root, Config& c) {
   r.get("band_min_m", e.band_min_m, 0.0, 10.0);
   r.get("band_max_m", e.band_max_m, 0.0, 10.0);
   r.get("max_range_m", e.max_range_m, 5.0, 200.0);
-  if (e.band_max_m <= e.band_min_m) r.fail("band_max_m", "must exceed band_min_m");
+  r.require(e.band_max_m > e.band_min_m, "band_max_m", "must exceed band_min_m");
   r.get_enum("guess", e.guess, {"previous", "ekf"});
   r.get("ring_slots", e.ring_slots, 16, 1 << 20);
   r.get("lidar_gps", e.lidar_gps);
@@ -76,17 +76,14 @@ void parse_egomotion(MapReader& root, Config& c) {
     m.finish();
   }
   if (e.guess == "ekf") {
-    if (e.source != "icp") r.fail("guess", "ekf needs source: icp (the EKF's guess is where the ICP starts)");
-    if (e.imu.device.empty() && e.gps.device.empty() && !e.lidar_gps && e.radar_pulses_per_m <= 0.0) {
-      r.fail("guess", "ekf needs an input: set imu.device, gps.device, lidar_gps or radar_pulses_per_m");
-    }
+    r.require(e.source == "icp", "guess", "ekf needs source: icp (the EKF's guess is where the ICP starts)");
+    r.require(!(e.imu.device.empty() && e.gps.device.empty() && !e.lidar_gps && e.radar_pulses_per_m <= 0.0),
+              "guess", "ekf needs an input: set imu.device, gps.device, lidar_gps or radar_pulses_per_m");
   }
-  if (e.radar_pulses_per_m > 0.0 && (c.gpio.speed_pulse_line.empty() || c.gpio.backend == "none")) {
-    r.fail("radar_pulses_per_m", "needs the pulses: gpio.backend and gpio.speed_pulse_line");
-  }
-  if (e.lidar_gps && c.lidar.position_port == 0) {
-    r.fail("lidar_gps", "needs lidar.position_port (the position packets' port; 0 turns them off)");
-  }
+  r.require(!(e.radar_pulses_per_m > 0.0 && (c.gpio.speed_pulse_line.empty() || c.gpio.backend == "none")),
+            "radar_pulses_per_m", "needs the pulses: gpio.backend and gpio.speed_pulse_line");
+  r.require(!(e.lidar_gps && c.lidar.position_port == 0), "lidar_gps",
+            "needs lidar.position_port (the position packets' port; 0 turns them off)");
   r.finish();
 }
 

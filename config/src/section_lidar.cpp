@@ -29,7 +29,7 @@ void parse_lidar(MapReader& root, Config& c) {
   m.get("yaw_deg", l.mount.yaw_deg, -180.0, 180.0);
   m.finish();
   parse_self_filter(r, l.self_filter);
-  if (l.min_range_m >= l.max_range_m) r.fail("min_range_m", "must be below max_range_m");
+  r.require(l.min_range_m < l.max_range_m, "min_range_m", "must be below max_range_m");
   r.finish();
 }
 

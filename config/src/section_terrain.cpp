@@ -1,4 +1,6 @@
 // grid:, features:, mrf:, model: sections.
+#include <algorithm>
+
 #include "reader.hpp"
 #include "terraind/pipeline/mrf/problem.hpp"
 #include "terraind/pipeline/terrain/classifier.hpp"
@@ -76,6 +78,9 @@ void parse_terrain(MapReader& root, Config& c) {
           }
           r.fail("set", "unknown feature '" + name + "' (expected " + known + ")");
         }
+        if (std::count(f.set.begin(), f.set.end(), name) > 1) {
+          r.fail("set", "feature '" + name + "' listed twice (a model holds each feature once)");
+        }
       }
     }
     r.get("train_min_purity", f.train_min_purity, 0.0, 1.0);
@@ -107,7 +112,7 @@ void parse_terrain(MapReader& root, Config& c) {
     r.get("seed", m.seed);
     r.get("runs", m.runs, 1, terrain::kMaxRuns);
     r.get("warm_start", m.warm_start);
-    if (m.t_end > m.t_start) r.fail("t_end", "must not exceed t_start");
+    r.require(m.t_end <= m.t_start, "t_end", "must not exceed t_start");
     r.finish();
   }
   {

@@ -10,7 +10,7 @@ void parse_tracking(MapReader& root, Config& c) {
   r.get("prior", t.prior);
   r.get("min_height_m", t.min_height_m, 0.0, 5.0);
   r.get("max_height_m", t.max_height_m, 0.0, 10.0);
-  if (t.max_height_m <= t.min_height_m) r.fail("max_height_m", "must exceed min_height_m");
+  r.require(t.max_height_m > t.min_height_m, "max_height_m", "must exceed min_height_m");
   r.get("min_points", t.min_points, 1, 100000);
   r.get("max_extent_m", t.max_extent_m, 0.5, 100.0);
   r.get("max_tracks", t.max_tracks, 1, 4096);
@@ -24,12 +24,10 @@ void parse_tracking(MapReader& root, Config& c) {
   r.get("trail_max_age_s", t.trail_max_age_s, 0.1, 86400.0);
   r.get("max_prediction_s", t.max_prediction_s, 0.0, 60.0);
   r.get("prediction_step_s", t.prediction_step_s, 0.01, 10.0);
-  if (t.max_prediction_s / t.prediction_step_s > 1000.0) {
-    r.fail("prediction_step_s", "max_prediction_s / prediction_step_s must be at most 1000 steps");
-  }
-  if (t.enabled && c.egomotion.source != "icp") {
-    r.fail("enabled", "tracking needs egomotion.source: icp (tracks are kept in the frame the egomotion carries on)");
-  }
+  r.require(t.max_prediction_s / t.prediction_step_s <= 1000.0, "prediction_step_s",
+            "max_prediction_s / prediction_step_s must be at most 1000 steps");
+  r.require(!t.enabled || c.egomotion.source == "icp", "enabled",
+            "tracking needs egomotion.source: icp (tracks are kept in the frame the egomotion carries on)");
   r.finish();
 }
 

@@ -40,10 +40,10 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("moving_sigmas", p.moving_sigmas, 0.0, 10.0);
     r.get("moving_clearance_m", p.moving_clearance_m, 0.0, 20.0);
     r.get("moving_clearance_cost", p.moving_clearance_cost, 0.0, 1000.0);
-    if (!(p.slow_speed_mps < p.medium_speed_mps)) r.fail("medium_speed_mps", "must exceed slow_speed_mps");
-    if (!(p.medium_speed_mps < p.fast_speed_mps)) r.fail("fast_speed_mps", "must exceed medium_speed_mps");
-    if (!(p.cost_street <= p.cost_rough)) r.fail("cost_rough", "must not be below cost_street");
-    if (!(p.cost_rough <= p.cost_unknown)) r.fail("cost_unknown", "must not be below cost_rough");
+    r.require(p.slow_speed_mps < p.medium_speed_mps, "medium_speed_mps", "must exceed slow_speed_mps");
+    r.require(p.medium_speed_mps < p.fast_speed_mps, "fast_speed_mps", "must exceed medium_speed_mps");
+    r.require(p.cost_street <= p.cost_rough, "cost_rough", "must not be below cost_street");
+    r.require(p.cost_rough <= p.cost_unknown, "cost_unknown", "must not be below cost_rough");
     r.finish();
   }
   {
@@ -57,8 +57,9 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("status_id", k.status_id, 0, 0x7FF);
     r.get("drive_command_data_id", k.drive_command_data_id, -1, 0xFFFF);
     r.get("status_data_id", k.status_data_id, -1, 0xFFFF);
-    r.get("period_ms", k.period_ms, 5.0, 1000.0);
-    if (k.drive_command_id == k.status_id) r.fail("status_id", "must differ from drive_command_id");
+    r.get("period_ms", k.period_ms, 0.0, 1000.0);
+    r.require(k.period_ms == 0.0 || k.period_ms >= 5.0, "period_ms", "expected 0 (the scan period) or 5-1000");
+    r.require(k.drive_command_id != k.status_id, "status_id", "must differ from drive_command_id");
     if (k.interface.empty()) r.fail("interface", "must not be empty");
     if (k.backend == "socket") {
       const auto colon = k.socket_address.rfind(':');
@@ -80,8 +81,8 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get_path("file_dir", g.file_dir);
     r.get("estop_active_low", g.estop_active_low);
     r.get("system_ok_active_low", g.system_ok_active_low);
-    if (g.backend == "file" && g.file_dir.empty()) r.fail("file_dir", "required with backend: file");
-    if (g.backend == "gpiod" && g.chip.empty()) r.fail("chip", "required with backend: gpiod");
+    r.require(!(g.backend == "file" && g.file_dir.empty()), "file_dir", "required with backend: file");
+    r.require(!(g.backend == "gpiod" && g.chip.empty()), "chip", "required with backend: gpiod");
     r.finish();
   }
   {

@@ -144,6 +144,33 @@ const std::vector<BadCase>& bad_cases() {
       {"set_mrf_runs_too_many", "", {"mrf.runs=32"}, {"(--set)", "key 'mrf.runs'", "out of range [1, 31]"}},
       {"mrf_pool_min_cells_negative", "mrf:\n  pool_min_cells: -1\n", {},
        {"bad.yaml:2", "key 'mrf.pool_min_cells'", "out of range [0, 1048576]"}},
+      // yaml-cpp keeps both copies of a key and finds the first: the second must not vanish
+      {"key_given_twice", "grid:\n  size_m: 60\n  size_m: 5000\n", {},
+       {"bad.yaml:3", "key 'grid.size_m' given twice", "first on line 2"}},
+      {"section_given_twice", "lidar:\n  port: 2368\nlidar:\n  prot: 1\n", {},
+       {"bad.yaml:3", "key 'lidar' given twice", "first on line 1"}},
+      {"second_document", "grid:\n  size_m: 60\n---\ngrid:\n  bogus: 1\n", {},
+       {"bad.yaml:4", "a second YAML document"}},
+      // a misspelt key is named as such, not blamed on the default it left in place
+      {"typo_beside_a_cross_check", "lidar:\n  rpm: 1200\npipeline:\n  deadlin_ms: 40\n", {},
+       {"bad.yaml:4", "unknown key 'pipeline.deadlin_ms'"}},
+      {"typo_beside_t_end", "mrf:\n  t_start: 0.01\n  t_edn: 0.005\n", {},
+       {"bad.yaml:3", "unknown key 'mrf.t_edn'"}},
+      {"typo_beside_speeds", "planner:\n  slow_speed_mps: 4\n  medium_sped_mps: 6\n", {},
+       {"bad.yaml:3", "unknown key 'planner.medium_sped_mps'"}},
+      {"cross_check_still_reported", "mrf:\n  t_start: 0.01\n  t_end: 0.05\n", {},
+       {"key 'mrf.t_end'", "must not exceed t_start"}},
+      // a leading zero is not octal: refused, as is a hex float
+      {"leading_zero_port", "lidar:\n  port: 02370\n", {},
+       {"bad.yaml:2", "key 'lidar.port'", "no leading zero", "'02370'"}},
+      {"leading_zero_cpu", "threads:\n  rx_cpus: [0, 01]\n", {}, {"bad.yaml:2", "key 'threads.rx_cpus'"}},
+      {"hex_float", "grid:\n  size_m: 0x1.4p4\n", {}, {"bad.yaml:2", "key 'grid.size_m'", "expected a number"}},
+      {"key_without_value", "grid:\n  size_m:\n", {}, {"bad.yaml:2", "key 'grid.size_m'", "has no value"}},
+      {"key_with_null", "grid:\n  cell_m: ~\n", {}, {"bad.yaml:2", "key 'grid.cell_m'", "has no value"}},
+      {"feature_listed_twice", "features:\n  set: [roughness, roughness]\n", {},
+       {"bad.yaml:2", "key 'features.set'", "'roughness' listed twice"}},
+      {"can_period_between_0_and_5", "can:\n  period_ms: 2\n", {},
+       {"key 'can.period_ms'", "0 (the scan period) or 5-1000"}},
   };
   return cases;
 }
@@ -162,6 +189,29 @@ TEST_P(ConfigBadFile, FailsNamingKeyAndLine) {
 
 INSTANTIATE_TEST_SUITE_P(Table, ConfigBadFile, ::testing::ValuesIn(bad_cases()),
                          [](const ::testing::TestParamInfo<BadCase>& p) { return std::string(p.param.name); });
+
+TEST(ConfigValidation, HexIdsEmptySectionsAndAZeroCommandPeriodAreAccepted) {
+  const auto dir = std::filesystem::temp_directory_path() / ("terraind-cfg-ok-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  const auto file = dir / "ok.yaml";
+  {
+    std::ofstream out(file, std::ios::binary | std::ios::trunc);
+    out << "can:\n  drive_command_id: 0x120\n  period_ms: 0\nstatus:\ntracking:\n";
+  }
+  const Config c = terraind::config::load_file(file);
+  EXPECT_EQ(c.can.drive_command_id, 0x120U);
+  EXPECT_EQ(c.can.period_ms, 0.0);  // the scan period (the default too)
+  EXPECT_EQ(Config{}.can.period_ms, 0.0);
+  EXPECT_EQ(c.status.address, Config{}.status.address);
+  // A folder is not a configuration: named as such, not read as an empty one.
+  try {
+    (void)terraind::config::load_file(dir);
+    ADD_FAILURE() << "a folder loaded as a configuration";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}
 
 TEST(ConfigValidation, MissingFileIsNamed) {
   try {

@@ -189,6 +189,23 @@ TEST(TerrainLabelMap, ErrorsNameKeyAndLine) {
   } catch (const terraind::config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("unknown key 'streets'"), std::string::npos) << e.what();
   }
+  // A map without one of the three label lists would score that label as never present.
+  try {
+    terraind::config::load_label_map_string("name: x\nrough: [72]\nobstacle: [50]\n", "m.yaml");
+    FAIL() << "a label map without street must be rejected";
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'street': missing"), std::string::npos) << e.what();
+  }
+  // A class list given twice: the second would be dropped unseen.
+  try {
+    terraind::config::load_label_map_string("street: [40]\nrough: [72]\nobstacle: [50]\nstreet: [72]\n", "m.yaml");
+    FAIL() << "a key given twice must be rejected";
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("m.yaml:4: key 'street' given twice"), std::string::npos) << e.what();
+  }
+  // Empty lists are allowed, and ignore may be left out.
+  const auto ok = terraind::config::load_label_map_string("street: []\nrough: [72]\nobstacle: [50]\n", "m.yaml");
+  EXPECT_EQ(ok.terrain[72], 2);
 }
 
 TEST(TerrainModelFile, RoundTripAndValidation) {

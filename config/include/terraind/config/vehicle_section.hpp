@@ -49,7 +49,7 @@ struct CanConfig {
   std::uint32_t status_id = 0x101;
   int drive_command_data_id = -1;     ///< E2E data id; -1 = the CAN id
   int status_data_id = -1;
-  double period_ms = 100.0;           ///< command period while no scans arrive (the scan period)
+  double period_ms = 0.0;             ///< command period while no scans arrive; 0 = the scan period
 };
 
 struct GpioConfig {
