@@ -87,7 +87,12 @@ endif()
 # Folders that exist in this tree (models/ and labels/ land with the terrain area).
 foreach(dir examples models labels)
   if(EXISTS ${PROJECT_SOURCE_DIR}/config/${dir})
-    install(DIRECTORY config/${dir} DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/terraind)
+    # beside the unit's configuration, whose relative paths name them; YAML and READMEs only
+    install(DIRECTORY config/${dir} DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/terraind
+            FILES_MATCHING PATTERN "*.yaml" PATTERN "*.md")
   endif()
 endforeach()
 install(FILES docs/terraind.dbc DESTINATION ${CMAKE_INSTALL_DATADIR}/terraind OPTIONAL)
+# The unit's Documentation= points here.
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} FILES_MATCHING PATTERN "*.md" PATTERN "*.dbc"
+        PATTERN "*.png")

@@ -35,4 +35,8 @@ fi
 # The installed configuration must be one the daemon accepts.
 "$root$prefix/bin/terraind" run --config "$root$config" --check-config || {
   echo "FAIL: the installed configuration does not validate"; exit 1; }
+# ... and the model it names must be installed beside it (the relative path resolves there).
+model=$(awk '/^model:/{m=1; next} m && /^[^ #]/{m=0} m && $1=="path:"{print $2; exit}' "$root$config")
+case $model in /*) ;; *) model=$(dirname "$config")/$model ;; esac
+test -f "$root$model" || { echo "FAIL: the configuration's model $model is not installed"; exit 1; }
 echo "OK: $unit verified in $root"
