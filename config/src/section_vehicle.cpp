@@ -14,6 +14,8 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("max_steering_deg", p.max_steering_deg, 1.0, 60.0);
     r.get("safety_distance_m", p.safety_distance_m, 0.0, 5.0);
     r.get("templates_per_band", p.templates_per_band, 3, 101);
+    r.require(p.templates_per_band % 2 == 1, "templates_per_band",
+              "must be odd (one template drives straight ahead, the others pair left and right)");
     if (r.get("goal", p.goal)) {
       planner::Goal g;
       std::string err;

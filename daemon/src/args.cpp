@@ -49,6 +49,14 @@ bool Args::parse(int argc, char** argv, int first) {
                            spec->value_name + ")");
         }
         v = argv[++i];
+        // `--out --realtime`: the value was forgotten, the next option is no value
+        if (v.rfind("--", 0) == 0 && v.size() > 2) {
+          throw UsageError(command_ + ": option '--" + name + "' needs a value (" + spec->value_name +
+                           "), got the option '" + v + "' (write --" + name + "=" + v + " if that is the value)");
+        }
+      }
+      if (v.empty()) {
+        throw UsageError(command_ + ": option '--" + name + "' needs a value (" + spec->value_name + "), got an empty one");
       }
       values_[name].push_back(v);
     } else {

@@ -51,3 +51,27 @@ TEST(Cli, RejectsUnknownMissingAndMalformed) {
     EXPECT_THROW((void)a.get_int("seed", 0, 0, 100), UsageError);
   }
 }
+
+TEST(Cli, AForgottenValueIsNotTakenFromTheNextOption) {
+  auto message = [](std::vector<const char*> argv) {
+    Args a = make();
+    try {
+      (void)a.parse(static_cast<int>(argv.size()), const_cast<char**>(argv.data()), 2);
+    } catch (const UsageError& e) {
+      return std::string(e.what());
+    }
+    return std::string("<no error>");
+  };
+  // `--config --realtime` would have read a file called "--realtime"
+  const std::string next = message({"terraind", "demo", "--config", "--realtime"});
+  EXPECT_NE(next.find("'--config' needs a value (FILE), got the option '--realtime'"), std::string::npos) << next;
+  // `--config=` would have named the current directory's nothing
+  const std::string empty = message({"terraind", "demo", "--config="});
+  EXPECT_NE(empty.find("'--config' needs a value (FILE), got an empty one"), std::string::npos) << empty;
+  EXPECT_NE(message({"terraind", "demo", "--config", ""}).find("empty"), std::string::npos);
+  // A value that really begins with -- is given inline.
+  std::array<const char*, 3> argv = {"terraind", "demo", "--config=--odd.yaml"};
+  Args a = make();
+  ASSERT_TRUE(a.parse(3, const_cast<char**>(argv.data()), 2));
+  EXPECT_EQ(a.get("config"), "--odd.yaml");
+}

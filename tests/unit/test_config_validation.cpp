@@ -169,6 +169,8 @@ const std::vector<BadCase>& bad_cases() {
       {"key_with_null", "grid:\n  cell_m: ~\n", {}, {"bad.yaml:2", "key 'grid.cell_m'", "has no value"}},
       {"feature_listed_twice", "features:\n  set: [roughness, roughness]\n", {},
        {"bad.yaml:2", "key 'features.set'", "'roughness' listed twice"}},
+      {"templates_per_band_even", "planner:\n  templates_per_band: 30\n", {},
+       {"key 'planner.templates_per_band'", "must be odd"}},
       {"can_period_between_0_and_5", "can:\n  period_ms: 2\n", {},
        {"key 'can.period_ms'", "0 (the scan period) or 5-1000"}},
   };
