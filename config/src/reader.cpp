@@ -72,10 +72,11 @@ std::string MapReader::where(const std::string& key) const {
   const YAML::Node& cn = node_;
   // Constructed, not assigned: assigning the invalid node yaml-cpp returns for an absent key
   // throws InvalidNode, and fail() is also called for keys that are absent.
-  const YAML::Node n = (cn && cn.IsMap()) ? cn[key] : YAML::Node();
-  std::string l = n ? line_of(n) : line_of(node_);
-  if (n && l.empty()) {
-    o << " (--set)";
+  const bool given = cn && cn.IsMap() && cn[key];
+  const YAML::Node n = given ? cn[key] : YAML::Node();
+  const std::string l = given ? line_of(n) : line_of(node_);
+  if (given && l.empty()) {
+    o << " (--set)";  // only an override's value has no place in the file
   } else if (!l.empty()) {
     o << ":" << l;
   }

@@ -26,6 +26,10 @@ float le_float(const std::uint8_t* p) {
 }  // namespace
 
 std::vector<std::uint8_t> read_bytes(const fs::path& file) {
+  std::error_code ec;
+  if (fs::exists(file, ec) && !fs::is_regular_file(file, ec)) {
+    throw std::runtime_error(file.string() + ": not a regular file");  // a folder's "size" is not its bytes
+  }
   std::ifstream in(file, std::ios::binary);
   if (!in) throw std::runtime_error(file.string() + ": cannot open");
   in.seekg(0, std::ios::end);

@@ -13,6 +13,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <sstream>
 #include <vector>
 
 #include "daemon_test_util.hpp"
@@ -123,9 +124,21 @@ double seconds_until_closed(int fd, double limit_s) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-std::size_t open_descriptors(pid_t pid) {
-  std::size_t n = 0;
-  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/fd")) ++n;
+/// Established TCP connections whose local end is `port` (the daemon's side of the status
+/// clients), from /proc/net/tcp: "sl local_address rem_address st ...", addresses in hex.
+int server_side_connections(std::uint16_t port) {
+  std::ifstream in("/proc/net/tcp");
+  std::string line;
+  std::getline(in, line);  // header
+  int n = 0;
+  while (std::getline(in, line)) {
+    std::istringstream f(line);
+    std::string sl, local, remote, st;
+    f >> sl >> local >> remote >> st;
+    const auto colon = local.find(':');
+    if (colon == std::string::npos) continue;
+    if (std::stoul(local.substr(colon + 1), nullptr, 16) == port && st == "01") ++n;
+  }
   return n;
 }
 
@@ -142,11 +155,10 @@ TEST(DaemonStatus, IdleClientsAreClosedAndTheirNumberIsBounded) {
   int code = 0;
   (void)t::http_get(ld.status_port, "/metrics", &code);
   ASSERT_EQ(code, 200);
-  const std::size_t fds_before = open_descriptors(ld.child.pid());
   std::vector<int> idle;
   for (int i = 0; i < 4; ++i) idle.push_back(idle_client(ld.status_port));
   std::this_thread::sleep_for(200ms);  // accepted, each waiting for its request
-  EXPECT_EQ(open_descriptors(ld.child.pid()), fds_before + 4);
+  EXPECT_EQ(server_side_connections(ld.status_port), 4);
   // A fifth and a sixth: turned away at once.
   for (int i = 0; i < 2; ++i) {
     const int extra = idle_client(ld.status_port);
@@ -162,8 +174,7 @@ TEST(DaemonStatus, IdleClientsAreClosedAndTheirNumberIsBounded) {
   }
   const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_GT(waited, 0.3);  // of the 1 s timeout, 0.2 + about 0.8 s had passed at t0 at most
-  std::this_thread::sleep_for(100ms);
-  EXPECT_EQ(open_descriptors(ld.child.pid()), fds_before);
+  EXPECT_EQ(server_side_connections(ld.status_port), 0);  // closed by the daemon, none left
   const auto m = t::parse_metrics(t::http_get(ld.status_port, "/metrics", &code));
   ASSERT_EQ(code, 200);
   EXPECT_EQ(m.at("terraind_status_clients_refused_total"), 2.0);

@@ -244,6 +244,16 @@ TEST(TerrainModelFile, RoundTripAndValidation) {
   } catch (const terraind::config::ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("labels.street.unmeasured"), std::string::npos) << e.what();
   }
+  // A label block left out: its keys are missing from the file, not from an override.
+  const std::string no_rough =
+      "features: [roughness]\nlabels:\n  street: {mean: [0], stddev: [1]}\n  obstacle: {mean: [1], stddev: [1]}\n";
+  try {
+    terraind::config::load_model_string(no_rough, "norough.yaml");
+    FAIL();
+  } catch (const terraind::config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("labels.rough"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find("(--set)"), std::string::npos) << e.what();
+  }
   EXPECT_EQ(back_info.cells[3], 30);
   EXPECT_EQ(back_info.scans, 7);
   // The training scans' mean intensity: absent (NaN) unless known, then written and read back.

@@ -196,6 +196,26 @@ TEST(TerrainFeatures, TrainingCountsTheCellsWithoutAFeature) {
     EXPECT_EQ(m.gaussians.unmeasured[3][k], 0.0F) << k;
   }
   EXPECT_EQ(trainer.cells(terraind::Terrain::Street), 5);
+  // Mixtures of 4 need 8 cells a label: the 3 Obstacle cells are named, with the key.
+  tt::Trainer mixtures(full_model(), 0.0, 4);
+  mixtures.add_scan(c, classes, map);
+  try {
+    (void)mixtures.finish(0.01F);
+    ADD_FAILURE() << "4 components fitted to 5 cells";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("street has 5 training cells; features.train_components 4 needs at least 8"),
+              std::string::npos) << e.what();
+  }
+  // A label the map gives no cell at all is named too.
+  map.terrain[3] = 2;
+  tt::Trainer none(full_model(), 0.0);
+  none.add_scan(c, classes, map);
+  try {
+    (void)none.finish(0.01F);
+    ADD_FAILURE() << "a model without Obstacle cells";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("obstacle has 0 training cells"), std::string::npos) << e.what();
+  }
 }
 
 // Marginalised, a scan without scan lines (here a lattice, no laser order: stride 0) lacks

@@ -73,6 +73,42 @@ TEST(TerrainGridFiles, YamlFields) {
   EXPECT_EQ(m->image, "000001.pgm");
 }
 
+// The resolution and origin read back as the very doubles the grid was built with (a reader
+// placing points on cells must draw the same borders), any cell size; the image name is
+// quoted where YAML would read it otherwise; a corrupt value is refused.
+TEST(TerrainGridFiles, YamlReadsBackExactlyAndQuotesWhatYamlWouldMisread) {
+  for (const double cell : {0.51282, 0.5000000298013224, 0.1 + 0.2, 1.0 / 3.0}) {
+    const terraind::LabelGrid g(terraind::GridGeometry::from_size(60.0, cell));
+    std::string err;
+    const auto m = tt::decode_grid_yaml(tt::encode_grid_yaml(g, "a.pgm"), err);
+    ASSERT_TRUE(m) << err;
+    EXPECT_EQ(m->resolution_m, g.geometry.cell_m) << cell;  // bit for bit
+    EXPECT_EQ(m->origin_x_m, g.geometry.origin_m()) << cell;
+  }
+  EXPECT_NE(tt::encode_grid_yaml(sample_grid(), "a.pgm").find("resolution: 0.5\n"), std::string::npos);
+  for (const std::string name : {"run: 1.pgm", "[x] #1.pgm", "say \"hi\".pgm", "-a.pgm"}) {
+    const std::string y = tt::encode_grid_yaml(sample_grid(), name);
+    EXPECT_EQ(y.rfind("image: \"", 0), 0U) << y;
+    std::string err;
+    const auto m = tt::decode_grid_yaml(y, err);
+    ASSERT_TRUE(m) << err;
+    EXPECT_EQ(m->image, name);
+  }
+  for (const char* bad : {"origin: [nan, nan, 0.0]", "origin: [-inf, -inf, 0.0]"}) {
+    std::string y = tt::encode_grid_yaml(sample_grid(), "a.pgm");
+    const auto at = y.find("origin:");
+    y.replace(at, y.find('\n', at) - at, bad);
+    std::string err;
+    EXPECT_FALSE(tt::decode_grid_yaml(y, err)) << bad;
+    EXPECT_NE(err.find("origin"), std::string::npos) << err;
+  }
+  std::string y = tt::encode_grid_yaml(sample_grid(), "a.pgm");
+  y.replace(y.find("resolution: 0.5"), 15, "resolution: inf");
+  std::string err;
+  EXPECT_FALSE(tt::decode_grid_yaml(y, err));
+  EXPECT_NE(err.find("resolution"), std::string::npos) << err;
+}
+
 TEST(TerrainGridFiles, YamlBlockStyleOriginAndMissingKey) {
   std::string err;
   const auto m = tt::decode_grid_yaml(

@@ -141,6 +141,25 @@ TEST(TerrainScorer, EvalAgreesWithScorerOnRellis) {
         "rellis", {{d / "000104.bin", d / "000104.label"}});
 }
 
+// A folder where a scan or a label file belongs is named as such (its "size" would have been
+// allocated as the scan's bytes).
+TEST(TerrainClassify, AFolderForAScanIsNamed) {
+  const fs::path src = terraind::test::source_dir();
+  const fs::path tmp = fs::temp_directory_path() / ("terraind-classify-dir-" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  int status = 0;
+  const std::string out = run(std::string(TERRAIND_BINARY) + " classify --config " +
+                                  (src / "config/examples/hdl64e-kitti.yaml").string() + " --model " +
+                                  (src / "config/models/hdl64e-semantickitti.yaml").string() + " --in " +
+                                  tmp.string() + " --points-out " + (tmp / "p.u8").string() + " --grid-out " +
+                                  (tmp / "g").string(),
+                              status);
+  EXPECT_NE(status, 0) << out;
+  EXPECT_NE(out.find(tmp.string() + ": not a regular file"), std::string::npos) << out;
+  EXPECT_EQ(out.find("bad_alloc"), std::string::npos) << out;
+  fs::remove_all(tmp);
+}
+
 // `terraind train --dump`: one row per labelled cell, with its features, its centre and
 // whether the grown ground surface reached it (the data behind the error analyses of
 // docs/terrain.md).

@@ -47,7 +47,33 @@ bool parse_double(std::string_view s, double& out) {
   if (s.empty()) return false;
   // std::from_chars for double is available in GCC 12 (Debian 12).
   const auto r = std::from_chars(s.data(), s.data() + s.size(), out);
-  return r.ec == std::errc() && r.ptr == s.data() + s.size();
+  return r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(out);
+}
+
+/// The shortest text that reads back as exactly `v` (0.51282 stays 0.51282): a reader of the
+/// YAML gets the very resolution and origin the grid was built with.
+std::string round_trip(double v) {
+  char b[40];
+  const auto r = std::to_chars(b, b + sizeof b, v);
+  return std::string(b, r.ptr);
+}
+
+/// The image name as a YAML scalar: as it is when plain, double-quoted when it holds what YAML
+/// would read otherwise (": ", " #", a leading [ or {, quotes, ...).
+std::string yaml_scalar(std::string_view name) {
+  bool plain = !name.empty();
+  for (const char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+                    c == '-' || c == '.' || c == '/' || c == '+';
+    plain = plain && ok;
+  }
+  if (plain && name.front() != '-') return std::string(name);
+  std::string q = "\"";
+  for (const char c : name) {
+    if (c == '"' || c == '\\') q += '\\';
+    q += c;
+  }
+  return q + "\"";
 }
 
 bool parse_int(std::string_view s, int& out) {
@@ -153,12 +179,13 @@ std::string encode_grid_yaml(const LabelGrid& grid, std::string_view image_name)
   char buf[512];
   // origin: the outer corner of the cell at the image's last row (iy = 0, smallest y) and
   // first column (ix = 0, smallest x): the grid's minimum corner in the sensor frame.
+  const std::string res = round_trip(g.cell_m), org = round_trip(g.origin_m());
   std::snprintf(buf, sizeof buf,
-                "resolution: %.9g\norigin: [%.9g, %.9g, 0.0]\nwidth: %d\nheight: %d\n"
+                "resolution: %s\norigin: [%s, %s, 0.0]\nwidth: %d\nheight: %d\n"
                 "mode: raw\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n"
                 "labels: {0: unknown, 1: street, 2: rough, 3: obstacle}\n",
-                g.cell_m, g.origin_m(), g.origin_m(), g.cells, g.cells);
-  return "image: " + std::string(image_name) + "\n" + buf;
+                res.c_str(), org.c_str(), org.c_str(), g.cells, g.cells);
+  return "image: " + yaml_scalar(image_name) + "\n" + buf;
 }
 
 std::optional<GridYaml> decode_grid_yaml(std::string_view text, std::string& error) {
@@ -181,7 +208,15 @@ std::optional<GridYaml> decode_grid_yaml(std::string_view text, std::string& err
     const std::string_view key = trim(line.substr(0, colon));
     const std::string_view val = trim(line.substr(colon + 1));
     if (key == "image") {
-      m.image = std::string(val);
+      if (val.size() >= 2 && val.front() == '"' && val.back() == '"') {
+        m.image.clear();
+        for (std::size_t k = 1; k + 1 < val.size(); ++k) {
+          if (val[k] == '\\' && k + 2 < val.size()) ++k;
+          m.image += val[k];
+        }
+      } else {
+        m.image = std::string(val);
+      }
       have_img = !m.image.empty();
     } else if (key == "resolution") {
       have_res = parse_double(val, m.resolution_m) && m.resolution_m > 0.0;
@@ -235,8 +270,8 @@ std::optional<LabelGrid> grid_from_image(const PgmImage& pgm, const GridYaml& me
   GridGeometry g;
   g.cell_m = meta.resolution_m;
   g.cells = pgm.width;
-  if (std::abs(g.origin_m() - meta.origin_x_m) > 1e-3 * g.cell_m ||
-      std::abs(g.origin_m() - meta.origin_y_m) > 1e-3 * g.cell_m) {
+  if (!(std::abs(g.origin_m() - meta.origin_x_m) <= 1e-3 * g.cell_m) ||
+      !(std::abs(g.origin_m() - meta.origin_y_m) <= 1e-3 * g.cell_m)) {
     error = "grid origin is not centred on the sensor";
     return std::nullopt;
   }

@@ -209,6 +209,7 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
 }
 
 Model Trainer::finish(float min_stddev) const {
+  static constexpr const char* kName[kNumTerrain] = {"unknown", "street", "rough", "obstacle"};
   Model m = model_;
   m.gaussians.num_features = m.num_features;
   for (int l = 1; l < kNumTerrain; ++l) {
@@ -216,9 +217,9 @@ Model Trainer::finish(float min_stddev) const {
     for (int k = 0; k < m.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
       if (n_[lu][ku] < 2) {
-        throw std::runtime_error("label " + std::to_string(l) + " has " + std::to_string(n_[lu][ku]) +
+        throw std::runtime_error(std::string(kName[lu]) + " has " + std::to_string(n_[lu][ku]) +
                                  " training cells for feature " + std::string(feature_name(m.features[ku])) +
-                                 "; need at least 2");
+                                 "; need at least 2 (the label map gives it no cell, or the scans show too few)");
       }
       const double nn = static_cast<double>(n_[lu][ku]);
       const double mean = sum_[lu][ku] / nn;
@@ -232,6 +233,15 @@ Model Trainer::finish(float min_stddev) const {
     }
   }
   if (components_ > 1) {
+    for (Terrain l : mrf::kSampledLabels) {
+      const auto lu = static_cast<std::size_t>(l);
+      if (samples_[lu].size() / static_cast<std::size_t>(m.num_features) < static_cast<std::size_t>(2 * components_)) {
+        throw std::runtime_error(std::string(kName[lu]) + " has " +
+                                 std::to_string(samples_[lu].size() / static_cast<std::size_t>(m.num_features)) +
+                                 " training cells; features.train_components " + std::to_string(components_) +
+                                 " needs at least " + std::to_string(2 * components_));
+      }
+    }
     // The three labels' fits are independent: one thread each (the HDL-64E model's take 40 s
     // one after the other on a 2-core x86 machine, 22 s so). The same arithmetic either way,
     // so the same model to the last bit.
