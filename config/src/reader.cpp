@@ -1,5 +1,8 @@
 #include "reader.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <cmath>
 #include <limits>
 #include <map>
@@ -296,7 +299,7 @@ bool MapReader::get_path(const std::string& key, std::filesystem::path& out) {
   return true;
 }
 
-bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allow_empty) {
+bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allow_empty, bool allow_localhost) {
   std::string v;
   if (!get(key, v)) return false;
   if (v.empty()) {
@@ -313,6 +316,25 @@ bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allo
     if (ch < '0' || ch > '9') fail(key, "port of '" + v + "' is not a number");
   }
   if (port.size() > 5 || std::stol(port) > 65535) fail(key, "port of '" + v + "' above 65535");
+  if (std::stol(port) == 0) fail(key, "port of '" + v + "' is 0 (expected 1-65535)");
+  // The status endpoint, the grid socket and the test ECU's socket bind or send to an address,
+  // not a name: checked here rather than failing at start-up.
+  const std::string host = v.substr(0, colon);
+  in_addr a{};
+  if (!(allow_localhost && host == "localhost") && ::inet_pton(AF_INET, host.c_str(), &a) != 1) {
+    fail(key, "host of '" + v + "' is not an IPv4 address (e.g. 127.0.0.1)");
+  }
+  out = v;
+  return true;
+}
+
+bool MapReader::get_ipv4(const std::string& key, std::string& out, bool allow_empty) {
+  std::string v;
+  if (!get(key, v)) return false;
+  in_addr a{};
+  if (!(v.empty() && allow_empty) && ::inet_pton(AF_INET, v.c_str(), &a) != 1) {
+    fail(key, "'" + v + "' is not an IPv4 address (dotted quad, e.g. 192.168.1.201)");
+  }
   out = v;
   return true;
 }

@@ -8,10 +8,10 @@ void parse_lidar(MapReader& root, Config& c) {
   auto& l = c.lidar;
   r.get_enum("sensor", l.sensor, {"auto", "hdl64e", "hdl32e", "vlp16"});
   r.get_path("calibration", l.calibration);
-  r.get("address", l.address);
+  r.get_ipv4("address", l.address, false);
   r.get("port", l.port);
   r.get("position_port", l.position_port);
-  r.get("source_address", l.source_address);
+  r.get_ipv4("source_address", l.source_address, true);
   r.get("rcvbuf_bytes", l.rcvbuf_bytes, 65536, 1 << 30);
   r.get("reorder_hold_us", l.reorder_hold_us, 0U, 100000U);
   r.get("cut_angle_deg", l.cut_angle_deg, 0.0, 360.0);
@@ -30,6 +30,8 @@ void parse_lidar(MapReader& root, Config& c) {
   m.finish();
   parse_self_filter(r, l.self_filter);
   r.require(l.min_range_m < l.max_range_m, "min_range_m", "must be below max_range_m");
+  r.require(l.position_port == 0 || l.position_port != l.port, "position_port",
+            "must differ from port (0 turns the position packets off)");
   r.finish();
 }
 

@@ -54,7 +54,7 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get_enum("backend", k.backend, {"socketcan", "log", "socket"});
     r.get("interface", k.interface);
     r.get_path("log_path", k.log_path);
-    r.get_endpoint("socket_address", k.socket_address, false);
+    r.get_endpoint("socket_address", k.socket_address, false, true);
     r.get("drive_command_id", k.drive_command_id, 0, 0x7FF);
     r.get("status_id", k.status_id, 0, 0x7FF);
     r.get("drive_command_data_id", k.drive_command_data_id, -1, 0xFFFF);
@@ -62,6 +62,7 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("period_ms", k.period_ms, 0.0, 1000.0);
     r.require(k.period_ms == 0.0 || k.period_ms >= 5.0, "period_ms", "expected 0 (the scan period) or 5-1000");
     r.require(k.drive_command_id != k.status_id, "status_id", "must differ from drive_command_id");
+    r.require(k.backend != "log" || !k.log_path.empty(), "log_path", "required with backend: log");
     if (k.interface.empty()) r.fail("interface", "must not be empty");
     if (k.backend == "socket") {
       const auto colon = k.socket_address.rfind(':');
