@@ -102,6 +102,20 @@ TEST(TerrainGridFiles, YamlReadsBackExactlyAndQuotesWhatYamlWouldMisread) {
     EXPECT_FALSE(tt::decode_grid_yaml(y, err)) << bad;
     EXPECT_NE(err.find("origin"), std::string::npos) << err;
   }
+  {  // a yaw in the origin: a rotated map, not a grid in the sensor's axes
+    std::string r = tt::encode_grid_yaml(sample_grid(), "a.pgm");
+    r.replace(r.find(", 0.0]"), 6, ", 0.5]");
+    std::string e;
+    EXPECT_FALSE(tt::decode_grid_yaml(r, e));
+  }
+  {  // "P5117 117": no P5 magic followed by a space
+    auto pgm = tt::encode_pgm(sample_grid());
+    ASSERT_EQ(pgm[2], '\n');
+    pgm.erase(pgm.begin() + 2);
+    std::string e;
+    EXPECT_FALSE(tt::decode_pgm(pgm.data(), pgm.size(), e));
+    EXPECT_NE(e.find("magic"), std::string::npos) << e;
+  }
   std::string y = tt::encode_grid_yaml(sample_grid(), "a.pgm");
   y.replace(y.find("resolution: 0.5"), 15, "resolution: inf");
   std::string err;

@@ -121,8 +121,8 @@ std::optional<PgmImage> decode_pgm(const std::uint8_t* data, std::size_t size, s
   std::size_t pos = 0;
   std::array<long, 3> vals{};
   auto is_space = [](std::uint8_t c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; };
-  if (size < 2 || data[0] != 'P' || data[1] != '5') {
-    error = "not a binary PGM (magic P5 missing)";
+  if (size < 3 || data[0] != 'P' || data[1] != '5' || !is_space(data[2])) {
+    error = "not a binary PGM (magic P5 and a space missing)";  // "P5117" is not P5 with 117
     return std::nullopt;
   }
   pos = 2;
@@ -243,8 +243,11 @@ std::optional<GridYaml> decode_grid_yaml(std::string_view text, std::string& err
           parts.push_back(l.substr(1));
         }
       }
+      // [x, y, yaw]: a grid in the sensor's own axes has no yaw; a rotated map is not one
+      double yaw = 0.0;
       have_org = parts.size() >= 2 && parse_double(parts[0], m.origin_x_m) &&
-                 parse_double(parts[1], m.origin_y_m);
+                 parse_double(parts[1], m.origin_y_m) &&
+                 (parts.size() < 3 || (parse_double(parts[2], yaw) && yaw == 0.0));
     }
   }
   const char* missing = !have_img ? "image" : !have_res ? "resolution" : !have_org ? "origin"
