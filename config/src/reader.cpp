@@ -1,6 +1,7 @@
 #include "reader.hpp"
 
 #include <arpa/inet.h>
+#include <yaml-cpp/eventhandler.h>
 #include <netinet/in.h>
 
 #include <cmath>
@@ -358,23 +359,48 @@ std::vector<MapReader> MapReader::sub_list(const std::string& key) {
   return out;
 }
 
+namespace {
+/// Notes where each document starts; the events themselves are not needed.
+struct DocumentMarks final : YAML::EventHandler {
+  YAML::Mark last_start;
+  void OnDocumentStart(const YAML::Mark& m) override { last_start = m; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+}  // namespace
+
 YAML::Node load_document(const std::string& yaml, const std::string& origin) {
-  std::vector<YAML::Node> docs;
+  // YAML::Load reads the first document. Whether there is a second is asked of the parser
+  // once, not with YAML::LoadAll: on some malformed input (" ,") yaml-cpp 0.7's parser hands
+  // out empty documents without end, and LoadAll would collect them until memory runs out.
+  YAML::Node root;
+  bool second = false;
+  DocumentMarks marks;
   try {
-    docs = YAML::LoadAll(yaml);
+    root = YAML::Load(yaml);
+    std::istringstream in(yaml);
+    YAML::Parser parser(in);
+    (void)parser.HandleNextDocument(marks);
+    second = parser.HandleNextDocument(marks);
   } catch (const YAML::ParserException& e) {
     std::ostringstream o;
     o << origin << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
     throw ConfigError(o.str());
   }
-  if (docs.size() > 1) {
+  if (second) {
     std::ostringstream o;
     o << origin;
-    if (const auto l = line_of(docs[1]); !l.empty()) o << ":" << l;
-    o << ": a second YAML document (after ---): a file holds one";
+    if (!marks.last_start.is_null() && marks.last_start.line >= 0) o << ":" << (marks.last_start.line + 1);
+    o << ": a second YAML document (after --- or stray text): a file holds one";
     throw ConfigError(o.str());
   }
-  return docs.empty() ? YAML::Node() : docs.front();
+  return root;
 }
 
 void MapReader::require(bool ok, const std::string& key, const std::string& what) {

@@ -150,7 +150,10 @@ const std::vector<BadCase>& bad_cases() {
       {"section_given_twice", "lidar:\n  port: 2368\nlidar:\n  prot: 1\n", {},
        {"bad.yaml:3", "key 'lidar' given twice", "first on line 1"}},
       {"second_document", "grid:\n  size_m: 60\n---\ngrid:\n  bogus: 1\n", {},
-       {"bad.yaml:4", "a second YAML document"}},
+       {"bad.yaml:3", "a second YAML document"}},  // the line of its ---
+      // text yaml-cpp's parser reads as endless empty documents (YAML::LoadAll would fill
+      // memory; found by fuzz_config): refused at once
+      {"stray_comma", " ,\n", {}, {"bad.yaml:1", "a second YAML document"}},
       // a misspelt key is named as such, not blamed on the default it left in place
       {"typo_beside_a_cross_check", "lidar:\n  rpm: 1200\npipeline:\n  deadlin_ms: 40\n", {},
        {"bad.yaml:4", "unknown key 'pipeline.deadlin_ms'"}},
