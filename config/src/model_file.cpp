@@ -12,8 +12,6 @@ namespace terraind::config {
 
 namespace {
 
-constexpr const char* kLabelKeys[] = {"", "street", "rough", "obstacle"};
-
 YAML::Node parse_yaml(const std::string& yaml, const std::string& origin) {
   YAML::Node root = detail::load_document(yaml, origin);
   if (!root || !root.IsMap()) throw ConfigError(origin + ": a model file must be a YAML mapping");
@@ -102,7 +100,7 @@ terrain::Model load_model_string(const std::string& yaml, const std::string& ori
   {
     detail::MapReader labels = r.sub("labels");
     for (int l = 1; l <= 3; ++l) {
-      const std::string key = kLabelKeys[l];
+      const std::string key = terraind::terrain_name(static_cast<terraind::Terrain>(l));
       detail::MapReader lr = labels.sub(key);
       const auto lu = static_cast<std::size_t>(l);
       read_per_feature(lr, "mean", -1e9, 1e9, names.size(), m.gaussians.mean[lu].data(), "missing");
@@ -151,7 +149,7 @@ std::string model_to_yaml(const terrain::Model& model, const ModelInfo& info) {
   char buf[64];
   for (int l = 1; l <= 3; ++l) {
     const auto lu = static_cast<std::size_t>(l);
-    o << "  " << kLabelKeys[l] << ":\n    mean: ";
+    o << "  " << terraind::terrain_name(static_cast<terraind::Terrain>(l)) << ":\n    mean: ";
     write_floats(o, model.gaussians.mean[lu].data(), model.num_features);
     o << "\n    stddev: ";
     write_floats(o, model.gaussians.stddev[lu].data(), model.num_features);

@@ -8,23 +8,28 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <type_traits>
 
 namespace terraind::config::detail {
 
 namespace {
-/// A YAML integer as written: decimal, or hexadecimal with 0x (CAN ids). A leading zero is
-/// refused, not read as octal as strtoll's base 0 would (port 02370 would be 1272).
-bool parse_integer(const std::string& s, long long& out) {
-  std::size_t i = (!s.empty() && (s[0] == '-' || s[0] == '+')) ? 1 : 0;
-  int base = 10;
-  if (s.size() > i + 2 && s[i] == '0' && (s[i + 1] == 'x' || s[i + 1] == 'X')) {
-    base = 16;
-  } else if (s.size() > i + 1 && s[i] == '0') {
-    return false;
-  }
+/// The base of a YAML integer as written: 16 with 0x (CAN ids), else 10; 0 (refused) for a
+/// leading zero, which strtoll's base 0 would read as octal (port 02370 would be 1272).
+int integer_base(const std::string& s) {
+  const std::size_t i = (!s.empty() && (s[0] == '-' || s[0] == '+')) ? 1 : 0;
+  if (s.size() > i + 2 && s[i] == '0' && (s[i + 1] == 'x' || s[i + 1] == 'X')) return 16;
+  return (s.size() > i + 1 && s[i] == '0') ? 0 : 10;
+}
+
+/// `s` as a whole as T (long long or unsigned long long; no sign at all for the latter).
+template <class T>
+bool parse_integer(const std::string& s, T& out) {
+  const int base = integer_base(s);
+  if (base == 0 || (std::is_unsigned_v<T> && !s.empty() && (s[0] == '-' || s[0] == '+'))) return false;
   try {
     std::size_t used = 0;
-    out = std::stoll(s, &used, base);
+    if constexpr (std::is_unsigned_v<T>) out = std::stoull(s, &used, base);
+    else out = std::stoll(s, &used, base);
     return used == s.size();
   } catch (const std::exception&) {
     return false;
@@ -188,11 +193,10 @@ bool MapReader::get(const std::string& key, std::uint32_t& out, std::uint32_t lo
   YAML::Node n = find(key);
   if (!n.IsDefined()) return false;
   if (!n.IsScalar()) fail(key, "expected an integer");
-  long long parsed = 0;
-  if (!parse_integer(n.Scalar(), parsed) || parsed < 0) {
+  unsigned long long v = 0;
+  if (!parse_integer(n.Scalar(), v)) {
     fail(key, "expected a non-negative integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
   }
-  const auto v = static_cast<unsigned long long>(parsed);
   if (v < lo || v > hi) {
     fail(key, "value " + n.Scalar() + " out of range [" + std::to_string(lo) + ", " +
                   std::to_string(hi) + "]");
@@ -205,19 +209,11 @@ bool MapReader::get(const std::string& key, std::uint64_t& out) {
   YAML::Node n = find(key);
   if (!n.IsDefined()) return false;
   if (!n.IsScalar()) fail(key, "expected an integer");
-  const std::string& t = n.Scalar();
-  bool ok = !t.empty() && t[0] != '-' && t[0] != '+' && (t.size() == 1 || t[0] != '0' || t[1] == 'x' || t[1] == 'X');
-  if (ok) {
-    try {
-      std::size_t used = 0;
-      const bool hex = t.size() > 2 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X');
-      out = std::stoull(t, &used, hex ? 16 : 10);
-      ok = used == t.size();
-    } catch (const std::exception&) {
-      ok = false;
-    }
+  unsigned long long v = 0;
+  if (!parse_integer(n.Scalar(), v)) {
+    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
   }
-  if (!ok) fail(key, "expected a non-negative integer, got '" + t + "' (decimal, or hex with 0x; no leading zero)");
+  out = v;
   return true;
 }
 

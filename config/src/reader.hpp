@@ -38,8 +38,8 @@ class MapReader {
                 std::initializer_list<const char*> allowed);
   /// A path; relative paths resolve against the configuration file's directory.
   bool get_path(const std::string& key, std::filesystem::path& out);
-  /// host:port (port 0-65535). Empty string allowed when `allow_empty`.
   /// host:port with an IPv4 host ("localhost" too where `allow_localhost`) and port 1-65535.
+  /// Empty string allowed when `allow_empty`.
   bool get_endpoint(const std::string& key, std::string& out, bool allow_empty, bool allow_localhost = false);
   /// A dotted-quad IPv4 address (empty allowed when `allow_empty`).
   bool get_ipv4(const std::string& key, std::string& out, bool allow_empty);

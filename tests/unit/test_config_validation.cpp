@@ -207,26 +207,19 @@ INSTANTIATE_TEST_SUITE_P(Table, ConfigBadFile, ::testing::ValuesIn(bad_cases()),
                          [](const ::testing::TestParamInfo<BadCase>& p) { return std::string(p.param.name); });
 
 TEST(ConfigValidation, HexIdsEmptySectionsAndAZeroCommandPeriodAreAccepted) {
-  const auto dir = std::filesystem::temp_directory_path() / ("terraind-cfg-ok-" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const auto file = dir / "ok.yaml";
-  {
-    std::ofstream out(file, std::ios::binary | std::ios::trunc);
-    out << "can:\n  drive_command_id: 0x120\n  period_ms: 0\nstatus:\ntracking:\n";
-  }
-  const Config c = terraind::config::load_file(file);
+  const Config c = terraind::config::load_string(
+      "can:\n  drive_command_id: 0x120\n  period_ms: 0\nstatus:\ntracking:\n", "ok.yaml", {});
   EXPECT_EQ(c.can.drive_command_id, 0x120U);
   EXPECT_EQ(c.can.period_ms, 0.0);  // the scan period (the default too)
   EXPECT_EQ(Config{}.can.period_ms, 0.0);
   EXPECT_EQ(c.status.address, Config{}.status.address);
   // A folder is not a configuration: named as such, not read as an empty one.
   try {
-    (void)terraind::config::load_file(dir);
+    (void)terraind::config::load_file(std::filesystem::temp_directory_path());
     ADD_FAILURE() << "a folder loaded as a configuration";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
   }
-  std::filesystem::remove_all(dir);
 }
 
 TEST(ConfigValidation, MissingFileIsNamed) {

@@ -10,6 +10,7 @@
 
 #include "terraind/hal/can_bus.hpp"
 #include "../clock.hpp"
+#include "can_failure.hpp"
 
 namespace terraind::hal {
 
@@ -45,8 +46,7 @@ class CanLogBus final : public CanBus {
   int send(const CanFrame& frame) override {
     if (frame.dlc > 8) {
       ++stats_.send_errors;
-      fail_ = "dlc above 8";
-      fail_errno_ = 0;
+      fail_.set("dlc above 8");
       return -1;
     }
     CanFrame f = frame;
@@ -57,9 +57,8 @@ class CanLogBus final : public CanBus {
     if (w != static_cast<ssize_t>(n)) {
       stats_.last_errno = errno;
       ++stats_.send_errors;
-      // No message built here: a refused frame costs no allocation (error() formats it).
-      fail_ = "write failed";
-      fail_errno_ = w < 0 ? errno : 0;
+      if (w < 0) fail_.set("write failed", errno);
+      else fail_.set("short write");
       return -1;
     }
     ++stats_.sent;
@@ -67,11 +66,7 @@ class CanLogBus final : public CanBus {
   }
   int receive(CanFrame&, std::int64_t) override { return 0; }
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override {
-    if (fail_ == nullptr) return {};
-    return std::string("can log: ") + fail_ + " on '" + path_.string() + "': " +
-           (fail_errno_ != 0 ? std::strerror(fail_errno_) : "short write");
-  }
+  std::string error() const override { return fail_.text("can log", "on '" + path_.string() + "'"); }
   std::string name() const override { return "log:" + path_.string(); }
 
  private:
@@ -79,8 +74,7 @@ class CanLogBus final : public CanBus {
   std::string iface_;
   int fd_ = -1;
   CanBusStats stats_;
-  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
-  int fail_errno_ = 0;
+  CanFailure fail_;
 };
 
 }  // namespace

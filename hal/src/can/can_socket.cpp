@@ -14,6 +14,7 @@
 
 #include "terraind/hal/can_bus.hpp"
 #include "../clock.hpp"
+#include "can_failure.hpp"
 
 namespace terraind::hal {
 
@@ -72,8 +73,7 @@ class CanSocketBus final : public CanBus {
   int send(const CanFrame& frame) override {
     if (frame.dlc > 8) {
       ++stats_.send_errors;
-      fail_ = "dlc above 8";
-      fail_errno_ = 0;
+      fail_.set("dlc above 8");
       return -1;
     }
     CanFrame f = frame;
@@ -92,25 +92,20 @@ class CanSocketBus final : public CanBus {
     }
     if (w < 0 && errno == ECONNREFUSED) ++stats_.no_ack;
     ++stats_.send_errors;
-    fail_ = "send failed";  // formatted by error(): a refused frame costs no allocation
-    fail_errno_ = w < 0 ? errno : 0;
+    if (w < 0) fail_.set("send failed", errno);
+    else fail_.set("short write");
     return -1;
   }
   int receive(CanFrame&, std::int64_t) override { return 0; }
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override {
-    if (fail_ == nullptr) return {};
-    return std::string("can socket: ") + fail_ + " to " + address_ + ": " +
-           (fail_errno_ != 0 ? std::strerror(fail_errno_) : "short write");
-  }
+  std::string error() const override { return fail_.text("can socket", "to " + address_); }
   std::string name() const override { return "socket:" + address_; }
 
  private:
   std::string address_;
   int fd_ = -1;
   CanBusStats stats_;
-  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
-  int fail_errno_ = 0;
+  CanFailure fail_;
 };
 
 }  // namespace

@@ -18,6 +18,7 @@
 
 #include "terraind/hal/can_bus.hpp"
 #include "../clock.hpp"
+#include "can_failure.hpp"
 
 namespace terraind::hal {
 
@@ -75,8 +76,7 @@ class SocketCanBus final : public CanBus {
   int send(const CanFrame& f) override {
     if (f.dlc > 8 || f.error) {
       ++stats_.send_errors;
-      fail_ = "refusing to send an error frame or dlc > 8 on";
-      fail_errno_ = 0;
+      fail_.set("refusing to send an error frame or dlc > 8");
       return -1;
     }
     can_frame cf{};
@@ -95,8 +95,8 @@ class SocketCanBus final : public CanBus {
       return 0;
     }
     ++stats_.send_errors;
-    fail_ = w < 0 ? "write on" : "short write on";  // formatted by error(): no allocation here
-    fail_errno_ = w < 0 ? errno : 0;
+    if (w < 0) fail_.set("write failed", errno);
+    else fail_.set("short write");
     return -1;
   }
 
@@ -124,8 +124,7 @@ class SocketCanBus final : public CanBus {
       if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return 0;
       stats_.last_errno = errno;
       ++stats_.receive_errors;
-      fail_ = "read on";
-      fail_errno_ = errno;
+      fail_.set("read failed", errno);
       return -1;
     }
     if (n != static_cast<ssize_t>(sizeof(cf)) || cf.can_dlc > 8) {
@@ -157,11 +156,7 @@ class SocketCanBus final : public CanBus {
   }
 
   const CanBusStats& stats() const override { return stats_; }
-  std::string error() const override {
-    if (fail_ == nullptr) return {};
-    return std::string("socketcan: ") + fail_ + " '" + iface_ + "'" +
-           (fail_errno_ != 0 ? std::string(": ") + std::strerror(fail_errno_) : std::string());
-  }
+  std::string error() const override { return fail_.text("socketcan", "on '" + iface_ + "'"); }
   std::string name() const override { return "socketcan:" + iface_; }
 
  private:
@@ -181,8 +176,7 @@ class SocketCanBus final : public CanBus {
   std::string iface_;
   int fd_ = -1;
   CanBusStats stats_;
-  const char* fail_ = nullptr;  ///< the last failure (a literal), nullptr before any
-  int fail_errno_ = 0;
+  CanFailure fail_;
 };
 
 }  // namespace

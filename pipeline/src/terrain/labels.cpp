@@ -209,7 +209,6 @@ void Trainer::add_scan(const TerrainClassifier& classifier, std::span<const std:
 }
 
 Model Trainer::finish(float min_stddev) const {
-  static constexpr const char* kName[kNumTerrain] = {"unknown", "street", "rough", "obstacle"};
   Model m = model_;
   m.gaussians.num_features = m.num_features;
   for (int l = 1; l < kNumTerrain; ++l) {
@@ -217,7 +216,7 @@ Model Trainer::finish(float min_stddev) const {
     for (int k = 0; k < m.num_features; ++k) {
       const auto ku = static_cast<std::size_t>(k);
       if (n_[lu][ku] < 2) {
-        throw std::runtime_error(std::string(kName[lu]) + " has " + std::to_string(n_[lu][ku]) +
+        throw std::runtime_error(std::string(terrain_name(static_cast<Terrain>(l))) + " has " + std::to_string(n_[lu][ku]) +
                                  " training cells for feature " + std::string(feature_name(m.features[ku])) +
                                  "; need at least 2 (the label map gives it no cell, or the scans show too few)");
       }
@@ -236,7 +235,7 @@ Model Trainer::finish(float min_stddev) const {
     for (Terrain l : mrf::kSampledLabels) {
       const auto lu = static_cast<std::size_t>(l);
       if (samples_[lu].size() / static_cast<std::size_t>(m.num_features) < static_cast<std::size_t>(2 * components_)) {
-        throw std::runtime_error(std::string(kName[lu]) + " has " +
+        throw std::runtime_error(std::string(terrain_name(l)) + " has " +
                                  std::to_string(samples_[lu].size() / static_cast<std::size_t>(m.num_features)) +
                                  " training cells; features.train_components " + std::to_string(components_) +
                                  " needs at least " + std::to_string(2 * components_));

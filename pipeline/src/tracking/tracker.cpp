@@ -149,16 +149,13 @@ void Tracker::append_trail(Track& t, std::int64_t now_ns) {
     }
   }
   if (tr.count == config_.trail_capacity) {
-    // full: drop every other entry of the older half, keeping the whole trail's extent
+    // full: drop every other entry of the older half (entries 1 .. half-1), keeping the whole
+    // trail's extent (entry 0); that half holds entry 1 at least, so a trail of 2 or 3 entries
+    // loses its second oldest and a slot is always freed
     int w = 1;
-    const int half = tr.count / 2;
+    const int half = std::max(tr.count / 2, 2);
     for (int r = 2; r < half; r += 2) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
     for (int r = half; r < tr.count; ++r) tr.entries[static_cast<std::size_t>(w++)] = tr.entries[static_cast<std::size_t>(r)];
-    if (w == tr.count) {
-      // 2 or 3 entries have no older half to thin: the second oldest goes
-      for (int r = 2; r < tr.count; ++r) tr.entries[static_cast<std::size_t>(r - 1)] = tr.entries[static_cast<std::size_t>(r)];
-      w = tr.count - 1;
-    }
     tr.count = w;
   }
   tr.entries[static_cast<std::size_t>(tr.count++)] = e;

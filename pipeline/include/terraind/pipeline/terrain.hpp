@@ -12,6 +12,12 @@ namespace terraind {
 enum class Terrain : std::uint8_t { Unknown = 0, Street = 1, Rough = 2, Obstacle = 3 };
 inline constexpr int kNumTerrain = 4;
 
+/// The label's name as label maps, model files and messages write it.
+[[nodiscard]] constexpr const char* terrain_name(Terrain t) {
+  constexpr const char* kNames[kNumTerrain] = {"unknown", "street", "rough", "obstacle"};
+  return kNames[static_cast<int>(t) & 3];
+}
+
 /// Square grid centred on the sensor, levelled with the mounting roll/pitch, keeping the
 /// sensor's own x (forward) and y (left) axes. Cell (ix, iy) is stored at iy * cells + ix;
 /// ix grows with x, iy grows with y, both counted from the minimum corner.
