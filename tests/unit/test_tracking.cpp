@@ -318,6 +318,36 @@ TEST(TrackingTracker, LostTrailsStayAndPredictionsFollowEq64) {
   for (const float v : prior) ASSERT_EQ(v, 0.0F);
 }
 
+// A car on a circle (10 m/s, 0.2 rad/s), the sensor standing still, detected in every scan,
+// every second or every third (occlusion, segmentation): the turn rate the predictions turn by
+// (eq. 6.4) is per second of time, not per scan, however many scans the detections are apart.
+TEST(TrackingTracker, TheTurnRateIsPerSecondWhateverTheMissedScans) {
+  const double w = 0.2, v = 10.0, r = v / w;
+  for (const int every : {1, 2, 3}) {
+    tk::TrackerConfig cfg;
+    cfg.max_misses = 3;
+    tk::Tracker t(cfg);
+    const ego::Pose2d still{};
+    for (int k = 0; k <= 60; ++k) {
+      const double a = w * 0.1 * k;
+      std::vector<tk::Detection> d;
+      if (k % every == 0) d.push_back(vehicle_at(r * std::sin(a) - 10.0, r * (1.0 - std::cos(a)) - 20.0, a));
+      t.update(d, k * kPeriod, k == 0 ? nullptr : &still);
+    }
+    ASSERT_EQ(t.tracks().size(), 1U) << every;
+    const tk::Track& tr = t.tracks()[0];
+    ASSERT_TRUE(tr.moving) << every;
+    EXPECT_NEAR(tr.turn_rate, w, 0.02) << "detected every " << every << " scans";
+    // so the prediction 3 s ahead stays near the circle (the filter's velocity lags the turn)
+    std::vector<tk::TrailEntry> pred(static_cast<std::size_t>(t.prediction_steps()));
+    const int n = t.predict(tr, pred);
+    ASSERT_EQ(n, 30);
+    const double end = w * (6.0 + 3.0);
+    EXPECT_LT(std::hypot(pred[29].x_m - (r * std::sin(end) - 10.0), pred[29].y_m - (r * (1.0 - std::cos(end)) - 20.0)), 4.0)
+        << every;
+  }
+}
+
 // A full trail is thinned and stays within its capacity, however small: it keeps its oldest
 // entry (the trail's extent) and takes the newest.
 TEST(TrackingTracker, FullTrailsOfAnyCapacityKeepTheirEndsAndTheirBounds) {

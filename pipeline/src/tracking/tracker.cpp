@@ -279,11 +279,18 @@ void Tracker::update(std::span<const Detection> detections, std::int64_t stamp_n
     const double v = t.speed();
     if (v > 0.5) {
       const double h = std::atan2(t.x(3), t.x(2));
-      if (t.heading_known && dt > 0.0) {
-        const double rate = std::clamp(wrap(h - t.heading) / dt, -config_.max_turn_rate_rps, config_.max_turn_rate_rps);
+      // the heading was last set at the track's last association above 0.5 m/s, which may be
+      // several scans back (missed detections, a slow spell): the turn spans that time, not
+      // one scan's. Beyond half a turn at the largest rate the wrapped difference is ambiguous.
+      const double since_s = 1e-9 * static_cast<double>(stamp_ns - t.heading_ns);
+      if (t.heading_known && since_s > 0.0 &&
+          since_s * config_.max_turn_rate_rps < std::numbers::pi) {
+        const double rate = std::clamp(wrap(h - t.heading) / since_s, -config_.max_turn_rate_rps,
+                                       config_.max_turn_rate_rps);
         t.turn_rate = 0.7 * t.turn_rate + 0.3 * rate;
       }
       t.heading = h;
+      t.heading_ns = stamp_ns;
       t.heading_known = true;
     }
     if (!t.moving && t.hits >= config_.min_hits) {

@@ -112,6 +112,7 @@ struct Track {
   bool moving = false;
   double birth_x = 0.0, birth_y = 0.0;
   double heading = 0.0;      ///< of the velocity (odometry frame)
+  std::int64_t heading_ns = 0;  ///< stamp of the scan that set heading
   double turn_rate = 0.0;    ///< smoothed, rad/s
   bool heading_known = false;
   float length_m = 0.0F;     ///< largest box seen
