@@ -33,6 +33,7 @@ void parse_vehicle(MapReader& root, Config& c) {
     r.get("cost_street", p.cost_street, 0.01, 1000.0);
     r.get("cost_rough", p.cost_rough, 0.01, 1000.0);
     r.get("cost_unknown", p.cost_unknown, 0.01, 1000.0);
+    r.get("max_unknown_share", p.max_unknown_share, 0.0, 1.0);
     r.get("smoothness_per_deg", p.smoothness_per_deg, 0.0, 100.0);
     r.get("band_penalty", p.band_penalty, 0.0, 1000.0);
     r.get("inject_delay_ms", p.inject_delay_ms, 0.0, 10000.0);

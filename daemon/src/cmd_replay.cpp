@@ -97,13 +97,13 @@ class FileWriter final : public daemon::ScanObserver {
     if (!plan_.is_open()) {
       plan_.open(out_ / "plan.csv");
       if (!plan_) throw std::runtime_error("cannot write " + (out_ / "plan.csv").string());
-      plan_ << "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused\n";
+      plan_ << "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused,unseen_refused\n";
     }
     char line[160];
-    std::snprintf(line, sizeof line, "%llu,%s,%.2f,%.2f,%d,%d,%d,%d\n", static_cast<unsigned long long>(scan),
+    std::snprintf(line, sizeof line, "%llu,%s,%.2f,%.2f,%d,%d,%d,%d,%d\n", static_cast<unsigned long long>(scan),
                   p.ok && p.mode == vehicle::DriveMode::Drive ? "drive" : "stop", static_cast<double>(p.speed_mps),
                   static_cast<double>(p.steering_deg), p.template_index, p.admissible, p.moving_objects,
-                  p.moving_refused);
+                  p.moving_refused, p.unseen_refused);
     plan_ << line;
     plan_.flush();
   }

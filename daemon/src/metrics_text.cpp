@@ -207,6 +207,14 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_plan_moving_refused_total",
           "Templates free of Obstacle cells that a moving object's predicted path refused.",
           m.plan_moving_refused.get());
+  counter(o, "terraind_plan_unseen_refused_total",
+          "Templates free of Obstacle cells refused because more than planner.max_unknown_share of "
+          "their corridor is Unknown.",
+          m.plan_unseen_refused.get());
+  counter(o, "terraind_plan_unseen_stops_total",
+          "Plans that found no template, some of them refused as unseen: the vehicle stopped (a blind "
+          "or covered lidar shows here).",
+          m.plan_unseen_stops.get());
   counter(o, "terraind_plan_moving_stops_total",
           "Plans that found no template, some of them refused for a moving object: the vehicle stopped.",
           m.plan_moving_stops.get());
@@ -297,7 +305,9 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ", \"trails_lost\": " << m.trails_lost.get() << ", \"resets\": " << m.tracking_resets.get() << "}"
     << ",\n  \"plan_moving\": {\"objects\": " << m.plan_moving_objects.get()
     << ", \"ignored\": " << m.plan_moving_ignored.get() << ", \"refused\": " << m.plan_moving_refused.get()
-    << ", \"stops\": " << m.plan_moving_stops.get() << "}";
+    << ", \"stops\": " << m.plan_moving_stops.get() << "}"
+    << ",\n  \"plan_unseen\": {\"refused\": " << m.plan_unseen_refused.get()
+    << ", \"stops\": " << m.plan_unseen_stops.get() << "}";
   o << ",\n  \"ekf_inputs\": {";
   for (int k = 0; k < kNumEkfInputs; ++k) {
     o << (k ? ", " : "") << '"' << egomotion::to_string(static_cast<egomotion::EkfInput>(k)) << "\": {";

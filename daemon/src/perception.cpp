@@ -299,6 +299,20 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
       m_.plan_moving_ignored.add(static_cast<std::uint64_t>(cmd.moving_ignored));
       m_.plan_moving_refused.add(static_cast<std::uint64_t>(cmd.moving_refused));
       if (!cmd.ok && cmd.moving_refused > 0) m_.plan_moving_stops.add();
+      m_.plan_unseen_refused.add(static_cast<std::uint64_t>(cmd.unseen_refused));
+      if (!cmd.ok && cmd.unseen_refused > 0) {
+        // Said on the first such stop and every 100th after it: a blind, covered or failing
+        // lidar looks like this (a grid of Unknown ahead). A partial revolution (the first or
+        // last of a capture, one cut short) sees part of the turn only: expected, so info.
+        if (m_.plan_unseen_stops.get() % 100 == 0) {
+          log_.log(scan.partial ? LogLevel::Info : LogLevel::Warn,
+                   "scan %llu%s: no path: %d templates free of obstacles run through more than "
+                   "planner.max_unknown_share Unknown cells (%zu points in the scan)",
+                   static_cast<unsigned long long>(scan.index), scan.partial ? " (a partial revolution)" : "",
+                   cmd.unseen_refused, scan.count);
+        }
+        m_.plan_unseen_stops.add();
+      }
       res.plan = &cmd;
     }
   }

@@ -391,6 +391,7 @@ class PlannerAdapter final : public PlannerStage {
     out.moving_objects = r.moving_used;
     out.moving_ignored = r.moving_ignored + extra;
     out.moving_refused = r.moving_refused;
+    out.unseen_refused = r.unseen_refused;
     if (r.ok) {
       last_steering_deg_ = r.steering_deg;
       band_ = r.band;
@@ -527,6 +528,7 @@ planner::PlannerParams planner_params(const config::PlannerConfig& p) {
   k.cost_street = p.cost_street;
   k.cost_rough = p.cost_rough;
   k.cost_unknown = p.cost_unknown;
+  k.max_unknown_share = p.max_unknown_share;
   k.smoothness_per_deg = p.smoothness_per_deg;
   k.band_penalty = p.band_penalty;
   k.chain_candidates = p.chain_candidates;

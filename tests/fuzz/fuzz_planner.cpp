@@ -66,7 +66,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   check(out.moving_used + out.moving_ignored == static_cast<int>(moving.size()));
   check(out.moving_used <= pl::kMaxMovingObstacles);
-  check(out.admissible >= 0 && out.moving_refused >= 0 && out.admissible + out.moving_refused <= planner->templates().size());
+  check(out.admissible >= 0 && out.moving_refused >= 0 && out.unseen_refused >= 0 &&
+        out.admissible + out.moving_refused + out.unseen_refused <= planner->templates().size());
   // ok needs an admissible template; one may be admissible yet too costly for its band
   check(!out.ok || out.admissible > 0);
   if (out.ok) {

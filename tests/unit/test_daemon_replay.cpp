@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -92,7 +93,7 @@ TEST(DaemonReplay, PcapOutputsAreCompleteAndByteIdentical) {
   ASSERT_EQ(a.count("plan.csv"), 1U);
   const std::string& plan = a.at("plan.csv");
   EXPECT_EQ(std::count(plan.begin(), plan.end(), '\n'), 20);
-  EXPECT_EQ(plan.rfind("scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused\n0,", 0), 0U)
+  EXPECT_EQ(plan.rfind("scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused,unseen_refused\n0,", 0), 0U)
       << plan.substr(0, 120);
 
   // A clean capture replays without a warning. The last, partial revolution covers too little
@@ -311,6 +312,65 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
   EXPECT_EQ(m.count("points/000001.u8"), 1U);
   EXPECT_EQ(m.count("points/000003.u8"), 0U);
   EXPECT_NE(slurp(dir.string() + "/m.log").find("outputs named by position"), std::string::npos);
+}
+
+// A lidar that keeps turning but sees nothing ahead (a covered or dirty window, dead lasers,
+// fog): its scans are complete and on time, but the grid ahead is Unknown. The planner refuses
+// the unseen corridors and the vehicle stops, counted in metrics.json; the same scans whole
+// drive. (Real KITTI scans, cut to their points behind the sensor, or to one point.)
+TEST(DaemonReplay, ALidarBlindAheadStopsTheVehicle) {
+  const t::TempDir tmp("replay-blind");
+  const auto& dir = tmp.path();
+  const auto model = t::model_file(dir);
+  const auto scans = t::data("kitti-odometry-00/velodyne");
+  const fs::path rear = dir / "rear", blind = dir / "blind";
+  fs::create_directories(rear);
+  fs::create_directories(blind);
+  for (int i = 0; i < 6; ++i) {
+    char n[16];
+    std::snprintf(n, sizeof n, "%06d.bin", i);
+    const std::string all = slurp((scans / n).string());
+    std::string behind;
+    for (std::size_t k = 0; k + 16 <= all.size(); k += 16) {
+      float x = 0.0F;
+      std::memcpy(&x, all.data() + k, sizeof x);
+      if (x < 0.0F) behind.append(all, k, 16);
+    }
+    ASSERT_GT(behind.size(), 16U * 10000U);
+    std::ofstream(rear / n, std::ios::binary) << behind;
+    std::ofstream(blind / n, std::ios::binary) << all.substr(0, 16);
+  }
+  const auto plans = [](const std::string& csv, int& drive, int& unseen_lines) {
+    std::istringstream in(csv);
+    std::string line;
+    std::getline(in, line);  // header
+    drive = unseen_lines = 0;
+    int n = 0;
+    while (std::getline(in, line)) {
+      ++n;
+      if (line.find(",drive,") != std::string::npos) ++drive;
+      if (line.substr(line.rfind(',') + 1) != "0") ++unseen_lines;
+    }
+    return n;
+  };
+  int drive = 0, unseen = 0;
+  ASSERT_EQ(replay(dir / "whole", model, "1", "--scans", scans, "hdl64e-kitti.yaml"), 0);
+  ASSERT_EQ(plans(slurp((dir / "whole/plan.csv").string()), drive, unseen), 6);
+  EXPECT_EQ(drive, 6);
+  EXPECT_EQ(unseen, 0);
+  EXPECT_NE(slurp((dir / "whole/metrics.json").string()).find("\"plan_unseen\": {\"refused\": 0, \"stops\": 0}"),
+            std::string::npos);
+  for (const fs::path& in : {rear, blind}) {
+    const fs::path out = dir / ("out-" + in.filename().string());
+    ASSERT_EQ(replay(out, model, "1", "--scans", in, "hdl64e-kitti.yaml"), 0) << in;
+    ASSERT_EQ(plans(slurp((out / "plan.csv").string()), drive, unseen), 6) << in;
+    EXPECT_EQ(drive, 0) << in;
+    EXPECT_EQ(unseen, 6) << in;
+    const std::string metrics = slurp((out / "metrics.json").string());
+    EXPECT_NE(metrics.find("\"stops\": 6}"), std::string::npos) << in << "\n" << metrics;
+    const std::string log = slurp(out.string() + ".log");
+    EXPECT_NE(log.find(" warning scan 0: no path: "), std::string::npos) << log;
+  }
 }
 
 // A folder of scans from a lidar that is no Velodyne (RELLIS-3D's Ouster OS1-64, KITTI layout)

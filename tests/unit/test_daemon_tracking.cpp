@@ -120,7 +120,7 @@ TEST(DaemonTracking, ThePlannerKeepsClearOfTheTrackedTraffic) {
     std::istringstream in(t::slurp(dir / "on" / "plan.csv"));
     std::string line;
     std::getline(in, line);
-    EXPECT_EQ(line, "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused");
+    EXPECT_EQ(line, "scan,plan,speed_mps,steering_deg,template,admissible,moving_objects,moving_refused,unseen_refused");
     int n = 0;
     while (std::getline(in, line)) {
       int scan = 0, tpl = 0, admissible = 0, objects = 0, refused = 0;

@@ -263,3 +263,53 @@ TEST(PlannerGrid, ObstacleBesideTheRobotInTheMarginDoesNotBlockOneAheadDoes) {
   fill_rect(ahead, 3.0, 5.0, y - 0.01, y + 0.01, Terrain::Obstacle);
   for (int b = 0; b < kNumBands; ++b) EXPECT_FALSE(p.admissible(ahead, straight_index(p, b))) << b;
 }
+
+// A lidar that sees nothing ahead (covered, blind, or a revolution cut short) leaves a grid of
+// Unknown there. A path through it is no path: the plan stops, and says why (unseen_refused),
+// where before it sent the vehicle into the unseen on the slow band. A gap in the data that
+// leaves most of a corridor known refuses nothing.
+TEST(PlannerGrid, AGridTheSensorDoesNotSeeIsNoPath) {
+  const LabelGrid blind = make_grid(Terrain::Unknown);
+  Planner p({}, blind.geometry);
+  const int per_band = p.templates().per_band();
+  PlanResult r;
+  p.plan(blind, {.goal = Goal::heading(0.0), .current_band = 0}, r);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.mode, vehicle::DriveMode::Stop);
+  EXPECT_EQ(r.admissible, 0);
+  EXPECT_EQ(r.unseen_refused, 2 * per_band);  // bands 0 and 1 considered from band 0
+  for (int b = 0; b < kNumBands; ++b) EXPECT_FALSE(p.admissible(blind, straight_index(p, b))) << b;
+
+  // returns behind the sensor only: Street behind, nothing ahead
+  LabelGrid rear = make_grid(Terrain::Unknown);
+  fill_rect(rear, -30.0, 0.0, -30.0, 30.0, Terrain::Street);
+  p.plan(rear, {.goal = Goal::heading(0.0), .current_band = 0}, r);
+  EXPECT_FALSE(r.ok);
+  EXPECT_GT(r.unseen_refused, 0);
+
+  // Street with an unseen strip across the path, 2 m of the 8 m slow corridor: still a path
+  LabelGrid gap = make_grid(Terrain::Street);
+  fill_rect(gap, 4.0, 6.0, -30.0, 30.0, Terrain::Unknown);
+  EXPECT_TRUE(p.admissible(gap, straight_index(p, 0)));
+  p.plan(gap, {.goal = Goal::heading(0.0), .current_band = 0}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.mode, vehicle::DriveMode::Drive);
+
+  // max_unknown_share 1: Unknown is only expensive (the thesis' planner); 0: any Unknown refuses
+  PlannerParams anything;
+  anything.max_unknown_share = 1.0;
+  Planner q(anything, blind.geometry);
+  q.plan(blind, {.goal = Goal::heading(0.0), .current_band = 0}, r);
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.band, 0);
+  EXPECT_EQ(r.unseen_refused, 0);
+  PlannerParams none;
+  none.max_unknown_share = 0.0;
+  Planner z(none, blind.geometry);
+  EXPECT_FALSE(z.admissible(gap, straight_index(z, 0)));
+  for (const double bad : {-0.1, 1.5, std::nan("")}) {
+    PlannerParams b;
+    b.max_unknown_share = bad;
+    EXPECT_THROW(Planner(b, blind.geometry), std::invalid_argument) << bad;
+  }
+}

@@ -28,6 +28,9 @@ Planner::Planner(const PlannerParams& params, const GridGeometry& grid)
   if (!(params.cost_street > 0.0) || !(params.cost_rough > 0.0) || !(params.cost_unknown > 0.0)) {
     throw std::invalid_argument("planner: terrain costs must be positive");
   }
+  if (!(params.max_unknown_share >= 0.0 && params.max_unknown_share <= 1.0)) {
+    throw std::invalid_argument("planner: max_unknown_share must be in 0..1");
+  }
   cell_cost_[static_cast<std::size_t>(Terrain::Unknown)] = params.cost_unknown;
   cell_cost_[static_cast<std::size_t>(Terrain::Street)] = params.cost_street;
   cell_cost_[static_cast<std::size_t>(Terrain::Rough)] = params.cost_rough;
@@ -378,10 +381,14 @@ void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
 }
 
 bool Planner::admissible(const LabelGrid& grid, int t) const {
-  for (const std::int32_t idx : templates_.first_corridor(t)) {
-    if (idx >= 0 && grid.labels[static_cast<std::size_t>(idx)] == Terrain::Obstacle) return false;
+  const auto cells = templates_.first_corridor(t);
+  std::size_t unknown = 0;
+  for (const std::int32_t idx : cells) {
+    const Terrain l = idx < 0 ? Terrain::Unknown : grid.labels[static_cast<std::size_t>(idx)];
+    if (l == Terrain::Obstacle) return false;
+    if (l == Terrain::Unknown) ++unknown;
   }
-  return true;
+  return !too_unseen(unknown, cells.size());
 }
 
 void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& out) {
@@ -398,6 +405,7 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
   out.moving_used = 0;
   out.moving_ignored = 0;
   out.moving_refused = 0;
+  out.unseen_refused = 0;
   out.path_len = 0;
   if (grid.geometry.cells != grid_.cells || grid.labels.size() != ctg_.size()) return;
   out.moving_used = prepare_moving(req.moving, out.moving_ignored);
@@ -413,6 +421,7 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
     if (tp.band > req.current_band + 1) continue;
     double sum = 0.0;
     bool blocked = false;
+    std::size_t unknown = 0;
     const auto cells = templates_.first_corridor(t);
     for (const std::int32_t idx : cells) {
       const Terrain l = idx < 0 ? Terrain::Unknown : lab[static_cast<std::size_t>(idx)];
@@ -420,9 +429,14 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
         blocked = true;
         break;
       }
+      if (l == Terrain::Unknown) ++unknown;
       sum += cell_cost_[static_cast<std::size_t>(l)];
     }
     if (blocked) continue;
+    if (too_unseen(unknown, cells.size())) {
+      ++out.unseen_refused;
+      continue;
+    }
     const double near = moving_closeness(t, 0.0, 0.0, 0.0, 0.0);
     if (near < 0.0) {
       ++out.moving_refused;

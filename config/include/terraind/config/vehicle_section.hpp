@@ -28,6 +28,7 @@ struct PlannerConfig {
   double cost_street = 1.0;           ///< per metre; Street < Rough < Unknown
   double cost_rough = 3.0;
   double cost_unknown = 6.0;
+  double max_unknown_share = 0.5;     ///< a corridor more Unknown than this is no path
   double smoothness_per_deg = 0.1;
   double band_penalty = 2.0;
   double inject_delay_ms = 0.0;       ///< fault injection: extra time spent per plan (tests)

@@ -128,6 +128,7 @@ struct PlanResult {
   int moving_objects = 0;   ///< moving tracks the planner kept clear of
   int moving_ignored = 0;   ///< moving tracks beyond what it holds (counted, not used)
   int moving_refused = 0;   ///< templates free of Obstacle cells refused for a moving object
+  int unseen_refused = 0;   ///< templates free of Obstacle cells refused as mostly Unknown
 };
 
 /// Planner over the classified grid (vehicle area, thesis 4.7).

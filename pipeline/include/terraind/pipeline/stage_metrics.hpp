@@ -246,6 +246,8 @@ struct PipelineMetrics {
   Counter plan_moving_ignored;  ///< moving tracks beyond the planner's table, left out
   Counter plan_moving_refused;  ///< templates free of Obstacle cells refused for a moving object
   Counter plan_moving_stops;    ///< plans without a template where moving objects refused some
+  Counter plan_unseen_refused;  ///< templates free of Obstacle cells refused as mostly Unknown
+  Counter plan_unseen_stops;    ///< plans without a template where some were refused as unseen
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
   std::array<NavSensorMetrics, kNumNavSensors> nav{};  ///< each written by its reader thread
   Counter grids_published;      ///< grids handed to telemetry

@@ -6,7 +6,8 @@
 //     Street, Rough and Unknown cells cost cost_street < cost_rough < cost_unknown per metre,
 //     Obstacle cells grown by half the robot width are impassable;
 //  2. first-level templates from the sensor: admissible when no corridor cell is Obstacle
-//     (cells outside the grid count as Unknown); cost = terrain along the corridor + cost-to-go
+//     and no more than max_unknown_share of them is Unknown (cells outside the grid count as
+//     Unknown); cost = terrain along the corridor + cost-to-go
 //     from the end pose + smoothness w.r.t. the last steering command + a penalty per speed
 //     band below the fastest;
 //  3. the best `chain_candidates` are chained with a second template of their band from their
@@ -88,6 +89,11 @@ struct PlannerParams {
   double cost_street = 1.0;    ///< per metre driven on Street
   double cost_rough = 3.0;     ///< per metre on Rough
   double cost_unknown = 6.0;   ///< per metre on Unknown (and beyond the grid)
+  /// A first-level template whose corridor has more than this share of Unknown cells (or
+  /// cells beyond the grid) is not admissible: a path through what the sensor does not see is
+  /// no path, and a blind or covered lidar (a grid of Unknown) must stop the vehicle, not send
+  /// it slowly into the unseen. 1: Unknown never refuses a template.
+  double max_unknown_share = 0.5;
   double smoothness_per_deg = 0.1;    ///< cost per degree of change from the last steering
   double band_penalty = 2.0;          ///< cost per speed band below the fastest
   /// A band is allowed only when the corridor's mean cell cost stays at or below this
@@ -125,6 +131,9 @@ struct PlanResult {
   /// First-level templates free of Obstacle cells but refused for a moving object's path
   /// (not counted in `admissible`).
   int moving_refused = 0;
+  /// First-level templates free of Obstacle cells but refused because more than
+  /// max_unknown_share of their corridor is Unknown (not counted in `admissible`).
+  int unseen_refused = 0;
   int path_len = 0;                 ///< path_cells used: centre-line cells of the chain
   std::array<std::int32_t, kMaxPathCells> path_cells{};  ///< iy * cells + ix
 };
@@ -136,7 +145,8 @@ class Planner {
   /// Plans on `grid` (must have the geometry given at construction). No allocation.
   void plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& out);
 
-  /// Whether first-level template `t` is admissible on `grid` (no Obstacle in its corridor).
+  /// Whether first-level template `t` is admissible on `grid` (no Obstacle in its corridor,
+  /// and no more than max_unknown_share of it Unknown).
   [[nodiscard]] bool admissible(const LabelGrid& grid, int t) const;
 
   /// Whether first-level template `t`, driven from the sensor at its band's speed, meets one
@@ -163,6 +173,10 @@ class Planner {
   [[nodiscard]] int band_of_speed(double speed_mps) const;
 
  private:
+  /// More than max_unknown_share of a corridor's `cells` Unknown (an empty corridor is not).
+  [[nodiscard]] bool too_unseen(std::size_t unknown, std::size_t cells) const {
+    return static_cast<double>(unknown) > params_.max_unknown_share * static_cast<double>(cells);
+  }
   struct Candidate {
     int t = -1;
     double score = 0.0;       ///< ranking cost before chaining
