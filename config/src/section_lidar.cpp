@@ -15,6 +15,7 @@ void parse_lidar(MapReader& root, Config& c) {
   r.get("rcvbuf_bytes", l.rcvbuf_bytes, 65536, 1 << 30);
   r.get("reorder_hold_us", l.reorder_hold_us, 0U, 100000U);
   r.get("cut_angle_deg", l.cut_angle_deg, 0.0, 360.0);
+  r.get("max_packet_gap_ms", l.max_packet_gap_ms, 1.0, 10000.0);
   r.get("rpm", l.rpm, 300.0, 1200.0);
   r.get("min_range_m", l.min_range_m, 0.0, 10.0);
   r.get("max_range_m", l.max_range_m, 1.0, 300.0);

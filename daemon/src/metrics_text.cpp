@@ -116,6 +116,9 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_packets_lost_total",
           "Lidar data packets never received, estimated from the gaps in their azimuths.",
           m.packets_lost.get());
+  counter(o, "terraind_lidar_revolutions_stale_total",
+          "Revolutions dropped unfinished: the lidar packets stopped for more than lidar.max_packet_gap_ms.",
+          m.revolutions_stale.get());
   counter(o, "terraind_lidar_azimuth_resyncs_total",
           "Times the lidar's azimuth went back and the scan assembly followed it (a sensor restart).",
           m.azimuth_resyncs.get());
@@ -272,6 +275,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"packets_position\": " << m.packets_position.get()
     << ",\n  \"packets_lost\": " << m.packets_lost.get()
     << ",\n  \"azimuth_resyncs\": " << m.azimuth_resyncs.get()
+    << ",\n  \"revolutions_stale\": " << m.revolutions_stale.get()
     << ",\n  \"blocks_dropped\": {\"bad_block_id\": " << m.blocks_bad_id.get()
     << ", \"bad_azimuth\": " << m.blocks_bad_azimuth.get() << '}'
     << ",\n  \"returns_out_of_range\": " << m.returns_out_of_range.get()

@@ -155,6 +155,13 @@ void Perception::note_front_end() {
   const LidarFrontEnd::FrontEndCounts c = stages_.front_end->front_end_counts();
   m_.packets_lost.set(c.lost_packets);
   m_.azimuth_resyncs.set(c.azimuth_resyncs);
+  if (c.stale_revolutions != m_.revolutions_stale.get()) {
+    log_.log(LogLevel::Warn,
+             "lidar packets stopped for more than lidar.max_packet_gap_ms with a revolution open: "
+             "it was dropped, not completed with the packets that came back (%llu so far)",
+             static_cast<unsigned long long>(c.stale_revolutions));
+    m_.revolutions_stale.set(c.stale_revolutions);
+  }
   m_.blocks_bad_id.set(c.bad_block_id);
   m_.blocks_bad_azimuth.set(c.bad_azimuth);
   m_.returns_out_of_range.set(c.out_of_range);

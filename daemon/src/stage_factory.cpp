@@ -50,7 +50,8 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
       : decoder_(model, cal, decoder_config(c)),
         assembler_(assembler_config(c, model)),
         scan_(assembler_.make_scan()),
-        packet_(std::make_unique<DecodedPacket>()) {}
+        packet_(std::make_unique<DecodedPacket>()),
+        max_gap_ns_(static_cast<std::int64_t>(c.lidar.max_packet_gap_ms * 1e6)) {}
 
   PacketResult decode(const hal::Datagram& d) override {
     // Position packets (512 bytes, port 8308) and anything else that is not a data packet.
@@ -61,18 +62,26 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
     return PacketResult::Decoded;
   }
   AssembleResult assemble() override {
+    if (last_taken_ns_ != 0 && current_arrival_ns_ - last_taken_ns_ > max_gap_ns_) {
+      // The packets stopped (a network outage, a sensor reset) with a revolution open: the
+      // packets coming back would complete it as if it were fresh, half of it seconds old.
+      // Dropped and counted; the sensor's next revolution starts afresh.
+      if (assembler_.flush(scan_)) ++stale_revolutions_;
+    }
     const std::uint64_t late = assembler_.stats().late_or_duplicate;
     const bool done = assembler_.add(*packet_, scan_);
+    const bool taken = assembler_.stats().late_or_duplicate == late;
+    if (taken) last_taken_ns_ = current_arrival_ns_;
     if (done) {
       scan_stamp_ns_ = current_arrival_ns_;
       return AssembleResult::Revolution;
     }
-    return assembler_.stats().late_or_duplicate != late ? AssembleResult::Late : AssembleResult::Taken;
+    return taken ? AssembleResult::Taken : AssembleResult::Late;
   }
   [[nodiscard]] FrontEndCounts front_end_counts() const override {
     const vd::DecodeStats& d = decoder_.stats();
     return {assembler_.stats().lost_packets, assembler_.stats().azimuth_resyncs, d.bad_block_id,
-            d.bad_azimuth, d.out_of_range, d.bad_gps_time};
+            d.bad_azimuth, d.out_of_range, d.bad_gps_time, stale_revolutions_};
   }
   bool flush() override {
     const bool done = assembler_.flush(scan_);
@@ -106,6 +115,9 @@ class VelodyneFrontEnd final : public LidarFrontEnd {
   std::unique_ptr<DecodedPacket> packet_;  // 12 kB: on the heap, once
   std::int64_t current_arrival_ns_ = 0;
   std::int64_t scan_stamp_ns_ = 0;
+  std::int64_t max_gap_ns_;
+  std::int64_t last_taken_ns_ = 0;  ///< arrival of the last packet the assembler took
+  std::uint64_t stale_revolutions_ = 0;
 };
 
 /// The scan matcher on a thread of its own, started once: it registers a scan while the

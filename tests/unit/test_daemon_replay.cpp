@@ -314,6 +314,67 @@ TEST(DaemonReplay, ScanFolderGivesOneGridPerScan) {
   EXPECT_NE(slurp(dir.string() + "/m.log").find("outputs named by position"), std::string::npos);
 }
 
+// The packets stop in the middle of a revolution (a network outage, a sensor reset) and come
+// back 3 s later, going on where they stopped: the open revolution is dropped and counted, not
+// completed by the later packets and handed out as a fresh scan with half of it 3 s old. The
+// capture replayed whole gives the same scans but that one, whole.
+TEST(DaemonReplay, PacketsThatStopMidRevolutionLeaveItStale) {
+  const t::TempDir tmp("replay_gap");
+  const auto& dir = tmp.path();
+  std::vector<terraind::hal::Datagram> in;
+  {
+    terraind::hal::PcapSource src({t::data("velodyne/pcap/hdl32e-monterey.pcap"), 2368, 0});
+    terraind::hal::Datagram d;
+    while (in.size() < 1000 && src.next(d, 0) == terraind::hal::ReadStatus::Ok) in.push_back(d);
+  }
+  ASSERT_EQ(in.size(), 1000U);
+  auto write = [&](const fs::path& pcap, std::int64_t gap_ns) {
+    terraind::hal::PcapWriter w(pcap);
+    for (std::size_t i = 0; i < in.size(); ++i) {
+      terraind::hal::Datagram d = in[i];
+      if (i >= 320) d.arrival_ns += gap_ns;
+      ASSERT_TRUE(w.write(d)) << w.error();
+    }
+    ASSERT_TRUE(w.close()) << w.error();
+  };
+  write(dir / "whole.pcap", 0);
+  write(dir / "gap.pcap", 3'000'000'000);
+  const auto model = t::source_dir() / "config/models/hdl64e-semantickitti-geometry.yaml";
+  ASSERT_EQ(replay(dir / "whole", model, "1", "--pcap", dir / "whole.pcap", "hdl32e.yaml"), 0);
+  ASSERT_EQ(replay(dir / "gap", model, "1", "--pcap", dir / "gap.pcap", "hdl32e.yaml"), 0);
+  EXPECT_NE(slurp(dir / "whole" / "metrics.json").find("\"revolutions_stale\": 0,"), std::string::npos);
+  const std::string mj = slurp(dir / "gap" / "metrics.json");
+  EXPECT_NE(mj.find("\"revolutions_stale\": 1,"), std::string::npos) << mj;
+  EXPECT_NE(slurp(dir.string() + "/gap.log").find(" warning lidar packets stopped for more than lidar.max_packet_gap_ms"),
+            std::string::npos)
+      << slurp(dir.string() + "/gap.log");
+  // the per-point outputs, named by scan number: their point counts in order. The dropped
+  // revolution's number is missing from the gap's outputs.
+  auto sizes = [](const fs::path& out, std::vector<std::string>& names) {
+    std::map<std::string, std::uintmax_t> files;
+    for (const auto& e : fs::directory_iterator(out / "points")) files[e.path().filename().string()] = e.file_size();
+    std::vector<std::uintmax_t> n;
+    for (const auto& [name, size] : files) {
+      names.push_back(name);
+      n.push_back(size);
+    }
+    return n;
+  };
+  std::vector<std::string> whole_names, gap_names;
+  const auto whole = sizes(dir / "whole", whole_names), gap = sizes(dir / "gap", gap_names);
+  ASSERT_GE(whole.size(), 4U);
+  ASSERT_EQ(gap.size(), whole.size());
+  EXPECT_EQ(whole_names.back(), "000006.u8");
+  EXPECT_EQ(gap_names.back(), "000007.u8");
+  int smaller = 0;
+  for (std::size_t i = 0; i < whole.size(); ++i) {
+    if (gap[i] == whole[i]) continue;
+    EXPECT_LT(gap[i], whole[i]) << i;  // the revolution after the gap holds only what came after it
+    ++smaller;
+  }
+  EXPECT_EQ(smaller, 1);
+}
+
 // A lidar that keeps turning but sees nothing ahead (a covered or dirty window, dead lasers,
 // fog): its scans are complete and on time, but the grid ahead is Unknown. The planner refuses
 // the unseen corridors and the vehicle stops, counted in metrics.json; the same scans whole

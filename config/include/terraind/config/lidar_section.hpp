@@ -35,6 +35,9 @@ struct LidarConfig {
   /// for an earlier one still on its way to the other socket (hal/udp_source.hpp).
   std::uint32_t reorder_hold_us = 200;
   double cut_angle_deg = 0.0;             ///< a revolution ends where azimuth wraps past this
+  /// Packets that stop for longer than this leave the revolution in progress stale: it is
+  /// dropped (counted), not completed seconds later by the packets that come back.
+  double max_packet_gap_ms = 100.0;
   double rpm = 600.0;                     ///< nominal rotation rate (scan period = 60/rpm s)
   double min_range_m = 0.9;               ///< returns closer than this are dropped
   double max_range_m = 120.0;

@@ -92,6 +92,8 @@ class LidarFrontEnd {
     std::uint64_t bad_azimuth = 0;      ///< blocks dropped: an azimuth above 36000
     std::uint64_t out_of_range = 0;     ///< returns outside lidar.min_range_m / max_range_m
     std::uint64_t bad_gps_time = 0;     ///< packets whose GPS time was beyond an hour (stamped on arrival)
+    /// revolutions dropped unfinished: the packets stopped for more than lidar.max_packet_gap_ms
+    std::uint64_t stale_revolutions = 0;
   };
   [[nodiscard]] virtual FrontEndCounts front_end_counts() const = 0;
   /// End of input: true when a final partial revolution is ready.

@@ -206,6 +206,7 @@ struct PipelineMetrics {
   // perception thread writes the rest.
   Counter packets_decoded;      ///< decoded and assembled into a revolution
   Counter packets_lost;         ///< set per scan: packets never received, from azimuth gaps (estimated)
+  Counter revolutions_stale;    ///< set per scan: revolutions dropped unfinished after a packet gap
   Counter azimuth_resyncs;      ///< set per scan: times the azimuth went back and the assembler followed it
   Counter blocks_bad_id;        ///< set per scan: blocks of decoded packets dropped for their id
   Counter blocks_bad_azimuth;   ///< ... for an azimuth above 36000
