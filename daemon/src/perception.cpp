@@ -137,6 +137,7 @@ void Perception::scan_complete(std::int64_t arrival_mono_ns, std::size_t backlog
     // out for it: an end-to-end deadline miss as well.
     m_.scans_dropped.add();
     m_.record_end_to_end_dropped();
+    if (stages_.command) stages_.command->scan_dropped();
     if (scan_drops_logged_++ % 100 == 0) {
       log_.log(LogLevel::Warn, "scan %llu dropped: %zu packets waiting (more than %d scans)",
                static_cast<unsigned long long>(stages_.front_end->scan().index), backlog_packets,

@@ -488,6 +488,7 @@ class VehicleCommand final : public CommandStage {
     controller_.on_plan(in.now_ns, pc, in.deadline_missed);
     return tick(in.now_ns, in.stamp_ns, payload);
   }
+  void scan_dropped() override { controller_.on_scan_dropped(); }
   int idle(std::int64_t now_ns, std::int64_t stamp_ns) override {
     std::uint8_t scratch[vehicle::kFrameBytes];
     return tick(now_ns, stamp_ns, scratch);

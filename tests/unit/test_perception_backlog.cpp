@@ -4,6 +4,9 @@
 // The real HDL-32E capture through the real stages, as `terraind run` wires them.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "daemon_test_util.hpp"
@@ -32,7 +35,8 @@ TEST(PerceptionBacklog, ASkippedScanIsADeadlineMissAndNoCommand) {
   so.command_log = tmp.path() / "commands.log";
   PipelineMetrics m;
   RtLog log(1024, LogLevel::Info);
-  daemon::Perception perception(cfg, daemon::make_stages(cfg, so), m, log);
+  auto perception_ptr = std::make_unique<daemon::Perception>(cfg, daemon::make_stages(cfg, so), m, log);
+  daemon::Perception& perception = *perception_ptr;
   // The first half with nothing waiting; the second as if ten scans of packets were queued
   // behind each one.
   const std::size_t half = packets.size() / 2;
@@ -55,4 +59,17 @@ TEST(PerceptionBacklog, ASkippedScanIsADeadlineMissAndNoCommand) {
   EXPECT_EQ(m.stage(Stage::EndToEnd).wall.count(), done);  // no time sample for a skipped scan
   EXPECT_GE(m.miss_run_current.get(), dropped);            // skipped one after the other
   EXPECT_GE(m.miss_run_longest.get(), dropped);
+  // ... and so does the safety monitor, which stops the vehicle on more than
+  // safety.max_consecutive_misses in a row: the next Status frame (sent from the command timer,
+  // no scan having come) counts every skipped scan and gives the deadline reason.
+  (void)perception.idle(monotonic_ns() + 1'000'000'000);
+  perception_ptr.reset();  // closes the log
+  const std::string commands = t::slurp(tmp.path() / "commands.log");
+  const auto at = commands.rfind(" can0 101#");
+  ASSERT_NE(at, std::string::npos) << commands;
+  const std::string data = commands.substr(at + 10, 16);
+  const auto reasons = std::stoul(data.substr(4, 2), nullptr, 16);
+  const auto misses = std::stoul(data.substr(6, 2), nullptr, 16);
+  EXPECT_EQ(misses, std::min<std::uint64_t>(dropped, 255U)) << data;
+  EXPECT_NE(reasons & 4UL, 0UL) << data;  // deadline misses
 }

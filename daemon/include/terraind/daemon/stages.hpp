@@ -165,6 +165,9 @@ class CommandStage {
   /// After a scan's plan. Writes the DriveCommand payload (8 bytes) into `payload`; returns 8
   /// when the bus took it, -1 when it refused it.
   virtual int send(const CommandInput& in, std::uint8_t* payload) = 0;
+  /// A scan was skipped for backlog: no plan went out for it, a deadline miss for the safety
+  /// monitor's run of consecutive misses.
+  virtual void scan_dropped() = 0;
   /// A command period without a new scan. Same return as send().
   virtual int idle(std::int64_t now_ns, std::int64_t stamp_ns) = 0;
   /// Last words: one stop frame, system-OK low. Same return as send().

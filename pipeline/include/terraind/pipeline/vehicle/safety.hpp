@@ -3,7 +3,8 @@
 // never fall silent: when anything is wrong it sends valid stop frames with fresh counters).
 //
 // Stop when: the newest scan is older than lidar_timeout_s, the newest plan older than
-// plan_timeout_s, the deadline was missed more than max_consecutive_misses times in a row, or
+// plan_timeout_s, the deadline was missed (or the scan skipped) more than
+// max_consecutive_misses times in a row, or
 // the e-stop input is active (then mode emergency stop). Drive again only after every condition
 // has been clear for resume_after_s. Pure logic on a caller-supplied clock (CLOCK_MONOTONIC in
 // the daemon, a simulated clock in tests); no allocation.
@@ -38,6 +39,9 @@ class SafetyMonitor {
   void on_scan(std::int64_t now_ns);
   /// A plan finished at `now_ns`; `deadline_missed` when the scan's deadline was exceeded.
   void on_plan(std::int64_t now_ns, bool deadline_missed);
+  /// A scan was skipped (the perception thread fell behind): no plan, no command for it, so a
+  /// deadline miss that extends the run of consecutive misses. The newest plan stays as old.
+  void on_scan_dropped() { ++consecutive_misses_; }
   /// E-stop input level (true = stop). Unreadable inputs must be reported as active.
   void set_estop(bool active) { estop_ = active; }
 
@@ -97,6 +101,8 @@ class VehicleController {
   void on_scan(std::int64_t now_ns) { safety_.on_scan(now_ns); }
   /// A plan for the newest scan finished.
   void on_plan(std::int64_t now_ns, const PlanCommand& plan, bool deadline_missed);
+  /// A scan skipped without a plan (SafetyMonitor::on_scan_dropped).
+  void on_scan_dropped() { safety_.on_scan_dropped(); }
   void set_estop(bool active) { safety_.set_estop(active); }
   /// The previous step's frames could not be sent (reported in the next Status).
   void report_bus_error() { bus_error_ = true; }
