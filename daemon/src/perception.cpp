@@ -34,6 +34,8 @@ Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics
       max_backlog_scans_(cfg.pipeline.max_backlog_scans),
       capture_clock_(capture_clock),
       deadline_ns_(ms_to_ns(cfg.pipeline.deadline_ms)),
+      lidar_timeout_ns_(ms_to_ns(1000.0 * cfg.safety.lidar_timeout_s)),
+      plan_timeout_ns_(ms_to_ns(1000.0 * cfg.safety.plan_timeout_s)),
       grid_(geometry_of(cfg, stages_)),
       point_labels_(kMaxScanPoints, 0) {
   const auto& b = cfg.pipeline.stage_budget;
@@ -179,13 +181,18 @@ std::int64_t Perception::idle(std::int64_t now_mono_ns) {
   if (!stages_.command) return now_mono_ns + 1'000'000'000;
   // Never spin: a command period under 5 ms would be a configuration error.
   const std::int64_t period = std::max<std::int64_t>(stages_.command->period_ns(), 5'000'000);
-  if (now_mono_ns - last_command_mono_ns_ >= period) {
+  // A frame every command period; and one as soon as the newest scan or plan goes stale, so
+  // a command period longer than the safety timeouts (can.period_ms) cannot delay the stop.
+  const bool stale_due = stale_at_mono_ns_ != 0 && now_mono_ns >= stale_at_mono_ns_;
+  if (now_mono_ns - last_command_mono_ns_ >= period || stale_due) {
     // Not timed into the per-scan stage histograms: no scan goes with it.
     count_command(stages_.command->idle(now_mono_ns, 0));
     poll_radar();
     last_command_mono_ns_ = now_mono_ns;
+    stale_at_mono_ns_ = 0;
   }
-  return last_command_mono_ns_ + period;
+  const std::int64_t next = last_command_mono_ns_ + period;
+  return stale_at_mono_ns_ != 0 ? std::min(next, stale_at_mono_ns_) : next;
 }
 
 void Perception::shutdown(std::int64_t now_mono_ns) {
@@ -346,6 +353,11 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     count_command(res.command_bytes);
     last_command_mono_ns_ = now;
     last_stamp_ns_ = scan.stamp_ns;
+    // The safety monitor stops at the first moment past either timeout (safety.cpp compares
+    // with >): the scan's age counts from its arrival, the plan's from now.
+    if (!capture_clock_) {
+      stale_at_mono_ns_ = std::min(in.scan_arrival_ns + lidar_timeout_ns_, now + plan_timeout_ns_) + 1;
+    }
   }
   const std::int64_t done_ns = monotonic_ns();
   m_.record_end_to_end(done_ns - arrival_mono_ns, thread_cpu_ns() - cpu0 + front_cpu_ns);

@@ -322,3 +322,48 @@ TEST(SafetyDaemon, LidarAgeCountsFromArrivalNotFromTheEndOfPlanning) {
     }
   }
 }
+
+// A command period longer than the lidar timeout (can.period_ms 1000 against 0.3 s) does not
+// delay the stop: when the feed stops, the stop frame goes out as the timeout trips, not a
+// command period after the last frame (before, 1.01 s after the last scan, the bus silent
+// till then); the stop frames then come every command period.
+TEST(SafetyDaemon, ALongCommandPeriodDoesNotDelayTheStop) {
+  SKIP_FRAME_TIMING_UNDER_TSAN();
+  t::TestEcu ecu;
+  Daemon d("safety-period", ecu.port(),
+           {"--set", "can.period_ms=1000", "--set", "safety.lidar_timeout_s=0.3", "--set",
+            "safety.plan_timeout_s=0.3", "--set", "safety.max_consecutive_misses=1000"});
+  ASSERT_TRUE(d.ready()) << "see " << (d.dir / "terraind.log");
+  ASSERT_EQ(t::send_capture(t::data("velodyne/pcap/hdl32e-monterey.pcap"), d.lidar_port, 1.0), 2702U);
+  const std::int64_t feed_end = realtime_ns();
+  std::this_thread::sleep_for(2500ms);
+  EXPECT_EQ(d.stop(), 0);
+  ecu.stop();
+  const auto r = ecu.report();
+  EXPECT_EQ(r.bad_crc, 0U);
+  EXPECT_EQ(r.counter_jumps, 0U);
+  const auto frames = ecu.frames();
+  const t::EcuFrame* first_stale = nullptr;
+  const t::EcuFrame* before_stale = nullptr;
+  for (const auto& f : frames) {
+    if (f.stamp_ns > feed_end - kPeriodNs && (f.status.reasons & terraind::vehicle::kReasonLidarStale)) {
+      first_stale = &f;
+      break;
+    }
+    before_stale = &f;
+  }
+  ASSERT_NE(first_stale, nullptr) << "no stop frame after the feed stopped";
+  ASSERT_NE(before_stale, nullptr);
+  EXPECT_NE(first_stale->cmd.mode, DriveMode::Drive);
+  EXPECT_GE(first_stale->status.scan_age_ms, 300);
+  EXPECT_LE(first_stale->status.scan_age_ms, 300 + 150);  // scheduling; a period late is 1000
+  EXPECT_LE(first_stale->stamp_ns - before_stale->stamp_ns, 300'000'000 + 150'000'000);
+  // then one every command period, stale, until the daemon is stopped
+  int later = 0;
+  for (const auto& f : frames) {
+    if (f.stamp_ns <= first_stale->stamp_ns) continue;
+    EXPECT_NE(f.status.reasons & terraind::vehicle::kReasonLidarStale, 0);
+    ++later;
+  }
+  EXPECT_GE(later, 1);
+}
