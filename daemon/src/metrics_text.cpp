@@ -210,6 +210,17 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_plan_moving_refused_total",
           "Templates free of Obstacle cells that a moving object's predicted path refused.",
           m.plan_moving_refused.get());
+  o << "# HELP terraind_can_error_frames_total Error frames the vehicle bus reported, by kind (all: every one).\n"
+       "# TYPE terraind_can_error_frames_total counter\n"
+       "terraind_can_error_frames_total{kind=\"all\"} " << m.can_error_frames.get() << "\n"
+       "terraind_can_error_frames_total{kind=\"bus_off\"} " << m.can_bus_off.get() << "\n"
+       "terraind_can_error_frames_total{kind=\"error_passive\"} " << m.can_error_passive.get() << "\n"
+       "terraind_can_error_frames_total{kind=\"tx_timeout\"} " << m.can_tx_timeouts.get() << "\n"
+       "terraind_can_error_frames_total{kind=\"no_ack\"} " << m.can_no_ack.get() << '\n';
+  counter(o, "terraind_can_rx_dropped_total", "Frames for terraind the kernel dropped (SO_RXQ_OVFL).",
+          m.can_rx_dropped.get());
+  counter(o, "terraind_can_receive_errors_total", "Failed or malformed reads on the vehicle bus.",
+          m.can_receive_errors.get());
   counter(o, "terraind_plan_unseen_refused_total",
           "Templates free of Obstacle cells refused because more than planner.max_unknown_share of "
           "their corridor is Unknown.",
@@ -310,6 +321,10 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"plan_moving\": {\"objects\": " << m.plan_moving_objects.get()
     << ", \"ignored\": " << m.plan_moving_ignored.get() << ", \"refused\": " << m.plan_moving_refused.get()
     << ", \"stops\": " << m.plan_moving_stops.get() << "}"
+    << ",\n  \"can\": {\"error_frames\": " << m.can_error_frames.get() << ", \"bus_off\": " << m.can_bus_off.get()
+    << ", \"error_passive\": " << m.can_error_passive.get() << ", \"tx_timeouts\": " << m.can_tx_timeouts.get()
+    << ", \"no_ack\": " << m.can_no_ack.get() << ", \"rx_dropped\": " << m.can_rx_dropped.get()
+    << ", \"receive_errors\": " << m.can_receive_errors.get() << "}"
     << ",\n  \"plan_unseen\": {\"refused\": " << m.plan_unseen_refused.get()
     << ", \"stops\": " << m.plan_unseen_stops.get() << "}";
   o << ",\n  \"ekf_inputs\": {";

@@ -204,6 +204,20 @@ void Perception::shutdown(std::int64_t now_mono_ns) {
 }
 
 void Perception::count_command(int result) {
+  const CommandStage::BusCounts b = stages_.command->bus_counts();
+  if (b.bus_off + b.error_passive != m_.can_bus_off.get() + m_.can_error_passive.get()) {
+    log_.log(LogLevel::Error,
+             "vehicle bus trouble: %llu bus-off and %llu error-passive / warning reports so far "
+             "(the Status frame's bus-error reason is set)",
+             static_cast<unsigned long long>(b.bus_off), static_cast<unsigned long long>(b.error_passive));
+  }
+  m_.can_error_frames.set(b.error_frames);
+  m_.can_bus_off.set(b.bus_off);
+  m_.can_error_passive.set(b.error_passive);
+  m_.can_tx_timeouts.set(b.tx_timeouts);
+  m_.can_no_ack.set(b.no_ack);
+  m_.can_rx_dropped.set(b.rx_dropped);
+  m_.can_receive_errors.set(b.receive_errors);
   if (result >= 0) {
     m_.commands_total.add();
     return;

@@ -52,6 +52,16 @@ class TestEcu {
   TestEcu& operator=(const TestEcu&) = delete;
 
   [[nodiscard]] std::uint16_t port() const { return rx_.port(); }
+  /// Reports to the sender what its controller would: an error frame (hal::kCanErr* class
+  /// bits, data[1] the controller state). 1 sent, -1 before the first frame came.
+  int report_error(std::uint32_t error_class, std::uint8_t controller_state = 0) {
+    hal::CanFrame e;
+    e.error = true;
+    e.id = error_class;
+    e.dlc = 8;
+    e.data[1] = controller_state;
+    return rx_.send_back(e);
+  }
   void stop() {
     run_ = false;
     if (thread_.joinable()) thread_.join();

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <time.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdlib>
@@ -57,6 +58,67 @@ TEST(CanSocket, DatagramLayoutRoundTrip) {
   b[6] = 8;
   b[0] = 'X';
   EXPECT_EQ(hal::decode_can_datagram(b, 28, g), hal::CanDatagramStatus::BadMagic);
+}
+
+// The controller's reports come back to the bus's user as error frames (SocketCAN: bus-off,
+// error-passive in data[1], tx timeouts, missing acks), with the same class bits on the socket
+// back-end: each is counted by kind; a VehicleLink drains them every tick, and a bus-off or
+// an error-passive report sets the bus-error reason in that tick's Status frame.
+TEST(CanSocket, ErrorFramesFromTheBusAreCountedAndReported) {
+  hal::CanSocketReceiver ecu(0);
+  auto bus = hal::open_can_socket("127.0.0.1:" + std::to_string(ecu.port()));
+  hal::CanFrame f;
+  f.id = 0x100;
+  f.dlc = 8;
+  ASSERT_EQ(bus->send(f), 1);
+  hal::CanFrame got;
+  ASSERT_EQ(ecu.receive(got, 1'000'000'000), 1);  // the ECU now knows where the bus is
+  auto error_frame = [](std::uint32_t cls, std::uint8_t crtl) {
+    hal::CanFrame e;
+    e.error = true;
+    e.id = cls;
+    e.dlc = 8;
+    e.data[1] = crtl;
+    return e;
+  };
+  ASSERT_EQ(ecu.send_back(error_frame(hal::kCanErrBusOff, 0)), 1);
+  ASSERT_EQ(ecu.send_back(error_frame(hal::kCanErrCrtl, hal::kCanErrCrtlTxPassive)), 1);
+  ASSERT_EQ(ecu.send_back(error_frame(hal::kCanErrTxTimeout | hal::kCanErrAck, 0)), 1);
+  ASSERT_EQ(ecu.send_back(error_frame(hal::kCanErrCrtl, 0)), 1);  // a controller report without a state
+  hal::CanFrame data;
+  data.id = 0x321;
+  data.dlc = 2;
+  ASSERT_EQ(ecu.send_back(data), 1);
+  int frames = 0;
+  for (int i = 0; i < 100 && frames < 5; ++i) frames += bus->receive(got, 20'000'000) == 1 ? 1 : 0;
+  EXPECT_EQ(frames, 5);
+  const hal::CanBusStats& s = bus->stats();
+  EXPECT_EQ(s.error_frames, 4U);
+  EXPECT_EQ(s.bus_off, 1U);
+  EXPECT_EQ(s.error_passive, 1U);
+  EXPECT_EQ(s.tx_timeouts, 1U);
+  EXPECT_EQ(s.no_ack, 1U);
+  EXPECT_EQ(s.received, 1U);
+  EXPECT_EQ(s.receive_errors, 0U);
+  EXPECT_EQ(bus->receive(got, 0), 0);  // nothing more
+
+  // through a VehicleLink: no report, no reason; a bus-off report, the reason in that tick
+  vehicle::VehicleController controller({});
+  hal::VehicleLink link(*bus, nullptr, controller);
+  std::int64_t now = 1'000'000'000;
+  EXPECT_EQ(link.tick(now).status.reasons & vehicle::kReasonBusError, 0);
+  for (int i = 0; i < 2; ++i) ASSERT_EQ(ecu.receive(got, 1'000'000'000), 1);  // its two frames
+  ASSERT_EQ(ecu.send_back(error_frame(hal::kCanErrBusOff, 0)), 1);
+  bool reported = false;
+  for (int i = 0; i < 50 && !reported; ++i) {
+    now += 100'000'000;
+    reported = (link.tick(now).status.reasons & vehicle::kReasonBusError) != 0;
+    if (!reported) usleep(10'000);
+  }
+  EXPECT_TRUE(reported);
+  EXPECT_EQ(link.bus_stats().bus_off, 2U);
+  now += 100'000'000;
+  EXPECT_EQ(link.tick(now).status.reasons & vehicle::kReasonBusError, 0);  // said once per report
 }
 
 TEST(CanSocket, LoopbackOnlyAndMissingReceiverIsCounted) {

@@ -367,3 +367,37 @@ TEST(SafetyDaemon, ALongCommandPeriodDoesNotDelayTheStop) {
   }
   EXPECT_GE(later, 1);
 }
+
+// The vehicle bus reports trouble (the controller's bus-off, as SocketCAN sends it: an error
+// frame; here the test ECU's, on the socket back-end): the daemon reads it, sets the Status
+// frame's bus-error reason, logs it and counts it in /metrics.
+TEST(SafetyDaemon, ABusOffReportIsReadLoggedAndCounted) {
+  t::TestEcu ecu;
+  const std::uint16_t status_port = t::free_port(SOCK_STREAM);
+  Daemon d("safety-busoff", ecu.port(), {"--set", "status.address=127.0.0.1:" + std::to_string(status_port)});
+  ASSERT_TRUE(d.ready()) << "see " << (d.dir / "terraind.log");
+  // the daemon's frames flow (stop frames from the command timer); then the report
+  for (int i = 0; i < 100 && ecu.report().drive_frames == 0; ++i) std::this_thread::sleep_for(20ms);
+  ASSERT_GT(ecu.report().drive_frames, 0U);
+  const std::size_t before = ecu.frames().size();
+  ASSERT_EQ(ecu.report_error(terraind::hal::kCanErrBusOff), 1);
+  ASSERT_EQ(ecu.report_error(terraind::hal::kCanErrCrtl, terraind::hal::kCanErrCrtlTxPassive), 1);
+  std::this_thread::sleep_for(500ms);
+  const std::string metrics = t::http_get(status_port, "/metrics");
+  EXPECT_NE(metrics.find("terraind_can_error_frames_total{kind=\"bus_off\"} 1\n"), std::string::npos) << metrics;
+  EXPECT_NE(metrics.find("terraind_can_error_frames_total{kind=\"error_passive\"} 1\n"), std::string::npos);
+  EXPECT_NE(metrics.find("terraind_can_error_frames_total{kind=\"all\"} 2\n"), std::string::npos);
+  EXPECT_EQ(d.stop(), 0);
+  ecu.stop();
+  const auto frames = ecu.frames();
+  int with_reason = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if ((frames[i].status.reasons & terraind::vehicle::kReasonBusError) != 0) {
+      EXPECT_GE(i, before);  // not before the report
+      ++with_reason;
+    }
+  }
+  EXPECT_GE(with_reason, 1);
+  EXPECT_LE(with_reason, 2);  // once per report that changed the count, at most one each
+  EXPECT_NE(t::slurp(d.dir / "terraind.log").find("vehicle bus trouble"), std::string::npos);
+}

@@ -96,7 +96,40 @@ class CanSocketBus final : public CanBus {
     else fail_.set("short write");
     return -1;
   }
-  int receive(CanFrame&, std::int64_t) override { return 0; }
+  /// What the receiver sends back (error frames, as a controller reports them; data frames).
+  int receive(CanFrame& out, std::int64_t timeout_ns) override {
+    pollfd p{fd_, POLLIN, 0};
+    const int ms = timeout_ns <= 0 ? 0 : static_cast<int>((timeout_ns + 999999) / 1000000);
+    const int r = ::poll(&p, 1, ms);
+    if (r <= 0) {
+      if (r < 0 && errno != EINTR) {
+        stats_.last_errno = errno;
+        ++stats_.receive_errors;
+        return -1;
+      }
+      return 0;
+    }
+    std::uint8_t buf[64];
+    const ssize_t n = ::recv(fd_, buf, sizeof(buf), 0);
+    if (n < 0) {
+      // ECONNREFUSED: an earlier send found nobody (counted there, as no_ack)
+      if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR || errno == ECONNREFUSED) return 0;
+      stats_.last_errno = errno;
+      ++stats_.receive_errors;
+      fail_.set("receive failed", errno);
+      return -1;
+    }
+    if (decode_can_datagram(buf, static_cast<std::size_t>(n), out) != CanDatagramStatus::Ok) {
+      ++stats_.receive_errors;
+      return 0;
+    }
+    if (out.error) {
+      count_can_error_frame(out, stats_);
+    } else {
+      ++stats_.received;
+    }
+    return 1;
+  }
   const CanBusStats& stats() const override { return stats_; }
   std::string error() const override { return fail_.text("can socket", "to " + address_); }
   std::string name() const override { return "socket:" + address_; }
@@ -196,17 +229,32 @@ int CanSocketReceiver::receive(CanFrame& out, std::int64_t timeout_ns) {
       return -1;
     }
     std::uint8_t buf[64];
-    const ssize_t n = ::recv(fd_, buf, sizeof(buf), 0);
+    sockaddr_in from{};
+    socklen_t from_len = sizeof(from);
+    const ssize_t n = ::recvfrom(fd_, buf, sizeof(buf), 0, reinterpret_cast<sockaddr*>(&from), &from_len);
     if (n < 0) {
       if (errno == EINTR || errno == EAGAIN) continue;
       return -1;
     }
     last_arrival_ns_ = clock_ns(CLOCK_MONOTONIC);
+    if (from.sin_family == AF_INET && from.sin_addr.s_addr == htonl(INADDR_LOOPBACK)) peer_port_.store(ntohs(from.sin_port), std::memory_order_relaxed);
     if (decode_can_datagram(buf, static_cast<std::size_t>(n), out) == CanDatagramStatus::Ok) {
       return 1;
     }
     ++malformed_;
   }
+}
+
+int CanSocketReceiver::send_back(const CanFrame& f) {
+  const std::uint16_t peer = peer_port_.load(std::memory_order_relaxed);
+  if (peer == 0) return -1;
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(peer);
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::uint8_t buf[kCanDatagramBytes];
+  const std::size_t n = encode_can_datagram(f, buf);
+  return ::sendto(fd_, buf, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof(to)) == static_cast<ssize_t>(n) ? 1 : -1;
 }
 
 }  // namespace terraind::hal

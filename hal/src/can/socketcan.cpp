@@ -22,6 +22,12 @@
 
 namespace terraind::hal {
 
+static_assert(kCanErrTxTimeout == CAN_ERR_TX_TIMEOUT && kCanErrCrtl == CAN_ERR_CRTL && kCanErrAck == CAN_ERR_ACK &&
+              kCanErrBusOff == CAN_ERR_BUSOFF && kCanErrBusError == CAN_ERR_BUSERROR &&
+              kCanErrRestarted == CAN_ERR_RESTARTED);
+static_assert(kCanErrCrtlRxWarning == CAN_ERR_CRTL_RX_WARNING && kCanErrCrtlTxWarning == CAN_ERR_CRTL_TX_WARNING &&
+              kCanErrCrtlRxPassive == CAN_ERR_CRTL_RX_PASSIVE && kCanErrCrtlTxPassive == CAN_ERR_CRTL_TX_PASSIVE);
+
 namespace {
 
 class SocketCanBus final : public CanBus {
@@ -53,6 +59,9 @@ class SocketCanBus final : public CanBus {
     const can_err_mask_t err_mask = CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL | CAN_ERR_BUSOFF |
                                     CAN_ERR_ACK | CAN_ERR_BUSERROR | CAN_ERR_RESTARTED;
     ::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask));
+    // No data frames: terraind only sends on the vehicle bus, and the other ECUs' traffic would
+    // fill the socket's receive queue (error frames still come).
+    ::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, nullptr, 0);
     // Own frames are not looped back to this socket.
     const int recv_own = 0;
     ::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &recv_own, sizeof(recv_own));
@@ -145,7 +154,7 @@ class SocketCanBus final : public CanBus {
     if ((cf.can_id & CAN_ERR_FLAG) != 0) {
       out.error = true;
       out.id = cf.can_id & CAN_ERR_MASK;
-      count_error_frame(cf);
+      count_can_error_frame(out, stats_);
       return 1;
     }
     out.extended = (cf.can_id & CAN_EFF_FLAG) != 0;
@@ -160,19 +169,6 @@ class SocketCanBus final : public CanBus {
   std::string name() const override { return "socketcan:" + iface_; }
 
  private:
-  void count_error_frame(const can_frame& cf) {
-    ++stats_.error_frames;
-    const canid_t c = cf.can_id;
-    if ((c & CAN_ERR_BUSOFF) != 0) ++stats_.bus_off;
-    if ((c & CAN_ERR_TX_TIMEOUT) != 0) ++stats_.tx_timeouts;
-    if ((c & CAN_ERR_ACK) != 0) ++stats_.no_ack;
-    if ((c & CAN_ERR_CRTL) != 0 &&
-        (cf.data[1] & (CAN_ERR_CRTL_TX_PASSIVE | CAN_ERR_CRTL_RX_PASSIVE |
-                       CAN_ERR_CRTL_TX_WARNING | CAN_ERR_CRTL_RX_WARNING)) != 0) {
-      ++stats_.error_passive;
-    }
-  }
-
   std::string iface_;
   int fd_ = -1;
   CanBusStats stats_;

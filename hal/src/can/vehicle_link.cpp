@@ -4,7 +4,12 @@ namespace terraind::hal {
 
 VehicleLink::VehicleLink(CanBus& bus, VehicleGpio* gpio, vehicle::VehicleController& controller,
                          std::uint32_t drive_command_id, std::uint32_t status_id)
-    : bus_(bus), gpio_(gpio), controller_(controller), drive_id_(drive_command_id), status_id_(status_id) {
+    : bus_(bus),
+      gpio_(gpio),
+      controller_(controller),
+      drive_id_(drive_command_id),
+      status_id_(status_id),
+      bus_trouble_seen_(bus.stats().bus_off + bus.stats().error_passive) {
   if (gpio_ != nullptr) gpio_->set_system_ok(false);
 }
 
@@ -31,8 +36,23 @@ void VehicleLink::send(const vehicle::ControllerOutput& out, std::int64_t stamp_
   if (stats_.send_failures != failures_before) controller_.report_bus_error();  // once a tick
 }
 
+namespace {
+/// Frames read per tick at most: the controller's error frames come one per state change, and
+/// SocketCAN delivers no data frames to this socket (socketcan.cpp); a flood waits for the next.
+constexpr int kMaxReceivedPerTick = 32;
+}  // namespace
+
 const vehicle::ControllerOutput& VehicleLink::tick(std::int64_t now_ns, std::int64_t stamp_ns) {
   ++stats_.ticks;
+  for (int i = 0; i < kMaxReceivedPerTick; ++i) {
+    CanFrame f;
+    if (bus_.receive(f, 0) != 1) break;
+  }
+  const CanBusStats& b = bus_.stats();
+  if (b.bus_off + b.error_passive != bus_trouble_seen_) {
+    bus_trouble_seen_ = b.bus_off + b.error_passive;
+    controller_.report_bus_error();  // in this tick's Status frame
+  }
   if (gpio_ != nullptr) {
     const int e = gpio_->read_estop();
     if (e < 0) ++stats_.estop_read_errors;

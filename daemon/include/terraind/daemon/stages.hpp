@@ -161,7 +161,18 @@ struct CommandInput {
 /// period so that stop frames with fresh counters keep flowing (the vehicle never sees silence).
 class CommandStage {
  public:
+  /// What the vehicle bus reported as of the last send / idle (hal::CanBusStats).
+  struct BusCounts {
+    std::uint64_t error_frames = 0;
+    std::uint64_t bus_off = 0;
+    std::uint64_t error_passive = 0;
+    std::uint64_t tx_timeouts = 0;
+    std::uint64_t no_ack = 0;
+    std::uint64_t rx_dropped = 0;
+    std::uint64_t receive_errors = 0;
+  };
   virtual ~CommandStage() = default;
+  [[nodiscard]] virtual BusCounts bus_counts() const = 0;
   /// After a scan's plan. Writes the DriveCommand payload (8 bytes) into `payload`; returns 8
   /// when the bus took it, -1 when it refused it.
   virtual int send(const CommandInput& in, std::uint8_t* payload) = 0;

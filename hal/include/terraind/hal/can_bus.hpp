@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -39,6 +40,24 @@ struct CanBusStats {
   std::uint64_t no_ack = 0;          ///< frames nobody acknowledged
   int last_errno = 0;
 };
+
+// SocketCAN error frames: the class bits in the frame's id and the controller state in its
+// data[1] (the values of <linux/can/error.h>, which stays out of this header; socketcan.cpp
+// checks them). The socket back-end carries error frames with the same values.
+inline constexpr std::uint32_t kCanErrTxTimeout = 0x001;
+inline constexpr std::uint32_t kCanErrCrtl = 0x004;
+inline constexpr std::uint32_t kCanErrAck = 0x020;
+inline constexpr std::uint32_t kCanErrBusOff = 0x040;
+inline constexpr std::uint32_t kCanErrBusError = 0x080;
+inline constexpr std::uint32_t kCanErrRestarted = 0x100;
+inline constexpr std::uint8_t kCanErrCrtlRxWarning = 0x04;
+inline constexpr std::uint8_t kCanErrCrtlTxWarning = 0x08;
+inline constexpr std::uint8_t kCanErrCrtlRxPassive = 0x10;
+inline constexpr std::uint8_t kCanErrCrtlTxPassive = 0x20;
+
+/// Counts the error frame `f` (f.error, f.id its class bits) into `s`: error_frames, and
+/// bus_off, error_passive (passive or warning), tx_timeouts, no_ack by its classes.
+void count_can_error_frame(const CanFrame& f, CanBusStats& s);
 
 class CanBus {
  public:
@@ -113,6 +132,9 @@ class CanSocketReceiver {
   CanSocketReceiver& operator=(const CanSocketReceiver&) = delete;
   /// 1 frame, 0 timeout, -1 error; malformed datagrams are counted and skipped.
   [[nodiscard]] int receive(CanFrame& out, std::int64_t timeout_ns);
+  /// Sends `f` back to the sender of the last frame received (what a controller reports to
+  /// the bus's user: error frames). 1 sent, -1 error or nobody heard yet.
+  [[nodiscard]] int send_back(const CanFrame& f);
   [[nodiscard]] std::uint16_t port() const { return port_; }
   [[nodiscard]] std::uint64_t malformed() const { return malformed_; }
   /// Host receive time of the last frame (CLOCK_MONOTONIC, ns).
@@ -121,6 +143,8 @@ class CanSocketReceiver {
  private:
   int fd_ = -1;
   std::uint16_t port_ = 0;
+  /// Sender of the last frame (127.0.0.1), 0 none yet; send_back may run on another thread.
+  std::atomic<std::uint16_t> peer_port_{0};
   std::uint64_t malformed_ = 0;
   std::int64_t last_arrival_ns_ = 0;
 };

@@ -1,5 +1,6 @@
-// One command period on the vehicle side: read the e-stop, let the controller decide, send
-// DriveCommand and Status, set system-OK. The daemon calls tick() after every plan and from a
+// One command period on the vehicle side: read the e-stop and what the bus reported (error
+// frames: bus-off or error-passive set the Status frame's bus-error reason), let the controller
+// decide, send DriveCommand and Status, set system-OK. The daemon calls tick() after every plan and from a
 // timer at the same period while no scans arrive, so stop frames keep flowing with fresh
 // counters (never silence).
 #pragma once
@@ -38,6 +39,9 @@ class VehicleLink {
   void shutdown(std::int64_t now_ns, std::int64_t stamp_ns = 0);
 
   [[nodiscard]] const VehicleLinkStats& stats() const { return stats_; }
+  /// The bus's counters as of the last tick: what it sent, and the error frames it reported
+  /// (drained every tick).
+  [[nodiscard]] const CanBusStats& bus_stats() const { return bus_.stats(); }
   /// The GPIO lines' counts as of the last tick; nullptr without GPIO.
   [[nodiscard]] const GpioStats* gpio_stats() const { return gpio_ != nullptr ? &gpio_->stats() : nullptr; }
   /// The ground-speed pulse line's edges counted so far and the tick (now_ns) that polled
@@ -58,6 +62,7 @@ class VehicleLink {
   std::uint32_t status_id_;
   VehicleLinkStats stats_;
   bool shut_down_ = false;
+  std::uint64_t bus_trouble_seen_;  ///< bus_off + error_passive as of the last tick
   std::uint64_t pulse_edges_ = 0;
   std::int64_t pulse_polled_ns_ = 0;
 };

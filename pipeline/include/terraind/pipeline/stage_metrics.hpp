@@ -247,6 +247,14 @@ struct PipelineMetrics {
   Counter plan_moving_ignored;  ///< moving tracks beyond the planner's table, left out
   Counter plan_moving_refused;  ///< templates free of Obstacle cells refused for a moving object
   Counter plan_moving_stops;    ///< plans without a template where moving objects refused some
+  // the vehicle bus's reports (error frames, receive trouble), set after every command
+  Counter can_error_frames;
+  Counter can_bus_off;
+  Counter can_error_passive;
+  Counter can_tx_timeouts;
+  Counter can_no_ack;
+  Counter can_rx_dropped;
+  Counter can_receive_errors;
   Counter plan_unseen_refused;  ///< templates free of Obstacle cells refused as mostly Unknown
   Counter plan_unseen_stops;    ///< plans without a template where some were refused as unseen
   std::array<std::array<Counter, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};
