@@ -183,6 +183,10 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   gauge(o, "terraind_mrf_sampler_threads",
         "Threads the last scan's sampler ran on (mrf.pool_min_cells, mrf.pool_choose_scans).",
         m.sampler_threads.get());
+  counter(o, "terraind_egomotion_unconstrained_total",
+          "Registered scans whose scene did not fix the motion along one direction (a corridor): "
+          "along it the motion is the guess's.",
+          m.egomotion_unconstrained.get());
   counter(o, "terraind_egomotion_ekf_guesses_total",
           "Scans whose ICP started from the EKF's motion (egomotion.guess ekf).",
           m.egomotion_ekf_guesses.get());
@@ -313,6 +317,7 @@ std::string metrics_json(const PipelineMetrics& m, const std::vector<RingFill>& 
     << ",\n  \"mrf_disputed_cells\": " << m.disputed_cells.get()
     << ",\n  \"mrf_sampler_threads\": " << m.sampler_threads.get()
     << ",\n  \"egomotion_ekf_guesses\": " << m.egomotion_ekf_guesses.get()
+    << ",\n  \"egomotion_unconstrained\": " << m.egomotion_unconstrained.get()
     << ",\n  \"detections\": " << m.detections.get()
     << ",\n  \"tracks\": {\"started\": " << m.tracks_started.get() << ", \"confirmed\": " << m.tracks_confirmed.get()
     << ", \"lost\": " << m.tracks_lost.get() << ", \"refused\": " << m.tracks_refused.get()

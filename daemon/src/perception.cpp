@@ -280,6 +280,7 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
                p.threads == 1 ? "" : "s");
     }
     if (counts.ekf_guess) m_.egomotion_ekf_guesses.add();
+    if (counts.egomotion_unconstrained) m_.egomotion_unconstrained.add();
     if (counts.tracking) {
       const tracking::TrackerStats& t = *counts.tracking;
       m_.detections.set(t.detections);

@@ -333,6 +333,7 @@ class TerrainAdapter final : public TerrainStage {
     if (matcher_) {
       t.egomotion = matcher_->last().status;
       t.ekf_guess = matcher_->last().external_guess;
+      t.egomotion_unconstrained = matcher_->last().unconstrained && t.egomotion == egomotion::MotionStatus::Ok;
       if (const egomotion::Navigator* n = matcher_->navigator()) {
         t.has_ekf = true;
         for (std::size_t k = 0; k < t.ekf_inputs.size(); ++k) {

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -453,4 +454,67 @@ TEST(ScanMatcher, TheDaemonsTerrainStageStartsAfreshAfterAGap) {
   EXPECT_EQ(run(4, 1.3).egomotion, ego::MotionStatus::Ok);
   EXPECT_EQ(run(5, 0.5).egomotion, ego::MotionStatus::First);   // the clock went back
   std::filesystem::remove(so.command_log);
+}
+
+namespace {
+// A 32-ring lidar 1.73 m above flat ground at x = sx, ray-cast against walls 3 m high at
+// y = +4 (and y = -4), 120 m long: a road between walls or hedges. 2 cm range noise.
+std::vector<terraind::Point> corridor_scan(double sx, bool two_walls, std::mt19937& rng) {
+  std::normal_distribution<double> noise(0.0, 0.02);
+  std::vector<terraind::Point> pts;
+  const double h = 1.73;
+  for (int ring = 0; ring < 32; ++ring) {
+    const double el = (-25.0 + ring * 27.0 / 31.0) * M_PI / 180.0;
+    for (int a = 0; a < 1800; ++a) {
+      const double az = a * 0.2 * M_PI / 180.0;
+      const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+      double best = 1e9;
+      if (dz < 0) best = h / -dz;
+      for (const double wy : {4.0, -4.0}) {
+        if ((!two_walls && wy < 0) || dy * wy <= 0) continue;
+        const double t = wy / dy;
+        if (t * dz > -h && t * dz < 1.3 && std::abs(sx + t * dx) < 60.0) best = std::min(best, t);
+      }
+      if (best > 70.0) continue;
+      const double r = best + noise(rng);
+      pts.push_back(terraind::Point{static_cast<float>(r * dx), static_cast<float>(r * dy), static_cast<float>(r * dz)});
+    }
+  }
+  return pts;
+}
+}  // namespace
+
+// A corridor (one wall, or two) looks the same from anywhere along it: the scans fix the
+// rotation and the offset across it, not the motion along it. The registration says so
+// (Unconstrained, its weak direction along the walls) instead of reporting the 1 m per scan
+// it cannot see as 0 m; with a guess (the EKF's, or the last motion) the motion along the walls
+// is the guess's and the rest the registration's; without one the motion is lost.
+TEST(ScanMatcher, ACorridorTakesTheMotionAlongItFromTheGuess) {
+  for (const bool two : {false, true}) {
+    std::mt19937 rng(1);
+    ego::ScanMatcher m({}, 200000);
+    const auto first = corridor_scan(0.0, two, rng);
+    ASSERT_EQ(m.match(first).status, ego::MotionStatus::First);
+    // no guess: nothing to take the motion along the walls from
+    const auto second = corridor_scan(1.0, two, rng);
+    const ego::MotionEstimate& lost = m.match(second);
+    EXPECT_EQ(lost.status, ego::MotionStatus::Lost) << two;
+    EXPECT_EQ(lost.icp.status, ego::Icp2dStatus::Unconstrained) << two;
+    EXPECT_LT(lost.icp.constraint_ratio, 0.15) << two;
+    EXPECT_GT(std::abs(lost.icp.weak_x), 0.99) << two;  // along the walls
+    // a guess 20 cm short and 10 cm to the side: along the walls the guess, across them the scans
+    for (int k = 2; k < 5; ++k) {
+      const auto pts = corridor_scan(static_cast<double>(k), two, rng);
+      const ego::Pose2d guess{0.8, 0.1, 0.0};
+      const ego::MotionEstimate& e = m.match(pts, &guess);
+      ASSERT_EQ(e.status, ego::MotionStatus::Ok) << two << " " << k;
+      EXPECT_TRUE(e.unconstrained);
+      EXPECT_NEAR(e.previous_from_current.x_m, 0.8, 0.01) << two << " " << k;
+      EXPECT_NEAR(e.previous_from_current.y_m, 0.0, 0.02) << two << " " << k;
+      EXPECT_NEAR(e.previous_from_current.yaw_rad, 0.0, 0.003) << two << " " << k;
+    }
+    EXPECT_EQ(m.unconstrained(), 3U);
+  }
+  // The 45 consecutive real pairs of Egomotion.IcpOnVirtualScansFollowsTheCarThroughFiveSequences
+  // (and every registration of the HDL-32E captures) have ratios of 0.32 and more.
 }

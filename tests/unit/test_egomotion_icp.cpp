@@ -25,6 +25,7 @@ namespace {
 struct PairError {
   double truth_m = 0.0, dt_m = 0.0, dyaw_deg = 0.0;
   ego::Icp2dStatus status{};
+  double constraint_ratio = 0.0;  ///< Icp2dResult::constraint_ratio (a corridor: under 0.15)
 };
 
 /// Ground truth motion of scan i+1 in scan i's lidar frame, projected onto the plane.
@@ -61,6 +62,7 @@ std::vector<PairError> register_sequences(bool with_guess) {
       e.dt_m = std::hypot(r.pose.x_m - t.x_m, r.pose.y_m - t.y_m);
       e.dyaw_deg = std::abs(std::remainder(r.pose.yaw_rad - t.yaw_rad, 2 * M_PI)) * 180.0 / M_PI;
       e.status = r.status;
+      e.constraint_ratio = r.constraint_ratio;
       out.push_back(e);
     }
   }
@@ -106,7 +108,11 @@ TEST(Egomotion, IcpOnVirtualScansFollowsTheCarThroughFiveSequences) {
     const Summary s = summarise(errs);
     std::printf("%s: translation error median %.3f max %.3f m (motion median %.2f m), yaw error median %.3f max %.3f deg\n",
                 with_guess ? "with guess" : "from identity", s.t_median, s.t_max, s.truth_median, s.yaw_median, s.yaw_max);
-    EXPECT_EQ(s.trusted, 45);
+    EXPECT_EQ(s.trusted, 45);  // none Unconstrained either: real streets fix the motion
+    double least = 1.0;
+    for (const auto& e : errs) least = std::min(least, e.constraint_ratio);
+    std::printf("  least constraint ratio %.3f (a corridor's is about 0.1)\n", least);
+    EXPECT_GT(least, 2.0 * ego::Icp2dConfig{}.min_constraint_ratio);
     // The poses themselves are good to about a centimetre and a few hundredths of a degree
     // per scan; without registration the error would be the motion itself.
     // (measured: median 2.6 cm, max 7.6 / 8.2 cm; yaw median 0.04 deg, max 0.16 deg)

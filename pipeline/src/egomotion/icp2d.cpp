@@ -33,6 +33,75 @@ Icp2d::Icp2d(const Icp2dConfig& config, std::size_t max_points)
   point_cell_.assign(max_points, -1);
   pair_p_.assign(max_points, Eigen::Vector2d::Zero());
   pair_q_.assign(max_points, Eigen::Vector2d::Zero());
+  pair_ref_.assign(max_points, -1);
+  ref_nx_.assign(max_points, 0.0F);
+  ref_ny_.assign(max_points, 0.0F);
+}
+
+void Icp2d::compute_normals() {
+  const std::size_t n = ref_x_.size();
+  const auto k = static_cast<std::size_t>(std::max(1, config_.normal_neighbours));
+  for (std::size_t i = 0; i < n; ++i) {
+    // the entries next to i in scan order (a virtual scan is ordered by bearing) that lie near
+    // it: a line through them; its normal is the scatter's smaller eigenvector
+    const double xi = ref_x_[i], yi = ref_y_[i];
+    // the bearings' spacing grows with the range: the radius with it (5 % of the range)
+    const double r = std::max(config_.normal_radius_m, 0.05 * std::hypot(xi, yi));
+    const double r2 = r * r;
+    double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, syy = 0.0;
+    int m = 0;
+    const std::size_t lo = i >= k ? i - k : 0;
+    const std::size_t hi = std::min(n - 1, i + k);
+    for (std::size_t j = lo; j <= hi; ++j) {
+      const double dx = static_cast<double>(ref_x_[j]) - xi, dy = static_cast<double>(ref_y_[j]) - yi;
+      if (!(dx * dx + dy * dy <= r2)) continue;
+      sx += dx;
+      sy += dy;
+      sxx += dx * dx;
+      sxy += dx * dy;
+      syy += dy * dy;
+      ++m;
+    }
+    ref_nx_[i] = ref_ny_[i] = 0.0F;
+    if (m < 3) continue;  // i and at least two others
+    const double inv = 1.0 / m;
+    const double cxx = sxx - sx * sx * inv, cxy = sxy - sx * sy * inv, cyy = syy - sy * sy * inv;
+    // the line's direction is the larger eigenvector, at 0.5 atan2(2 cxy, cxx - cyy)
+    const double a = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);
+    ref_nx_[i] = static_cast<float>(-std::sin(a));
+    ref_ny_[i] = static_cast<float>(std::cos(a));
+  }
+}
+
+void Icp2d::check_constraint(std::size_t pairs, const Pose2d& guess, Icp2dResult& res) const {
+  double axx = 0.0, axy = 0.0, ayy = 0.0;
+  for (std::size_t k = 0; k < pairs; ++k) {
+    const auto i = static_cast<std::size_t>(pair_ref_[k]);
+    const double nx = ref_nx_[i], ny = ref_ny_[i];
+    if (nx == 0.0 && ny == 0.0) {
+      // no surface around it (a trunk, a pole): a point, which fixes both directions
+      axx += 1.0;
+      ayy += 1.0;
+      continue;
+    }
+    axx += nx * nx;
+    axy += nx * ny;
+    ayy += ny * ny;
+  }
+  // eigenvalues of the symmetric [axx axy; axy ayy]; the larger's eigenvector lies at
+  // 0.5 atan2(2 axy, axx - ayy), the smaller's (the weak direction) perpendicular to it
+  const double mean = 0.5 * (axx + ayy), d = std::hypot(0.5 * (axx - ayy), axy);
+  const double hi = mean + d, lo = mean - d;
+  res.constraint_ratio = hi > 0.0 ? std::max(lo, 0.0) / hi : 0.0;
+  const double a = 0.5 * std::atan2(2.0 * axy, axx - ayy);
+  res.weak_x = -std::sin(a);
+  res.weak_y = std::cos(a);
+  if (res.constraint_ratio >= config_.min_constraint_ratio) return;
+  res.status = Icp2dStatus::Unconstrained;
+  const double along = res.pose.x_m * res.weak_x + res.pose.y_m * res.weak_y;
+  const double along_guess = guess.x_m * res.weak_x + guess.y_m * res.weak_y;
+  res.pose.x_m += (along_guess - along) * res.weak_x;
+  res.pose.y_m += (along_guess - along) * res.weak_y;
 }
 
 void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m) {
@@ -55,6 +124,7 @@ void Icp2d::set_reference(std::span<const float> x_m, std::span<const float> y_m
   }
   for (std::size_t c = cell_start_.size() - 1; c > 0; --c) cell_start_[c] = cell_start_[c - 1];
   cell_start_[0] = 0;
+  compute_normals();
 }
 
 std::int32_t Icp2d::nearest(double x, double y, double radius, double& d2) const {
@@ -107,6 +177,7 @@ Icp2dResult Icp2d::align(std::span<const float> x_m, std::span<const float> y_m,
       if (i < 0) continue;
       pair_p_[m] = {ref_x_[static_cast<std::size_t>(i)], ref_y_[static_cast<std::size_t>(i)]};
       pair_q_[m] = q;
+      pair_ref_[m] = i;
       p_mean += pair_p_[m];
       q_mean += q;
       sse += d2;
@@ -142,9 +213,15 @@ Icp2dResult Icp2d::align(std::span<const float> x_m, std::span<const float> y_m,
     const bool small = std::hypot(step.x_m, step.y_m) < config_.converge_m && std::abs(step.yaw_rad) < config_.converge_rad;
     if (small && radius <= config_.end_correspondence_m) {
       res.status = Icp2dStatus::Converged;
+      check_constraint(m, guess, res);
       return res;
     }
     radius = std::max(config_.end_correspondence_m, radius * config_.shrink);
+    if (it + 1 == config_.max_iterations) {
+      res.status = Icp2dStatus::MaxIterations;
+      check_constraint(m, guess, res);
+      return res;
+    }
   }
   res.status = Icp2dStatus::MaxIterations;
   return res;

@@ -62,10 +62,15 @@ const MotionEstimate& ScanMatcher::match(std::span<const Point> points, const Po
   } else {
     const std::size_t smaller = std::min(vs.valid, icp_.reference_size());
     last_.external_guess = guess != nullptr;
+    const bool have_guess = guess != nullptr || have_velocity_;
     last_.icp = icp_.align(vs.xs(), vs.ys(), guess != nullptr ? *guess : have_velocity_ ? velocity_ : Pose2d{});
     const Pose2d& m = last_.icp.pose;
+    // A scene that does not fix the translation along one direction (a corridor) takes the
+    // guess's motion along it: believable only where there was a guess (identity is none).
+    last_.unconstrained = last_.icp.status == Icp2dStatus::Unconstrained;
     const bool registered = last_.icp.status == Icp2dStatus::Converged ||
-                            last_.icp.status == Icp2dStatus::MaxIterations;
+                            last_.icp.status == Icp2dStatus::MaxIterations ||
+                            (last_.unconstrained && have_guess);
     const bool believable = std::hypot(m.x_m, m.y_m) <= config_.max_step_m &&
                             std::abs(m.yaw_rad) <= config_.max_step_deg * std::numbers::pi / 180.0 &&
                             last_.icp.rms_m <= config_.max_rms_m &&
@@ -77,6 +82,7 @@ const MotionEstimate& ScanMatcher::match(std::span<const Point> points, const Po
       velocity_ = m;
       have_velocity_ = true;
       ++matched_;
+      if (last_.unconstrained) ++unconstrained_;
     } else {
       last_.status = MotionStatus::Lost;
       have_velocity_ = false;

@@ -58,6 +58,7 @@ struct TerrainScanCounts {
   /// mrf.pool_choose_scans: set on the scan that ended the trial of the sampler's two paths.
   std::optional<terrain::PoolChoice> pool_choice;
   bool ekf_guess = false;           ///< the registration started from the EKF's motion
+  bool egomotion_unconstrained = false;  ///< Ok, but along a corridor the guess's motion
   bool has_ekf = false;             ///< the EKF runs (navigation inputs configured)
   /// The EKF's input outcomes so far, by egomotion::EkfInput and EkfStatus (as counted by it).
   std::array<std::array<std::uint64_t, kNumEkfOutcomes>, kNumEkfInputs> ekf_inputs{};

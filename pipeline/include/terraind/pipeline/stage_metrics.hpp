@@ -232,6 +232,7 @@ struct PipelineMetrics {
   Counter disputed_cells;       ///< cells of the last grid the annealing runs disagreed on (mrf.runs > 1)
   Counter sampler_threads;      ///< threads the last scan's sampler ran on (mrf.pool_min_cells, pool_choose_scans)
   Counter egomotion_ekf_guesses;  ///< scans whose ICP started from the EKF's prediction
+  Counter egomotion_unconstrained;  ///< registered scans whose motion along a corridor is the guess's
   // tracking.enabled (set from the tracker's own counts after each scan)
   Counter detections;           ///< object candidates (vehicle / pedestrian shaped) seen
   Counter tracks_started;

@@ -52,6 +52,9 @@ struct MotionEstimate {
   Pose2d previous_from_current;
   Icp2dResult icp;             ///< the registration behind it (where a previous scan existed)
   bool external_guess = false; ///< the ICP started from the caller's guess (the EKF's)
+  /// The scene did not fix the translation along one direction (Icp2dStatus::Unconstrained):
+  /// along it the motion is the guess's; Ok only with a guess (the EKF's or the last motion).
+  bool unconstrained = false;
   std::size_t scan_points = 0; ///< entries of this scan's virtual scan
 };
 
@@ -71,6 +74,8 @@ class ScanMatcher {
   [[nodiscard]] const MotionEstimate& last() const { return last_; }
   [[nodiscard]] std::uint64_t matched() const { return matched_; }
   [[nodiscard]] std::uint64_t lost() const { return lost_; }
+  /// Of matched(), those along a guess in one direction (MotionEstimate::unconstrained).
+  [[nodiscard]] std::uint64_t unconstrained() const { return unconstrained_; }
   [[nodiscard]] const ScanMatcherConfig& config() const { return config_; }
 
  private:
@@ -85,7 +90,7 @@ class ScanMatcher {
   Pose2d velocity_;            ///< the last Ok motion (the next guess)
   bool have_velocity_ = false;
   MotionEstimate last_;
-  std::uint64_t matched_ = 0, lost_ = 0;
+  std::uint64_t matched_ = 0, lost_ = 0, unconstrained_ = 0;
 };
 
 }  // namespace terraind::egomotion
