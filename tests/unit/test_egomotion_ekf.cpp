@@ -566,3 +566,19 @@ TEST(EgomotionEkf, PulsesOfAGroundSpeedRadarBecomeSpeeds) {
   ASSERT_TRUE(p.update(170, at(2.0), v));
   EXPECT_NEAR(v, 160.0 / 2.0 / 40.0 / 0.2, 1e-12);  // 10 m/s
 }
+
+// The covariance follows the motion model's Jacobian: a pure turn rotates the tilt (roll,
+// pitch) errors into each other, d(roll rate)/d(pitch) = +w and d(pitch rate)/d(roll) = -w at
+// level attitude, so an isotropic tilt uncertainty stays isotropic and uncorrelated. A wrong
+// sign of either entry correlates them by 2 sigma^2 w dt.
+TEST(EgomotionEkf, ATurnKeepsAnIsotropicTiltUncertaintyUncorrelated) {
+  ego::Ekf f;
+  const double sigma = 0.1, w = 0.5;
+  ASSERT_EQ(f.attitude(0, 0.0, 0.0, 0.0, sigma, sigma), ego::EkfStatus::Accepted);
+  for (int k = 0; k <= 10; ++k) ASSERT_EQ(f.rates(at(k * 0.01), Eigen::Vector3d(0.0, 0.0, w)), ego::EkfStatus::Accepted);
+  const auto& p = f.covariance();
+  EXPECT_NEAR(f.state()[ego::kYaw], w * 0.1, 1e-9);
+  EXPECT_LT(std::abs(p(ego::kPitch, ego::kRoll)), 1e-5) << p(ego::kPitch, ego::kRoll);
+  EXPECT_NEAR(p(ego::kRoll, ego::kRoll), p(ego::kPitch, ego::kPitch), 1e-6);
+  EXPECT_GE(p(ego::kRoll, ego::kRoll), sigma * sigma);
+}

@@ -273,6 +273,50 @@ TEST(MrfSamplers, StoppingRuleEndsRunOnFewChanges) {
   }
 }
 
+// The schedule of thesis 2.9: sweep s (from 0) runs at max(t_end, t_start * cooling^s), so the
+// first sweep is at t_start and the last ones at t_end.
+TEST(MrfSamplers, TemperatureScheduleStartsAtTStartAndStopsAtTEnd) {
+  Schedule s;
+  s.t_start = 1.0F;
+  s.cooling = 0.5F;
+  s.t_end = 0.1F;
+  EXPECT_DOUBLE_EQ(temperature(s, 0), 1.0);
+  EXPECT_DOUBLE_EQ(temperature(s, 1), 0.5);
+  EXPECT_DOUBLE_EQ(temperature(s, 3), 0.125);
+  EXPECT_DOUBLE_EQ(temperature(s, 4), static_cast<double>(0.1F));  // clamped
+  EXPECT_DOUBLE_EQ(temperature(s, 40), static_cast<double>(0.1F));
+  const Schedule shipped = shipped_schedule();
+  EXPECT_DOUBLE_EQ(temperature(shipped, 0), static_cast<double>(shipped.t_start));
+}
+
+// "Fewer than" stop_change_fraction of the cells: on one cell, cold, warm-started on the wrong
+// label with the fraction 1, the first sweep changes 1 of 1 (not fewer than 1: go on), the
+// second 0 (stop): two sweeps exactly, in every variant.
+TEST(MrfSamplers, StoppingRuleStopsOnFewerChangesNotOnAsMany) {
+  Problem p;
+  p.width = 1;
+  p.height = 1;
+  p.model = test::thesis_like_model();
+  p.state.assign(1, CellState::Data);
+  p.features = {0.01F, 0.04F};  // a street cell
+  Schedule s;
+  s.sweeps = 5;
+  s.t_start = s.t_end = 0.01F;
+  s.cooling = 1.0F;
+  s.warm_start = true;
+  s.stop_change_fraction = 1.0F;
+  for (const char* name : kVariants) {
+    const auto sampler = make_sampler(name, config_for(1));
+    std::vector<Terrain> labels(1, Terrain::Rough);
+    const SampleStats st = sampler->run(p, labels, s, 3);
+    ASSERT_TRUE(st.ok()) << name;
+    EXPECT_EQ(labels[0], Terrain::Street) << name;
+    EXPECT_EQ(st.sweeps, 2) << name;
+    EXPECT_TRUE(st.stopped_early) << name;
+    EXPECT_EQ(st.changes_last_sweep, 0) << name;
+  }
+}
+
 // The synchronous update is not a Gibbs sampler: on a chequerboard of two labels without data,
 // every site sees its 4 axis neighbours (weight beta each) of the other label and its 4
 // diagonal ones (beta_diag) of its own, so at low temperature all sites flip together and the

@@ -104,8 +104,8 @@ TEST(NavReaders, ImuDecoderTurnsARealXsensCaptureIntoRatesAttitudeAndFixes) {
   EXPECT_EQ(m.bytes.get(), bytes.size());
   const auto rates = out.of(ego::NavKind::Rates), att = out.of(ego::NavKind::Attitude), fix = out.of(ego::NavKind::Fix);
   EXPECT_EQ(rates.size(), 96U);
-  EXPECT_EQ(att.size(), 95U);
-  EXPECT_EQ(fix.size(), 76U);
+  ASSERT_EQ(att.size(), 95U);  // the checks below read the first of each
+  ASSERT_EQ(fix.size(), 76U);
   // The device samples at 100 Hz (some samples lack a rate of turn: steps of 2 or 13
   // samples); its steps survive the bursty 20 ms arrivals, to 0.1 % (the anchor's drift
   // allowance, and a least delay found later).
@@ -176,9 +176,9 @@ TEST(NavReaders, GpsDecoderTurnsARealDgpsDriveIntoFixesSpeedsAndCourses) {
   NavSensorMetrics m;
   feed(d, bytes, 300, 200'000'000, out, m);  // about 4 sentences a read, no faster than made
   const auto fix = out.of(ego::NavKind::Fix), speed = out.of(ego::NavKind::Speed), course = out.of(ego::NavKind::Course);
-  EXPECT_GE(fix.size(), 30U);
-  EXPECT_EQ(speed.size(), 4U);
-  EXPECT_EQ(course.size(), 4U);  // all at 4.3-4.8 m/s, above min_course_speed_mps
+  ASSERT_GE(fix.size(), 30U);  // the checks below read the first of each
+  ASSERT_EQ(speed.size(), 4U);
+  ASSERT_EQ(course.size(), 4U);  // all at 4.3-4.8 m/s, above min_course_speed_mps
   EXPECT_EQ(m.bad.get(), 0U);
   // GGA at 10 Hz: the fixes' time of day steps by 100 ms whatever the arrivals.
   for (std::size_t k = 1; k < fix.size(); ++k) {

@@ -313,3 +313,23 @@ TEST(PlannerGrid, AGridTheSensorDoesNotSeeIsNoPath) {
     EXPECT_THROW(Planner(b, blind.geometry), std::invalid_argument) << bad;
   }
 }
+
+// The goal search grows an Obstacle cell by half the robot's width, k cells, the same on every
+// side (a square): the cells within k of it are impassable, those k + 1 away are not.
+TEST(PlannerGrid, ObstaclesGrowByHalfTheRobotWidthOnEverySide) {
+  LabelGrid g = make_grid(Terrain::Street);
+  const int n = g.geometry.cells, c = n / 2 + 10;
+  g.at(c, c) = Terrain::Obstacle;
+  Planner p({}, g.geometry);
+  PlanResult r;
+  p.plan(g, {.goal = Goal::heading(0.0)}, r);
+  ASSERT_TRUE(r.ok);
+  const int k = static_cast<int>(std::floor(0.5 * p.params().templates.robot.width_m / g.geometry.cell_m + 0.5));
+  ASSERT_GE(k, 1);
+  for (int dy = -k - 1; dy <= k + 1; ++dy) {
+    for (int dx = -k - 1; dx <= k + 1; ++dx) {
+      const bool inside = std::abs(dx) <= k && std::abs(dy) <= k;
+      EXPECT_EQ(std::isinf(p.cost_to_go(c + dx, c + dy)), inside) << dx << " " << dy;
+    }
+  }
+}

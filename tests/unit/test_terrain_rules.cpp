@@ -289,43 +289,52 @@ TEST(TerrainCanopyFloor, GroundLevelRuleNeedsOpenGroundAround) {
 // edge_obstacle_m 0.3 the cells beside the wall become Obstacle, the cell two away does not
 // (the rule looks at the labels after the sampler and the cell rule, it does not creep).
 TEST(TerrainEdgeCells, CellsBesideAnObstacleHoldingAHighPointAreObstacle) {
-  std::vector<Point> pts;
-  for (int ix = 2; ix <= 18; ++ix) {
-    for (int iy = 2; iy <= 18; ++iy) fill(pts, ix, iy, -1.7);
-  }
-  for (int iy = 4; iy <= 16; ++iy) {
-    for (int k = 0; k < 16; ++k) {
+  // the scene as described, then turned a quarter (the wall along x at row 12): the cells beside
+  // it find their Obstacle neighbour in the row above or below, not in their own row
+  for (const bool turned : {false, true}) {
+    auto cx = [&](int a, int b) { return centre(turned ? b : a); };
+    auto cy = [&](int a, int b) { return centre(turned ? a : b); };
+    std::vector<Point> pts;
+    for (int ix = 2; ix <= 18; ++ix) {
+      for (int iy = 2; iy <= 18; ++iy) fill(pts, ix, iy, -1.7);
+    }
+    for (int iy = 4; iy <= 16; ++iy) {
+      for (int k = 0; k < 16; ++k) {
+        Point p;
+        p.x_m = static_cast<float>(cx(12, iy));
+        p.y_m = static_cast<float>(cy(12, iy));
+        p.z_m = static_cast<float>(-1.6 + 0.1 * k);
+        pts.push_back(p);
+      }
+    }
+    for (int ix : {11, 13, 15}) {
       Point p;
-      p.x_m = static_cast<float>(centre(12));
-      p.y_m = static_cast<float>(centre(iy));
-      p.z_m = static_cast<float>(-1.6 + 0.1 * k);
+      p.x_m = static_cast<float>(cx(ix, 10) + (turned ? 0.0 : 0.1));
+      p.y_m = static_cast<float>(cy(ix, 10) + (turned ? 0.1 : 0.0));
+      p.z_m = -1.3F;
       pts.push_back(p);
     }
-  }
-  for (int ix : {11, 13, 15}) {
-    Point p;
-    p.x_m = static_cast<float>(centre(ix) + 0.1);
-    p.y_m = static_cast<float>(centre(10));
-    p.z_m = -1.3F;
-    pts.push_back(p);
-  }
-  // roughness only (as TerrainMrf.HighPointsOfGroundCellsAreObstaclePoints): one high
-  // return among 16 ground returns moves a cell's mean deviation from its plane little
-  tt::Model m = one_feature_model(tt::Feature::Roughness, -3.0F, -2.0F, 0.0F, 1.0F);
-  m.gaussians.stddev[2] = {0.3F};
-  m.gaussians.stddev[3] = {0.5F};
-  for (double lim : {0.0, 0.3}) {
-    auto cfg = small_config();
-    cfg.edge_obstacle_m = lim;
-    cfg.cell_obstacle_m = 1.0;  // the wall (1.5 m) by the cell rule, the spilled returns (0.4 m) not
-    tt::TerrainClassifier c(cfg, m);
-    std::vector<std::uint8_t> out(pts.size());
-    c.classify(pts, out);
-    ASSERT_EQ(c.grid().at(12, 10), Terrain::Obstacle);
-    EXPECT_EQ(c.grid().at(11, 10), lim > 0.0 ? Terrain::Obstacle : Terrain::Street) << lim;
-    EXPECT_EQ(c.grid().at(13, 10), lim > 0.0 ? Terrain::Obstacle : Terrain::Street) << lim;
-    EXPECT_EQ(c.grid().at(15, 10), Terrain::Street) << lim;  // not beside an Obstacle cell
-    EXPECT_EQ(c.grid().at(11, 8), Terrain::Street) << lim;   // beside the wall, but flat
+    // roughness only (as TerrainMrf.HighPointsOfGroundCellsAreObstaclePoints): one high
+    // return among 16 ground returns moves a cell's mean deviation from its plane little
+    tt::Model m = one_feature_model(tt::Feature::Roughness, -3.0F, -2.0F, 0.0F, 1.0F);
+    m.gaussians.stddev[2] = {0.3F};
+    m.gaussians.stddev[3] = {0.5F};
+    auto label = [&](const tt::TerrainClassifier& c, int a, int b) {
+      return turned ? c.grid().at(b, a) : c.grid().at(a, b);
+    };
+    for (double lim : {0.0, 0.3}) {
+      auto cfg = small_config();
+      cfg.edge_obstacle_m = lim;
+      cfg.cell_obstacle_m = 1.0;  // the wall (1.5 m) by the cell rule, the spilled returns (0.4 m) not
+      tt::TerrainClassifier c(cfg, m);
+      std::vector<std::uint8_t> out(pts.size());
+      c.classify(pts, out);
+      ASSERT_EQ(label(c, 12, 10), Terrain::Obstacle) << turned;
+      EXPECT_EQ(label(c, 11, 10), lim > 0.0 ? Terrain::Obstacle : Terrain::Street) << lim << turned;
+      EXPECT_EQ(label(c, 13, 10), lim > 0.0 ? Terrain::Obstacle : Terrain::Street) << lim << turned;
+      EXPECT_EQ(label(c, 15, 10), Terrain::Street) << lim << turned;  // not beside an Obstacle cell
+      EXPECT_EQ(label(c, 11, 8), Terrain::Street) << lim << turned;   // beside the wall, but flat
+    }
   }
 }
 
