@@ -476,3 +476,16 @@ TEST(TerrainFlatCells, FlatObstacleCellsAtGroundLevelAreGround) {
 }
 
 }  // namespace
+
+// The neighbourhood term weighs a neighbour by its distance (issue: "neighbour weight by
+// distance"): beta for the 4 axis neighbours, beta / sqrt(2) for the 4 diagonal ones, alpha
+// on the feature term (eq. 4.5), as configured.
+TEST(TerrainMrf, TheProblemWeighsDiagonalNeighboursByTheirDistance) {
+  auto cfg = small_config();
+  cfg.beta = 0.8F;
+  cfg.alpha = 0.4F;
+  tt::TerrainClassifier c(cfg, one_feature_model(tt::Feature::Roughness, -3.0F, -2.0F, 0.0F, 1.0F));
+  EXPECT_FLOAT_EQ(c.problem().beta, 0.8F);
+  EXPECT_FLOAT_EQ(c.problem().beta_diag, 0.8F / std::sqrt(2.0F));
+  EXPECT_FLOAT_EQ(c.problem().alpha, 0.4F);
+}

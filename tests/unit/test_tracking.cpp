@@ -392,3 +392,27 @@ TEST(TrackingTracker, FullTablesAreCountedAndBadConfigsRefused) {
 }
 
 }  // namespace
+
+// A track outlives max_misses scans without a detection and goes with the next one.
+TEST(TrackingTracker, ATrackLastsMaxMissesScansWithoutADetection) {
+  for (const int max_misses : {1, 3}) {
+    tk::TrackerConfig cfg;
+    cfg.max_misses = max_misses;
+    tk::Tracker t(cfg);
+    const ego::Pose2d still{};
+    int k = 0;
+    for (; k < 6; ++k) {
+      std::vector<tk::Detection> d = {vehicle_at(-10.0 + 1.5 * k, 2.0)};
+      t.update(d, k * kPeriod, k == 0 ? nullptr : &still);
+    }
+    ASSERT_EQ(t.tracks().size(), 1U);
+    for (int miss = 1; miss <= max_misses; ++miss, ++k) {
+      t.update({}, k * kPeriod, &still);
+      ASSERT_EQ(t.tracks().size(), 1U) << max_misses << " after " << miss << " misses";
+      EXPECT_EQ(t.tracks()[0].misses, miss);
+    }
+    t.update({}, k * kPeriod, &still);
+    EXPECT_TRUE(t.tracks().empty()) << max_misses;
+    EXPECT_EQ(t.stats().tracks_lost, 1U);
+  }
+}
