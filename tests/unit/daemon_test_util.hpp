@@ -363,6 +363,11 @@ inline std::size_t send_capture(const std::filesystem::path& pcap, std::uint16_t
   const auto t0 = std::chrono::steady_clock::now();
   while (sent < max_packets && src.next(d, 0) == hal::ReadStatus::Ok) {
     if (first < 0) first = d.arrival_ns;
+    // The captures here last seconds: a packet stamped more than a minute (at this speed) after
+    // the first, or before it, is a broken clock; stop sending rather than sleep it out (the
+    // caller's count of packets sent then fails the test).
+    const double wait_s = static_cast<double>(d.arrival_ns - first) * 1e-9 / speedup;
+    if (!(wait_s >= 0.0 && wait_s <= 60.0)) break;
     std::this_thread::sleep_until(
         t0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
                  static_cast<double>(d.arrival_ns - first) / speedup)));

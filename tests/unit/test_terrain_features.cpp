@@ -465,3 +465,26 @@ TEST(TerrainMrf, CellWithAPointHighAboveItsGroundIsObstacle) {
 }
 
 }  // namespace
+
+// LocalRelief: the cell's lowest point above the lowest point within ground_radius_m (2 m
+// here). A verge 0.2 m above the road stands out by 0.2 m; the road beside a pit 0.8 m deep
+// stands 0.8 m above it; a road cell 3.5 m from the pit, beyond the radius, not at all.
+TEST(TerrainFeatures, LocalReliefIsTheHeightAboveTheLowestPointNearby) {
+  std::vector<Point> pts;
+  for (int ix = 4; ix <= 16; ++ix) {
+    for (int iy = 4; iy <= 16; ++iy) {
+      const double z = (ix == 12 && iy == 10) ? -1.5 : (ix == 5 && iy == 5) ? -2.5 : -1.7;
+      // the verge has a kerb: its points 0.2 m apart, the lowest is what counts
+      const double top = (ix == 12 && iy == 10) ? -1.3 : z;
+      fill_cell(pts, ix, iy, 3, [z, top](double dx, double) { return dx < 0.0 ? z : top; });
+    }
+  }
+  tt::TerrainClassifier c(small_config(), full_model());
+  c.compute_features(pts);
+  auto relief = [&](int ix, int iy) { return std::exp(feature(c, ix, iy, tt::Feature::LocalRelief)) - 0.05F; };
+  EXPECT_NEAR(relief(12, 10), 0.2F, 1e-4);  // the verge
+  EXPECT_NEAR(relief(14, 10), 0.0F, 1e-4);  // road, nothing lower nearby
+  EXPECT_NEAR(relief(6, 6), 0.8F, 1e-4);    // road beside the pit
+  EXPECT_NEAR(relief(12, 5), 0.0F, 1e-4);   // road 3.5 m from the pit
+  EXPECT_NEAR(relief(5, 5), 0.0F, 1e-4);    // the pit itself
+}
