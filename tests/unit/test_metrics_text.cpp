@@ -28,7 +28,7 @@ const std::vector<Figure>& figures() {
   static const std::vector<Figure> f = {
       {&P::packets_received, "terraind_packets_received_total", "packets_received"},
       {&P::packets_decoded, "terraind_packets_decoded_total", "packets_decoded"},
-      {&P::packets_position, "", "packets_position"},
+      {&P::packets_position, "terraind_packets_position_total", "packets_position"},
       {&P::packets_lost, "terraind_packets_lost_total", "packets_lost"},
       {&P::azimuth_resyncs, "terraind_lidar_azimuth_resyncs_total", "azimuth_resyncs"},
       {&P::revolutions_stale, "terraind_lidar_revolutions_stale_total", "revolutions_stale"},
@@ -80,7 +80,7 @@ const std::vector<Figure>& figures() {
       {&P::can_rx_dropped, "terraind_can_rx_dropped_total", "rx_dropped"},
       {&P::can_receive_errors, "terraind_can_receive_errors_total", "receive_errors"},
       {&P::status_clients_refused, "terraind_status_clients_refused_total", "status_clients_refused"},
-      {&P::status_accept_errors, "", "status_accept_errors"},
+      {&P::status_accept_errors, "terraind_status_accept_errors_total", "status_accept_errors"},
   };
   return f;
 }

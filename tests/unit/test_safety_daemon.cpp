@@ -98,6 +98,18 @@ void expect_every_frame_valid(const t::TestEcu& ecu) {
   }
 }
 
+/// The first frame reporting stale lidar data after the feed ended (`feed_end`, wall clock),
+/// and in `before` the frame sent just before it; null where none.
+const t::EcuFrame* first_stale_frame(const std::vector<t::EcuFrame>& frames, std::int64_t feed_end,
+                                     const t::EcuFrame*& before) {
+  before = nullptr;
+  for (const auto& f : frames) {
+    if (f.stamp_ns > feed_end - kPeriodNs && (f.status.reasons & terraind::vehicle::kReasonLidarStale)) return &f;
+    before = &f;
+  }
+  return nullptr;
+}
+
 }  // namespace
 
 // Frame gaps are timed against the command period; ThreadSanitizer's slowdown stretches a
@@ -127,15 +139,8 @@ TEST(SafetyDaemon, FeedStopsStopFramesWithinTwoPeriodsResumeAfterFreshData) {
   expect_every_frame_valid(ecu);
 
   const auto frames = ecu.frames();
-  const t::EcuFrame* first_stale = nullptr;
   const t::EcuFrame* before_stale = nullptr;
-  for (const auto& f : frames) {
-    if (f.stamp_ns > feed_end - kPeriodNs && (f.status.reasons & terraind::vehicle::kReasonLidarStale)) {
-      first_stale = &f;
-      break;
-    }
-    before_stale = &f;
-  }
+  const t::EcuFrame* first_stale = first_stale_frame(frames, feed_end, before_stale);
   ASSERT_NE(first_stale, nullptr) << "no stop frame after the feed stopped";
   ASSERT_NE(before_stale, nullptr);
   EXPECT_NE(first_stale->cmd.mode, DriveMode::Drive);
@@ -343,15 +348,8 @@ TEST(SafetyDaemon, ALongCommandPeriodDoesNotDelayTheStop) {
   EXPECT_EQ(r.bad_crc, 0U);
   EXPECT_EQ(r.counter_jumps, 0U);
   const auto frames = ecu.frames();
-  const t::EcuFrame* first_stale = nullptr;
   const t::EcuFrame* before_stale = nullptr;
-  for (const auto& f : frames) {
-    if (f.stamp_ns > feed_end - kPeriodNs && (f.status.reasons & terraind::vehicle::kReasonLidarStale)) {
-      first_stale = &f;
-      break;
-    }
-    before_stale = &f;
-  }
+  const t::EcuFrame* first_stale = first_stale_frame(frames, feed_end, before_stale);
   ASSERT_NE(first_stale, nullptr) << "no stop frame after the feed stopped";
   ASSERT_NE(before_stale, nullptr);
   EXPECT_NE(first_stale->cmd.mode, DriveMode::Drive);
