@@ -489,3 +489,39 @@ TEST(TerrainMrf, TheProblemWeighsDiagonalNeighboursByTheirDistance) {
   EXPECT_FLOAT_EQ(c.problem().beta_diag, 0.8F / std::sqrt(2.0F));
   EXPECT_FLOAT_EQ(c.problem().alpha, 0.4F);
 }
+
+// Per-point output: in an Obstacle cell (a car on a road climbing 6 cm per 0.5 m cell) the
+// points at the ground the grid grew there (the cell's own lowest points on the grade) take
+// the area's ground label, the car's points stay Obstacle. The lowest point within
+// ground_radius_m lies 4 cells down the grade, 0.24 m lower: measured from it, the road under
+// the car would read as obstacle.
+TEST(TerrainPointLabels, GroundLevelIsTheGroundGrownUnderTheCellNotTheLowestPointNearby) {
+  std::vector<Point> pts;
+  auto road_z = [](int ix) { return -1.7 + 0.06 * (ix - 2); };
+  for (int ix = 2; ix <= 18; ++ix) {
+    for (int iy = 2; iy <= 18; ++iy) fill(pts, ix, iy, road_z(ix));
+  }
+  const int car_x = 12, car_y = 10;
+  const std::size_t car_first = pts.size();
+  for (int k = 1; k <= 8; ++k) fill(pts, car_x, car_y, road_z(car_x) + 0.2 * k);  // up to 1.6 m
+  // narrow enough that the one Obstacle cell among Street outweighs its neighbours (thesis 4.4.1)
+  const auto m = one_feature_model(tt::Feature::TopHeight, std::log(0.05F), std::log(0.1F), std::log(1.5F), 0.3F);
+  tt::TerrainClassifier c(small_config(), m);
+  std::vector<std::uint8_t> out(pts.size());
+  c.classify(pts, out);
+  ASSERT_EQ(c.grid().at(car_x, car_y), Terrain::Obstacle);
+  ASSERT_EQ(c.grid().at(car_x - 2, car_y), Terrain::Street);
+  int ground = 0, car = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (c.point_cells()[i] != car_y * kCells + car_x) continue;
+    if (i < car_first) {
+      ++ground;
+      EXPECT_EQ(out[i], static_cast<std::uint8_t>(Terrain::Street)) << i;  // the road under the car
+    } else {
+      ++car;
+      EXPECT_EQ(out[i], static_cast<std::uint8_t>(Terrain::Obstacle)) << i;
+    }
+  }
+  EXPECT_EQ(ground, 16);
+  EXPECT_EQ(car, 8 * 16);
+}
