@@ -70,6 +70,8 @@ TEST(PerceptionBacklog, ASkippedScanIsADeadlineMissAndNoCommand) {
   const std::string data = commands.substr(at + 10, 16);
   const auto reasons = std::stoul(data.substr(4, 2), nullptr, 16);
   const auto misses = std::stoul(data.substr(6, 2), nullptr, 16);
-  EXPECT_EQ(misses, std::min<std::uint64_t>(dropped, 255U)) << data;
+  // (at least the skipped ones: on a slow machine, or under a sanitizer, the scans before them
+  // may have missed their deadlines too, and the run then began earlier)
+  EXPECT_GE(misses, std::min<std::uint64_t>(dropped, 255U)) << data;
   EXPECT_NE(reasons & 4UL, 0UL) << data;  // deadline misses
 }
