@@ -36,6 +36,14 @@ bool parse_integer(const std::string& s, T& out) {
   }
 }
 
+bool is_ipv4(const std::string& host) {
+  in_addr a{};
+  return ::inet_pton(AF_INET, host.c_str(), &a) == 1;
+}
+
+/// What the integer getters accept, said when a value is not one.
+constexpr const char* kIntegerSyntax = " (decimal, or hex with 0x; no leading zero)";
+
 std::string line_of(const YAML::Node& n) {
   const YAML::Mark m = n.Mark();
   if (m.is_null() || m.line < 0) return "";
@@ -171,7 +179,7 @@ bool MapReader::get(const std::string& key, int& out, int lo, int hi) {
   if (!n.IsScalar()) fail(key, "expected an integer");
   long long v = 0;
   if (!parse_integer(n.Scalar(), v)) {
-    fail(key, "expected an integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
+    fail(key, "expected an integer, got '" + n.Scalar() + "'" + kIntegerSyntax);
   }
   if (v < lo || v > hi) {
     fail(key, "value " + n.Scalar() + " out of range [" + std::to_string(lo) + ", " +
@@ -195,7 +203,7 @@ bool MapReader::get(const std::string& key, std::uint32_t& out, std::uint32_t lo
   if (!n.IsScalar()) fail(key, "expected an integer");
   unsigned long long v = 0;
   if (!parse_integer(n.Scalar(), v)) {
-    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
+    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "'" + kIntegerSyntax);
   }
   if (v < lo || v > hi) {
     fail(key, "value " + n.Scalar() + " out of range [" + std::to_string(lo) + ", " +
@@ -211,7 +219,7 @@ bool MapReader::get(const std::string& key, std::uint64_t& out) {
   if (!n.IsScalar()) fail(key, "expected an integer");
   unsigned long long v = 0;
   if (!parse_integer(n.Scalar(), v)) {
-    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "' (decimal, or hex with 0x; no leading zero)");
+    fail(key, "expected a non-negative integer, got '" + n.Scalar() + "'" + kIntegerSyntax);
   }
   out = v;
   return true;
@@ -225,7 +233,7 @@ bool MapReader::get(const std::string& key, std::vector<int>& out, int lo, int h
   for (const auto& e : n) {
     long long x = 0;
     if (!e.IsScalar() || !parse_integer(e.Scalar(), x)) {
-      fail(key, "expected a list of integers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "' (decimal, or hex with 0x; no leading zero)");
+      fail(key, "expected a list of integers, got '" + (e.IsScalar() ? e.Scalar() : "?") + "'" + kIntegerSyntax);
     }
     if (x < lo || x > hi) fail(key, "list value " + e.Scalar() + " out of range");
     v.push_back(static_cast<int>(x));
@@ -317,8 +325,7 @@ bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allo
   // The status endpoint, the grid socket and the test ECU's socket bind or send to an address,
   // not a name: checked here rather than failing at start-up.
   const std::string host = v.substr(0, colon);
-  in_addr a{};
-  if (!(allow_localhost && host == "localhost") && ::inet_pton(AF_INET, host.c_str(), &a) != 1) {
+  if (!(allow_localhost && host == "localhost") && !is_ipv4(host)) {
     fail(key, "host of '" + v + "' is not an IPv4 address (e.g. 127.0.0.1)");
   }
   out = v;
@@ -328,8 +335,7 @@ bool MapReader::get_endpoint(const std::string& key, std::string& out, bool allo
 bool MapReader::get_ipv4(const std::string& key, std::string& out, bool allow_empty) {
   std::string v;
   if (!get(key, v)) return false;
-  in_addr a{};
-  if (!(v.empty() && allow_empty) && ::inet_pton(AF_INET, v.c_str(), &a) != 1) {
+  if (!(v.empty() && allow_empty) && !is_ipv4(v)) {
     fail(key, "'" + v + "' is not an IPv4 address (dotted quad, e.g. 192.168.1.201)");
   }
   out = v;

@@ -1,6 +1,7 @@
 #include "terraind/daemon/metrics_text.hpp"
 
 #include <cstdio>
+#include <initializer_list>
 #include <sstream>
 
 #include "terraind/pipeline/egomotion/ekf.hpp"
@@ -60,6 +61,17 @@ void gauge(std::ostringstream& o, const char* name, const char* help, std::uint6
 }
 void real_gauge(std::ostringstream& o, const char* name, const char* help, double v) {
   family(o, name, help, "gauge", num(v));
+}
+
+// One metric family with one sample per value of `label` (name{label="value"} count).
+struct Sample {
+  const char* value;
+  std::uint64_t count;
+};
+void labelled(std::ostringstream& o, const char* name, const char* help, const char* type, const char* label,
+              std::initializer_list<Sample> samples) {
+  o << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+  for (const Sample& s : samples) o << name << '{' << label << "=\"" << s.value << "\"} " << s.count << '\n';
 }
 
 /// The serial readers' counts, one family per quantity, labelled by sensor.
@@ -122,10 +134,8 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_lidar_azimuth_resyncs_total",
           "Times the lidar's azimuth went back and the scan assembly followed it (a sensor restart).",
           m.azimuth_resyncs.get());
-  o << "# HELP terraind_lidar_blocks_dropped_total Firing blocks of decoded packets dropped, by reason.\n"
-       "# TYPE terraind_lidar_blocks_dropped_total counter\n"
-       "terraind_lidar_blocks_dropped_total{reason=\"bad_block_id\"} " << m.blocks_bad_id.get() << "\n"
-       "terraind_lidar_blocks_dropped_total{reason=\"bad_azimuth\"} " << m.blocks_bad_azimuth.get() << "\n";
+  labelled(o, "terraind_lidar_blocks_dropped_total", "Firing blocks of decoded packets dropped, by reason.",
+           "counter", "reason", {{"bad_block_id", m.blocks_bad_id.get()}, {"bad_azimuth", m.blocks_bad_azimuth.get()}});
   counter(o, "terraind_lidar_returns_out_of_range_total",
           "Returns outside lidar.min_range_m and lidar.max_range_m, dropped by the decoder.",
           m.returns_out_of_range.get());
@@ -192,19 +202,16 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
           m.egomotion_ekf_guesses.get());
   counter(o, "terraind_detections_total", "Object candidates shaped like a vehicle or a pedestrian (tracking.enabled).",
           m.detections.get());
-  o << "# HELP terraind_tracks_total Moving-object tracks by event (docs/tracking.md).\n"
-       "# TYPE terraind_tracks_total counter\n"
-       "terraind_tracks_total{event=\"started\"} " << m.tracks_started.get() << "\n"
-       "terraind_tracks_total{event=\"confirmed\"} " << m.tracks_confirmed.get() << "\n"
-       "terraind_tracks_total{event=\"lost\"} " << m.tracks_lost.get() << "\n"
-       "terraind_tracks_total{event=\"refused\"} " << m.tracks_refused.get() << '\n';
+  labelled(o, "terraind_tracks_total", "Moving-object tracks by event (docs/tracking.md).", "counter", "event",
+           {{"started", m.tracks_started.get()},
+            {"confirmed", m.tracks_confirmed.get()},
+            {"lost", m.tracks_lost.get()},
+            {"refused", m.tracks_refused.get()}});
   counter(o, "terraind_tracking_resets_total",
           "Times the tracker forgot every track and trail (egomotion lost, a gap in the scans).",
           m.tracking_resets.get());
-  o << "# HELP terraind_tracks Tracks after the last scan: all, and those shown to move.\n"
-       "# TYPE terraind_tracks gauge\n"
-       "terraind_tracks{state=\"active\"} " << m.tracks_active.get() << "\n"
-       "terraind_tracks{state=\"moving\"} " << m.tracks_moving.get() << '\n';
+  labelled(o, "terraind_tracks", "Tracks after the last scan: all, and those shown to move.", "gauge", "state",
+           {{"active", m.tracks_active.get()}, {"moving", m.tracks_moving.get()}});
   gauge(o, "terraind_trails_lost", "Trails of lost moving tracks kept for the trail prior.", m.trails_lost.get());
   gauge(o, "terraind_plan_moving_objects", "Moving tracks the last plan kept clear of (planner.avoid_moving).",
         m.plan_moving_objects.get());
@@ -214,13 +221,13 @@ std::string prometheus_text(const PipelineMetrics& m, const std::vector<RingFill
   counter(o, "terraind_plan_moving_refused_total",
           "Templates free of Obstacle cells that a moving object's predicted path refused.",
           m.plan_moving_refused.get());
-  o << "# HELP terraind_can_error_frames_total Error frames the vehicle bus reported, by kind (all: every one).\n"
-       "# TYPE terraind_can_error_frames_total counter\n"
-       "terraind_can_error_frames_total{kind=\"all\"} " << m.can_error_frames.get() << "\n"
-       "terraind_can_error_frames_total{kind=\"bus_off\"} " << m.can_bus_off.get() << "\n"
-       "terraind_can_error_frames_total{kind=\"error_passive\"} " << m.can_error_passive.get() << "\n"
-       "terraind_can_error_frames_total{kind=\"tx_timeout\"} " << m.can_tx_timeouts.get() << "\n"
-       "terraind_can_error_frames_total{kind=\"no_ack\"} " << m.can_no_ack.get() << '\n';
+  labelled(o, "terraind_can_error_frames_total", "Error frames the vehicle bus reported, by kind (all: every one).",
+           "counter", "kind",
+           {{"all", m.can_error_frames.get()},
+            {"bus_off", m.can_bus_off.get()},
+            {"error_passive", m.can_error_passive.get()},
+            {"tx_timeout", m.can_tx_timeouts.get()},
+            {"no_ack", m.can_no_ack.get()}});
   counter(o, "terraind_can_rx_dropped_total", "Frames for terraind the kernel dropped (SO_RXQ_OVFL).",
           m.can_rx_dropped.get());
   counter(o, "terraind_can_receive_errors_total", "Failed or malformed reads on the vehicle bus.",

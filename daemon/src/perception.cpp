@@ -1,5 +1,7 @@
 #include "terraind/daemon/perception.hpp"
 
+#include "terraind/pipeline/vehicle/safety.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -34,8 +36,6 @@ Perception::Perception(const config::Config& cfg, Stages stages, PipelineMetrics
       max_backlog_scans_(cfg.pipeline.max_backlog_scans),
       capture_clock_(capture_clock),
       deadline_ns_(ms_to_ns(cfg.pipeline.deadline_ms)),
-      lidar_timeout_ns_(ms_to_ns(1000.0 * cfg.safety.lidar_timeout_s)),
-      plan_timeout_ns_(ms_to_ns(1000.0 * cfg.safety.plan_timeout_s)),
       grid_(geometry_of(cfg, stages_)),
       point_labels_(kMaxScanPoints, 0) {
   const auto& b = cfg.pipeline.stage_budget;
@@ -181,18 +181,20 @@ std::int64_t Perception::idle(std::int64_t now_mono_ns) {
   if (!stages_.command) return now_mono_ns + 1'000'000'000;
   // Never spin: a command period under 5 ms would be a configuration error.
   const std::int64_t period = std::max<std::int64_t>(stages_.command->period_ns(), 5'000'000);
-  // A frame every command period; and one as soon as the newest scan or plan goes stale, so
-  // a command period longer than the safety timeouts (can.period_ms) cannot delay the stop.
-  const bool stale_due = stale_at_mono_ns_ != 0 && now_mono_ns >= stale_at_mono_ns_;
-  if (now_mono_ns - last_command_mono_ns_ >= period || stale_due) {
+  // A frame every command period; and one as soon as the newest scan or plan goes stale (a
+  // timeout that trips after the last frame), so a command period longer than the safety
+  // timeouts (can.period_ms) cannot delay the stop. (Replay's capture clock sends no idle frames.)
+  const std::int64_t timeout = capture_clock_ ? vehicle::SafetyMonitor::kNoTimeout : stages_.command->next_timeout_ns();
+  const bool pending = timeout > last_command_mono_ns_ && timeout != vehicle::SafetyMonitor::kNoTimeout;
+  if (now_mono_ns - last_command_mono_ns_ >= period || (pending && now_mono_ns >= timeout)) {
     // Not timed into the per-scan stage histograms: no scan goes with it.
     count_command(stages_.command->idle(now_mono_ns, 0));
     poll_radar();
     last_command_mono_ns_ = now_mono_ns;
-    stale_at_mono_ns_ = 0;
+    return last_command_mono_ns_ + period;
   }
   const std::int64_t next = last_command_mono_ns_ + period;
-  return stale_at_mono_ns_ != 0 ? std::min(next, stale_at_mono_ns_) : next;
+  return pending ? std::min(next, timeout) : next;
 }
 
 void Perception::shutdown(std::int64_t now_mono_ns) {
@@ -203,8 +205,8 @@ void Perception::shutdown(std::int64_t now_mono_ns) {
   count_command(r);
 }
 
-void Perception::count_command(int result) {
-  const CommandStage::BusCounts b = stages_.command->bus_counts();
+void Perception::note_bus() {
+  const hal::CanBusStats& b = stages_.command->bus_stats();
   if (b.bus_off + b.error_passive != m_.can_bus_off.get() + m_.can_error_passive.get()) {
     log_.log(LogLevel::Error,
              "vehicle bus trouble: %llu bus-off and %llu error-passive / warning reports so far "
@@ -218,6 +220,10 @@ void Perception::count_command(int result) {
   m_.can_no_ack.set(b.no_ack);
   m_.can_rx_dropped.set(b.rx_dropped);
   m_.can_receive_errors.set(b.receive_errors);
+}
+
+void Perception::count_command(int result) {
+  note_bus();
   if (result >= 0) {
     m_.commands_total.add();
     return;
@@ -368,11 +374,6 @@ void Perception::run_scan(const ScanView& scan_in, std::int64_t arrival_mono_ns,
     count_command(res.command_bytes);
     last_command_mono_ns_ = now;
     last_stamp_ns_ = scan.stamp_ns;
-    // The safety monitor stops at the first moment past either timeout (safety.cpp compares
-    // with >): the scan's age counts from its arrival, the plan's from now.
-    if (!capture_clock_) {
-      stale_at_mono_ns_ = std::min(in.scan_arrival_ns + lidar_timeout_ns_, now + plan_timeout_ns_) + 1;
-    }
   }
   const std::int64_t done_ns = monotonic_ns();
   m_.record_end_to_end(done_ns - arrival_mono_ns, thread_cpu_ns() - cpu0 + front_cpu_ns);

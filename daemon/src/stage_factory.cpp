@@ -490,10 +490,8 @@ class VehicleCommand final : public CommandStage {
     return tick(in.now_ns, in.stamp_ns, payload);
   }
   void scan_dropped() override { controller_.on_scan_dropped(); }
-  [[nodiscard]] BusCounts bus_counts() const override {
-    const hal::CanBusStats& b = link_.bus_stats();
-    return {b.error_frames, b.bus_off, b.error_passive, b.tx_timeouts, b.no_ack, b.rx_dropped, b.receive_errors};
-  }
+  [[nodiscard]] std::int64_t next_timeout_ns() const override { return controller_.safety().next_timeout_ns(); }
+  [[nodiscard]] const hal::CanBusStats& bus_stats() const override { return link_.bus_stats(); }
   int idle(std::int64_t now_ns, std::int64_t stamp_ns) override {
     std::uint8_t scratch[vehicle::kFrameBytes];
     return tick(now_ns, stamp_ns, scratch);

@@ -99,8 +99,7 @@ class CanSocketBus final : public CanBus {
   /// What the receiver sends back (error frames, as a controller reports them; data frames).
   int receive(CanFrame& out, std::int64_t timeout_ns) override {
     pollfd p{fd_, POLLIN, 0};
-    const int ms = timeout_ns <= 0 ? 0 : static_cast<int>((timeout_ns + 999999) / 1000000);
-    const int r = ::poll(&p, 1, ms);
+    const int r = ::poll(&p, 1, poll_ms(timeout_ns));
     if (r <= 0) {
       if (r < 0 && errno != EINTR) {
         stats_.last_errno = errno;
@@ -221,8 +220,7 @@ int CanSocketReceiver::receive(CanFrame& out, std::int64_t timeout_ns) {
   for (;;) {
     const std::int64_t left = until - clock_ns(CLOCK_MONOTONIC);
     pollfd p{fd_, POLLIN, 0};
-    const int ms = left <= 0 ? 0 : static_cast<int>((left + 999999) / 1000000);
-    const int r = ::poll(&p, 1, ms);
+    const int r = ::poll(&p, 1, poll_ms(left));
     if (r == 0) return 0;
     if (r < 0) {
       if (errno == EINTR) continue;

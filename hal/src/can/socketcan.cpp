@@ -111,8 +111,7 @@ class SocketCanBus final : public CanBus {
 
   int receive(CanFrame& out, std::int64_t timeout_ns) override {
     pollfd p{fd_, POLLIN, 0};
-    const int ms = timeout_ns <= 0 ? 0 : static_cast<int>((timeout_ns + 999999) / 1000000);
-    const int r = ::poll(&p, 1, ms);
+    const int r = ::poll(&p, 1, poll_ms(timeout_ns));
     if (r == 0) return 0;
     if (r < 0) {
       if (errno == EINTR) return 0;

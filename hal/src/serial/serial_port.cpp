@@ -34,13 +34,6 @@ ssize_t read_counted(int fd, std::span<std::uint8_t> out, SerialStats& stats, Se
   return got;
 }
 
-/// poll(2) takes milliseconds: round a positive wait up, so that a short one still waits.
-int poll_ms(std::int64_t timeout_ns) {
-  if (timeout_ns <= 0) return 0;
-  const std::int64_t ms = (timeout_ns + 999'999) / 1'000'000;
-  return static_cast<int>(std::min<std::int64_t>(ms, 1'000'000'000));
-}
-
 }  // namespace
 
 bool tty_speed(int baud, unsigned& speed) {

@@ -9,6 +9,17 @@
 
 namespace terraind::egomotion {
 
+namespace {
+/// The unit eigenvector of the smaller eigenvalue of the symmetric [xx xy; xy yy]: the larger's
+/// lies at 0.5 atan2(2 xy, xx - yy), this one perpendicular to it (a scatter's normal, the weak
+/// direction of sum n n^T).
+void minor_axis(double xx, double xy, double yy, double& ux, double& uy) {
+  const double a = 0.5 * std::atan2(2.0 * xy, xx - yy);
+  ux = -std::sin(a);
+  uy = std::cos(a);
+}
+}  // namespace
+
 Pose2d compose(const Pose2d& a, const Pose2d& b) {
   const double c = std::cos(a.yaw_rad), s = std::sin(a.yaw_rad);
   return {a.x_m + c * b.x_m - s * b.y_m, a.y_m + s * b.x_m + c * b.y_m,
@@ -66,10 +77,10 @@ void Icp2d::compute_normals() {
     if (m < 3) continue;  // i and at least two others
     const double inv = 1.0 / m;
     const double cxx = sxx - sx * sx * inv, cxy = sxy - sx * sy * inv, cyy = syy - sy * sy * inv;
-    // the line's direction is the larger eigenvector, at 0.5 atan2(2 cxy, cxx - cyy)
-    const double a = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);
-    ref_nx_[i] = static_cast<float>(-std::sin(a));
-    ref_ny_[i] = static_cast<float>(std::cos(a));
+    double nx = 0.0, ny = 0.0;
+    minor_axis(cxx, cxy, cyy, nx, ny);  // across the line the entries lie on
+    ref_nx_[i] = static_cast<float>(nx);
+    ref_ny_[i] = static_cast<float>(ny);
   }
 }
 
@@ -88,14 +99,11 @@ void Icp2d::check_constraint(std::size_t pairs, const Pose2d& guess, Icp2dResult
     axy += nx * ny;
     ayy += ny * ny;
   }
-  // eigenvalues of the symmetric [axx axy; axy ayy]; the larger's eigenvector lies at
-  // 0.5 atan2(2 axy, axx - ayy), the smaller's (the weak direction) perpendicular to it
+  // eigenvalues of the symmetric [axx axy; axy ayy]
   const double mean = 0.5 * (axx + ayy), d = std::hypot(0.5 * (axx - ayy), axy);
   const double hi = mean + d, lo = mean - d;
   res.constraint_ratio = hi > 0.0 ? std::max(lo, 0.0) / hi : 0.0;
-  const double a = 0.5 * std::atan2(2.0 * axy, axx - ayy);
-  res.weak_x = -std::sin(a);
-  res.weak_y = std::cos(a);
+  minor_axis(axx, axy, ayy, res.weak_x, res.weak_y);
   if (res.constraint_ratio >= config_.min_constraint_ratio) return;
   res.status = Icp2dStatus::Unconstrained;
   const double along = res.pose.x_m * res.weak_x + res.pose.y_m * res.weak_y;

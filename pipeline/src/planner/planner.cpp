@@ -380,15 +380,29 @@ void Planner::compute_cost_to_go(const LabelGrid& grid, const Goal& goal) {
   }
 }
 
-bool Planner::admissible(const LabelGrid& grid, int t) const {
+Planner::CorridorLook Planner::look_at(const LabelGrid& grid, int t) const {
+  CorridorLook look;
   const auto cells = templates_.first_corridor(t);
+  double sum = 0.0;
   std::size_t unknown = 0;
   for (const std::int32_t idx : cells) {
     const Terrain l = idx < 0 ? Terrain::Unknown : grid.labels[static_cast<std::size_t>(idx)];
-    if (l == Terrain::Obstacle) return false;
+    if (l == Terrain::Obstacle) {
+      look.blocked = true;
+      return look;
+    }
     if (l == Terrain::Unknown) ++unknown;
+    sum += cell_cost_[static_cast<std::size_t>(l)];
   }
-  return !too_unseen(unknown, cells.size());
+  const auto n = static_cast<double>(cells.size());
+  look.unseen = static_cast<double>(unknown) > params_.max_unknown_share * n;  // an empty corridor is not
+  look.mean_cost = cells.empty() ? 0.0 : sum / n;
+  return look;
+}
+
+bool Planner::admissible(const LabelGrid& grid, int t) const {
+  const CorridorLook look = look_at(grid, t);
+  return !look.blocked && !look.unseen;
 }
 
 void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& out) {
@@ -419,21 +433,9 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
     // one band faster per plan at most; slower, as far as it takes (slowing down is always
     // allowed: from the fastest band onto terrain only the slowest may drive, it slows, not stops)
     if (tp.band > req.current_band + 1) continue;
-    double sum = 0.0;
-    bool blocked = false;
-    std::size_t unknown = 0;
-    const auto cells = templates_.first_corridor(t);
-    for (const std::int32_t idx : cells) {
-      const Terrain l = idx < 0 ? Terrain::Unknown : lab[static_cast<std::size_t>(idx)];
-      if (l == Terrain::Obstacle) {
-        blocked = true;
-        break;
-      }
-      if (l == Terrain::Unknown) ++unknown;
-      sum += cell_cost_[static_cast<std::size_t>(l)];
-    }
-    if (blocked) continue;
-    if (too_unseen(unknown, cells.size())) {
+    const CorridorLook look = look_at(grid, t);
+    if (look.blocked) continue;
+    if (look.unseen) {
       ++out.unseen_refused;
       continue;
     }
@@ -443,7 +445,7 @@ void Planner::plan(const LabelGrid& grid, const PlanRequest& req, PlanResult& ou
       continue;
     }
     ++out.admissible;
-    const double mean = cells.empty() ? 0.0 : sum / static_cast<double>(cells.size());
+    const double mean = look.mean_cost;
     if (mean > params_.band_max_mean_cost[static_cast<std::size_t>(tp.band)]) continue;
     Candidate c;
     c.t = t;

@@ -23,6 +23,13 @@ void SafetyMonitor::on_plan(std::int64_t now_ns, bool deadline_missed) {
   consecutive_misses_ = deadline_missed ? consecutive_misses_ + 1 : 0;
 }
 
+std::int64_t SafetyMonitor::next_timeout_ns() const {
+  // evaluate() stops once the age exceeds the timeout: 1 ns past it
+  const std::int64_t scan = last_scan_ns_ == kNever ? kNoTimeout : last_scan_ns_ + lidar_timeout_ns_ + 1;
+  const std::int64_t plan = last_plan_ns_ == kNever ? kNoTimeout : last_plan_ns_ + plan_timeout_ns_ + 1;
+  return std::min(scan, plan);
+}
+
 std::int64_t SafetyMonitor::scan_age_ns(std::int64_t now_ns) const {
   if (last_scan_ns_ == kNever) return std::numeric_limits<std::int64_t>::max();
   return now_ns - last_scan_ns_;

@@ -119,6 +119,9 @@ class Perception {
   /// Counts a command stage's result (>= 0 sent, < 0 refused by the bus); a refusal is logged
   /// the first time and every 100th after, without allocating.
   void count_command(int result);
+  /// The vehicle bus's reports as of that command (CommandStage::bus_stats) into the metrics;
+  /// a new bus-off or error-passive report is logged.
+  void note_bus();
 
   Stages stages_;
   PipelineMetrics& m_;
@@ -128,12 +131,7 @@ class Perception {
   int max_backlog_scans_;
   bool capture_clock_;
   std::int64_t deadline_ns_;
-  std::int64_t lidar_timeout_ns_;  ///< safety.lidar_timeout_s
-  std::int64_t plan_timeout_ns_;   ///< safety.plan_timeout_s
   std::int64_t last_command_mono_ns_ = 0;
-  /// When the safety monitor's first timeout after the last scan's command trips (0: none
-  /// pending): idle() sends a frame then, not only a command period after the last one.
-  std::int64_t stale_at_mono_ns_ = 0;
   std::int64_t last_stamp_ns_ = 0;
   LabelGrid grid_;
   std::vector<std::uint8_t> point_labels_;

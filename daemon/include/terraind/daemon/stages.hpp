@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "terraind/hal/can_bus.hpp"
 #include "terraind/hal/packet_source.hpp"
 #include "terraind/pipeline/egomotion/scan_matcher.hpp"
 #include "terraind/pipeline/point.hpp"
@@ -162,24 +163,19 @@ struct CommandInput {
 /// period so that stop frames with fresh counters keep flowing (the vehicle never sees silence).
 class CommandStage {
  public:
-  /// What the vehicle bus reported as of the last send / idle (hal::CanBusStats).
-  struct BusCounts {
-    std::uint64_t error_frames = 0;
-    std::uint64_t bus_off = 0;
-    std::uint64_t error_passive = 0;
-    std::uint64_t tx_timeouts = 0;
-    std::uint64_t no_ack = 0;
-    std::uint64_t rx_dropped = 0;
-    std::uint64_t receive_errors = 0;
-  };
   virtual ~CommandStage() = default;
-  [[nodiscard]] virtual BusCounts bus_counts() const = 0;
+  /// What the vehicle bus counted (sent frames, the error frames it reported) as of the last
+  /// send / idle.
+  [[nodiscard]] virtual const hal::CanBusStats& bus_stats() const = 0;
   /// After a scan's plan. Writes the DriveCommand payload (8 bytes) into `payload`; returns 8
   /// when the bus took it, -1 when it refused it.
   virtual int send(const CommandInput& in, std::uint8_t* payload) = 0;
   /// A scan was skipped for backlog: no plan went out for it, a deadline miss for the safety
   /// monitor's run of consecutive misses.
   virtual void scan_dropped() = 0;
+  /// When the safety monitor's next timeout trips (vehicle::SafetyMonitor::next_timeout_ns,
+  /// on the clock of send's now_ns): a frame then carries the stop without waiting a period.
+  [[nodiscard]] virtual std::int64_t next_timeout_ns() const = 0;
   /// A command period without a new scan. Same return as send().
   virtual int idle(std::int64_t now_ns, std::int64_t stamp_ns) = 0;
   /// Last words: one stop frame, system-OK low. Same return as send().

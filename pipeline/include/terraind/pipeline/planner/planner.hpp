@@ -173,10 +173,15 @@ class Planner {
   [[nodiscard]] int band_of_speed(double speed_mps) const;
 
  private:
-  /// More than max_unknown_share of a corridor's `cells` Unknown (an empty corridor is not).
-  [[nodiscard]] bool too_unseen(std::size_t unknown, std::size_t cells) const {
-    return static_cast<double>(unknown) > params_.max_unknown_share * static_cast<double>(cells);
-  }
+  /// What a first-level template's corridor holds on a grid (cells outside it count as
+  /// Unknown): an Obstacle cell; more than max_unknown_share of Unknown cells; the mean cell
+  /// cost (meaningful when not blocked).
+  struct CorridorLook {
+    bool blocked = false;
+    bool unseen = false;
+    double mean_cost = 0.0;
+  };
+  [[nodiscard]] CorridorLook look_at(const LabelGrid& grid, int t) const;
   struct Candidate {
     int t = -1;
     double score = 0.0;       ///< ranking cost before chaining

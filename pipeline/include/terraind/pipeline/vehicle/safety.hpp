@@ -49,6 +49,10 @@ class SafetyMonitor {
   SafetyDecision evaluate(std::int64_t now_ns);
 
   [[nodiscard]] int consecutive_misses() const { return consecutive_misses_; }
+  /// The first moment at which the newest scan or plan passes its timeout (evaluate() then
+  /// stops the vehicle), kNoTimeout when neither has been seen.
+  [[nodiscard]] std::int64_t next_timeout_ns() const;
+  static constexpr std::int64_t kNoTimeout = std::numeric_limits<std::int64_t>::max();
   /// Age of the newest scan, or a very large value before the first.
   [[nodiscard]] std::int64_t scan_age_ns(std::int64_t now_ns) const;
 
@@ -112,6 +116,7 @@ class VehicleController {
 
   [[nodiscard]] const ControllerOutput& last() const { return out_; }
   [[nodiscard]] SafetyMonitor& safety() { return safety_; }
+  [[nodiscard]] const SafetyMonitor& safety() const { return safety_; }
 
  private:
   ControllerParams params_;
